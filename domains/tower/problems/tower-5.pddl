@@ -1,0 +1,18 @@
+; 5 cubes stacked on the building area, bottom to top: blue-1, red-1, green-1, yellow-1, blue-2.
+(define (problem tower-5)
+  (:domain tower)
+  (:objects blue-1 red-1 green-1 yellow-1 blue-2 - cube table - surface building-area - area)
+  (:init
+    (hand-empty)
+    (empty building-area)
+    (on-table blue-1 table)
+    (on-table red-1 table)
+    (on-table green-1 table)
+    (on-table yellow-1 table)
+    (on-table blue-2 table))
+  (:goal (and
+    (on-area blue-1 building-area)
+    (on red-1 blue-1)
+    (on green-1 red-1)
+    (on yellow-1 green-1)
+    (on blue-2 yellow-1))))

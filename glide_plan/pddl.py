@@ -1,0 +1,171 @@
+"""Read a PDDL domain and problem into a validated task (through unified-planning).
+
+Every problem a user can put in the files ends in :class:`PDDLError` with one line
+naming the file and, for syntax errors, the line and column.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+from perception.errors import GlideError
+
+logger = logging.getLogger(__name__)
+
+#: Requirements the planner grounds (pyperplan handles STRIPS with types).
+SUPPORTED_REQUIREMENTS = frozenset({":strips", ":typing"})
+
+_COMMENT = re.compile(r";[^\n]*")
+_LINE_COL = re.compile(r"line:?\s*(\d+),\s*col:?\s*(\d+)")
+
+
+class PDDLError(GlideError):
+    """A PDDL file that cannot be read, or a task that is not well defined."""
+
+
+@dataclass(frozen=True)
+class Task:
+    """A PDDL task read and checked by unified-planning.
+
+    Attributes:
+        domain_path: the domain file.
+        problem_path: the problem file.
+        domain_name: the name after ``(define (domain ...``.
+        problem_name: the name after ``(define (problem ...``.
+        up_problem: the ``unified_planning.model.Problem``.
+
+    """
+
+    domain_path: Path
+    problem_path: Path
+    domain_name: str
+    problem_name: str
+    up_problem: object
+
+    def action_parameters(self) -> dict[str, list[str]]:
+        """Each action's parameter names (without ``?``) in declaration order."""
+        problem = self.up_problem
+        return {
+            action.name: [p.name for p in action.parameters]
+            for action in problem.actions  # type: ignore[attr-defined]
+        }
+
+
+def _read_text(path: Path, what: str) -> str:
+    if not path.exists():
+        raise PDDLError(f"{what} file not found", path)
+    if path.is_dir():
+        raise PDDLError(f"{what} path is a folder, expected a .pddl file", path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
+        raise PDDLError(f"{what} file is not UTF-8 text ({err.reason})", path) from err
+    if not _COMMENT.sub("", text).strip():
+        raise PDDLError(f"{what} file is empty", path)
+    return text
+
+
+def _header_name(text: str, keyword: str) -> str | None:
+    match = re.search(r"\(\s*" + keyword + r"\s+([^\s()]+)\s*\)", _COMMENT.sub("", text), re.I)
+    return match.group(1).lower() if match else None
+
+
+def _requirements(text: str) -> list[str]:
+    match = re.search(r"\(\s*:requirements([^()]*)\)", _COMMENT.sub("", text), re.I)
+    return match.group(1).lower().split() if match else []
+
+
+def _syntax_message(err: Exception) -> str:
+    """One line out of a pyparsing or unified-planning parse error."""
+    lineno = getattr(err, "lineno", None)
+    col = getattr(err, "col", None)
+    text = str(getattr(err, "msg", None) or err).splitlines()[0]
+    if lineno is None:
+        found = _LINE_COL.search(text)
+        if found:
+            lineno, col = int(found.group(1)), int(found.group(2))
+    text = re.sub(r"\s*\(at char \d+\),?\s*\(line:\d+, col:\d+\)", "", text)
+    text = re.sub(r"\.?\s*(From|found at)?\s*line:?\s*\d+,\s*col.*$", "", text).strip()
+    text = text.replace("Not able to handle: ", "unknown expression or predicate ")
+    text = text.replace("Found invalid expression: ", "undefined name ")
+    where = f"line {lineno}, column {col}: " if lineno is not None else ""
+    return f"{where}{text}"
+
+
+def _parse(domain_path: Path, problem_path: Path | None) -> object:
+    """Run unified-planning's reader; map its errors to one line on the right file."""
+    import pyparsing
+    from unified_planning.exceptions import UPException
+    from unified_planning.io import PDDLReader
+
+    blamed = domain_path if problem_path is None else problem_path
+    try:
+        reader = PDDLReader()
+        if problem_path is None:
+            return reader.parse_problem(str(domain_path))
+        return reader.parse_problem(str(domain_path), str(problem_path))
+    except pyparsing.ParseBaseException as err:
+        raise PDDLError(f"syntax error at {_syntax_message(err)}", blamed) from err
+    except SyntaxError as err:
+        raise PDDLError(_syntax_message(err), blamed) from err
+    except KeyError as err:
+        raise PDDLError(f"undefined type or name {err.args[0]!r}", blamed) from err
+    except UPException as err:
+        first = str(err).splitlines()[0] if str(err) else type(err).__name__
+        first = first.split(" Different elements of a problem")[0]
+        twice = re.match(r"Name (\S+) already defined!", first)
+        if twice:
+            first = (
+                f"name '{twice.group(1)}' is defined twice "
+                "(types, objects and predicates need distinct names)"
+            )
+        raise PDDLError(first, blamed) from err
+
+
+def read_task(domain_path: str | Path, problem_path: str | Path) -> Task:
+    """Read and validate a PDDL domain and problem.
+
+    Args:
+        domain_path: the domain file (``domain.pddl``).
+        problem_path: a problem file of that domain.
+
+    Returns:
+        The validated :class:`Task`.
+
+    Raises:
+        PDDLError: a missing or empty file, a syntax error (with line and column),
+            an undefined name, a ``:domain`` that does not match, or an unsupported
+            requirement.
+
+    """
+    domain_path, problem_path = Path(domain_path), Path(problem_path)
+    domain_text = _read_text(domain_path, "domain")
+    problem_text = _read_text(problem_path, "problem")
+    domain_name = _header_name(domain_text, "domain")
+    if domain_name is None:
+        raise PDDLError("not a PDDL domain: no '(define (domain NAME)' header", domain_path)
+    problem_name = _header_name(problem_text, "problem")
+    if problem_name is None:
+        raise PDDLError("not a PDDL problem: no '(define (problem NAME)' header", problem_path)
+    unsupported = [r for r in _requirements(domain_text) if r not in SUPPORTED_REQUIREMENTS]
+    if unsupported:
+        raise PDDLError(
+            f"unsupported requirement {unsupported[0]} (supported: "
+            f"{' '.join(sorted(SUPPORTED_REQUIREMENTS))})",
+            domain_path,
+        )
+    _parse(domain_path, None)
+    wanted = _header_name(problem_text, ":domain")
+    if wanted is None:
+        raise PDDLError("problem has no '(:domain NAME)'", problem_path)
+    if wanted != domain_name:
+        raise PDDLError(
+            f"problem is for domain '{wanted}' but {domain_path.name} defines '{domain_name}'",
+            problem_path,
+        )
+    up_problem = _parse(domain_path, problem_path)
+    logger.debug("read %s / %s", domain_path, problem_path)
+    return Task(domain_path, problem_path, domain_name, problem_name, up_problem)

@@ -1,0 +1,82 @@
+"""What grounding needs of a plan set: steps and a graph over them.
+
+The planner (``glide_plan.plangraph``) satisfies :class:`PlanSet`; grounding only
+relies on this protocol, so the arrows between packages run one way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal, Protocol
+
+import numpy as np
+
+LooksAt = Literal["object", "location"]
+
+
+@dataclass(frozen=True)
+class Step:
+    """One plan step ``(action object location)``.
+
+    Attributes:
+        action: the step's label (the PDDL action name, or the label its roles give).
+        object: the symbol of the object the action handles.
+        location: the symbol of the location the action uses.
+        looks_at: which of the two the person looks at while doing it.
+        moves: whether the action changes where ``object`` is.
+        pddl: the grounded PDDL action, e.g. ``(stack red-1 blue-1 building-area)``.
+
+    """
+
+    action: str
+    object: str
+    location: str
+    looks_at: LooksAt
+    moves: bool
+    pddl: str
+
+    @property
+    def item(self) -> str:
+        """The symbol of the item of interest (the one the person looks at)."""
+        return self.object if self.looks_at == "object" else self.location
+
+    def __str__(self) -> str:
+        return f"({self.action} {self.object} {self.location})"
+
+
+class PlanSet(Protocol):
+    """A plan set P_T held as a directed acyclic graph.
+
+    Nodes are integers; ``root`` is the start. A plan is a path from ``root`` to a
+    node where ``is_final`` holds. Every edge carries the :class:`Step` it takes.
+    """
+
+    @property
+    def root(self) -> int:
+        """The start node."""
+        ...
+
+    def successors(self, node: int) -> Sequence[tuple[Step, int]]:
+        """The edges leaving ``node`` as ``(step, child)``, in a fixed order."""
+        ...
+
+    def is_final(self, node: int) -> bool:
+        """Whether a plan may end at ``node``."""
+        ...
+
+    def depth(self, node: int) -> int:
+        """The number of steps from ``root`` to ``node`` (the same on every path)."""
+        ...
+
+    def count(self) -> int:
+        """The exact number of plans."""
+        ...
+
+    def plan_lengths(self) -> Sequence[int]:
+        """The distinct plan lengths (number of steps), ascending."""
+        ...
+
+    def sample(self, rng: np.random.Generator) -> list[Step]:
+        """One plan drawn uniformly from the plan set."""
+        ...

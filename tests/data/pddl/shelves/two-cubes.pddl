@@ -1,0 +1,5 @@
+(define (problem two-cubes)
+  (:domain shelves)
+  (:objects a b - cube left right - shelf the-box - box)
+  (:init (hand-empty) (on a left) (on b left))
+  (:goal (and (in a the-box) (in b the-box))))
