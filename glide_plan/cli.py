@@ -115,8 +115,8 @@ def plans(
             count=total,
             shortest_length=graph.shortest_length,
             slack=slack,
-            selection=selection,  # type: ignore[arg-type]
-            status=status,  # type: ignore[arg-type]
+            selection=selection,
+            status=status,
             seed=seed if sample is not None else None,
             plans=[[StepModel.of(s) for s in plan] for plan in chosen],
         )
@@ -128,4 +128,232 @@ def plans(
     typer.echo(
         f"# {len(chosen)} of {total:,} plans ({what}); shortest plan {graph.shortest_length} steps",
         err=True,
+    )
+
+
+def _progress(label: str, enabled: bool = True) -> Any:
+    """A rich progress bar on stderr, as a context manager yielding a callback."""
+    import contextlib
+
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+
+    @contextlib.contextmanager
+    def bar() -> Any:
+        console = Console(stderr=True)
+        if not enabled or not console.is_terminal:
+            yield None
+            return
+        with Progress(
+            label, BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console
+        ) as prog:
+            task = prog.add_task(label, total=None)
+
+            def update(done: int, total: int) -> None:
+                prog.update(task, completed=done, total=total)
+
+            yield update
+
+    return bar()
+
+
+TableRadiusOpt = Annotated[
+    float | None, typer.Option("--table-radius", help="Round table of radius R metres.")
+]
+TableRectOpt = Annotated[
+    str | None, typer.Option("--table-rect", help="Rectangular table XMIN,YMIN,XMAX,YMAX (m).")
+]
+MethodOpt = Annotated[str, typer.Option("--method", help="Inference method: exact or is.")]
+ParamsOpt = Annotated[
+    Path | None, typer.Option("--params", help="Model parameters (JSON, from glide fit).")
+]
+
+
+@app.command()
+@reports_errors
+def ground(
+    fixations: Annotated[Path, typer.Argument(help="Fixation program CSV (t,x,y; s, m).")],
+    domain: Annotated[Path, typer.Option("--domain", help="PDDL domain file.")],
+    problem: Annotated[Path, typer.Option("--problem", help="PDDL problem file.")],
+    out: Annotated[Path, typer.Option("--out", help="Grounded-plan JSON to write.")],
+    table_radius: TableRadiusOpt = None,
+    table_rect: TableRectOpt = None,
+    method: MethodOpt = "exact",
+    params: ParamsOpt = None,
+    samples: Annotated[
+        int, typer.Option("--samples", min=1, help="Importance samples (method is).")
+    ] = 10_000,
+    seed: Annotated[int, typer.Option("--seed", help="Seed (method is).")] = 0,
+    estimate: Annotated[
+        str, typer.Option("--estimate", help="exact: instances from 'map' or 'posterior'.")
+    ] = "map",
+    figure: Annotated[
+        Path | None, typer.Option("--figure", help="Draw the grounding (PNG, the paper's Fig. 6).")
+    ] = None,
+    roles: RolesOpt = None,
+    slack: SlackOpt = 0,
+) -> None:
+    """Ground a fixation program against a task: bind every plan symbol to an instance."""
+    from glide_plan.pipeline import ground_fixations, read_params, write_grounded
+    from grounding.figures import plot_grounding
+    from perception.fixations import table_outline
+
+    table = table_outline(table_radius, table_rect)
+    model_params = read_params(params, method)
+    if method == "is":
+        options: dict[str, Any] = {"n_samples": samples, "seed": seed}
+    else:
+        if estimate not in ("map", "posterior"):
+            raise OptionError(f"--estimate must be 'map' or 'posterior', got '{estimate}'")
+        options = {"estimate": estimate}
+    with _progress("grounding", enabled=method == "is") as progress:
+        job = ground_fixations(
+            fixations, domain, problem, table, method, model_params, options, roles, slack, progress
+        )
+    if figure is not None:
+        plot_grounding(job.grounding, figure, title=f"{fixations.name}: {method}")
+    write_grounded(out, job.model)
+    top = job.model.posterior.top[0]
+    typer.echo(
+        f"grounded {len(job.model.plan.steps)} steps, {len(job.model.instances)} instances "
+        f"from {job.model.fixations.n_used} fixations; plan probability {top.probability:.3g} "
+        f"of {job.model.posterior.num_plans:,} plans -> {out}",
+        err=True,
+    )
+
+
+@app.command()
+@reports_errors
+def schema(
+    out: Annotated[Path | None, typer.Option("--out", help="Write to a file.")] = None,
+) -> None:
+    """Print the JSON schema of the grounded-plan file."""
+    import json
+
+    from grounding.result import GroundedPlan
+    from perception.files import atomic_write_text
+
+    text = json.dumps(GroundedPlan.model_json_schema(), indent=2)
+    if out is None:
+        typer.echo(text)
+    else:
+        atomic_write_text(out, text + "\n")
+
+
+@app.command(name="simulate")
+@reports_errors
+def simulate_cmd(
+    domain: DomainArg,
+    problem: ProblemArg,
+    out: Annotated[Path, typer.Option("--out", help="Demo folder to write.")],
+    seed: Annotated[int, typer.Option("--seed", help="Seed of layout and gaze.")] = 0,
+    count: Annotated[
+        int, typer.Option("--count", min=1, help="Write N demos (seeds seed..seed+N-1).")
+    ] = 1,
+    plan_index: Annotated[
+        int | None, typer.Option("--plan-index", help="Execute this plan (default: random).")
+    ] = None,
+    glances: Annotated[
+        int, typer.Option("--glances", min=0, help="Max searching glances per pick.")
+    ] = 0,
+    distractors: Annotated[
+        int, typer.Option("--distractors", min=0, help="Objects no step uses.")
+    ] = 0,
+    table_radius: Annotated[float, typer.Option("--table-radius", help="Table radius (m).")] = 0.6,
+    rate: Annotated[float, typer.Option("--rate", help="Samples per second.")] = 60.0,
+    no_drift: Annotated[
+        bool, typer.Option("--no-drift", help="No view-ray drift at the tower.")
+    ] = False,
+    roles: RolesOpt = None,
+) -> None:
+    """Simulate a demonstration: fixations.csv, truth.json and scene.json in OUT."""
+    from glide_plan.pipeline import simulate_demo
+    from glide_plan.planner import load_plan_set
+    from grounding.simulate import SimConfig
+
+    if table_radius <= 0 or rate <= 0:
+        raise OptionError("--table-radius and --rate must be positive")
+    config = SimConfig(
+        glances=glances,
+        distractors=distractors,
+        table_radius_m=table_radius,
+        rate_hz=rate,
+        tower_drift=not no_drift,
+    )
+    loaded = load_plan_set(domain, problem, roles)
+    with _progress("simulating", enabled=count > 1) as progress:
+        for i in range(count):
+            folder = out if count == 1 else out / f"demo-{seed + i:04d}"
+            simulate_demo(domain, problem, folder, config, seed + i, plan_index, roles, loaded)
+            if progress is not None:
+                progress(i + 1, count)
+    typer.echo(f"wrote {count} demo{'s' if count > 1 else ''} to {out}", err=True)
+
+
+@app.command()
+@reports_errors
+def evaluate(
+    folder: Annotated[Path, typer.Argument(help="A demo folder, or a folder of demo folders.")],
+    method: MethodOpt = "exact",
+    params: ParamsOpt = None,
+    samples: Annotated[int, typer.Option("--samples", min=1, help="Samples (method is).")] = 10_000,
+    figure: Annotated[
+        Path | None, typer.Option("--figure", help="Error histogram (PNG, the paper's Fig. 7).")
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
+) -> None:
+    """Ground every demonstration in FOLDER and score it against its ground truth."""
+    import json
+    from dataclasses import asdict
+
+    from glide_plan.pipeline import evaluate_dir, read_params
+    from grounding.evaluate import summarise_scores
+    from grounding.figures import plot_error_histogram
+
+    model_params = read_params(params, method)
+    options: dict[str, Any] = {"n_samples": samples} if method == "is" else {}
+    with _progress("evaluating") as progress:
+        results = evaluate_dir(folder, method, model_params, options, progress)
+    summary = summarise_scores([s for _, s, _ in results])
+    if figure is not None:
+        plot_error_histogram(summary.errors_m, figure, title=f"{folder.name}: {method}")
+    if as_json:
+        data = asdict(summary)
+        data["demos"] = [
+            {"folder": str(d), **{k: v for k, v in asdict(s).items()}} for d, s, _ in results
+        ]
+        typer.echo(json.dumps(data, indent=2))
+        return
+    typer.echo(f"demos: {summary.n_demos}   objects: {summary.n_objects}   method: {method}")
+    typer.echo(f"within 10 cm: {summary.within_10cm:.1%}   within 5 cm: {summary.within_5cm:.1%}")
+    typer.echo(f"median error: {summary.median_error_m * 100:.2f} cm")
+    typer.echo(
+        f"plan identified: {summary.plan_exact_rate:.1%} exactly, "
+        f"{summary.plan_equivalent_rate:.1%} up to gaze-indistinguishable renamings"
+    )
+    typer.echo(f"median boundary error: {summary.median_boundary_error_s:.3f} s")
+
+
+@app.command()
+@reports_errors
+def fit(
+    folder: Annotated[
+        Path, typer.Argument(help="Labelled demos (fixations.csv with a label column).")
+    ],
+    out: Annotated[Path, typer.Option("--out", help="Parameter JSON to write.")],
+    method: MethodOpt = "exact",
+    params: ParamsOpt = None,
+) -> None:
+    """Learn lambda_m, lambda_s and the robust model's parameters from labelled demos."""
+    from glide_plan.pipeline import fit_dir, read_params
+    from perception.files import atomic_write_text
+
+    base = read_params(params, method)
+    report = fit_dir(folder, base)
+    atomic_write_text(out, report.params.model_dump_json(indent=2) + "\n")
+    p = report.params
+    typer.echo(
+        f"lambda_m = {p.lambda_m_m * 100:.3f} cm, lambda_s = {p.lambda_s_m * 100:.3f} cm "
+        f"({p.likelihood} likelihood) from {report.n_item_pairs} item and "
+        f"{report.n_transition_pairs} transition steps in {report.n_dwells} dwells -> {out}"
     )

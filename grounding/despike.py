@@ -1,0 +1,43 @@
+"""Removal of abrupt large outliers inside a dwell (the paper's own failure case).
+
+A sample, or a short burst of samples, that jumps far away while the fixations
+just before and just after it agree with each other is an outlier (a tracking
+glitch), not a transition: a transition leaves one place for another. The test
+compares the median of the ``window`` samples before and after each sample.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+
+def spike_mask(
+    table_xy_m: np.ndarray, window: int = 6, jump_m: float = 0.05, same_m: float = 0.025
+) -> np.ndarray:
+    """Which fixations are outliers inside a dwell.
+
+    Args:
+        table_xy_m: fixations, shape ``(T, 2)``, metres.
+        window: samples on each side whose median is the local cluster.
+        jump_m: a sample farther than this from both medians is a candidate.
+        same_m: ... and is an outlier when the two medians are this close.
+
+    Returns:
+        Boolean mask, shape ``(T,)``.
+    """
+    t_len = table_xy_m.shape[0]
+    out = np.zeros(t_len, dtype=bool)
+    if t_len < 2 * window + 1:
+        return out
+    wins = sliding_window_view(table_xy_m, window, axis=0)  # (T-window+1, 2, window)
+    med = np.median(wins, axis=2)  # median of samples [s, s+window)
+    idx = np.arange(window, t_len - window)
+    before = med[idx - window]
+    after = med[idx + 1]
+    x = table_xy_m[idx]
+    far_b = np.linalg.norm(x - before, axis=1) > jump_m
+    far_a = np.linalg.norm(x - after, axis=1) > jump_m
+    same = np.linalg.norm(before - after, axis=1) < same_m
+    out[idx] = far_b & far_a & same
+    return out

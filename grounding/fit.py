@@ -1,0 +1,125 @@
+"""Learning the model's parameters from demonstrations with labelled segments."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from grounding.params import ModelParams
+from perception.errors import GlideError
+
+
+@dataclass(frozen=True)
+class LabelledProgram:
+    """A fixation program with a label per fixation.
+
+    Attributes:
+        t_s: shape ``(T,)``, seconds.
+        table_xy_m: shape ``(T, 2)``, metres.
+        labels: shape ``(T,)``: step index of an item dwell, -1 transition,
+            -2 glance, -3 outlier (other negative codes are ignored).
+        d_max_m: the table's D_max.
+        targets_m: true position of each step's item, shape ``(L, 2)``, or None.
+    """
+
+    t_s: np.ndarray
+    table_xy_m: np.ndarray
+    labels: np.ndarray
+    d_max_m: float
+    targets_m: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class FitReport:
+    """Fitted parameters and the data behind them."""
+
+    params: ModelParams
+    n_item_pairs: int
+    n_transition_pairs: int
+    n_dwells: int
+
+
+def _em_exp_uniform(d: np.ndarray, d_max: float, iters: int = 100) -> tuple[float, float]:
+    """Fit ``(1-w) Exp(mean) + w U(0, d_max)`` to distances; returns (mean, w)."""
+    mean = float(np.mean(d))
+    w = 0.01
+    for _ in range(iters):
+        p_exp = (1 - w) * np.exp(-d / mean) / mean
+        p_uni = w / d_max
+        r = p_uni / (p_exp + p_uni)
+        w = float(np.clip(r.mean(), 1e-6, 0.5))
+        mean = float(np.sum((1 - r) * d) / max(np.sum(1 - r), 1e-12))
+    return mean, w
+
+
+def fit_params(
+    programs: Sequence[LabelledProgram], base: ModelParams, min_item_quantile: float = 0.05
+) -> FitReport:
+    """Learn the model's parameters from labelled programs.
+
+    It fits lambda_m, lambda_s, the outlier and glance weights, the shortest item
+    look and the revisit spread.
+
+    lambda_m is the mean step inside labelled item dwells (with an outlier component
+    fitted by EM when ``base.outlier_weight > 0``); lambda_s the mean step inside
+    transitions (of ``D_max - d`` for the paper's likelihood, matching eq. 5);
+    ``glance_weight`` the share of glance steps among the steps between two items;
+    ``min_item_s`` 80% of the ``min_item_quantile`` quantile of dwell durations.
+
+    Args:
+        programs: labelled demonstrations.
+        base: the model whose switches (likelihood, despike, ...) are kept.
+        min_item_quantile: quantile of dwell durations that sets ``min_item_s``.
+
+    Raises:
+        GlideError: no labelled item or transition steps.
+    """
+    item_d, trans_d, trans_dmax, between, glance = [], [], [], 0, 0
+    durations: list[float] = []
+    deviations: list[np.ndarray] = []
+    for prog in programs:
+        lab, xy, t = prog.labels, prog.table_xy_m, prog.t_s
+        d = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+        same = lab[1:] == lab[:-1]
+        item_d.append(d[same & (lab[1:] >= 0)])
+        tr = same & (lab[1:] == -1)
+        trans_d.append(d[tr])
+        trans_dmax.append(np.maximum(prog.d_max_m - d[tr], 0.0))
+        in_between = (lab[1:] < 0) & (lab[:-1] < 0) & (lab[1:] >= -2) & (lab[:-1] >= -2)
+        between += int(in_between.sum())
+        glance += int((in_between & (lab[1:] == -2) & (lab[:-1] == -2)).sum())
+        for step in np.unique(lab[lab >= 0]):
+            idx = np.flatnonzero(lab == step)
+            durations.append(float(t[idx[-1]] - t[idx[0]]))
+            if prog.targets_m is not None and step < len(prog.targets_m):
+                deviations.append(xy[idx].mean(axis=0) - prog.targets_m[int(step)])
+    items = np.concatenate(item_d) if item_d else np.zeros(0)
+    trans = np.concatenate(trans_d) if trans_d else np.zeros(0)
+    if items.size < 2:
+        raise GlideError("no labelled item dwells to fit lambda_m (labels >= 0)")
+    if trans.size < 2:
+        raise GlideError("no labelled transitions to fit lambda_s (label -1)")
+    d_max = float(np.median([p.d_max_m for p in programs]))
+    update: dict[str, object] = {}
+    if base.outlier_weight > 0:
+        lam_m, w = _em_exp_uniform(items, d_max)
+        update["outlier_weight"] = w
+    else:
+        lam_m = float(items.mean())
+    update["lambda_m_m"] = max(lam_m, 1e-4)
+    if base.likelihood == "paper":
+        update["lambda_s_m"] = float(np.concatenate(trans_dmax).mean())
+    else:
+        update["lambda_s_m"] = float(trans.mean())
+    if base.glance_weight > 0 and between:
+        update["glance_weight"] = float(np.clip(glance / between, 1e-3, 0.9))
+    if base.min_item_s > 0 and durations:
+        update["min_item_s"] = float(0.8 * np.quantile(durations, min_item_quantile))
+    if deviations:
+        dev = np.asarray(deviations)
+        update["revisit_sigma_m"] = float(max(np.sqrt(np.mean(dev**2)), 1e-3))
+    params = base.model_copy(update=update)
+    ModelParams.model_validate(params.model_dump())
+    return FitReport(params, int(items.size), int(trans.size), len(durations))

@@ -1,0 +1,342 @@
+"""Grounding a fixation program against a plan set: the two inference methods.
+
+``exact`` (default): the exact posterior over segment boundaries for each plan
+length (forward-backward, :mod:`grounding.segmentation`), its MAP segmentation (or
+the posterior memberships), and the posterior over plans computed on the plan
+graph from which steps share an instance (:mod:`grounding.plan_posterior`). The
+plan posterior is exact given the segmentation; the two stages are not iterated.
+
+``is``: the paper's Algorithm 1, faithfully: plans drawn uniformly from P_T,
+boundaries from a symmetric Dirichlet with alpha = 2L, importance weights from the
+likelihood of eqs. 3-5, the weighted average of the boundaries, then a Gaussian
+with diagonal covariance per item of interest.
+
+Both return a :class:`Grounding`; methods are looked up by name in ``METHODS``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Any, Protocol
+
+import numpy as np
+
+from grounding.despike import spike_mask
+from grounding.instances import (
+    GroupEvidence,
+    InstanceBelief,
+    InstanceKey,
+    SegmentSummary,
+    beliefs,
+    dominant_dwell,
+    instance_keys,
+    summarise,
+)
+from grounding.likelihood import pair_loglik
+from grounding.params import PAPER, ROBUST, ModelParams
+from grounding.plan_posterior import PlanScore, plan_posterior
+from grounding.plans import PlanSet, Step
+from grounding.segmentation import segment
+from perception.errors import GlideError
+from perception.fixations import FixationProgram
+
+logger = logging.getLogger(__name__)
+
+Progress = Callable[[int, int], None]
+
+
+class GroundingError(GlideError):
+    """The fixation program cannot be grounded against the plan set."""
+
+
+@dataclass(frozen=True)
+class Grounding:
+    """The result of grounding one fixation program.
+
+    Attributes:
+        method: ``"exact"`` or ``"is"``.
+        params: the model parameters used.
+        program: the fixations inference ran on (after despiking, if enabled).
+        plan: the chosen plan (the MAP plan).
+        step_bounds: shape ``(L, 2)``: inclusive fixation index range of each step's
+            item segment (MAP or weighted-average boundaries).
+        labels: shape ``(T,)``: segment index ``0..2L-2`` of every fixation (even:
+            the item segment of step ``k // 2``; odd: a transition).
+        summary: the item segments' weights and statistics.
+        instances: belief per instance.
+        step_keys: the instance each step looks at.
+        top: the best plans with their posterior log-probabilities.
+        num_plans: size of P_T.
+        log_evidence: log p(F) up to the constant of the chosen method.
+        details: method-specific figures (samples, effective sample size, ...).
+    """
+
+    method: str
+    params: ModelParams
+    program: FixationProgram
+    plan: tuple[Step, ...]
+    step_bounds: np.ndarray
+    labels: np.ndarray
+    summary: SegmentSummary
+    instances: dict[InstanceKey, InstanceBelief]
+    step_keys: list[InstanceKey]
+    top: list[PlanScore]
+    num_plans: int
+    log_evidence: float
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+def _check_length(program: FixationProgram, length: int) -> None:
+    needed = 2 * length - 1
+    if len(program) < needed:
+        raise GroundingError(
+            f"only {len(program)} usable fixations for {needed} segments "
+            f"({length} plan steps); each segment needs at least one",
+            program.source,
+        )
+
+
+def prepare(program: FixationProgram, params: ModelParams) -> FixationProgram:
+    """The program inference runs on: with ``params.despike``, outliers removed."""
+    if not params.despike:
+        return program
+    keep = ~spike_mask(program.table_xy_m)
+    if keep.all():
+        return program
+    return replace(program, t_s=program.t_s[keep], table_xy_m=program.table_xy_m[keep])
+
+
+def _labels_from_bounds(bounds: np.ndarray, t_len: int) -> np.ndarray:
+    labels = np.zeros(t_len, dtype=np.int64)
+    for k, (a, b) in enumerate(bounds):
+        labels[int(a) : int(b) + 1] = k
+    return labels
+
+
+def _indicator(bounds: np.ndarray, xy: np.ndarray, trim: bool) -> np.ndarray:
+    """Item-segment weights (L, T) from all-segment bounds (K, 2).
+
+    With ``trim``, only the longest dwell of each segment counts.
+    """
+    items = bounds[0::2]
+    w = np.zeros((items.shape[0], xy.shape[0]))
+    for j, (a, b) in enumerate(items):
+        a, b = int(a), int(b)
+        w[j, a : b + 1] = dominant_dwell(xy[a : b + 1]) if trim else 1.0
+    return w
+
+
+def ground_exact(
+    program: FixationProgram,
+    plan_set: PlanSet,
+    params: ModelParams = ROBUST,
+    estimate: str = "map",
+    top_k: int = 5,
+    progress: Progress | None = None,
+) -> Grounding:
+    """Ground with exact segment inference and the plan posterior on the graph.
+
+    Args:
+        program: the fixation program.
+        plan_set: P_T.
+        params: the model (default: GLIDE's robust model).
+        estimate: ``"map"`` (instances from the MAP segmentation) or
+            ``"posterior"`` (fixations weighted by their posterior membership).
+        top_k: plans kept in the posterior summary.
+        progress: called as ``progress(done, total)`` per plan length.
+
+    Raises:
+        GroundingError: fewer usable fixations than segments.
+    """
+    if estimate not in ("map", "posterior"):
+        raise ValueError("estimate must be 'map' or 'posterior'")
+    _check_length(program, min(plan_set.plan_lengths()))
+    program = prepare(program, params)
+    xy = program.table_xy_m
+    t_len = len(program)
+    lengths = list(plan_set.plan_lengths())
+    _check_length(program, lengths[0])
+    pairs = pair_loglik(xy, program.table.d_max_m, params)
+    per_length = []
+    for i, length in enumerate(lengths):
+        if t_len < 2 * length - 1:
+            continue
+        seg = segment(
+            pairs,
+            length,
+            free_ends=params.free_ends,
+            t_s=program.t_s,
+            min_item_s=params.min_item_s,
+        )
+        if estimate == "map":
+            weights = _indicator(seg.map_bounds, xy, params.trim_items)
+        else:
+            weights = seg.membership()[0::2]
+        summary = summarise(weights, xy)
+        evidence = GroupEvidence(summary, params.revisit_sigma_m, program.table.area_m2)
+        post = plan_posterior(plan_set, length, evidence, top_k=top_k)
+        per_length.append((seg, summary, post))
+        if progress is not None:
+            progress(i + 1, len(lengths))
+    total_plans = plan_set.count()
+    log_prior = -math.log(total_plans)
+    totals = [seg.log_evidence + post.log_z for seg, _, post in per_length]
+    log_evidence = float(np.logaddexp.reduce(totals)) + log_prior
+    scored = []
+    for (seg, summary, post), _total in zip(per_length, totals, strict=True):
+        for p in post.top:
+            log_prob = seg.log_evidence + p.score + log_prior - log_evidence
+            scored.append((log_prob, seg, summary, p))
+    scored.sort(key=lambda x: -x[0])
+    _, seg, summary, _ = scored[0]
+    top = [PlanScore(p.steps, p.score, lp) for lp, _, _, p in scored[:top_k]]
+    plan = top[0].steps
+    instances = beliefs(plan, summary, xy, tower_drift=params.tower_drift)
+    return Grounding(
+        method="exact",
+        params=params,
+        program=program,
+        plan=plan,
+        step_bounds=seg.map_bounds[0::2].copy(),
+        labels=_labels_from_bounds(seg.map_bounds, t_len),
+        summary=summary,
+        instances=instances,
+        step_keys=instance_keys(plan),
+        top=top,
+        num_plans=total_plans,
+        log_evidence=log_evidence,
+        details={"estimate": estimate, "lengths": lengths},
+    )
+
+
+def ground_is(
+    program: FixationProgram,
+    plan_set: PlanSet,
+    params: ModelParams = PAPER,
+    n_samples: int = 10_000,
+    seed: int = 0,
+    top_k: int = 5,
+    progress: Progress | None = None,
+) -> Grounding:
+    """The paper's Algorithm 1 (importance sampling), as the reference method.
+
+    Args:
+        program: the fixation program.
+        plan_set: P_T.
+        params: the likelihood (default: the paper's).
+        n_samples: N_samples.
+        seed: seed of the sampler.
+        top_k: plans kept in the posterior summary (by summed weight).
+        progress: called as ``progress(done, total)`` every chunk of samples.
+
+    Raises:
+        GroundingError: fewer usable fixations than segments.
+    """
+    rng = np.random.default_rng(seed)
+    _check_length(program, max(plan_set.plan_lengths()))
+    program = prepare(program, params)
+    xy = program.table_xy_m
+    t_len = len(program)
+    _check_length(program, max(plan_set.plan_lengths()))
+    pairs = pair_loglik(xy, program.table.d_max_m, params)
+    cum_item = np.concatenate([[0.0], np.cumsum(pairs.item)])
+    cum_trans = np.concatenate([[0.0], np.cumsum(pairs.trans)])
+    single = plan_set.count() == 1
+    fixed_plan = tuple(plan_set.sample(rng)) if single else None
+    chunk = 1000
+    plans: list[tuple[Step, ...]] = []
+    all_bounds: list[np.ndarray] = []
+    all_log_w: list[np.ndarray] = []
+    done = 0
+    while done < n_samples:
+        n = min(chunk, n_samples - done)
+        # Step 1: plans drawn uniformly from P_T.
+        chunk_plans = (
+            [fixed_plan] * n
+            if fixed_plan is not None
+            else [tuple(plan_set.sample(rng)) for _ in range(n)]
+        )
+        lengths = np.array([len(p) for p in chunk_plans])
+        for length in np.unique(lengths):
+            rows = np.flatnonzero(lengths == length)
+            k_len = 2 * int(length) - 1
+            # Step 2: boundaries from a symmetric Dirichlet(alpha = 2L), scaled to T.
+            props = rng.dirichlet(np.full(k_len, 2.0 * int(length)), size=rows.size)
+            cum_props = np.concatenate([np.zeros((rows.size, 1)), np.cumsum(props, axis=1)], axis=1)
+            edges = np.rint(cum_props * t_len).astype(np.int64)
+            edges[:, -1] = t_len
+            starts, ends = edges[:, :-1], edges[:, 1:] - 1  # segment k: fixations [s_k, l_k]
+            # Step 3: eqs. 3-5: pairs inside a segment get their likelihood, others 1.
+            hi = np.maximum(ends, starts)
+            log_w = np.zeros(rows.size)
+            for k in range(k_len):
+                cum = cum_item if k % 2 == 0 else cum_trans
+                log_w += cum[hi[:, k]] - cum[starts[:, k]]
+            for r, row in enumerate(rows):
+                plans.append(chunk_plans[row])
+                all_bounds.append(np.stack([starts[r], ends[r]], axis=1))
+            all_log_w.append(log_w)
+        done += n
+        if progress is not None:
+            progress(done, n_samples)
+    log_ws = np.concatenate(all_log_w)
+    weights = np.exp(log_ws - log_ws.max())
+    # Weighted average of the boundaries, among samples of the winning length.
+    by_len: dict[int, float] = {}
+    for plan, w in zip(plans, weights, strict=True):
+        by_len[len(plan)] = by_len.get(len(plan), 0.0) + float(w)
+    length = max(by_len, key=lambda k: by_len[k])
+    keep = [i for i, plan in enumerate(plans) if len(plan) == length]
+    w_arr = weights[keep]
+    bounds_arr = np.stack([all_bounds[i] for i in keep]).astype(float)
+    mean_bounds = np.tensordot(w_arr / w_arr.sum(), bounds_arr, axes=1)
+    bounds = np.rint(mean_bounds).astype(np.int64)
+    bounds[:, 1] = np.maximum(bounds[:, 1], bounds[:, 0])
+    chosen = [(plans[i], weights[i]) for i in keep]
+    # The plan: summed weight per distinct plan (plans of one length tie in eqs. 3-5).
+    plan_weight: dict[tuple[Step, ...], float] = {}
+    for plan, w in chosen:
+        plan_weight[plan] = plan_weight.get(plan, 0.0) + float(w)
+    total_w = float(weights.sum())
+    ranked = sorted(plan_weight.items(), key=lambda kv: -kv[1])[:top_k]
+    top = [PlanScore(p, math.log(w), math.log(w / total_w)) for p, w in ranked]
+    plan = top[0].steps
+    # Step 4: a diagonal Gaussian per item of interest.
+    summary = summarise(_indicator(bounds, xy, params.trim_items), xy)
+    instances = beliefs(plan, summary, xy, tower_drift=params.tower_drift)
+    ess = float(weights.sum() ** 2 / (weights**2).sum())
+    log_evidence = float(np.log(weights.mean()) + log_ws.max())
+    return Grounding(
+        method="is",
+        params=params,
+        program=program,
+        plan=plan,
+        step_bounds=bounds[0::2].copy(),
+        labels=_labels_from_bounds(bounds, t_len),
+        summary=summary,
+        instances=instances,
+        step_keys=instance_keys(plan),
+        top=top,
+        num_plans=plan_set.count(),
+        log_evidence=log_evidence,
+        details={"n_samples": n_samples, "seed": seed, "effective_sample_size": ess},
+    )
+
+
+class Method(Protocol):
+    """An inference method: fixation program x plan set -> grounding."""
+
+    def __call__(
+        self, program: FixationProgram, plan_set: PlanSet, params: ModelParams, **options: Any
+    ) -> Grounding:
+        """Ground ``program`` against ``plan_set``."""
+        ...
+
+
+#: Inference methods by name (the CLI's ``--method`` choices).
+METHODS: dict[str, Callable[..., Grounding]] = {"exact": ground_exact, "is": ground_is}
+#: Each method's default model.
+DEFAULT_PARAMS: dict[str, ModelParams] = {"exact": ROBUST, "is": PAPER}

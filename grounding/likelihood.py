@@ -1,0 +1,64 @@
+"""Per-pair log-likelihoods of a fixation program (paper eqs. 3-5 and GLIDE's variant)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from grounding.params import ModelParams
+
+
+@dataclass(frozen=True)
+class PairLogLik:
+    """Log-likelihood of each consecutive pair under each segment type.
+
+    Attributes:
+        item: shape ``(T-1,)``: pair ``(i, i+1)`` inside an item segment.
+        trans: shape ``(T-1,)``: inside a transition segment.
+        enters_item: shape ``(T-1,)``: the pair crosses into an item segment.
+        enters_trans: shape ``(T-1,)``: the pair crosses into a transition.
+    """
+
+    item: np.ndarray
+    trans: np.ndarray
+    enters_item: np.ndarray
+    enters_trans: np.ndarray
+
+
+def _log_exp_density(d: np.ndarray, mean: float) -> np.ndarray:
+    return np.asarray(-np.log(mean) - d / mean)
+
+
+def pair_loglik(table_xy_m: np.ndarray, d_max_m: float, params: ModelParams) -> PairLogLik:
+    """Log-likelihoods of every consecutive pair of fixations.
+
+    Args:
+        table_xy_m: fixations, shape ``(T, 2)``, metres.
+        d_max_m: D_max, the table's diameter or diagonal (metres).
+        params: the model.
+
+    Returns:
+        The :class:`PairLogLik` arrays, each of shape ``(T-1,)``.
+    """
+    d = np.linalg.norm(np.diff(table_xy_m, axis=0), axis=1)
+    item = _log_exp_density(d, params.lambda_m_m)
+    if params.outlier_weight > 0:
+        item = np.logaddexp(
+            np.log1p(-params.outlier_weight) + item,
+            np.log(params.outlier_weight / d_max_m),
+        )
+    if params.likelihood == "paper":
+        trans = _log_exp_density(np.maximum(d_max_m - d, 0.0), params.lambda_s_m)
+    else:
+        trans = _log_exp_density(d, params.lambda_s_m)
+    if params.glance_weight > 0:
+        trans = np.logaddexp(
+            np.log1p(-params.glance_weight) + trans,
+            np.log(params.glance_weight) + item,
+        )
+    if params.likelihood == "paper":
+        zero = np.zeros_like(d)
+        return PairLogLik(item, trans, zero, zero)
+    # A pair entering a segment is a jump: the transition density emits it.
+    return PairLogLik(item, trans, trans, trans)

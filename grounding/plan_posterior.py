@@ -1,0 +1,176 @@
+"""The posterior over plans, computed on the plan graph without listing the plans.
+
+Given the item segments of a fixation program (one per step), a plan says which
+segments look at the same instance (:mod:`grounding.instances`). Its score is the
+sum over its instances of the log marginal likelihood of their segment means
+(:class:`~grounding.instances.GroupEvidence`), which is what tells plans apart: a
+plan that drops two cubes into one bin predicts that those two drop segments are
+at one place.
+
+The sum over plans runs forward over the graph's layers. A partial plan is
+summarised by its node and a *signature*: for each symbol that a step below the
+node may still look at, the steps that looked at its current instance (a move
+starts a new instance with no steps). Partial plans with equal node and
+signature have the same future, so they are merged (their probabilities add;
+the best ``top_k`` are kept). Symbols that no later step looks at are dropped
+from the signature, which is what keeps factorial plan sets (``sort-8``: 40,320
+plans) small.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from grounding.plans import PlanSet, Step
+
+Signature = tuple[tuple[str, tuple[int, ...]], ...]
+
+
+@dataclass(frozen=True)
+class PlanScore:
+    """One plan and its log posterior (unnormalised score and probability)."""
+
+    steps: tuple[Step, ...]
+    score: float
+    log_prob: float
+
+
+@dataclass(frozen=True)
+class PlanPosterior:
+    """The posterior over the plans of one length.
+
+    Attributes:
+        length: the number of steps L.
+        num_plans: how many plans of that length the plan set holds.
+        log_z: log of the sum of ``exp(score)`` over those plans.
+        top: the best plans, best first.
+        num_states: merged (node, signature) states the forward pass visited.
+    """
+
+    length: int
+    num_plans: int
+    log_z: float
+    top: list[PlanScore]
+    num_states: int
+
+
+@dataclass
+class _Entry:
+    log_sum: float
+    count: int
+    best: list[tuple[float, int, tuple[Step, ...]]] = field(default_factory=list)
+
+
+def _future_items(plan_set: PlanSet, length: int) -> tuple[dict[int, frozenset[str]], list[int]]:
+    """The symbols later steps look at, for nodes that can end a plan of ``length`` steps.
+
+    Also returns those nodes in forward (depth) order.
+    """
+    order: list[int] = []
+    seen = {plan_set.root}
+    frontier = [plan_set.root]
+    while frontier:
+        order.extend(frontier)
+        nxt = []
+        for node in frontier:
+            if plan_set.is_final(node) or plan_set.depth(node) >= length:
+                continue
+            for _, child in plan_set.successors(node):
+                if child not in seen:
+                    seen.add(child)
+                    nxt.append(child)
+        frontier = nxt
+    future: dict[int, frozenset[str]] = {}
+    for node in reversed(order):
+        if plan_set.is_final(node):
+            if plan_set.depth(node) == length:
+                future[node] = frozenset()
+            continue
+        items: set[str] = set()
+        ok = False
+        for step, child in plan_set.successors(node):
+            if child in future:
+                ok = True
+                items.add(step.item)
+                items |= future[child]
+        if ok:
+            future[node] = frozenset(items)
+    return future, [n for n in order if n in future]
+
+
+def plan_posterior(
+    plan_set: PlanSet,
+    length: int,
+    group_log_evidence: Callable[[tuple[int, ...]], float],
+    top_k: int = 5,
+    accept: Callable[[int, Step], bool] | None = None,
+) -> PlanPosterior:
+    """Sum and rank the plans of ``length`` steps by their instance evidence.
+
+    Args:
+        plan_set: the plan graph.
+        length: L; only plans of exactly this many steps are scored.
+        group_log_evidence: log marginal of a tuple of step indices sharing one
+            instance (``()`` must give 0).
+        top_k: how many best plans to keep.
+        accept: optional filter ``(step index, step) -> bool`` on the steps.
+
+    Returns:
+        The :class:`PlanPosterior`; ``num_plans`` is 0 if no plan has that length.
+    """
+    future, order = _future_items(plan_set, length)
+    if plan_set.root not in future:
+        return PlanPosterior(length, 0, -math.inf, [], 0)
+    layers: dict[int, dict[Signature, _Entry]] = {
+        plan_set.root: {(): _Entry(0.0, 1, [(0.0, 0, ())])}
+    }
+    finals: list[_Entry] = []
+    tie = 0
+    num_states = 0
+    for node in order:
+        entries = layers.pop(node, None)
+        if entries is None:
+            continue
+        num_states += len(entries)
+        if plan_set.is_final(node):
+            finals.extend(entries.values())
+            continue
+        j = plan_set.depth(node)
+        for step, child in plan_set.successors(node):
+            if child not in future or (accept is not None and not accept(j, step)):
+                continue
+            live = future[child]
+            target = layers.setdefault(child, {})
+            for sig, entry in entries.items():
+                table = dict(sig)
+                group = table.get(step.item, ())
+                new_group = (*group, j)
+                delta = group_log_evidence(new_group) - group_log_evidence(group)
+                table[step.item] = new_group
+                if step.moves:
+                    table.pop(step.object, None)
+                new_sig: Signature = tuple(sorted((s, g) for s, g in table.items() if s in live))
+                out = target.get(new_sig)
+                if out is None:
+                    out = _Entry(-math.inf, 0)
+                    target[new_sig] = out
+                out.log_sum = float(np.logaddexp(out.log_sum, entry.log_sum + delta))
+                out.count += entry.count
+                for score, _, path in entry.best:
+                    tie += 1
+                    item = (score + delta, tie, (*path, step))
+                    if len(out.best) < top_k:
+                        heapq.heappush(out.best, item)
+                    elif item[0] > out.best[0][0]:
+                        heapq.heapreplace(out.best, item)
+    if not finals:
+        return PlanPosterior(length, 0, -math.inf, [], num_states)
+    log_z = float(np.logaddexp.reduce([e.log_sum for e in finals]))
+    best = heapq.nlargest(top_k, (b for e in finals for b in e.best))
+    top = [PlanScore(path, score, score - log_z) for score, _, path in best]
+    return PlanPosterior(length, sum(e.count for e in finals), log_z, top, num_states)

@@ -1,0 +1,207 @@
+"""The grounded-plan file: a pydantic model with a published JSON schema.
+
+``glide ground`` writes it; ``glide execute`` (the robot side) reads it. Lengths are
+metres and times seconds in the table frame of the fixation program.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from grounding.inference import Grounding
+from grounding.instances import key_name
+
+SCHEMA_VERSION = "1"
+
+
+class GroundedStep(BaseModel):
+    """One plan step with the segment the person spent on it."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    index: int
+    action: str
+    object: str
+    location: str
+    item: str = Field(description="the symbol looked at during the step")
+    instance: str = Field(description="key of the item's instance in `instances`")
+    pddl: str
+    t_start_s: float = Field(description="start of the step's item segment (s)")
+    t_end_s: float = Field(description="end of the step's item segment (s)")
+    n_fixations: float = Field(description="fixations supporting the step's item")
+
+
+class Plan(BaseModel):
+    """The chosen (MAP) plan."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    steps: list[GroundedStep]
+
+
+class Instance(BaseModel):
+    """Belief about where one instance is.
+
+    Keyed by symbol in ``GroundedPlan.instances``: ``blue-1`` is where ``blue-1`` was at
+    the start; ``blue-1@2`` is where it was after its second move.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    symbol: str
+    version: int
+    mean: tuple[float, float] = Field(description="[x, y] in metres, table frame")
+    cov: tuple[tuple[float, float], tuple[float, float]] = Field(
+        description="2x2 covariance in m² (diagonal, as in the paper)"
+    )
+    n_fixations: float = Field(description="effective number of supporting fixations")
+    steps: list[int] = Field(description="indices of the plan steps that look at it")
+    segments_s: list[tuple[float, float]] = Field(description="[start, end] of each segment (s)")
+
+
+class RankedPlan(BaseModel):
+    """A plan of the posterior summary."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    probability: float
+    steps: list[str] = Field(description="(action object location) steps")
+
+
+class Posterior(BaseModel):
+    """The posterior over the plan set P_T."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    num_plans: int = Field(description="size of P_T")
+    log_evidence: float
+    top: list[RankedPlan]
+
+
+class FixationsInfo(BaseModel):
+    """Which fixations were used."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    source: str
+    n_rows: int
+    n_used: int
+    n_missing: int
+    n_off_table: int
+    n_outliers_removed: int
+    t_start_s: float
+    t_end_s: float
+
+
+class GroundedPlan(BaseModel):
+    """A plan whose symbols are bound to instances on the table."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    schema_version: str = SCHEMA_VERSION
+    domain: str
+    problem: str
+    table: dict[str, Any] = Field(description="the table outline: radius_m or rect_m, d_max_m")
+    method: str
+    parameters: dict[str, Any]
+    fixations: FixationsInfo
+    plan: Plan
+    instances: dict[str, Instance]
+    posterior: Posterior
+
+
+def to_model(
+    grounding: Grounding,
+    domain: str,
+    problem: str,
+    original_rows: int,
+    n_missing: int,
+    n_off_table: int,
+    n_before_despike: int,
+    options: dict[str, Any] | None = None,
+) -> GroundedPlan:
+    """The file model of a :class:`Grounding`."""
+    program = grounding.program
+    t = program.t_s
+    steps = []
+    for j, step in enumerate(grounding.plan):
+        a, b = (int(v) for v in grounding.step_bounds[j])
+        steps.append(
+            GroundedStep(
+                index=j,
+                action=step.action,
+                object=step.object,
+                location=step.location,
+                item=step.item,
+                instance=key_name(grounding.step_keys[j]),
+                pddl=step.pddl,
+                t_start_s=float(t[a]),
+                t_end_s=float(t[b]),
+                n_fixations=float(grounding.summary.n_eff[j]),
+            )
+        )
+    instances = {}
+    for key, belief in grounding.instances.items():
+        cov = belief.cov_m2
+        instances[key_name(key)] = Instance(
+            symbol=key[0],
+            version=key[1],
+            mean=(float(belief.mean_m[0]), float(belief.mean_m[1])),
+            cov=((float(cov[0, 0]), float(cov[0, 1])), (float(cov[1, 0]), float(cov[1, 1]))),
+            n_fixations=belief.n_fixations,
+            steps=list(belief.steps),
+            segments_s=[
+                (
+                    float(t[int(grounding.step_bounds[j][0])]),
+                    float(t[int(grounding.step_bounds[j][1])]),
+                )
+                for j in belief.steps
+            ],
+        )
+    table = program.table
+    table_info: dict[str, Any] = {"d_max_m": table.d_max_m}
+    if table.kind == "circle":
+        table_info["radius_m"] = table.radius_m
+    else:
+        table_info["rect_m"] = list(table.rect_m)
+    top = [
+        RankedPlan(probability=float(math.exp(p.log_prob)), steps=[str(s) for s in p.steps])
+        for p in grounding.top
+    ]
+    return GroundedPlan(
+        domain=domain,
+        problem=problem,
+        table=table_info,
+        method=grounding.method,
+        parameters={
+            **grounding.params.model_dump(),
+            **(options or {}),
+            **_jsonable(grounding.details),
+        },
+        fixations=FixationsInfo(
+            source=program.source,
+            n_rows=original_rows,
+            n_used=len(program),
+            n_missing=n_missing,
+            n_off_table=n_off_table,
+            n_outliers_removed=n_before_despike - len(program),
+            t_start_s=float(t[0]),
+            t_end_s=float(t[-1]),
+        ),
+        plan=Plan(steps=steps),
+        instances=instances,
+        posterior=Posterior(
+            num_plans=grounding.num_plans, log_evidence=grounding.log_evidence, top=top
+        ),
+    )
+
+
+def _jsonable(details: dict[str, Any]) -> dict[str, Any]:
+    out = {}
+    for k, v in details.items():
+        out[k] = v.tolist() if isinstance(v, np.ndarray) else v
+    return out

@@ -1,0 +1,296 @@
+"""Fixation programs: where the person looked on the table, over time.
+
+A fixation program is read from a CSV file with the header ``t,x,y``: ``t`` in
+seconds, ``x`` and ``y`` in metres in the table frame (extra columns are ignored;
+an empty or ``nan`` cell is a missing sample). Fixations off the table outline are
+removed, as the paper does.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from perception.errors import InputFileError, OptionError
+
+REQUIRED_COLUMNS = ("t", "x", "y")
+
+
+@dataclass(frozen=True)
+class TableOutline:
+    """The table top in the table frame (metres).
+
+    Attributes:
+        kind: ``"circle"`` (centred on the origin) or ``"rect"``.
+        radius_m: the circle's radius.
+        rect_m: ``(xmin, ymin, xmax, ymax)`` of the rectangle.
+    """
+
+    kind: Literal["circle", "rect"]
+    radius_m: float = 0.0
+    rect_m: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+
+    @property
+    def d_max_m(self) -> float:
+        """D_max: the largest distance between two points of the table (metres)."""
+        if self.kind == "circle":
+            return 2.0 * self.radius_m
+        xmin, ymin, xmax, ymax = self.rect_m
+        return math.hypot(xmax - xmin, ymax - ymin)
+
+    @property
+    def area_m2(self) -> float:
+        """The table's area (square metres)."""
+        if self.kind == "circle":
+            return math.pi * self.radius_m**2
+        xmin, ymin, xmax, ymax = self.rect_m
+        return (xmax - xmin) * (ymax - ymin)
+
+    @property
+    def centre_m(self) -> tuple[float, float]:
+        """The outline's centre (metres)."""
+        if self.kind == "circle":
+            return (0.0, 0.0)
+        xmin, ymin, xmax, ymax = self.rect_m
+        return ((xmin + xmax) / 2, (ymin + ymax) / 2)
+
+    def contains(self, table_xy_m: np.ndarray) -> np.ndarray:
+        """Which points lie on the table.
+
+        Args:
+            table_xy_m: points, shape ``(N, 2)``, metres.
+
+        Returns:
+            Boolean mask, shape ``(N,)`` (NaN points are off the table).
+        """
+        x, y = table_xy_m[:, 0], table_xy_m[:, 1]
+        with np.errstate(invalid="ignore"):
+            if self.kind == "circle":
+                return np.asarray(x * x + y * y <= self.radius_m**2)
+            xmin, ymin, xmax, ymax = self.rect_m
+            return np.asarray((x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax))
+
+    def describe(self) -> str:
+        """The outline as the CLI option that makes it."""
+        if self.kind == "circle":
+            return f"--table-radius {self.radius_m:g}"
+        return "--table-rect " + ",".join(f"{v:g}" for v in self.rect_m)
+
+
+def table_outline(radius_m: float | None, rect: str | None) -> TableOutline:
+    """The table outline from ``--table-radius R`` or ``--table-rect XMIN,YMIN,XMAX,YMAX``.
+
+    Raises:
+        OptionError: neither or both given, or a malformed or empty outline.
+    """
+    if radius_m is None and rect is None:
+        raise OptionError(
+            "no table outline: give --table-radius R (metres) or --table-rect XMIN,YMIN,XMAX,YMAX"
+        )
+    if radius_m is not None and rect is not None:
+        raise OptionError("give either --table-radius or --table-rect, not both")
+    if radius_m is not None:
+        if not math.isfinite(radius_m) or radius_m <= 0:
+            raise OptionError(f"--table-radius must be a positive number of metres, got {radius_m}")
+        return TableOutline("circle", radius_m=float(radius_m))
+    assert rect is not None
+    parts = rect.split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 4 or not all(math.isfinite(v) for v in values):
+        raise OptionError(f"--table-rect must be four numbers XMIN,YMIN,XMAX,YMAX, got '{rect}'")
+    xmin, ymin, xmax, ymax = values
+    if xmax <= xmin or ymax <= ymin:
+        raise OptionError(f"--table-rect needs XMIN < XMAX and YMIN < YMAX, got '{rect}'")
+    return TableOutline("rect", rect_m=(xmin, ymin, xmax, ymax))
+
+
+@dataclass(frozen=True)
+class FixationProgram:
+    """Time-ordered fixations on the table plane.
+
+    Attributes:
+        t_s: sample times, shape ``(T,)``, seconds, strictly increasing.
+        table_xy_m: fixation points, shape ``(T, 2)``, metres, table frame.
+        table: the outline they were filtered with.
+        source: where they came from (a file path).
+        n_rows: rows in the file.
+        n_missing: rows dropped as missing (NaN).
+        n_off_table: rows dropped as off the table.
+    """
+
+    t_s: np.ndarray
+    table_xy_m: np.ndarray
+    table: TableOutline
+    source: str
+    n_rows: int
+    n_missing: int
+    n_off_table: int
+
+    def __len__(self) -> int:
+        return int(self.t_s.shape[0])
+
+
+def _parse_float(text: str) -> float:
+    text = text.strip()
+    if text == "" or text.lower() in ("nan", "na", "null", "none"):
+        return math.nan
+    return float(text)
+
+
+def read_fixations(path: str | Path, table: TableOutline) -> FixationProgram:
+    """Read a fixation program (see :func:`read_labelled_fixations`)."""
+    return read_labelled_fixations(path, table)[0]
+
+
+def read_labelled_fixations(
+    path: str | Path, table: TableOutline, label_column: str = "label"
+) -> tuple[FixationProgram, np.ndarray | None]:
+    """Read a fixation program from a ``t,x,y`` CSV file and keep the on-table samples.
+
+    Timestamps must increase strictly: samples are not reordered (a file out of
+    order is rejected, naming the row), because a reordering would hide a
+    recording fault.
+
+    Args:
+        path: the CSV file.
+        table: the table outline; samples outside it are removed.
+        label_column: an optional integer column returned alongside (``label``).
+
+    Returns:
+        The :class:`FixationProgram`, and the integer ``label`` column of the kept
+        rows (``None`` if the file has none).
+
+    Raises:
+        InputFileError: missing or empty file, missing columns, a value that is not a
+            number, no usable sample, timestamps not increasing, or coordinates that
+            look like the wrong unit (pixels, centimetres).
+    """
+    path = Path(path)
+    if not path.exists():
+        raise InputFileError("fixation file not found", path)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as err:
+        raise InputFileError("fixation file is not UTF-8 text", path) from err
+    lines = [ln for ln in text.splitlines() if ln.strip()]
+    if not lines:
+        raise InputFileError("fixation file is empty", path)
+    reader = csv.reader(lines)
+    header = [h.strip().lower() for h in next(reader)]
+    missing = [c for c in REQUIRED_COLUMNS if c not in header]
+    if missing:
+        raise InputFileError(
+            f"missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)} "
+            f"(header is '{','.join(header)}'; expected t,x,y: seconds, metres)",
+            path,
+        )
+    cols = [header.index(c) for c in REQUIRED_COLUMNS]
+    label_col = header.index(label_column) if label_column in header else None
+    labels_raw: list[int] = []
+    rows: list[tuple[float, float, float]] = []
+    for row_no, row in enumerate(reader, start=2):
+        try:
+            values = tuple(_parse_float(row[c]) if c < len(row) else math.nan for c in cols)
+        except ValueError:
+            bad = next(row[c] for c in cols if c < len(row) and not _is_number(row[c]))
+            raise InputFileError(f"row {row_no}: '{bad}' is not a number", path) from None
+        rows.append(values)  # type: ignore[arg-type]
+        if label_col is not None:
+            try:
+                labels_raw.append(int(float(row[label_col])))
+            except (ValueError, IndexError):
+                raise InputFileError(
+                    f"row {row_no}: label '{row[label_col] if label_col < len(row) else ''}' "
+                    "is not an integer",
+                    path,
+                ) from None
+    if not rows:
+        raise InputFileError("fixation file has a header but no samples", path)
+    data = np.asarray(rows, dtype=float)
+    t_s, xy = data[:, 0], data[:, 1:3]
+    valid = np.isfinite(t_s) & np.isfinite(xy).all(axis=1)
+    n_missing = int((~valid).sum())
+    if not valid.any():
+        raise InputFileError(f"all {len(rows)} samples are missing (NaN)", path)
+    t_valid = t_s[valid]
+    steps = np.diff(t_valid)
+    if (steps <= 0).any():
+        i = int(np.argmax(steps <= 0))
+        row_no = int(np.flatnonzero(valid)[i + 1]) + 2
+        raise InputFileError(
+            f"timestamps not increasing at row {row_no} (t={t_valid[i + 1]:g} after "
+            f"{t_valid[i]:g}); samples are not reordered: sort the file by t",
+            path,
+        )
+    if steps.size and float(np.median(steps)) > 1.0:
+        raise InputFileError(
+            f"timestamps look like milliseconds (median step {float(np.median(steps)):g}); "
+            "t must be in seconds",
+            path,
+        )
+    on = table.contains(xy) & valid
+    n_off = int((valid & ~on).sum())
+    if not on.any() or on.sum() < 0.5 * valid.sum():
+        spread = float(np.median(np.linalg.norm(xy[valid] - np.asarray(table.centre_m), axis=1)))
+        if spread > 5 * table.d_max_m:
+            raise InputFileError(
+                f"coordinates look like the wrong unit: median distance from the table "
+                f"centre is {spread:g} but the table ({table.describe()}) spans "
+                f"{table.d_max_m:g} m; x,y must be metres (pixels or centimetres?)",
+                path,
+            )
+        if not on.any():
+            raise InputFileError(
+                f"none of the {int(valid.sum())} samples lies on the table ({table.describe()})",
+                path,
+            )
+    program = FixationProgram(
+        t_s=t_s[on].copy(),
+        table_xy_m=xy[on].copy(),
+        table=table,
+        source=str(path),
+        n_rows=len(rows),
+        n_missing=n_missing,
+        n_off_table=n_off,
+    )
+    labels = np.asarray(labels_raw, dtype=np.int64)[on] if label_col is not None else None
+    return program, labels
+
+
+def _is_number(text: str) -> bool:
+    try:
+        _parse_float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def write_fixations_csv(
+    path: str | Path, t_s: np.ndarray, table_xy_m: np.ndarray, labels: np.ndarray | None = None
+) -> None:
+    """Write a ``t,x,y[,label]`` fixation file atomically (NaN rows stay as ``nan``).
+
+    Args:
+        path: destination.
+        t_s: times, shape ``(T,)``, seconds.
+        table_xy_m: points, shape ``(T, 2)``, metres.
+        labels: optional integer label per row, shape ``(T,)``.
+    """
+    from perception.files import atomic_write_text
+
+    lines = ["t,x,y" + (",label" if labels is not None else "")]
+    lab = labels.tolist() if labels is not None else None
+    for i, (t, (x, y)) in enumerate(zip(t_s.tolist(), table_xy_m.tolist(), strict=True)):
+        line = f"{t:.4f},{x:.5f},{y:.5f}"
+        if lab is not None:
+            line += f",{lab[i]}"
+        lines.append(line)
+    atomic_write_text(path, "\n".join(lines) + "\n")
