@@ -1,0 +1,174 @@
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import DOMAINS
+from typer.testing import CliRunner
+
+from glide_plan.cli import app
+from grounding.result import GroundedPlan
+
+TOWER = DOMAINS / "tower" / "domain.pddl"
+TOWER5 = DOMAINS / "tower" / "problems" / "tower-5.pddl"
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("demo") / "d"
+    result = runner.invoke(
+        app, ["simulate", str(TOWER), str(TOWER5), "--out", str(out), "--seed", "11"]
+    )
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_simulate_writes_demo_files(demo: Path) -> None:
+    header = (demo / "fixations.csv").read_text().splitlines()[0]
+    assert header == "t,x,y,label"
+    truth = json.loads((demo / "truth.json").read_text())
+    assert len(truth["plan"]) == 10 and len(truth["segments"]) == 10
+    scene = json.loads((demo / "scene.json").read_text())
+    assert set(scene["objects"]) == {"blue-1", "red-1", "green-1", "yellow-1", "blue-2"}
+    assert "building-area" in scene["locations"]
+
+
+@pytest.mark.parametrize("method", ["exact", "is"])
+def test_ground_writes_a_valid_grounded_plan_and_figure(
+    demo: Path, tmp_path: Path, method: str
+) -> None:
+    out, fig = tmp_path / "g.json", tmp_path / "g.png"
+    args = ["ground", str(demo / "fixations.csv"), "--domain", str(TOWER), "--problem", str(TOWER5)]
+    args += ["--table-radius", "0.6", "--out", str(out), "--figure", str(fig), "--method", method]
+    if method == "is":
+        args += ["--samples", "500"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    model = GroundedPlan.model_validate_json(out.read_text())
+    assert model.method == method
+    assert [s.pddl for s in model.plan.steps] == json.loads((demo / "truth.json").read_text())[
+        "plan"
+    ]
+    assert (
+        model.plan.steps[0].t_start_s <= model.plan.steps[0].t_end_s < model.plan.steps[1].t_start_s
+    )
+    assert set(model.instances) == {
+        "blue-1",
+        "red-1",
+        "green-1",
+        "yellow-1",
+        "blue-2",
+        "building-area",
+    }
+    cov = model.instances["blue-1"].cov
+    assert cov[0][1] == 0.0 and cov[0][0] > 0
+    assert model.posterior.num_plans == 1
+    assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_schema_is_published() -> None:
+    result = runner.invoke(app, ["schema"])
+    schema = json.loads(result.stdout)
+    assert schema["title"] == "GroundedPlan"
+    assert {"plan", "instances", "posterior", "method", "parameters"} <= set(schema["properties"])
+
+
+def test_evaluate_and_fit(tmp_path: Path) -> None:
+    demos = tmp_path / "demos"
+    result = runner.invoke(
+        app,
+        ["simulate", str(TOWER), str(TOWER5), "--out", str(demos), "--count", "3", "--seed", "5"],
+    )
+    assert result.exit_code == 0, result.output
+    result = runner.invoke(
+        app, ["evaluate", str(demos), "--json", "--figure", str(tmp_path / "h.png")]
+    )
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["n_demos"] == 3 and summary["n_objects"] == 15
+    assert summary["within_10cm"] >= 0.9
+    assert (tmp_path / "h.png").exists()
+    params = tmp_path / "params.json"
+    result = runner.invoke(app, ["fit", str(demos), "--out", str(params)])
+    assert result.exit_code == 0, result.output
+    fitted = json.loads(params.read_text())
+    # the simulator's dwell jitter (4.5 mm per axis) gives a mean step near 8 mm
+    assert 0.006 < fitted["lambda_m_m"] < 0.011
+    assert fitted["lambda_s_m"] > 5 * fitted["lambda_m_m"]
+    again = runner.invoke(app, ["evaluate", str(demos), "--params", str(params), "--json"])
+    assert again.exit_code == 0 and json.loads(again.stdout)["n_objects"] == 15
+
+
+def _ground(
+    tmp_path: Path, fixations: Path, *extra: str
+) -> tuple[subprocess.CompletedProcess[str], Path]:
+    out = tmp_path / "out.json"
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "glide_plan",
+            "ground",
+            str(fixations),
+            "--domain",
+            str(TOWER),
+            "--problem",
+            str(TOWER5),
+            "--out",
+            str(out),
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    return done, out
+
+
+@pytest.mark.parametrize(
+    ("content", "extra", "message"),
+    [
+        ("", ["--table-radius", "0.6"], "fixation file is empty"),
+        ("t,x\n0,0\n", ["--table-radius", "0.6"], "missing column y"),
+        ("t,x,y\n0,nan,nan\n", ["--table-radius", "0.6"], "all 1 samples are missing (NaN)"),
+        ("t,x,y\n1,0,0\n0,0,0\n", ["--table-radius", "0.6"], "timestamps not increasing at row 3"),
+        (
+            "t,x,y\n" + "".join(f"{i / 60},0.1,0.1\n" for i in range(8)),
+            ["--table-radius", "0.6"],
+            "only 8 usable fixations for 19 segments (10 plan steps)",
+        ),
+        (
+            "t,x,y\n0,20,30\n0.1,21,30\n",
+            ["--table-radius", "0.6"],
+            "coordinates look like the wrong unit",
+        ),
+        ("t,x,y\n0,0,0\n", [], "no table outline: give --table-radius R"),
+        ("t,x,y\n0,0,0\n", ["--table-rect", "0,0,1"], "--table-rect must be four numbers"),
+    ],
+    ids=[
+        "empty",
+        "missing-column",
+        "all-nan",
+        "unsorted",
+        "too-few",
+        "wrong-unit",
+        "no-table",
+        "bad-rect",
+    ],
+)
+def test_bad_input_one_line_exit_1_nothing_written(
+    tmp_path: Path, content: str, extra: list[str], message: str
+) -> None:
+    fixations = tmp_path / "fix.csv"
+    fixations.write_text(content)
+    done, out = _ground(tmp_path, fixations, *extra)
+    assert done.returncode == 1, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], done.stderr
+    assert "Traceback" not in done.stderr
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == [fixations]

@@ -1,0 +1,104 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from perception.errors import InputFileError, OptionError
+from perception.fixations import read_fixations, read_labelled_fixations, table_outline
+
+TABLE = table_outline(0.6, None)
+
+
+def write(tmp_path: Path, text: str, name: str = "fix.csv") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_reads_drops_nan_and_off_table_and_ignores_extra_columns(tmp_path: Path) -> None:
+    path = write(
+        tmp_path,
+        "t,x,y,confidence,label\n0.0,0.1,0.1,0.9,0\n0.1,nan,0.1,0.1,0\n0.2,,,0,-5\n0.3,0.9,0.0,1,-4\n0.4,0.1,0.12,1,0\n",
+    )
+    program, labels = read_labelled_fixations(path, TABLE)
+    assert program.t_s.tolist() == [0.0, 0.4]
+    assert program.table_xy_m.shape == (2, 2)
+    assert (program.n_rows, program.n_missing, program.n_off_table) == (5, 2, 1)
+    assert labels is not None and labels.tolist() == [0, 0]
+
+
+def test_rect_table(tmp_path: Path) -> None:
+    table = table_outline(None, "0,0,0.76,0.38")
+    assert table.d_max_m == pytest.approx(np.hypot(0.76, 0.38))
+    path = write(tmp_path, "t,x,y\n0,0.1,0.1\n1,0.8,0.1\n2,0.7,0.3\n")
+    assert len(read_fixations(path, table)) == 2
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("", r"fix\.csv: fixation file is empty"),
+        ("t,x,y\n", r"fix\.csv: fixation file has a header but no samples"),
+        (
+            "time,x\n0,1\n",
+            r"fix\.csv: missing columns t, y \(header is 'time,x'; expected t,x,y: seconds, metres\)",
+        ),
+        ("t,x,y\n0,nan,nan\n1,,\n", r"fix\.csv: all 2 samples are missing \(NaN\)"),
+        (
+            "t,x,y\n0,0.1,0.1\n1,0.1,0.1\n0.5,0.1,0.1\n",
+            r"fix\.csv: timestamps not increasing at row 4 \(t=0\.5 after 1\); samples are not reordered: sort the file by t",
+        ),
+        ("t,x,y\n0,0.1,0.1\n0.1,abc,0.1\n", r"fix\.csv: row 3: 'abc' is not a number"),
+        (
+            "t,x,y\n0,12.0,30.0\n0.1,13.0,31.0\n0.2,12.5,30.5\n",
+            r"fix\.csv: coordinates look like the wrong unit: median distance from the table centre is \S+ but the table \(--table-radius 0\.6\) spans 1\.2 m",
+        ),
+        ("t,x,y\n0,640,480\n0.1,641,480\n", r"wrong unit"),
+        (
+            "t,x,y\n0,0.1,0.1\n16,0.1,0.1\n33,0.1,0.1\n",
+            r"fix\.csv: timestamps look like milliseconds \(median step 16\.5\); t must be in seconds",
+        ),
+        (
+            "t,x,y\n0,0.7,0.0\n0.1,0.0,0.9\n",
+            r"fix\.csv: none of the 2 samples lies on the table \(--table-radius 0\.6\)",
+        ),
+    ],
+    ids=[
+        "empty",
+        "header-only",
+        "missing-columns",
+        "all-nan",
+        "unsorted",
+        "not-a-number",
+        "centimetres",
+        "pixels",
+        "milliseconds",
+        "off-table",
+    ],
+)
+def test_bad_files_name_the_file_and_problem(tmp_path: Path, text: str, message: str) -> None:
+    with pytest.raises(InputFileError, match=message):
+        read_fixations(write(tmp_path, text), TABLE)
+
+
+def test_missing_file(tmp_path: Path) -> None:
+    with pytest.raises(InputFileError, match=r"nope\.csv: fixation file not found"):
+        read_fixations(tmp_path / "nope.csv", TABLE)
+
+
+@pytest.mark.parametrize(
+    ("radius", "rect", "message"),
+    [
+        (None, None, "no table outline: give --table-radius R"),
+        (0.5, "0,0,1,1", "either --table-radius or --table-rect, not both"),
+        (-1.0, None, "--table-radius must be a positive number of metres, got -1.0"),
+        (None, "0,0,1", "--table-rect must be four numbers XMIN,YMIN,XMAX,YMAX, got '0,0,1'"),
+        (None, "1,0,0,1", "--table-rect needs XMIN < XMAX and YMIN < YMAX"),
+        (None, "a,b,c,d", "--table-rect must be four numbers"),
+    ],
+)
+def test_table_options(radius: float | None, rect: str | None, message: str) -> None:
+    with pytest.raises(OptionError, match=message):
+        table_outline(radius, rect)

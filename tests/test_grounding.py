@@ -1,0 +1,125 @@
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import DOMAINS
+
+from glide_plan.planner import load_plan_set
+from grounding.evaluate import partition
+from grounding.inference import GroundingError, ground_exact, ground_is
+from grounding.instances import GroupEvidence, instance_keys, summarise
+from grounding.params import PAPER, ROBUST
+from grounding.plan_posterior import plan_posterior
+from grounding.simulate import SimConfig, simulate
+from perception.fixations import FixationProgram, TableOutline
+
+TABLE = TableOutline("circle", radius_m=0.6)
+
+
+def task(domain: str, name: str) -> tuple[Path, Path]:
+    return DOMAINS / domain / "domain.pddl", DOMAINS / domain / "problems" / f"{name}.pddl"
+
+
+def program_of(demo_xy: np.ndarray, t_s: np.ndarray) -> FixationProgram:
+    ok = np.isfinite(demo_xy).all(axis=1) & TABLE.contains(demo_xy)
+    return FixationProgram(t_s[ok], demo_xy[ok], TABLE, "simulated", len(ok), 0, 0)
+
+
+def test_instance_keys_follow_moves() -> None:
+    graph = load_plan_set(*task("tower", "tower-3")).graph
+    [plan] = list(graph.iter_plans())
+    assert instance_keys(plan) == [
+        ("blue-1", 0),
+        ("building-area", 0),
+        ("red-1", 0),
+        ("building-area", 0),
+        ("green-1", 0),
+        ("building-area", 0),
+    ]
+
+
+@pytest.mark.parametrize("name", ["sort-4", "sort-5", "sort-6"])
+def test_plan_posterior_on_graph_equals_listing_every_plan(name: str) -> None:
+    graph = load_plan_set(*task("sort", name)).graph
+    length = graph.shortest_length
+    rng = np.random.default_rng(0)
+    summary = summarise(rng.random((length, 50)), rng.uniform(-0.5, 0.5, (50, 2)))
+    evidence = GroupEvidence(summary, 0.02, TABLE.area_m2)
+    post = plan_posterior(graph, length, evidence, top_k=3)
+
+    def score(plan: list) -> float:  # type: ignore[type-arg]
+        return sum(evidence(tuple(sorted(g))) for g in partition(plan))
+
+    scores = [score(p) for p in graph.iter_plans()]
+    assert post.num_plans == graph.count() == len(scores)
+    assert post.log_z == pytest.approx(float(np.logaddexp.reduce(scores)), abs=1e-9)
+    assert post.top[0].score == pytest.approx(max(scores), abs=1e-9)
+    assert [p.score for p in post.top] == sorted([p.score for p in post.top], reverse=True)
+    assert score(list(post.top[0].steps)) == pytest.approx(post.top[0].score, abs=1e-9)
+
+
+def test_plan_posterior_merges_states_on_factorial_sets() -> None:
+    graph = load_plan_set(*task("sort", "sort-8")).graph
+    rng = np.random.default_rng(1)
+    summary = summarise(rng.random((16, 40)), rng.uniform(-0.5, 0.5, (40, 2)))
+    post = plan_posterior(graph, 16, GroupEvidence(summary, 0.02, TABLE.area_m2))
+    assert post.num_plans == 40320
+    assert post.num_states < 40320  # not one state per plan
+
+
+def _demo(name: str, seed: int, **config: object) -> tuple[object, object]:
+    graph = load_plan_set(*task(*name.split(":"))).graph
+    rng = np.random.default_rng(seed)
+    plan = graph.sample(rng)
+    demo = simulate(plan, SimConfig(**config), rng)  # type: ignore[arg-type]
+    return graph, demo
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_exact_localises_the_tower5_cubes(seed: int) -> None:
+    graph, demo = _demo("tower:tower-5", seed)
+    program = program_of(demo.table_xy_m, demo.t_s)  # type: ignore[attr-defined]
+    result = ground_exact(program, graph, ROBUST)  # type: ignore[arg-type]
+    assert [s.pddl for s in result.plan] == [s.pddl for s in demo.plan]  # type: ignore[attr-defined]
+    for j, step in enumerate(result.plan):
+        if step.looks_at == "object":
+            err = np.linalg.norm(result.instances[result.step_keys[j]].mean_m - demo.targets_m[j])  # type: ignore[attr-defined]
+            assert err < 0.10, (j, err)
+    assert len(result.instances) == 6  # five cubes and the building area
+    assert math.isclose(math.exp(result.top[0].log_prob), 1.0)
+
+
+def test_is_follows_algorithm_1() -> None:
+    graph, demo = _demo("tower:tower-5", 0)
+    program = program_of(demo.table_xy_m, demo.t_s)  # type: ignore[attr-defined]
+    a = ground_is(program, graph, PAPER, n_samples=2000, seed=4)  # type: ignore[arg-type]
+    b = ground_is(program, graph, PAPER, n_samples=2000, seed=4)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(a.step_bounds, b.step_bounds)
+    assert a.details["n_samples"] == 2000 and 1.0 <= a.details["effective_sample_size"] <= 2000
+    assert a.step_bounds[0, 0] == 0 and a.step_bounds[-1, 1] == len(program) - 1  # s_1 = 1, l_L = T
+    assert (np.diff(a.step_bounds[:, 0]) > 0).all()
+
+
+def test_sort_plan_posterior_identifies_the_executed_plan_up_to_renaming() -> None:
+    hits = 0
+    for seed in range(5):
+        graph, demo = _demo("sort:sort-6", seed)
+        program = program_of(demo.table_xy_m, demo.t_s)  # type: ignore[attr-defined]
+        result = ground_exact(program, graph, ROBUST)  # type: ignore[arg-type]
+        hits += partition(result.plan) == partition(demo.plan)  # type: ignore[attr-defined]
+        assert result.num_plans == 720
+    assert hits >= 4
+
+
+def test_fewer_fixations_than_segments() -> None:
+    graph = load_plan_set(*task("tower", "tower-5")).graph
+    program = FixationProgram(np.arange(7.0), np.zeros((7, 2)), TABLE, "few.csv", 7, 0, 0)
+    with pytest.raises(
+        GroundingError, match=r"few\.csv: only 7 usable fixations for 19 segments \(10 plan steps\)"
+    ):
+        ground_exact(program, graph)
+    with pytest.raises(GroundingError, match="only 7 usable fixations for 19 segments"):
+        ground_is(program, graph)
