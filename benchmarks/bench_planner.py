@@ -110,6 +110,7 @@ def symk_plans(domain: Path, problem: Path, timeout: int) -> set[tuple[str, ...]
 def part2(sizes: dict[str, list[int]], timeout: int) -> None:
     peers = {"kstar": kstar_plans, "symk": symk_plans}
     rows = []
+    glide_plans(*problem_path("sort", 3))  # warm-up: imports and unified-planning set-up
     for family, ns in sizes.items():
         dead: set[str] = set()
         for n in ns:
@@ -120,14 +121,19 @@ def part2(sizes: dict[str, list[int]], timeout: int) -> None:
                 if name in dead:
                     row += ["skipped", "", ""]
                     continue
-                start = time.perf_counter()
+                runs = []
                 try:
-                    theirs = peer(domain, problem, timeout)
+                    for _ in range(3):  # median of 3 while a run takes under 5 s
+                        start = time.perf_counter()
+                        theirs = peer(domain, problem, timeout)
+                        runs.append(time.perf_counter() - start)
+                        if theirs is None or runs[-1] > 5:
+                            break
                 except ImportError:
                     theirs, dead = None, dead | {name}
                     row += ["not installed", "", ""]
                     continue
-                seconds = time.perf_counter() - start
+                seconds = sorted(runs)[len(runs) // 2]
                 if theirs is None:
                     dead.add(name)
                     row += [f">{timeout}", "", ""]
@@ -139,7 +145,7 @@ def part2(sizes: dict[str, list[int]], timeout: int) -> None:
     header = ["task", "plans", "glide s", "kstar s", "kstar/glide", "kstar set"]
     header += ["symk s", "symk/glide", "symk set"]
     print(
-        f"\nSame plan sets, end to end from PDDL (glide median of 3; peers once, {timeout} s cap)"
+        f"\nSame plan sets, end to end from PDDL (medians of 3; a peer run over 5 s once; {timeout} s cap)"
     )
     print(table(rows, header))
 

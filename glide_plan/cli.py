@@ -213,11 +213,17 @@ def ground(
     if figure is not None:
         plot_grounding(job.grounding, figure, title=f"{fixations.name}: {method}")
     write_grounded(out, job.model)
-    top = job.model.posterior.top[0]
+    post = job.model.posterior
+    cls = ""
+    if post.map_class_size and post.map_class_size > 1:
+        cls = (
+            f" (with the {post.map_class_size - 1} plans gaze cannot tell from it: "
+            f"{post.map_class_probability:.3g})"
+        )
     typer.echo(
         f"grounded {len(job.model.plan.steps)} steps, {len(job.model.instances)} instances "
-        f"from {job.model.fixations.n_used} fixations; plan probability {top.probability:.3g} "
-        f"of {job.model.posterior.num_plans:,} plans -> {out}",
+        f"from {job.model.fixations.n_used} fixations; plan probability "
+        f"{post.top[0].probability:.3g}{cls} of {post.num_plans:,} plans -> {out}",
         err=True,
     )
 

@@ -157,7 +157,6 @@ def read_task(domain_path: str | Path, problem_path: str | Path) -> Task:
             f"{' '.join(sorted(SUPPORTED_REQUIREMENTS))})",
             domain_path,
         )
-    _parse(domain_path, None)
     wanted = _header_name(problem_text, ":domain")
     if wanted is None:
         raise PDDLError("problem has no '(:domain NAME)'", problem_path)
@@ -166,6 +165,10 @@ def read_task(domain_path: str | Path, problem_path: str | Path) -> Task:
             f"problem is for domain '{wanted}' but {domain_path.name} defines '{domain_name}'",
             problem_path,
         )
-    up_problem = _parse(domain_path, problem_path)
+    try:
+        up_problem = _parse(domain_path, problem_path)
+    except PDDLError:
+        _parse(domain_path, None)  # a fault in the domain is reported on the domain file
+        raise
     logger.debug("read %s / %s", domain_path, problem_path)
     return Task(domain_path, problem_path, domain_name, problem_name, up_problem)

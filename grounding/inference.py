@@ -195,6 +195,10 @@ def ground_exact(
     top = [PlanScore(p.steps, p.score, lp) for lp, _, _, p in scored[:top_k]]
     plan = top[0].steps
     instances = beliefs(plan, summary, xy, tower_drift=params.tower_drift)
+    # The MAP plan's class: the plans that group steps into instances as it does.
+    evidence = GroupEvidence(summary, params.revisit_sigma_m, program.table.area_m2)
+    same = plan_posterior(plan_set, len(plan), evidence, top_k=1, same_groups_as=plan)
+    class_log_prob = seg.log_evidence + same.log_z + log_prior - log_evidence
     return Grounding(
         method="exact",
         params=params,
@@ -208,7 +212,12 @@ def ground_exact(
         top=top,
         num_plans=total_plans,
         log_evidence=log_evidence,
-        details={"estimate": estimate, "lengths": lengths},
+        details={
+            "estimate": estimate,
+            "lengths": lengths,
+            "map_class_size": same.num_plans,
+            "map_class_probability": float(math.exp(min(class_log_prob, 0.0))),
+        },
     )
 
 

@@ -21,11 +21,12 @@ from __future__ import annotations
 
 import heapq
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from grounding.instances import instance_keys
 from grounding.plans import PlanSet, Step
 
 Signature = tuple[tuple[str, tuple[int, ...]], ...]
@@ -109,6 +110,7 @@ def plan_posterior(
     group_log_evidence: Callable[[tuple[int, ...]], float],
     top_k: int = 5,
     accept: Callable[[int, Step], bool] | None = None,
+    same_groups_as: Sequence[Step] | None = None,
 ) -> PlanPosterior:
     """Sum and rank the plans of ``length`` steps by their instance evidence.
 
@@ -119,10 +121,18 @@ def plan_posterior(
             instance (``()`` must give 0).
         top_k: how many best plans to keep.
         accept: optional filter ``(step index, step) -> bool`` on the steps.
+        same_groups_as: keep only plans whose steps share instances exactly as in
+            this plan (its class of plans that gaze alone cannot tell apart).
 
     Returns:
         The :class:`PlanPosterior`; ``num_plans`` is 0 if no plan has that length.
     """
+    wanted: dict[int, tuple[int, ...]] | None = None
+    if same_groups_as is not None:
+        groups: dict[tuple[str, int], list[int]] = {}
+        for j, key in enumerate(instance_keys(same_groups_as)):
+            groups.setdefault(key, []).append(j)
+        wanted = {j: tuple(g) for g in groups.values() for j in g}
     future, order = _future_items(plan_set, length)
     if plan_set.root not in future:
         return PlanPosterior(length, 0, -math.inf, [], 0)
@@ -150,6 +160,8 @@ def plan_posterior(
                 table = dict(sig)
                 group = table.get(step.item, ())
                 new_group = (*group, j)
+                if wanted is not None and new_group != tuple(x for x in wanted[j] if x <= j):
+                    continue
                 delta = group_log_evidence(new_group) - group_log_evidence(group)
                 table[step.item] = new_group
                 if step.moves:

@@ -80,6 +80,14 @@ class Posterior(BaseModel):
     num_plans: int = Field(description="size of P_T")
     log_evidence: float
     top: list[RankedPlan]
+    map_class_size: int | None = Field(
+        None,
+        description="plans that group the steps into instances as the MAP plan does "
+        "(gaze cannot tell them apart: same-colour cubes or bins that swap names)",
+    )
+    map_class_probability: float | None = Field(
+        None, description="posterior probability of that class"
+    )
 
 
 class FixationsInfo(BaseModel):
@@ -195,7 +203,11 @@ def to_model(
         plan=Plan(steps=steps),
         instances=instances,
         posterior=Posterior(
-            num_plans=grounding.num_plans, log_evidence=grounding.log_evidence, top=top
+            num_plans=grounding.num_plans,
+            log_evidence=grounding.log_evidence,
+            top=top,
+            map_class_size=grounding.details.get("map_class_size"),
+            map_class_probability=grounding.details.get("map_class_probability"),
         ),
     )
 

@@ -17,7 +17,6 @@ samples.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from math import lgamma
 
 import numpy as np
@@ -27,24 +26,46 @@ from grounding.likelihood import PairLogLik
 _NEG = -np.inf
 
 
-@dataclass(frozen=True)
 class Segmentation:
     """The posterior over segmentations for one plan length.
 
     Attributes:
         num_segments: K = 2L - 1.
         log_evidence: ``log p(F | L)`` under the uniform segmentation prior.
-        start_prob: shape ``(K, T)``: ``P(segment k starts at fixation a)``.
-        end_prob: shape ``(T,)``: ``P(the last segment ends at fixation b)``.
         map_bounds: shape ``(K, 2)``: MAP segmentation, inclusive ``[start, end]``
             fixation indices of each segment.
+
+    The boundary posterior (:attr:`start_prob`, :attr:`end_prob`,
+    :meth:`membership`) needs the backward pass; it runs on first use.
     """
 
-    num_segments: int
-    log_evidence: float
-    start_prob: np.ndarray
-    end_prob: np.ndarray
-    map_bounds: np.ndarray
+    def __init__(
+        self,
+        num_segments: int,
+        log_evidence: float,
+        map_bounds: np.ndarray,
+        backward: Callable[[], tuple[np.ndarray, np.ndarray]],
+    ) -> None:
+        self.num_segments = num_segments
+        self.log_evidence = log_evidence
+        self.map_bounds = map_bounds
+        self._backward = backward
+        self._posterior: tuple[np.ndarray, np.ndarray] | None = None
+
+    def _post(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._posterior is None:
+            self._posterior = self._backward()
+        return self._posterior
+
+    @property
+    def start_prob(self) -> np.ndarray:
+        """Shape ``(K, T)``: ``P(segment k starts at fixation a)``."""
+        return self._post()[0]
+
+    @property
+    def end_prob(self) -> np.ndarray:
+        """Shape ``(T,)``: ``P(the last segment ends at fixation b)``."""
+        return self._post()[1]
 
     def membership(self) -> np.ndarray:
         """``P(fixation i belongs to segment k)``, shape ``(K, T)``."""
@@ -56,13 +77,6 @@ class Segmentation:
 
 def _log_cumsumexp(x: np.ndarray) -> np.ndarray:
     return np.asarray(np.logaddexp.accumulate(x))
-
-
-def _running_argmax(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    best = np.maximum.accumulate(x)
-    idx = np.arange(x.shape[0])
-    arg = np.maximum.accumulate(np.where(x >= best, idx, 0))
-    return best, arg
 
 
 def segment(
@@ -96,47 +110,36 @@ def segment(
     k_len = 2 * num_steps - 1
     if t_len < k_len:
         raise ValueError(f"{t_len} fixations cannot fill {k_len} segments")
-    within = [pairs.item if k % 2 == 0 else pairs.trans for k in range(k_len)]
-    enters = [pairs.enters_item if k % 2 == 0 else pairs.enters_trans for k in range(k_len)]
-    cum = [np.concatenate([[0.0], np.cumsum(w)]) for w in within]  # W_k, shape (T,)
-    cum_t = np.concatenate([[0.0], np.cumsum(pairs.trans)])
-    idx = np.arange(t_len)
-    if min_item_s > 0:
+    # Per segment type (0: item, 1: transition): W = cumulative within-pair score,
+    # D[a-1] = score of the pair entering a segment at a, minus W[a].
+    cum = (
+        np.concatenate([[0.0], np.cumsum(pairs.item)]),
+        np.concatenate([[0.0], np.cumsum(pairs.trans)]),
+    )
+    enters = (pairs.enters_item, pairs.enters_trans)
+    entry = (enters[0] - cum[0][1:], enters[1] - cum[1][1:])
+    cum_t = cum[1]
+    use_min = min_item_s > 0
+    if use_min:
         if t_s is None:
             raise ValueError("min_item_s needs t_s")
         # latest start for an item ending at b; earliest end for one starting at a
         latest = np.searchsorted(t_s, t_s - min_item_s, side="right") - 1
         earliest = np.searchsorted(t_s, t_s + min_item_s, side="left")
-    else:
-        latest, earliest = idx, idx
+        latest_ok = latest >= 0
+        latest_idx = np.where(latest_ok, latest, 0)
+        earliest_ok = earliest < t_len
+        earliest_idx = np.where(earliest_ok, earliest, 0)
 
     def at_latest(acc: np.ndarray, k: int) -> np.ndarray:
-        if k % 2 or min_item_s <= 0:
+        if k % 2 or not use_min:
             return acc
-        out = np.full(t_len, _NEG)
-        ok = latest >= 0
-        out[ok] = acc[latest[ok]]
-        return out
+        return np.where(latest_ok, acc[latest_idx], _NEG)
 
     def at_earliest(acc_rev: np.ndarray, k: int) -> np.ndarray:
-        if k % 2 or min_item_s <= 0:
+        if k % 2 or not use_min:
             return acc_rev
-        out = np.full(t_len, _NEG)
-        ok = earliest < t_len
-        out[ok] = acc_rev[earliest[ok]]
-        return out
-
-    def argmax_at_latest(
-        best: np.ndarray, arg: np.ndarray, k: int
-    ) -> tuple[np.ndarray, np.ndarray]:
-        if k % 2 or min_item_s <= 0:
-            return best, arg
-        ok = latest >= 0
-        b2 = np.full(t_len, _NEG)
-        a2 = np.zeros(t_len, dtype=np.int64)
-        b2[ok] = best[latest[ok]]
-        a2[ok] = arg[latest[ok]]
-        return b2, a2
+        return np.where(earliest_ok, acc_rev[earliest_idx], _NEG)
 
     # head[a]: score of everything before segment 0 when it starts at a (minus W_0[a]).
     head = np.full(t_len, _NEG)
@@ -145,49 +148,58 @@ def segment(
     tail = np.full(t_len, _NEG)
     tail[-1] = 0.0
     if free_ends:
-        head[1:] = cum_t[:-1] + enters[0] - cum[0][1:]
+        head[1:] = cum_t[:-1] + entry[0]
         tail[:-1] = pairs.enters_trans + cum_t[-1] - cum_t[1:]
-    else:
-        head[1:] = _NEG
 
-    fwd = np.full((k_len, t_len), _NEG)
-    vit = np.full((k_len, t_len), _NEG)
-    arg = np.zeros((k_len, t_len), dtype=np.int64)
-    fwd[0] = cum[0] + at_latest(_log_cumsumexp(head), 0)
-    best0, arg[0] = argmax_at_latest(*_running_argmax(head), 0)
-    vit[0] = cum[0] + best0
-    for k in range(1, k_len):
-        g = np.full(t_len, _NEG)
-        g[1:] = fwd[k - 1, :-1] + enters[k] - cum[k][1:]
-        fwd[k] = cum[k] + at_latest(_log_cumsumexp(g), k)
-        gv = np.full(t_len, _NEG)
-        gv[1:] = vit[k - 1, :-1] + enters[k] - cum[k][1:]
-        best, arg[k] = argmax_at_latest(*_running_argmax(gv), k)
-        vit[k] = cum[k] + best
+    fwd = np.empty((k_len, t_len))
+    arg = np.empty((k_len, t_len), dtype=np.int64)
+    idx = np.arange(t_len)
+    g = np.empty(t_len)
+    gv = np.empty(t_len)
+    vit_prev = np.empty(t_len)
+    for k in range(k_len):
+        kind = k % 2
+        if k == 0:
+            g[:] = head
+            gv[:] = head
+        else:
+            g[0] = gv[0] = _NEG
+            np.add(fwd[k - 1, :-1], entry[kind], out=g[1:])
+            np.add(vit_prev[:-1], entry[kind], out=gv[1:])
+        fwd[k] = cum[kind] + at_latest(np.logaddexp.accumulate(g), k)
+        best = np.maximum.accumulate(gv)
+        run_arg = np.maximum.accumulate(np.where(gv >= best, idx, 0))
+        if kind == 0 and use_min:
+            best = np.where(latest_ok, best[latest_idx], _NEG)
+            run_arg = run_arg[latest_idx]
+        arg[k] = run_arg
+        vit_prev = cum[kind] + best
     last = k_len - 1
     log_z = float(np.logaddexp.reduce(fwd[last] + tail))
 
-    bwd = np.full((k_len, t_len), _NEG)
-    bwd[last] = -cum[last] + at_earliest(_log_cumsumexp((cum[last] + tail)[::-1])[::-1], last)
-    for k in range(last - 1, -1, -1):
-        h = np.full(t_len, _NEG)
-        h[:-1] = cum[k][:-1] + enters[k + 1] + bwd[k + 1, 1:]
-        bwd[k] = -cum[k] + at_earliest(_log_cumsumexp(h[::-1])[::-1], k)
-
-    start_prob = np.zeros((k_len, t_len))
-    start_prob[0] = np.exp(head + cum[0] + bwd[0] - log_z)
-    for k in range(1, k_len):
-        logp = np.full(t_len, _NEG)
-        logp[1:] = fwd[k - 1, :-1] + enters[k] + bwd[k, 1:] - log_z
-        start_prob[k] = np.exp(logp)
-    end_prob = np.exp(fwd[last] + tail - log_z)
-
     bounds = np.zeros((k_len, 2), dtype=np.int64)
-    end = int(np.argmax(vit[last] + tail))
+    end = int(np.argmax(vit_prev + tail))
     for k in range(last, -1, -1):
         start = int(arg[k, end])
         bounds[k] = (start, end)
         end = start - 1
+
+    def backward() -> tuple[np.ndarray, np.ndarray]:
+        bwd = np.empty((k_len, t_len))
+        rev = (cum[last % 2] + tail)[::-1]
+        bwd[last] = -cum[last % 2] + at_earliest(np.logaddexp.accumulate(rev)[::-1], last)
+        h = np.empty(t_len)
+        h[-1] = _NEG
+        for k in range(last - 1, -1, -1):
+            np.add(cum[k % 2][:-1] + enters[(k + 1) % 2], bwd[k + 1, 1:], out=h[:-1])
+            bwd[k] = -cum[k % 2] + at_earliest(np.logaddexp.accumulate(h[::-1])[::-1], k)
+        start_prob = np.zeros((k_len, t_len))
+        start_prob[0] = np.exp(head + cum[0] + bwd[0] - log_z)
+        for k in range(1, k_len):
+            start_prob[k, 1:] = np.exp(fwd[k - 1, :-1] + enters[k % 2] + bwd[k, 1:] - log_z)
+        end_prob = np.exp(fwd[last] + tail - log_z)
+        return start_prob, end_prob
+
     # Uniform prior over the admissible segmentations: their number is the
     # partition function of the same recursion with every likelihood set to 0.
     if not normalise:
@@ -198,7 +210,7 @@ def segment(
         n_seg = k_len + 2 if free_ends else k_len
         n_total = t_len + 2 if free_ends else t_len
         log_prior = -_log_binom(n_total - 1, n_seg - 1)
-    return Segmentation(k_len, log_z + log_prior, start_prob, end_prob, bounds)
+    return Segmentation(k_len, log_z + log_prior, bounds, backward)
 
 
 def _log_count(

@@ -111,6 +111,11 @@ def test_sort_plan_posterior_identifies_the_executed_plan_up_to_renaming() -> No
         result = ground_exact(program, graph, ROBUST)  # type: ignore[arg-type]
         hits += partition(result.plan) == partition(demo.plan)  # type: ignore[attr-defined]
         assert result.num_plans == 720
+        # blue-1/blue-2 and red-1/red-2 swap, and so do the bins used twice and once: 16 plans
+        assert result.details["map_class_size"] == 16
+        assert math.exp(result.top[0].log_prob) * 16 == pytest.approx(
+            result.details["map_class_probability"], rel=1e-6
+        )
     assert hits >= 4
 
 

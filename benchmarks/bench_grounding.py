@@ -1,0 +1,236 @@
+"""Grounding benchmark on simulated demonstrations: accuracy, speed, robustness.
+
+Run: ``python benchmarks/bench_grounding.py`` (``--demos N`` per setting, default 40).
+
+Every figure is measured in this run on the same seeded demonstrations (``glide
+simulate``'s demonstrator, 60 Hz, round table of radius 0.6 m):
+
+1. tower-5 at paper-like noise, and with searching glances and distractors: share of
+   cubes localised within 10 cm (the k-th picked cube's instance against the true
+   position of the k-th cube picked), median error, median time per demo, for
+   ``exact`` (GLIDE's robust model), ``exact`` with the paper's likelihood, and the
+   paper's importance sampling (``is``, 10,000 samples); the time ratio is/exact.
+2. ``exact`` on T = 5,000 fixations and L = 10 actions: median of 20 runs.
+3. sort-6 (720 plans) grounded through the plan graph: time, and how often the
+   executed plan is identified (exactly, and up to renamings gaze cannot see).
+4. Robustness: each switch of the robust model turned off in turn, on the setting
+   that stresses it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from common import table
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from glide_plan.planner import load_plan_set  # noqa: E402
+from grounding.evaluate import partition  # noqa: E402
+from grounding.inference import Grounding, ground_exact, ground_is  # noqa: E402
+from grounding.params import PAPER, ROBUST, ModelParams  # noqa: E402
+from grounding.plans import PlanSet, Step  # noqa: E402
+from grounding.simulate import SimConfig, SimulatedDemo, simulate  # noqa: E402
+from perception.fixations import FixationProgram, TableOutline  # noqa: E402
+
+TABLE = TableOutline("circle", radius_m=0.6)
+DOMAINS = ROOT / "domains"
+
+
+def graph_of(domain: str, name: str) -> PlanSet:
+    return load_plan_set(
+        DOMAINS / domain / "domain.pddl", DOMAINS / domain / "problems" / f"{name}.pddl"
+    ).graph
+
+
+def demos(
+    graph: PlanSet, config: SimConfig, n: int, seed0: int
+) -> list[tuple[SimulatedDemo, FixationProgram]]:
+    out = []
+    for seed in range(seed0, seed0 + n):
+        rng = np.random.default_rng(seed)
+        demo = simulate(graph.sample(rng), config, rng)
+        ok = np.isfinite(demo.table_xy_m).all(axis=1) & TABLE.contains(demo.table_xy_m)
+        out.append(
+            (demo, FixationProgram(demo.t_s[ok], demo.table_xy_m[ok], TABLE, "sim", len(ok), 0, 0))
+        )
+    return out
+
+
+def pick_errors(result: Grounding, plan: tuple[Step, ...], targets: np.ndarray) -> list[float]:
+    true_picks = [j for j, s in enumerate(plan) if s.looks_at == "object"]
+    est_picks = [j for j, s in enumerate(result.plan) if s.looks_at == "object"]
+    return [
+        float(np.linalg.norm(result.instances[result.step_keys[je]].mean_m - targets[jt]))
+        for jt, je in zip(true_picks, est_picks, strict=False)
+    ]
+
+
+def location_errors(result: Grounding, demo: SimulatedDemo) -> list[float]:
+    out = []
+    for key, belief in result.instances.items():
+        if (
+            all(result.plan[j].looks_at == "location" for j in belief.steps)
+            and key[0] in demo.positions_m
+        ):
+            out.append(float(np.linalg.norm(belief.mean_m - demo.positions_m[key[0]])))
+    return out
+
+
+Method = Callable[[FixationProgram, PlanSet], Grounding]
+
+
+def run(
+    method: Method, graph: PlanSet, cases: list[tuple[SimulatedDemo, FixationProgram]]
+) -> dict[str, float]:
+    errs, locs, times, exact_plan, equivalent = [], [], [], 0, 0
+    for demo, program in cases:
+        start = time.perf_counter()
+        result = method(program, graph)
+        times.append(time.perf_counter() - start)
+        errs += pick_errors(result, demo.plan, demo.targets_m)
+        locs += location_errors(result, demo)
+        exact_plan += [s.pddl for s in result.plan] == [s.pddl for s in demo.plan]
+        equivalent += partition(result.plan) == partition(demo.plan)
+    e = np.asarray(errs)
+    return {
+        "within10": float(np.mean(e < 0.10)),
+        "within5": float(np.mean(e < 0.05)),
+        "median_cm": float(np.median(e) * 100),
+        "loc_median_cm": float(np.median(locs) * 100) if locs else float("nan"),
+        "ms": statistics.median(times) * 1e3,
+        "plan_exact": exact_plan / len(cases),
+        "plan_equiv": equivalent / len(cases),
+    }
+
+
+def exact_with(params: ModelParams) -> Method:
+    return lambda program, graph: ground_exact(program, graph, params)
+
+
+def is_with(params: ModelParams, n_samples: int = 10_000) -> Method:
+    return lambda program, graph: ground_is(program, graph, params, n_samples=n_samples, seed=0)
+
+
+def accuracy(n: int) -> None:
+    graph = graph_of("tower", "tower-5")
+    settings = {
+        "paper-like noise": SimConfig(),
+        "glances + 3 distractors": SimConfig(glances=2, distractors=3),
+    }
+    methods = {
+        "exact (robust)": exact_with(ROBUST),
+        "exact (paper likelihood)": exact_with(PAPER),
+        "is (paper, 10k samples)": is_with(PAPER),
+    }
+    rows = []
+    for setting, config in settings.items():
+        cases = demos(graph, config, n, 1000)
+        results = {name: run(m, graph, cases) for name, m in methods.items()}
+        base = results["exact (robust)"]["ms"]
+        for name, r in results.items():
+            rows.append(
+                [
+                    setting,
+                    name,
+                    f"{r['within10']:.1%}",
+                    f"{r['within5']:.1%}",
+                    f"{r['median_cm']:.2f}",
+                    f"{r['ms']:.1f}",
+                    f"{r['ms'] / base:.0f}x",
+                ]
+            )
+    print(f"1. tower-5, {n} simulated demos per setting (5 cubes each)")
+    header = ["setting", "method", "<10 cm", "<5 cm", "median cm", "ms/demo", "time vs exact"]
+    print(table(rows, header))
+
+
+def long_program() -> None:
+    graph = graph_of("tower", "tower-5")
+    config = SimConfig(dwell_s=(7.6, 8.4), outlier_burst_prob=0.3)
+    [(demo, program)] = demos(graph, config, 1, 7)
+    times = []
+    for _ in range(20):
+        start = time.perf_counter()
+        result = ground_exact(program, graph, ROBUST)
+        times.append(time.perf_counter() - start)
+    errs = pick_errors(result, demo.plan, demo.targets_m)
+    paper_times = []
+    for _ in range(20):
+        start = time.perf_counter()
+        ground_exact(program, graph, PAPER)
+        paper_times.append(time.perf_counter() - start)
+    print(
+        f"\n2. exact on T = {len(program)} fixations, L = {len(demo.plan)} actions (median of 20)"
+    )
+    print(
+        f"   robust model {statistics.median(times) * 1e3:.2f} ms, paper likelihood "
+        f"{statistics.median(paper_times) * 1e3:.2f} ms; max pick error {max(errs) * 100:.1f} cm"
+    )
+
+
+def sort6(n: int) -> None:
+    graph = graph_of("sort", "sort-6")
+    cases = demos(graph, SimConfig(), n, 2000)
+    r = run(exact_with(ROBUST), graph, cases)
+    print(f"\n3. sort-6 ({graph.count()} plans) through the plan graph, {n} demos")
+    print(
+        f"   median {r['ms']:.1f} ms per demo; cubes within 10 cm {r['within10']:.1%}; "
+        f"bins median error {r['loc_median_cm']:.1f} cm"
+    )
+    print(
+        f"   executed plan identified: {r['plan_equiv']:.1%} up to renamings gaze cannot see "
+        f"(same-colour cubes, bins of equal use), {r['plan_exact']:.1%} exactly"
+    )
+
+
+def robustness(n: int) -> None:
+    graph = graph_of("tower", "tower-5")
+    stress = {
+        "despike + outlier weight": (
+            "outlier bursts",
+            SimConfig(outlier_burst_prob=0.8),
+            {"despike": False, "outlier_weight": 0.0},
+        ),
+        "min_item_s": ("glances", SimConfig(glances=2, distractors=3), {"min_item_s": 0.0}),
+        "free_ends": ("glances", SimConfig(glances=2, distractors=3), {"free_ends": False}),
+        "trim_items": ("glances", SimConfig(glances=2, distractors=3), {"trim_items": False}),
+        "glance_weight": ("glances", SimConfig(glances=2, distractors=3), {"glance_weight": 0.0}),
+        "likelihood=step": ("paper-like noise", SimConfig(), {"likelihood": "paper"}),
+        "tower_drift": ("tower drift", SimConfig(), {"tower_drift": False}),
+    }
+    rows = []
+    cache: dict[str, list[tuple[SimulatedDemo, FixationProgram]]] = {}
+    full_cache: dict[str, dict[str, float]] = {}
+    for switch, (setting, config, off) in stress.items():
+        cases = cache.setdefault(setting, demos(graph, config, n, 3000))
+        full = full_cache.setdefault(setting, run(exact_with(ROBUST), graph, cases))
+        ablated = run(exact_with(ROBUST.model_copy(update=off)), graph, cases)
+        metric = "loc_median_cm" if switch == "tower_drift" else "within10"
+        fmt = (lambda v: f"{v:.1f} cm") if metric == "loc_median_cm" else (lambda v: f"{v:.1%}")
+        rows.append([switch, setting, fmt(full[metric]), fmt(ablated[metric])])
+    print(
+        f"\n4. robustness switches ({n} demos each; cubes within 10 cm, or building-area median error)"
+    )
+    print(table(rows, ["switch", "stressed by", "robust model", "switch off"]))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--demos", type=int, default=40, help="demos per setting")
+    args = parser.parse_args()
+    accuracy(args.demos)
+    long_program()
+    sort6(max(args.demos // 2, 5))
+    robustness(max(args.demos // 2, 5))
+
+
+if __name__ == "__main__":
+    main()
