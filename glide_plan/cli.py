@@ -270,6 +270,9 @@ def simulate_cmd(
     no_drift: Annotated[
         bool, typer.Option("--no-drift", help="No view-ray drift at the tower.")
     ] = False,
+    keep_out: Annotated[
+        float, typer.Option("--keep-out", min=0, help="Keep objects this far from the centre (m).")
+    ] = 0.0,
     roles: RolesOpt = None,
 ) -> None:
     """Simulate a demonstration: fixations.csv, truth.json and scene.json in OUT."""
@@ -285,6 +288,7 @@ def simulate_cmd(
         table_radius_m=table_radius,
         rate_hz=rate,
         tower_drift=not no_drift,
+        keep_out_m=keep_out,
     )
     loaded = load_plan_set(domain, problem, roles)
     with _progress("simulating", enabled=count > 1) as progress:
@@ -363,3 +367,84 @@ def fit(
         f"({p.likelihood} likelihood) from {report.n_item_pairs} item and "
         f"{report.n_transition_pairs} transition steps in {report.n_dwells} dwells -> {out}"
     )
+
+
+@app.command()
+@reports_errors
+def execute(
+    grounded: Annotated[Path, typer.Argument(help="Grounded plan JSON (from glide ground).")],
+    backend: Annotated[str, typer.Option("--backend", help="dry-run or pybullet.")] = "dry-run",
+    scene: Annotated[
+        Path | None, typer.Option("--scene", help="Objects on the table (scene.json).")
+    ] = None,
+    out: Annotated[Path | None, typer.Option("--out", help="Write the targets (JSON).")] = None,
+    strict: Annotated[
+        bool, typer.Option("--strict", help="Refuse steps whose instance is too uncertain.")
+    ] = False,
+    max_sigma: Annotated[
+        float | None,
+        typer.Option(
+            "--max-sigma",
+            help="Grasp threshold on an instance's 1-sigma (m) [half the object size].",
+        ),
+    ] = None,
+    table_pose: Annotated[
+        str | None,
+        typer.Option(
+            "--table-pose", help="Table frame in the robot's world: X,Y,Z,YAW_DEG [0,0,0,0]."
+        ),
+    ] = None,
+    object_size: Annotated[
+        float | None, typer.Option("--object-size", help="Object size (m) [from geometry.toml].")
+    ] = None,
+    no_refine: Annotated[
+        bool, typer.Option("--no-refine", help="pybullet: act on the grounded positions only.")
+    ] = False,
+) -> None:
+    """Turn a grounded plan into robot pick/place targets and execute them."""
+    import json
+    from dataclasses import asdict
+
+    from glide_plan.backends import get_backend
+    from glide_plan.targets import make_targets, parse_table_pose, read_geometry, read_grounded
+    from grounding.demo import read_scene
+    from perception.files import atomic_write_text
+
+    run = get_backend(backend)
+    plan_file = read_grounded(grounded)
+    sizes = read_geometry(plan_file.domain, object_size)
+    targets = make_targets(
+        plan_file, parse_table_pose(table_pose), sizes, max_sigma_m=max_sigma, strict=strict
+    )
+    scene_model = read_scene(scene) if scene is not None else None
+    options: dict[str, Any] = {"refine": not no_refine} if backend == "pybullet" else {}
+    report = run(targets, scene_model, options)
+    if out is not None:
+        atomic_write_text(out, targets.model_dump_json(indent=2) + "\n")
+    for flagged in targets.uncertain_steps:
+        typer.echo(
+            f"warning: step {flagged} is uncertain (instance 1-sigma above --max-sigma)", err=True
+        )
+    if backend == "dry-run":
+        typer.echo(f"{len(targets.targets)} targets" + (f" -> {out}" if out else ""), err=True)
+        if out is None:
+            typer.echo(targets.model_dump_json(indent=2))
+        return
+    for o in report.steps:
+        typer.echo(
+            f"step {o.step:2d} {o.kind:5s} {o.object:12s} {'ok  ' if o.success else 'FAIL'} {o.message}"
+        )
+    typer.echo(
+        json.dumps(
+            {
+                "success": report.success,
+                "message": report.message,
+                "stacks": report.stacks,
+                "wall_s": round(report.wall_s, 2),
+                "sim_s": round(report.sim_s, 2),
+            }
+        )
+    )
+    del asdict
+    if not report.success:
+        raise typer.Exit(2)

@@ -48,6 +48,9 @@ class SimConfig(BaseModel):
     glances: int = Field(0, ge=0, description="max searching glances before each pick")
     glance_s: tuple[float, float] = (0.08, 0.25)
     distractors: int = Field(0, ge=0, description="objects on the table that no step uses")
+    keep_out_m: float = Field(
+        0.0, ge=0, description="no object closer than this to the table centre (a robot's base)"
+    )
     tower_drift: bool = True
 
 
@@ -117,6 +120,8 @@ def random_layout(
                 a = 2 * math.pi * rng.random()
                 p = np.array([r * math.cos(a), r * math.sin(a)])
                 if symbol in near and (float(p @ towards) < 0.1 or r > 0.8 * usable):
+                    continue
+                if r < config.keep_out_m:
                     continue
                 if all(np.linalg.norm(p - q) >= separation for q in placed.values()):
                     placed[symbol] = p

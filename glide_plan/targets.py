@@ -1,0 +1,340 @@
+"""From a grounded plan to ordered robot pick/place targets in the world frame.
+
+A tracked world state follows the plan: where each object is after each step and
+what stands on each location, so a place goes on top of what lies there (stack
+heights from the objects' sizes) and an object moved earlier is picked where the
+robot put it. Poses are top-down grasps with a yaw on the cube's faces, chosen to
+keep the fingers away from the nearest neighbour, and MoveIt-style approach and
+retreat motions.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from glide_plan.poses import (
+    GripperTranslation,
+    Header,
+    Point,
+    Pose,
+    PoseStamped,
+    Quaternion,
+    Vector3,
+    Vector3Stamped,
+    quaternion_xyzw,
+    top_down_rotation,
+    transform,
+)
+from grounding.result import GroundedPlan
+from perception.errors import GlideError, InputFileError
+
+GEOMETRY_FILENAME = "geometry.toml"
+DEFAULT_OBJECT_SIZE_M = 0.065
+
+
+class ExecutorError(GlideError):
+    """A grounded plan that cannot be turned into robot targets or executed."""
+
+
+class Target(BaseModel):
+    """One robot target: a pick or a place, with its approach and retreat."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    step: int
+    step_text: str = Field(description="(action object location)")
+    kind: Literal["pick", "place"]
+    object: str
+    location: str
+    instance: str = Field(description="the grounded instance the target comes from")
+    pose: PoseStamped = Field(
+        description="grasp (pick) or release (place) pose of the object's centre"
+    )
+    approach: GripperTranslation
+    retreat: GripperTranslation
+    yaw_rad: float
+    level: int = Field(description="stack level of the object at the target (0: on the table)")
+    support: str | None = Field(description="the object it is placed on, if any")
+    sigma_m: float = Field(description="1-sigma of the instance's position (largest axis, m)")
+    uncertain: bool = Field(description="sigma_m above the grasp threshold")
+
+
+class TargetPlan(BaseModel):
+    """The ordered targets of a grounded plan."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    frame_id: str
+    world_from_table: list[list[float]] = Field(description="4x4 transform, table frame to world")
+    table_z_m: float = Field(description="height of the table top in the world frame")
+    object_size_m: dict[str, float]
+    max_sigma_m: float
+    targets: list[Target]
+    uncertain_steps: list[int]
+
+
+@dataclass(frozen=True)
+class WorldState:
+    """Where things are, in the table frame (metres); never mutated, only replaced.
+
+    Attributes:
+        xy_m: current position of each object.
+        level: stack level of each object (0 on the table).
+        on_top: the object lying on each location or object, by name.
+        held: the object in the hand.
+    """
+
+    xy_m: dict[str, tuple[float, float]] = field(default_factory=dict)
+    level: dict[str, int] = field(default_factory=dict)
+    on_top: dict[str, str] = field(default_factory=dict)
+    held: str | None = None
+
+    def picked(self, obj: str) -> WorldState:
+        """The state after picking ``obj``."""
+        on_top = {k: v for k, v in self.on_top.items() if v != obj}
+        return replace(self, on_top=on_top, held=obj)
+
+    def placed(self, obj: str, base: str, xy: tuple[float, float], level: int) -> WorldState:
+        """The state after placing ``obj`` on ``base`` at ``xy``, ``level``."""
+        return WorldState(
+            {**self.xy_m, obj: xy}, {**self.level, obj: level}, {**self.on_top, base: obj}, None
+        )
+
+    def top_of(self, location: str) -> str | None:
+        """What lies highest on ``location``."""
+        top = None
+        cur = location
+        while cur in self.on_top:
+            top = self.on_top[cur]
+            cur = top
+        return top
+
+
+def read_geometry(domain: str | Path, override_m: float | None = None) -> dict[str, float]:
+    """Object sizes the task declares in ``geometry.toml`` beside its domain.
+
+    The file holds ``default-size-m = 0.065`` and optionally ``[sizes]`` per object;
+    without a file the default is 6.5 cm (the paper's cubes). The returned mapping
+    has the key ``"*"`` for the default.
+    """
+    sizes = {"*": DEFAULT_OBJECT_SIZE_M}
+    path = Path(domain).with_name(GEOMETRY_FILENAME)
+    if path.exists():
+        try:
+            raw = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as err:
+            raise InputFileError(f"TOML syntax error: {err}", path) from err
+        sizes["*"] = float(raw.get("default-size-m", DEFAULT_OBJECT_SIZE_M))
+        sizes.update({k: float(v) for k, v in raw.get("sizes", {}).items()})
+    if override_m is not None:
+        sizes = {"*": override_m}
+    if any(v <= 0 for v in sizes.values()):
+        raise InputFileError("object sizes must be positive", path)
+    return sizes
+
+
+def read_grounded(path: str | Path) -> GroundedPlan:
+    """Read a grounded-plan file.
+
+    Raises:
+        InputFileError: missing, not JSON, or not a grounded plan.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise InputFileError("grounded plan not found", p)
+    try:
+        return GroundedPlan.model_validate(json.loads(p.read_text()))
+    except json.JSONDecodeError as err:
+        raise InputFileError(f"not valid JSON ({err})", p) from err
+    except ValidationError as err:
+        first = err.errors()[0]
+        loc = ".".join(str(x) for x in first["loc"])
+        raise InputFileError(f"not a grounded plan: {loc}: {first['msg']}", p) from err
+
+
+def _grasp_yaw(xy: np.ndarray, others: list[np.ndarray], world_from_table: np.ndarray) -> float:
+    """A yaw on the cube's faces (table axes) whose fingers stay away from neighbours."""
+    table_yaw = math.atan2(world_from_table[1, 0], world_from_table[0, 0])
+    world_xy = world_from_table[:2, :2] @ xy + world_from_table[:2, 3]
+    radial = math.atan2(world_xy[1], world_xy[0])
+    candidates = [table_yaw + k * math.pi / 2 for k in range(4)]
+    near = [o for o in others if 1e-6 < np.linalg.norm(o - xy) < 0.2]
+
+    def cost(yaw: float) -> tuple[float, float]:
+        rel = yaw - table_yaw
+        fingers = np.array([math.sin(rel), -math.cos(rel)])  # finger axis in the table frame
+        clash = max(
+            (abs(float(fingers @ ((o - xy) / np.linalg.norm(o - xy)))) for o in near), default=0.0
+        )
+        turn = abs(math.atan2(math.sin(yaw - radial), math.cos(yaw - radial)))
+        return (round(clash, 3), turn)
+
+    return min(candidates, key=cost)
+
+
+def make_targets(
+    grounded: GroundedPlan,
+    world_from_table: np.ndarray,
+    sizes: dict[str, float],
+    frame_id: str = "world",
+    max_sigma_m: float | None = None,
+    strict: bool = False,
+) -> TargetPlan:
+    """Turn a grounded plan into ordered pick/place targets.
+
+    Args:
+        grounded: the grounded plan.
+        world_from_table: 4x4 transform from the table frame to the robot's world.
+        sizes: object sizes (m), ``"*"`` the default.
+        frame_id: the world frame's name in the poses.
+        max_sigma_m: an instance whose 1-sigma exceeds this is flagged (default:
+            half the object's size).
+        strict: refuse to make targets if any step is flagged.
+
+    Raises:
+        ExecutorError: a step whose instance is missing, or (strict) too uncertain.
+    """
+    header = Header(frame_id=frame_id)
+    rot = world_from_table[:3, :3]
+    table_z = float(world_from_table[2, 3])
+
+    def size_of(obj: str) -> float:
+        return sizes.get(obj, sizes["*"])
+
+    state = WorldState()
+    for name, inst in grounded.instances.items():
+        if inst.version == 0:
+            state = WorldState(
+                {**state.xy_m, name: inst.mean}, {**state.level, name: 0}, state.on_top
+            )
+    targets: list[Target] = []
+    flagged: list[int] = []
+    down = Vector3Stamped(header=header, vector=Vector3(x=0.0, y=0.0, z=-1.0))
+    up = Vector3Stamped(header=header, vector=Vector3(x=0.0, y=0.0, z=1.0))
+    held: str | None = None
+    for step in grounded.plan.steps:
+        text = f"({step.action} {step.object} {step.location})"
+        inst = grounded.instances.get(step.instance)
+        if inst is None:
+            raise ExecutorError(
+                f"step {step.index} {text}: the grounded plan has no instance '{step.instance}'"
+            )
+        sigma = float(math.sqrt(max(inst.cov[0][0], inst.cov[1][1])))
+        obj_size = size_of(step.object)
+        limit = max_sigma_m if max_sigma_m is not None else 0.5 * obj_size
+        uncertain = sigma > limit
+        if uncertain:
+            flagged.append(step.index)
+            if strict:
+                raise ExecutorError(
+                    f"step {step.index} {text}: instance '{step.instance}' is too uncertain "
+                    f"to act on (1-sigma {sigma * 100:.1f} cm > {limit * 100:.1f} cm; --max-sigma)"
+                )
+        if step.item == step.object:  # a pick: the person looked at the object
+            kind: Literal["pick", "place"] = "pick"
+            if step.object in state.level and state.level[step.object] > 0:
+                xy = np.asarray(state.xy_m[step.object])  # where the robot put it
+            else:
+                xy = np.asarray(inst.mean)
+            level = state.level.get(step.object, 0)
+            support = None
+            others = [np.asarray(v) for k, v in state.xy_m.items() if k != step.object]
+            state = state.picked(step.object)
+            held = step.object
+        else:  # a place: on top of what lies at the location
+            kind = "place"
+            if held != step.object:
+                raise ExecutorError(
+                    f"step {step.index} {text}: places '{step.object}', which is not held"
+                )
+            top = state.top_of(step.location)
+            if top is not None:
+                xy = np.asarray(state.xy_m[top])
+                level = state.level[top] + 1
+            else:
+                xy = np.asarray(inst.mean)
+                level = 0
+            support = top
+            others = [np.asarray(v) for k, v in state.xy_m.items() if k not in (step.object, top)]
+            state = state.placed(
+                step.object, top or step.location, (float(xy[0]), float(xy[1])), level
+            )
+            held = None
+        below = (
+            sum(size_of(o) for o in _stack_below(state, step.location, level))
+            if kind == "place"
+            else level * obj_size
+        )
+        z_table = below + obj_size / 2
+        world = rot @ np.array([xy[0], xy[1], z_table]) + world_from_table[:3, 3]
+        yaw = _grasp_yaw(xy, others, world_from_table)
+        q = quaternion_xyzw(top_down_rotation(yaw))
+        targets.append(
+            Target(
+                step=step.index,
+                step_text=text,
+                kind=kind,
+                object=step.object,
+                location=step.location,
+                instance=step.instance,
+                pose=PoseStamped(
+                    header=header,
+                    pose=Pose(
+                        position=Point(x=float(world[0]), y=float(world[1]), z=float(world[2])),
+                        orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]),
+                    ),
+                ),
+                approach=GripperTranslation(
+                    direction=down, desired_distance=0.12, min_distance=0.06
+                ),
+                retreat=GripperTranslation(direction=up, desired_distance=0.15, min_distance=0.08),
+                yaw_rad=yaw,
+                level=level,
+                support=support,
+                sigma_m=sigma,
+                uncertain=uncertain,
+            )
+        )
+    return TargetPlan(
+        frame_id=frame_id,
+        world_from_table=world_from_table.tolist(),
+        table_z_m=table_z,
+        object_size_m=sizes,
+        max_sigma_m=max_sigma_m if max_sigma_m is not None else 0.5 * sizes["*"],
+        targets=targets,
+        uncertain_steps=flagged,
+    )
+
+
+def _stack_below(state: WorldState, location: str, level: int) -> list[str]:
+    out = []
+    cur = location
+    while cur in state.on_top and len(out) < level:
+        cur = state.on_top[cur]
+        out.append(cur)
+    return out
+
+
+def parse_table_pose(text: str | None) -> np.ndarray:
+    """``X,Y,Z,YAW_DEG`` (the table frame's origin and heading in the world) -> 4x4.
+
+    Raises:
+        GlideError: not four numbers.
+    """
+    if text is None:
+        return transform((0.0, 0.0, 0.0), 0.0)
+    try:
+        x, y, z, yaw = (float(v) for v in text.split(","))
+    except ValueError:
+        raise GlideError(
+            f"--table-pose must be X,Y,Z,YAW_DEG (metres, degrees), got '{text}'"
+        ) from None
+    return transform((x, y, z), math.radians(yaw))
