@@ -431,9 +431,8 @@ def execute(
             typer.echo(targets.model_dump_json(indent=2))
         return
     for o in report.steps:
-        typer.echo(
-            f"step {o.step:2d} {o.kind:5s} {o.object:12s} {'ok  ' if o.success else 'FAIL'} {o.message}"
-        )
+        status = "ok  " if o.success else "FAIL"
+        typer.echo(f"step {o.step:2d} {o.kind:5s} {o.object:12s} {status} {o.message}")
     typer.echo(
         json.dumps(
             {

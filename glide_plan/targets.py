@@ -210,10 +210,10 @@ def make_targets(
         return sizes.get(obj, sizes["*"])
 
     state = WorldState()
-    for name, inst in grounded.instances.items():
-        if inst.version == 0:
+    for name, start in grounded.instances.items():
+        if start.version == 0:
             state = WorldState(
-                {**state.xy_m, name: inst.mean}, {**state.level, name: 0}, state.on_top
+                {**state.xy_m, name: start.mean}, {**state.level, name: 0}, state.on_top
             )
     targets: list[Target] = []
     flagged: list[int] = []
@@ -315,7 +315,7 @@ def make_targets(
 
 
 def _stack_below(state: WorldState, location: str, level: int) -> list[str]:
-    out = []
+    out: list[str] = []
     cur = location
     while cur in state.on_top and len(out) < level:
         cur = state.on_top[cur]

@@ -65,7 +65,9 @@ def _largest_component(
 ) -> np.ndarray | None:
     import cv2
 
-    n, labels, stats, centroids = cv2.connectedComponentsWithStats(mask.astype(np.uint8), 8)
+    n, labels, stats, centroids = cv2.connectedComponentsWithStats(
+        mask.astype(np.uint8), connectivity=8
+    )
     if n <= 1:
         return None
     h, w = mask.shape
@@ -129,8 +131,10 @@ def detect(
     radius_px: float,
     tol: float = 45.0,
 ) -> tuple[float, float] | None:
-    """Where a learnt instance is in an image: the centroid of the blob of its colour
-    nearest ``near_uv`` within ``radius_px``, or ``None``.
+    """Where a learnt instance is in an image, or ``None``.
+
+    It is the centroid of the blob of its colour nearest ``near_uv`` within
+    ``radius_px``.
 
     Args:
         image_bgr: shape ``(H, W, 3)``, uint8.
@@ -144,7 +148,7 @@ def detect(
     _check_image(image_bgr)
     diff = np.linalg.norm(image_bgr.astype(float) - appearance.mean_bgr, axis=2)
     mask = (diff < tol).astype(np.uint8)
-    n, _, stats, centroids = cv2.connectedComponentsWithStats(mask, 8)
+    n, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
     best, best_d = None, float("inf")
     for i in range(1, n):
         if stats[i, cv2.CC_STAT_AREA] < 0.3 * appearance.area_px:

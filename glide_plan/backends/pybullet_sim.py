@@ -369,7 +369,8 @@ def _run(
             )
             if found is not None:
                 hit = cam.ray_to_plane(np.array([found]), float(top[2]))[0]
-                note = f" (camera moved the target by {np.linalg.norm(hit[:2] - goal[:2]) * 100:.1f} cm)"
+                moved_cm = np.linalg.norm(hit[:2] - goal[:2]) * 100
+                note = f" (camera moved the target by {moved_cm:.1f} cm)"
                 goal = np.array([hit[0], hit[1], goal[2]])
         if t.kind == "place" and t.support in released_at:
             # stack on the support where the robot itself put it down
@@ -412,7 +413,10 @@ def _run(
             )
         )
     sim.settle(120)
-    final = {n: tuple(float(v) for v in sim.position(n)) for n in sim.objects}
+    final: dict[str, tuple[float, float, float]] = {}
+    for n in sim.objects:
+        x, y, z = (float(v) for v in sim.position(n))
+        final[n] = (x, y, z)
     stacks = _stacks(plan, final, sim.sizes)
     ok_steps = all(o.success for o in outcomes)
     built = _stacks_as_planned(plan, stacks)
@@ -436,7 +440,7 @@ def _run(
 
 
 def _stacks(
-    plan: TargetPlan, final: dict[str, tuple[float, ...]], sizes: dict[str, float]
+    plan: TargetPlan, final: dict[str, tuple[float, float, float]], sizes: dict[str, float]
 ) -> dict[str, list[str]]:
     """The column of objects standing on each placed location, bottom to top.
 
