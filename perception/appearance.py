@@ -52,16 +52,42 @@ def background_colour(image_bgr: np.ndarray) -> np.ndarray:
     return np.asarray(image_bgr.reshape(-1, 3)[sel].mean(axis=0))
 
 
+def background_colours(image_bgr: np.ndarray, min_share: float = 0.2) -> np.ndarray:
+    """Colours covering at least ``min_share`` of an image or crop, shape ``(k, 3)``.
+
+    A crop at the table's edge shows two backgrounds (the table and the floor); an
+    object covers far less of a crop than either.
+    """
+    _check_image(image_bgr)
+    pixels = image_bgr.reshape(-1, 3)
+    quant = (pixels // 16).astype(np.int64)
+    codes = quant[:, 0] * 256 + quant[:, 1] * 16 + quant[:, 2]
+    counts = np.bincount(codes)
+    found = [c for c in np.flatnonzero(counts >= min_share * codes.size)]
+    if not found:
+        found = [int(counts.argmax())]
+    return np.array([pixels[codes == c].mean(axis=0) for c in found])
+
+
 def foreground_mask(
     image_bgr: np.ndarray, background_bgr: np.ndarray, tol: float = 40.0
 ) -> np.ndarray:
-    """Pixels whose colour is farther than ``tol`` from the background, shape ``(H, W)``."""
-    diff = np.linalg.norm(image_bgr.astype(float) - background_bgr, axis=2)
+    """Pixels farther than ``tol`` from every background colour, shape ``(H, W)``.
+
+    Args:
+        image_bgr: shape ``(H, W, 3)``.
+        background_bgr: one colour, shape ``(3,)``, or several, shape ``(k, 3)``.
+        tol: colour distance (0-255 units).
+    """
+    bgs = np.atleast_2d(background_bgr)
+    diff = np.min([np.linalg.norm(image_bgr.astype(float) - bg, axis=2) for bg in bgs], axis=0)
     return np.asarray(diff > tol)
 
 
 def _largest_component(
-    mask: np.ndarray, near_uv: tuple[float, float] | None = None
+    mask: np.ndarray,
+    near_uv: tuple[float, float] | None = None,
+    area_range_px: tuple[float, float] | None = None,
 ) -> np.ndarray | None:
     import cv2
 
@@ -81,12 +107,21 @@ def _largest_component(
         else -np.linalg.norm(centroids[1:] - np.asarray(near_uv), axis=1)
     )
     score = np.where(inside, score, score - 1e9)  # prefer whole objects
+    if area_range_px is not None:
+        lo, hi = area_range_px
+        sized = (areas >= lo) & (areas <= hi)
+        if not sized.any():
+            return None
+        score = np.where(sized, score, score - 2e9)  # of the right size
     best = 1 + int(np.argmax(score))
     return np.asarray(labels == best)
 
 
 def learn_appearance(
-    image_bgr: np.ndarray, pixels_uv: Sequence[tuple[float, float]], radius_px: int
+    image_bgr: np.ndarray,
+    pixels_uv: Sequence[tuple[float, float]],
+    radius_px: int,
+    expected_area_px: float | None = None,
 ) -> Appearance:
     """Learn an instance's appearance from crops centred at its grounded fixations.
 
@@ -94,6 +129,7 @@ def learn_appearance(
         image_bgr: a camera image of the table, shape ``(H, W, 3)``, uint8.
         pixels_uv: the grounded fixations (or the instance mean) projected into it.
         radius_px: half the crop size (from the instance's spread).
+        expected_area_px: if known, only blobs of 0.4 to 2.5 times this area count.
 
     Raises:
         AppearanceError: a bad image, or no foreground object in any crop.
@@ -108,7 +144,12 @@ def learn_appearance(
         if crop.size == 0:
             continue
         # the background is what the crop shows most (the table around the object)
-        comp = _largest_component(foreground_mask(crop, background_colour(crop)), (u - x0, v - y0))
+        area_range = (
+            None if expected_area_px is None else (0.4 * expected_area_px, 2.5 * expected_area_px)
+        )
+        comp = _largest_component(
+            foreground_mask(crop, background_colours(crop)), (u - x0, v - y0), area_range
+        )
         if comp is None:
             continue
         colours.append(crop[comp].reshape(-1, 3).astype(float))
@@ -130,6 +171,7 @@ def detect(
     near_uv: tuple[float, float],
     radius_px: float,
     tol: float = 45.0,
+    ignore: np.ndarray | None = None,
 ) -> tuple[float, float] | None:
     """Where a learnt instance is in an image, or ``None``.
 
@@ -142,12 +184,16 @@ def detect(
         near_uv: the guess (pixels).
         radius_px: search radius (pixels).
         tol: colour distance that still matches (0-255 units).
+        ignore: optional mask of pixels that are never the instance.
     """
     import cv2
 
     _check_image(image_bgr)
     diff = np.linalg.norm(image_bgr.astype(float) - appearance.mean_bgr, axis=2)
-    mask = (diff < tol).astype(np.uint8)
+    match = diff < tol
+    if ignore is not None:
+        match &= ~ignore
+    mask = match.astype(np.uint8)
     n, _, stats, centroids = cv2.connectedComponentsWithStats(mask, connectivity=8)
     best, best_d = None, float("inf")
     for i in range(1, n):
@@ -157,3 +203,87 @@ def detect(
         if d < radius_px and d < best_d:
             best, best_d = (float(centroids[i][0]), float(centroids[i][1])), d
     return best
+
+
+@dataclass(frozen=True)
+class Blob:
+    """A foreground object in an image.
+
+    Attributes:
+        centroid_uv: pixel centroid ``(u, v)``.
+        area_px: its area.
+        mean_bgr: shape ``(3,)``: its mean colour.
+    """
+
+    centroid_uv: tuple[float, float]
+    area_px: float
+    mean_bgr: np.ndarray
+
+
+def object_blobs(
+    image_bgr: np.ndarray,
+    expected_area_px: float,
+    tol: float = 40.0,
+    ignore: np.ndarray | None = None,
+) -> list[Blob]:
+    """Foreground blobs of about one object's size (0.4 to 2.5 times ``expected_area_px``).
+
+    Args:
+        image_bgr: shape ``(H, W, 3)``, uint8.
+        expected_area_px: one object's area in the image.
+        tol: colour distance from the background (0-255 units).
+        ignore: optional mask, shape ``(H, W)``, of pixels that are never objects
+            (the robot itself, from its model and joint state).
+    """
+    import cv2
+
+    # a whole image shows the table in many shades: every colour on 2% of it is background
+    mask = foreground_mask(image_bgr, background_colours(image_bgr, min_share=0.02), tol)
+    if ignore is not None:
+        mask &= ~ignore
+    n, labels, stats, centroids = cv2.connectedComponentsWithStats(
+        mask.astype(np.uint8), connectivity=8
+    )
+    out = []
+    for i in range(1, n):
+        area = float(stats[i, cv2.CC_STAT_AREA])
+        if 0.4 * expected_area_px <= area <= 2.5 * expected_area_px:
+            colour = image_bgr[labels == i].reshape(-1, 3).astype(float).mean(axis=0)
+            out.append(Blob((float(centroids[i][0]), float(centroids[i][1])), area, colour))
+    return out
+
+
+def associate(
+    guesses_uv: Sequence[tuple[float, float]], blobs: Sequence[Blob], max_px: float
+) -> list[int | None]:
+    """One distinct blob per guess, minimising the total distance (Hungarian method).
+
+    Args:
+        guesses_uv: where each instance is thought to be (pixels).
+        blobs: the candidates.
+        max_px: a guess farther than this from its blob gets ``None``.
+
+    Returns:
+        The blob index of each guess, or ``None``.
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    if not blobs or not guesses_uv:
+        return [None] * len(guesses_uv)
+    g = np.asarray(guesses_uv, dtype=float)
+    c = np.asarray([b.centroid_uv for b in blobs])
+    cost = np.linalg.norm(g[:, None, :] - c[None, :, :], axis=2)
+    rows, cols = linear_sum_assignment(np.minimum(cost, 10 * max_px))
+    out: list[int | None] = [None] * len(guesses_uv)
+    for r, col in zip(rows, cols, strict=True):
+        if cost[r, col] <= max_px:
+            out[int(r)] = int(col)
+    return out
+
+
+def appearance_of(blob: Blob, image_bgr: np.ndarray) -> Appearance:
+    """The appearance of an associated blob (its colour, size and a crop around it)."""
+    u, v = (round(x) for x in blob.centroid_uv)
+    r = max(int(np.sqrt(blob.area_px)), 2)
+    crop = image_bgr[max(v - r, 0) : v + r + 1, max(u - r, 0) : u + r + 1]
+    return Appearance(blob.mean_bgr, np.zeros(3), blob.area_px, crop.copy())

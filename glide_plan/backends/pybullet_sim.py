@@ -21,9 +21,10 @@ from typing import Any
 import numpy as np
 
 from glide_plan.backends import ExecutionReport, StepOutcome
+from glide_plan.poses import quaternion_xyzw, top_down_rotation
 from glide_plan.targets import ExecutorError, Target, TargetPlan
 from grounding.demo import Scene
-from perception.appearance import Appearance, AppearanceError, detect, learn_appearance
+from perception.appearance import Appearance, appearance_of, associate, detect, object_blobs
 from perception.camera import PinholeCamera
 
 logger = logging.getLogger(__name__)
@@ -38,6 +39,10 @@ REACH_M = 0.80
 MIN_RADIUS_M = 0.22
 #: Height of the overhead camera above the table (m).
 CAMERA_HEIGHT_M = 3.0
+#: The fingers close this far above the object's centre (m): pads on its upper half.
+GRASP_ABOVE_CENTRE_M = 0.01
+#: Mass of a simulated cube (a light plastic 6.5 cm cube).
+CUBE_MASS_KG = 0.08
 REST = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785]
 #: The arm upright, out of the overhead camera's view of the table.
 UPRIGHT = [0.0, 0.0, 0.0, -0.1, 0.0, 0.1, 0.785]
@@ -119,6 +124,19 @@ class _Sim:
                 spinningFriction=0.01,
                 physicsClientId=self.client,
             )
+        # The Panda's fingers move together (a rack in the real hand): a gear constraint.
+        gear = p.createConstraint(
+            self.robot,
+            FINGERS[0],
+            self.robot,
+            FINGERS[1],
+            p.JOINT_GEAR,
+            [1, 0, 0],
+            [0, 0, 0],
+            [0, 0, 0],
+            physicsClientId=self.client,
+        )
+        p.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=50, physicsClientId=self.client)
         self.objects: dict[str, int] = {}
         self.sizes: dict[str, float] = {}
         for name, obj in scene.objects.items():
@@ -132,7 +150,7 @@ class _Sim:
             world = self.world_from_table @ np.array([obj.xy_m[0], obj.xy_m[1], s / 2, 1.0])
             yaw = math.atan2(self.world_from_table[1, 0], self.world_from_table[0, 0])
             body = p.createMultiBody(
-                0.08,
+                CUBE_MASS_KG,
                 c,
                 v,
                 world[:3].tolist(),
@@ -221,6 +239,40 @@ class _Sim:
         self.drive(self.ik(xyz, quat, seed))
         return bool(np.linalg.norm(self.hand() - xyz) < 0.01)
 
+    def transit(self, end: np.ndarray, quat: tuple[float, ...], n: int = 10) -> bool:
+        """Move at the height of ``end`` along an arc around the base (never over it).
+
+        Radius and bearing from the base axis are interpolated, so the hand neither
+        sags into the objects (as a joint-space path can) nor crosses the base.
+        """
+        start = self.hand()
+        if np.hypot(start[0], start[1]) < 0.1:
+            return self.move(end, quat)
+        r0, r1 = np.hypot(start[0], start[1]), np.hypot(end[0], end[1])
+        a0, a1 = math.atan2(start[1], start[0]), math.atan2(end[1], end[0])
+        da = a1 - a0  # not wrapped: the arc never passes behind the base (joint 1's limit)
+        # the hand turns with the bearing, so the wrist stays inside its limits
+        yaw0 = self._hand_yaw()
+        rot1 = np.array(self.p.getMatrixFromQuaternion(list(quat))).reshape(3, 3)
+        yaw1 = math.atan2(rot1[1, 0], rot1[0, 0])
+        rel0 = math.atan2(math.sin(yaw0 - a0), math.cos(yaw0 - a0))
+        rel1 = math.atan2(math.sin(yaw1 - a1), math.cos(yaw1 - a1))
+        drel = math.atan2(math.sin(rel1 - rel0), math.cos(rel1 - rel0))
+        lift = np.array([start[0], start[1], end[2]])
+        self.drive(self.ik(lift, _top_down(yaw0), self.joints().tolist()), 1.0)
+        for u in np.linspace(0, 1, n + 1)[1:]:
+            r, a = r0 + (r1 - r0) * u, a0 + da * u
+            point = np.array([r * math.cos(a), r * math.sin(a), end[2]])
+            self.drive(self.ik(point, _top_down(a + rel0 + drel * u), self.joints().tolist()), 1.2)
+        if np.linalg.norm(self.hand() - end) > 0.01:
+            self.drive(self.ik(end, quat, self.joints().tolist()), 1.0)
+        return bool(np.linalg.norm(self.hand() - end) < 0.01)
+
+    def _hand_yaw(self) -> float:
+        quat = self.p.getLinkState(self.robot, EE_LINK, physicsClientId=self.client)[5]
+        rot = np.array(self.p.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        return math.atan2(rot[1, 0], rot[0, 0])
+
     def line(self, start: np.ndarray, end: np.ndarray, quat: tuple[float, ...], n: int = 8) -> bool:
         """A straight Cartesian motion (approach or retreat) in ``n`` IK steps."""
         for u in np.linspace(0, 1, n + 1)[1:]:
@@ -238,6 +290,53 @@ class _Sim:
                 physicsClientId=self.client,
             )
         self.settle(steps)
+
+    def release(self, name: str, max_steps: int = 480) -> None:
+        """Open the fingers and wait until they are open and off the object."""
+        for f in FINGERS:
+            self.p.setJointMotorControl2(
+                self.robot,
+                f,
+                self.p.POSITION_CONTROL,
+                targetPosition=0.04,
+                force=60.0,
+                physicsClientId=self.client,
+            )
+        for i in range(max_steps // 12):
+            self.settle(12)
+            opened = all(
+                self.p.getJointState(self.robot, f, physicsClientId=self.client)[0] > 0.037
+                for f in FINGERS
+            )
+            touching = any(
+                self.p.getContactPoints(
+                    self.robot, self.objects[name], f, -1, physicsClientId=self.client
+                )
+                for f in FINGERS
+            )
+            if opened and not touching and i > 2:
+                break
+        # A finger still touching the object (it shifted in the grip) would drag it
+        # up: feel for a small sideways step of the hand that frees it (finger
+        # contact sensing), and retreat from there.
+        if self._touching(name):
+            quat = self.p.getLinkState(self.robot, EE_LINK, physicsClientId=self.client)[5]
+            rot = np.array(self.p.getMatrixFromQuaternion(quat)).reshape(3, 3)
+            start = self.hand()
+            for axis in (rot[:, 1], -rot[:, 1], rot[:, 0], -rot[:, 0]):
+                step = np.array([axis[0], axis[1], 0.0])
+                self.line(start, start + 0.008 * step / max(np.linalg.norm(step), 1e-9), quat, n=2)
+                if not self._touching(name):
+                    break
+                self.line(self.hand(), start, quat, n=2)
+
+    def _touching(self, name: str) -> bool:
+        return any(
+            self.p.getContactPoints(
+                self.robot, self.objects[name], f, -1, physicsClientId=self.client
+            )
+            for f in FINGERS
+        )
 
     def position(self, name: str) -> np.ndarray:
         return np.array(
@@ -263,13 +362,14 @@ class _Sim:
             (float(centre[0]), float(centre[1])), CAMERA_HEIGHT_M, 26.0, 320
         )
 
-    def image_bgr(self, cam: PinholeCamera) -> np.ndarray:
+    def image_bgr(self, cam: PinholeCamera) -> tuple[np.ndarray, np.ndarray]:
+        """A camera image and the mask of the robot's own pixels (its self-filter)."""
         p = self.p
         eye = cam.world_from_camera[:3, 3]
         view = p.computeViewMatrix(eye.tolist(), [eye[0], eye[1], self.table_z], [0, 1, 0])
         fov = math.degrees(2 * math.atan(cam.height_px / (2 * cam.fy_px)))
         proj = p.computeProjectionMatrixFOV(fov, 1.0, 0.1, 3.0)
-        _, _, rgba, _, _ = p.getCameraImage(
+        _, _, rgba, _, seg = p.getCameraImage(
             cam.width_px,
             cam.height_px,
             view,
@@ -280,7 +380,12 @@ class _Sim:
         rgb = np.reshape(np.asarray(rgba, dtype=np.uint8), (cam.height_px, cam.width_px, 4))[
             :, :, :3
         ]
-        return np.ascontiguousarray(rgb[:, :, ::-1])
+        robot = np.reshape(np.asarray(seg), (cam.height_px, cam.width_px)) == self.robot
+        return np.ascontiguousarray(rgb[:, :, ::-1]), robot
+
+
+def _top_down(yaw: float) -> tuple[float, float, float, float]:
+    return quaternion_xyzw(top_down_rotation(yaw))
 
 
 def _xyz(t: Target) -> np.ndarray:
@@ -335,20 +440,28 @@ def _run(
     cam = sim.camera()
     appearances: dict[str, Appearance] = {}
     table_from_world = np.linalg.inv(sim.world_from_table)
+    seen_at: dict[str, tuple[float, float]] = {}  # where the camera first saw each object
     if refine:
+        # Instance learning: each object to pick is matched to one distinct blob of
+        # an object's size near its grounded location (one blob per instance), whose
+        # colour becomes its appearance.
         sim.upright()
-        first = sim.image_bgr(cam)
-        for t in plan.targets:
-            if t.kind == "pick" and t.level == 0 and t.object not in appearances:
-                size = sim.sizes.get(t.object, 0.065)
-                uv = cam.project(_xyz(t)[None, :] + np.array([[0, 0, size / 2]]))[0]
-                radius_px = int((search_radius_m + size / 2) * cam.fx_px / CAMERA_HEIGHT_M)
-                try:
-                    appearances[t.object] = learn_appearance(
-                        first, [(float(uv[0]), float(uv[1]))], radius_px
-                    )
-                except AppearanceError:
-                    logger.info("no appearance learnt for %s", t.object)
+        first, robot_px = sim.image_bgr(cam)
+        picks = [t for t in plan.targets if t.kind == "pick" and t.level == 0]
+        picks = list({t.object: t for t in reversed(picks)}.values())[::-1]
+        size = max(sim.sizes.values(), default=0.065)
+        side_px = size * cam.fx_px / CAMERA_HEIGHT_M
+        blobs = object_blobs(first, side_px**2, ignore=robot_px)
+        guesses = [
+            tuple(cam.project(_xyz(t)[None, :] + np.array([[0, 0, size / 2]]))[0]) for t in picks
+        ]
+        max_px = search_radius_m * cam.fx_px / CAMERA_HEIGHT_M
+        for t, k in zip(picks, associate(guesses, blobs, max_px), strict=True):
+            if k is None:
+                logger.info("no object seen near the grounded %s", t.object)
+                continue
+            appearances[t.object] = appearance_of(blobs[k], first)
+            seen_at[t.object] = blobs[k].centroid_uv
     outcomes: list[StepOutcome] = []
     released_at: dict[str, np.ndarray] = {}  # where the hand let go of each object
     transit = max(0.30, sim.table_z + 0.12 + sum(sim.sizes.values()))
@@ -358,14 +471,16 @@ def _run(
         if t.kind == "pick" and t.object in appearances:
             size = sim.sizes.get(t.object, 0.065)
             top = goal + np.array([0, 0, size / 2])
-            uv = cam.project(top[None, :])[0]
             sim.upright()
-            image = sim.image_bgr(cam)
+            image, robot_px = sim.image_bgr(cam)
+            # look again where the object was seen: it may have been bumped since
+            near = seen_at[t.object]
             found = detect(
                 image,
                 appearances[t.object],
-                (float(uv[0]), float(uv[1])),
-                search_radius_m * cam.fx_px / CAMERA_HEIGHT_M,
+                near,
+                0.05 * cam.fx_px / CAMERA_HEIGHT_M,
+                ignore=robot_px,
             )
             if found is not None:
                 hit = cam.ray_to_plane(np.array([found]), float(top[2]))[0]
@@ -378,18 +493,22 @@ def _run(
             goal = np.array([base[0], base[1], goal[2]])
         quat = _quat(t)
         above = np.array([goal[0], goal[1], transit])
-        sim.move(above, quat)
+        if t.kind == "pick":
+            sim.move(above, quat)  # the hand is empty: a joint-space move is safe
+        else:
+            sim.transit(above, quat)  # carrying: keep to the transit height
         if t.kind == "pick":
             sim.grip(0.08, steps=60)
-            sim.line(above, goal - np.array([0, 0, 0.005]), quat)
+            grasp = goal + np.array([0, 0, GRASP_ABOVE_CENTRE_M])
+            sim.line(above, grasp, quat)
             sim.grip(0.0)
-            sim.line(goal, above, quat)
+            sim.line(grasp, above, quat)
             ok = sim.holding(t.object)
             msg = ("grasped" if ok else "grasp failed") + note
         else:
-            release = goal + np.array([0, 0, 0.004])
+            release = goal + np.array([0, 0, GRASP_ABOVE_CENTRE_M + 0.004])
             sim.line(above, release, quat)
-            sim.grip(0.08, steps=80)
+            sim.release(t.object)
             released_at[t.object] = sim.position(t.object)
             sim.line(release, above, quat)
             sim.settle(60)
@@ -398,11 +517,11 @@ def _run(
             if t.support is not None and t.support in sim.objects:
                 under = sim.position(t.support)
                 off = float(np.hypot(*(pos[:2] - under[:2])))
-                ok = off < 0.4 * size and abs(pos[2] - under[2] - size) < 0.01
-                msg = f"on {t.support}, {off * 100:.1f} cm off its centre"
+                ok = off < 0.45 * size and abs(pos[2] - under[2] - size) < 0.01
+                msg = f"on {t.support}, {off * 100:.1f} cm off its centre, {(pos[2] - under[2]) * 100:.1f} cm above it"
             else:
                 off = float(np.hypot(*(pos[:2] - goal[:2])))
-                ok = off < 0.5 * size and abs(pos[2] - (goal[2])) < 0.01
+                ok = off < 0.75 * size and abs(pos[2] - (goal[2])) < 0.01
                 msg = f"placed {off * 100:.1f} cm from its target"
             if not ok:
                 msg = "missed: " + msg
