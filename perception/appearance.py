@@ -63,7 +63,7 @@ def background_colours(image_bgr: np.ndarray, min_share: float = 0.2) -> np.ndar
     quant = (pixels // 16).astype(np.int64)
     codes = quant[:, 0] * 256 + quant[:, 1] * 16 + quant[:, 2]
     counts = np.bincount(codes)
-    found = [c for c in np.flatnonzero(counts >= min_share * codes.size)]
+    found = [int(c) for c in np.flatnonzero(counts >= min_share * codes.size)]
     if not found:
         found = [int(counts.argmax())]
     return np.array([pixels[codes == c].mean(axis=0) for c in found])

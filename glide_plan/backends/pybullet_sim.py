@@ -325,7 +325,8 @@ class _Sim:
             start = self.hand()
             for axis in (rot[:, 1], -rot[:, 1], rot[:, 0], -rot[:, 0]):
                 step = np.array([axis[0], axis[1], 0.0])
-                self.line(start, start + 0.008 * step / max(np.linalg.norm(step), 1e-9), quat, n=2)
+                length = max(float(np.linalg.norm(step)), 1e-9)
+                self.line(start, start + 0.008 * step / length, quat, n=2)
                 if not self._touching(name):
                     break
                 self.line(self.hand(), start, quat, n=2)
@@ -518,7 +519,10 @@ def _run(
                 under = sim.position(t.support)
                 off = float(np.hypot(*(pos[:2] - under[:2])))
                 ok = off < 0.45 * size and abs(pos[2] - under[2] - size) < 0.01
-                msg = f"on {t.support}, {off * 100:.1f} cm off its centre, {(pos[2] - under[2]) * 100:.1f} cm above it"
+                rise_cm = (pos[2] - under[2]) * 100
+                msg = (
+                    f"on {t.support}, {off * 100:.1f} cm off its centre, {rise_cm:.1f} cm above it"
+                )
             else:
                 off = float(np.hypot(*(pos[:2] - goal[:2])))
                 ok = off < 0.75 * size and abs(pos[2] - (goal[2])) < 0.01
