@@ -491,7 +491,9 @@ def _run(
         if t.kind == "place" and t.support in released_at:
             # stack on the support where the robot itself put it down
             base = released_at[t.support]
-            goal = np.array([base[0], base[1], goal[2]])
+            # ... and at the height it rests at, not the height the plan assumed
+            height = base[2] + (sim.sizes.get(t.support, 0.065) + sim.sizes.get(t.object, 0.065)) / 2
+            goal = np.array([base[0], base[1], height])
         quat = _quat(t)
         above = np.array([goal[0], goal[1], transit])
         if t.kind == "pick":
@@ -510,6 +512,7 @@ def _run(
             release = goal + np.array([0, 0, GRASP_ABOVE_CENTRE_M + 0.004])
             sim.line(above, release, quat)
             sim.release(t.object)
+            sim.settle(24)
             released_at[t.object] = sim.position(t.object)
             sim.line(release, above, quat)
             sim.settle(60)
