@@ -447,3 +447,38 @@ def execute(
     del asdict
     if not report.success:
         raise typer.Exit(2)
+
+
+import_app = typer.Typer(help="Import recordings of other formats as GLIDE demonstrations.")
+app.add_typer(import_app, name="import")
+
+
+@import_app.command("gaipat")
+@reports_errors
+def import_gaipat(
+    trials: Annotated[
+        Path, typer.Argument(help="A <figure>/table folder, or a folder of participants.")
+    ],
+    setup: Annotated[Path, typer.Option("--setup", help="GAIPAT setup folder.")],
+    out: Annotated[Path, typer.Option("--out", help="Demo folder (or a folder of them).")],
+    min_confidence: Annotated[
+        float, typer.Option("--min-confidence", help="Drop samples below this pupil confidence.")
+    ] = 0.6,
+    domain: Annotated[
+        Path | None, typer.Option("--domain", help="Duplo domain [domains/duplo/domain.pddl].")
+    ] = None,
+) -> None:
+    """Import GAIPAT trials: fixations in metres, a Duplo problem, truth and labels."""
+    from glide_plan.gaipat import import_many
+
+    dom = domain or Path(__file__).resolve().parent.parent / "domains" / "duplo" / "domain.pddl"
+    with _progress("importing") as progress:
+        done, skipped = import_many(trials, setup, out, dom, min_confidence, progress)
+    for d, why in skipped:
+        typer.echo(f"skipped {d}: {why}", err=True)
+    typer.echo(
+        f"imported {len(done)} trial{'s' if len(done) != 1 else ''}, skipped {len(skipped)} -> {out}",
+        err=True,
+    )
+    if not done:
+        raise typer.Exit(1)

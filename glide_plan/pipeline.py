@@ -273,10 +273,14 @@ def evaluate_dir(
     return out
 
 
-def fit_dir(folder: str | Path, base: ModelParams) -> FitReport:
-    """Fit the model's parameters on every labelled demonstration under ``folder``."""
+def fit_dir(folder: str | Path | list[Path], base: ModelParams) -> FitReport:
+    """Fit the model's parameters on every labelled demonstration under ``folder``.
+
+    ``folder`` may also be a list of folders (for a split by participant).
+    """
+    folders = folder if isinstance(folder, list) else [Path(folder)]
     programs = []
-    for d in demo_dirs(folder):
+    for d in (d for f in folders for d in demo_dirs(f)):
         truth = read_truth(d / "truth.json")
         table = truth.table.outline()
         program, labels = read_labelled_fixations(d / "fixations.csv", table)
@@ -290,4 +294,4 @@ def fit_dir(folder: str | Path, base: ModelParams) -> FitReport:
     try:
         return fit_params(programs, base)
     except GlideError as err:
-        raise GlideError(f"{folder}: {err}") from err
+        raise GlideError(f"{folders[0]}: {err}") from err

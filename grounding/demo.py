@@ -87,6 +87,9 @@ class DemoTruth(BaseModel):
     rate_hz: float | None = None
     seed: int | None = None
     source: str = "glide simulate"
+    instructed_plan: list[str] | None = Field(
+        None, description="the plan the person was told to follow, if it differs in order"
+    )
 
 
 class SceneObject(BaseModel):

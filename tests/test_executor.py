@@ -15,7 +15,13 @@ from glide_plan.backends import get_backend
 from glide_plan.cli import app
 from glide_plan.pipeline import ground_fixations, simulate_demo
 from glide_plan.planner import load_plan_set
-from glide_plan.targets import ExecutorError, make_targets, parse_table_pose, read_geometry, read_grounded
+from glide_plan.targets import (
+    ExecutorError,
+    make_targets,
+    parse_table_pose,
+    read_geometry,
+    read_grounded,
+)
 from grounding.demo import read_scene
 from grounding.result import GroundedPlan
 from grounding.simulate import SimConfig
@@ -31,7 +37,9 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, GroundedPlan]:
     folder = tmp_path_factory.mktemp("exec") / "demo"
     loaded = load_plan_set(TOWER, TOWER5)
     simulate_demo(TOWER, TOWER5, folder, SimConfig(keep_out_m=0.25), seed=2, loaded=loaded)
-    job = ground_fixations(folder / "fixations.csv", TOWER, TOWER5, TableOutline("circle", radius_m=0.6), loaded=loaded)
+    job = ground_fixations(
+        folder / "fixations.csv", TOWER, TOWER5, TableOutline("circle", radius_m=0.6), loaded=loaded
+    )
     (folder / "grounded.json").write_text(job.model.model_dump_json())
     return folder, job.model
 
@@ -47,7 +55,13 @@ def test_targets_track_the_tower(demo: tuple[Path, GroundedPlan]) -> None:
         mean = grounded.instances[t.instance].mean
         assert (t.pose.pose.position.x, t.pose.pose.position.y) == pytest.approx(mean)
     # each place goes one cube higher, on top of the previous one, at the tower's base
-    assert [round(t.pose.pose.position.z, 4) for t in places] == [0.0325, 0.0975, 0.1625, 0.2275, 0.2925]
+    assert [round(t.pose.pose.position.z, 4) for t in places] == [
+        0.0325,
+        0.0975,
+        0.1625,
+        0.2275,
+        0.2925,
+    ]
     assert [t.support for t in places] == [None, "blue-1", "red-1", "green-1", "yellow-1"]
     base = grounded.instances["building-area"].mean
     for t in places:
@@ -71,12 +85,17 @@ def test_table_pose_transforms_targets(demo: tuple[Path, GroundedPlan]) -> None:
     assert (a.x, a.y, a.z) == pytest.approx((0.5 - b.y, 0.1 + b.x, 0.75 + b.z))
 
 
-def test_uncertain_instances_are_flagged_and_strict_refuses(demo: tuple[Path, GroundedPlan]) -> None:
+def test_uncertain_instances_are_flagged_and_strict_refuses(
+    demo: tuple[Path, GroundedPlan],
+) -> None:
     _, grounded = demo
     plan = make_targets(grounded, parse_table_pose(None), {"*": 0.065}, max_sigma_m=1e-4)
     assert plan.uncertain_steps == list(range(10))
     assert all(t.uncertain for t in plan.targets)
-    with pytest.raises(ExecutorError, match=r"step 0 \(pick blue-1 table\): instance 'blue-1' is too uncertain to act on \(1-sigma \S+ cm > 0\.0 cm; --max-sigma\)"):
+    with pytest.raises(
+        ExecutorError,
+        match=r"step 0 \(pick blue-1 table\): instance 'blue-1' is too uncertain to act on \(1-sigma \S+ cm > 0\.0 cm; --max-sigma\)",
+    ):
         make_targets(grounded, parse_table_pose(None), {"*": 0.065}, max_sigma_m=1e-4, strict=True)
     relaxed = make_targets(grounded, parse_table_pose(None), {"*": 0.065})
     assert relaxed.uncertain_steps == []
@@ -86,22 +105,33 @@ def test_missing_symbol(demo: tuple[Path, GroundedPlan]) -> None:
     _, grounded = demo
     instances = {k: v for k, v in grounded.instances.items() if k != "red-1"}
     broken = grounded.model_copy(update={"instances": instances})
-    with pytest.raises(ExecutorError, match=r"step 2 \(pick red-1 table\): the grounded plan has no instance 'red-1'"):
+    with pytest.raises(
+        ExecutorError,
+        match=r"step 2 \(pick red-1 table\): the grounded plan has no instance 'red-1'",
+    ):
         make_targets(broken, parse_table_pose(None), {"*": 0.065})
 
 
 def test_unknown_backend_reach_and_scene_mismatch(demo: tuple[Path, GroundedPlan]) -> None:
     folder, grounded = demo
-    with pytest.raises(ExecutorError, match=r"unknown backend 'ros' \(choose from dry-run, pybullet\)"):
+    with pytest.raises(
+        ExecutorError, match=r"unknown backend 'ros' \(choose from dry-run, pybullet\)"
+    ):
         get_backend("ros")
     far = make_targets(grounded, parse_table_pose("1.2,0,0,0"), {"*": 0.065})
     scene = read_scene(folder / "scene.json")
-    with pytest.raises(ExecutorError, match=r"step \d \(\w+ [\w-]+ [\w-]+\): target is \d\.\d\d m from the arm's shoulder, beyond its reach of 0\.80 m"):
+    with pytest.raises(
+        ExecutorError,
+        match=r"step \d \(\w+ [\w-]+ [\w-]+\): target is \d\.\d\d m from the arm's shoulder, beyond its reach of 0\.80 m",
+    ):
         get_backend("pybullet")(far, scene, {})
     objects = {k: v for k, v in scene.objects.items() if k != "blue-2"}
     partial = scene.model_copy(update={"objects": objects})
     plan = make_targets(grounded, parse_table_pose(None), {"*": 0.065})
-    with pytest.raises(ExecutorError, match=r"scene does not match the plan: no object 'blue-2' \(scene has: blue-1, green-1, red-1, yellow-1\)"):
+    with pytest.raises(
+        ExecutorError,
+        match=r"scene does not match the plan: no object 'blue-2' \(scene has: blue-1, green-1, red-1, yellow-1\)",
+    ):
         get_backend("pybullet")(plan, partial, {})
 
 
@@ -119,15 +149,32 @@ def test_pybullet_builds_the_tower_from_the_grounded_plan(demo: tuple[Path, Grou
 def test_cli_end_to_end_and_dry_run(demo: tuple[Path, GroundedPlan], tmp_path: Path) -> None:
     folder, _ = demo
     out = tmp_path / "targets.json"
-    result = runner.invoke(app, ["execute", str(folder / "grounded.json"), "--backend", "dry-run", "--out", str(out)])
+    result = runner.invoke(
+        app, ["execute", str(folder / "grounded.json"), "--backend", "dry-run", "--out", str(out)]
+    )
     assert result.exit_code == 0, result.output
     targets = json.loads(out.read_text())
     assert len(targets["targets"]) == 10
     assert set(targets["targets"][0]["pose"]) == {"header", "pose"}
     assert set(targets["targets"][0]["pose"]["pose"]["orientation"]) == {"x", "y", "z", "w"}
     done = subprocess.run(
-        [sys.executable, "-m", "glide_plan", "execute", str(folder / "grounded.json"), "--backend", "dry-run", "--strict", "--max-sigma", "0.0001", "--out", str(tmp_path / "t2.json")],
-        capture_output=True, text=True, check=False,
+        [
+            sys.executable,
+            "-m",
+            "glide_plan",
+            "execute",
+            str(folder / "grounded.json"),
+            "--backend",
+            "dry-run",
+            "--strict",
+            "--max-sigma",
+            "0.0001",
+            "--out",
+            str(tmp_path / "t2.json"),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
     )
     assert done.returncode == 1
     assert done.stderr.strip().splitlines() == [done.stderr.strip()]
@@ -135,7 +182,12 @@ def test_cli_end_to_end_and_dry_run(demo: tuple[Path, GroundedPlan], tmp_path: P
     assert not (tmp_path / "t2.json").exists()
     bad = tmp_path / "bad.json"
     bad.write_text('{"plan": 1}')
-    done = subprocess.run([sys.executable, "-m", "glide_plan", "execute", str(bad)], capture_output=True, text=True, check=False)
+    done = subprocess.run(
+        [sys.executable, "-m", "glide_plan", "execute", str(bad)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
     assert done.returncode == 1 and "bad.json: not a grounded plan" in done.stderr
 
 

@@ -492,7 +492,9 @@ def _run(
             # stack on the support where the robot itself put it down
             base = released_at[t.support]
             # ... and at the height it rests at, not the height the plan assumed
-            height = base[2] + (sim.sizes.get(t.support, 0.065) + sim.sizes.get(t.object, 0.065)) / 2
+            height = (
+                base[2] + (sim.sizes.get(t.support, 0.065) + sim.sizes.get(t.object, 0.065)) / 2
+            )
             goal = np.array([base[0], base[1], height])
         quat = _quat(t)
         above = np.array([goal[0], goal[1], transit])

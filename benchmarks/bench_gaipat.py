@@ -1,0 +1,195 @@
+"""Real-data benchmark: GAIPAT trials imported, grounded, and scored against the truth.
+
+Run: ``python benchmarks/bench_gaipat.py [PARTICIPANT_FOLDER ...]`` (default: every
+participant in ``../shared/data/gaipat/participants``; the setup folder is found beside
+them, or given with ``--setup``).
+
+Per picked block (in the order the participant picked them): the distance from the
+inferred pick location to the block's true origin; the share within 3.2 cm (one
+block), 5 cm and 10 cm; the median; block identification (the nearest origin, among
+the trial's blocks, to the inferred location is the picked block's); and the median
+boundary error (end of the pick segment against the grasp event). Methods, on the
+same trials in the same run:
+
+* ``exact`` with GLIDE's default robust model,
+* ``exact`` with parameters fitted by ``glide fit`` leave-one-participant-out (fitted
+  on the other participants' trials, never on the scored one's),
+* ``is`` (the paper's Algorithm 1, 10,000 samples),
+* equal time split (2L equal segments between the first and last sample),
+* the labelled oracle: the median gaze in the 800 ms before each grasp.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+from common import table
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from glide_plan.gaipat import import_many  # noqa: E402
+from glide_plan.pipeline import demo_dirs, fit_dir, ground_fixations  # noqa: E402
+from glide_plan.planner import load_plan_set  # noqa: E402
+from grounding.demo import read_truth, resolve  # noqa: E402
+from grounding.params import PAPER, ROBUST, ModelParams  # noqa: E402
+from perception.fixations import read_fixations  # noqa: E402
+
+DOMAIN = ROOT / "domains" / "duplo" / "domain.pddl"
+SHARED = ROOT.parent / "shared" / "data" / "gaipat"
+
+
+def pick_points(
+    method: str, d: Path, params: ModelParams | None
+) -> tuple[list[np.ndarray], list[float]]:
+    truth = read_truth(d / "truth.json")
+    table_outline = truth.table.outline()
+    domain, problem = resolve(truth.domain, d), resolve(truth.problem, d)
+    program = read_fixations(d / "fixations.csv", table_outline)
+    t, xy = program.t_s, program.table_xy_m
+    n_picks = len(truth.plan) // 2
+    grasps = [s.t_end_s for s in truth.segments if s.step % 2 == 0]
+    if method == "oracle":
+        out = []
+        for g in grasps:
+            inside = (t >= g - 0.8) & (t <= g)
+            out.append(
+                np.median(xy[inside], axis=0) if inside.any() else np.array([np.nan, np.nan])
+            )
+        return out, []
+    if method == "equal":
+        edges = np.linspace(t[0], t[-1], 2 * n_picks + 1)
+        out = []
+        for k in range(n_picks):
+            inside = (t >= edges[2 * k]) & (t < edges[2 * k + 1])
+            out.append(
+                np.median(xy[inside], axis=0) if inside.any() else np.array([np.nan, np.nan])
+            )
+        return out, []
+    loaded = load_plan_set(domain, problem)
+    if method == "is":
+        job = ground_fixations(
+            d / "fixations.csv",
+            domain,
+            problem,
+            table_outline,
+            "is",
+            PAPER,
+            {"n_samples": 10_000},
+            loaded=loaded,
+        )
+    else:
+        job = ground_fixations(
+            d / "fixations.csv", domain, problem, table_outline, "exact", params, loaded=loaded
+        )
+    g = job.grounding
+    picks = [j for j, s in enumerate(g.plan) if s.looks_at == "object"]
+    points = [g.instances[g.step_keys[j]].mean_m for j in picks]
+    ends = [float(g.program.t_s[int(g.step_bounds[j][1])]) for j in picks]
+    boundary = [abs(e - gr) for e, gr in zip(ends, grasps, strict=False)]
+    return points, boundary
+
+
+def score(d: Path, points: list[np.ndarray]) -> tuple[list[float], list[bool]]:
+    truth = read_truth(d / "truth.json")
+    picked = [truth.targets_m[j] for j in range(0, len(truth.plan), 2)]
+    origins = np.asarray(picked)
+    errs, ident = [], []
+    for k, p in enumerate(points[: len(picked)]):
+        if not np.isfinite(p).all():
+            errs.append(float("inf"))
+            ident.append(False)
+            continue
+        errs.append(float(np.linalg.norm(p - origins[k])))
+        ident.append(int(np.argmin(np.linalg.norm(origins - p, axis=1))) == k)
+    return errs, ident
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("participants", nargs="*", type=Path, help="participant folders")
+    parser.add_argument("--setup", type=Path, default=None)
+    args = parser.parse_args()
+    roots = args.participants or sorted((SHARED / "participants").iterdir())
+    setup = args.setup or (roots[0].parent.parent / "setup")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        for root in roots:
+            done, skipped = import_many(root, setup, out / root.name, DOMAIN)
+            for folder, why in skipped:
+                print(f"skipped {folder}: {why}", file=sys.stderr)
+        participants = sorted(p.name for p in out.iterdir())
+        fitted: dict[str, ModelParams] = {}
+        for p in participants:
+            others = [q for q in participants if q != p]
+            if not others:
+                continue
+            fitted[p] = fit_dir([out / q for q in others], ROBUST).params
+        methods = [
+            "exact",
+            "exact (fitted, other participants)",
+            "is",
+            "equal split",
+            "oracle (labels)",
+        ]
+        results: dict[str, dict[str, list]] = {
+            m: {"err": [], "ident": [], "bnd": [], "who": []} for m in methods
+        }
+        for p in participants:
+            for d in demo_dirs(out / p):
+                for m in methods:
+                    key = {
+                        "exact": "exact",
+                        "is": "is",
+                        "equal split": "equal",
+                        "oracle (labels)": "oracle",
+                    }.get(m, "exact")
+                    params = fitted.get(p, ROBUST) if m.startswith("exact (fitted") else ROBUST
+                    points, boundary = pick_points(key, d, params)
+                    errs, ident = score(d, points)
+                    results[m]["err"] += errs
+                    results[m]["ident"] += ident
+                    results[m]["bnd"] += boundary
+                    results[m]["who"] += [p] * len(errs)
+        rows = []
+        for m in methods:
+            e = np.asarray(results[m]["err"])
+            b = results[m]["bnd"]
+            rows.append(
+                [
+                    m,
+                    f"{np.mean(e < 0.032):.2f}",
+                    f"{np.mean(e < 0.05):.2f}",
+                    f"{np.mean(e < 0.10):.2f}",
+                    f"{np.median(e) * 100:.1f}",
+                    f"{np.mean(results[m]['ident']):.2f}",
+                    f"{np.median(b):.2f}" if b else "-",
+                ]
+            )
+        n = len(results["oracle (labels)"]["err"])
+        print(f"GAIPAT: {len(participants)} participants, {n} picked blocks")
+        print(
+            table(
+                rows,
+                ["method", "<3.2 cm", "<5 cm", "<10 cm", "median cm", "block id", "boundary s"],
+            )
+        )
+        print("\nwithin 10 cm per participant")
+        prow = []
+        for p in participants:
+            row = [p]
+            for m in methods:
+                e = np.asarray(
+                    [x for x, w in zip(results[m]["err"], results[m]["who"], strict=True) if w == p]
+                )
+                row.append(f"{np.mean(e < 0.10):.2f}")
+            prow.append(row)
+        print(table(prow, ["participant", *methods]))
+
+
+if __name__ == "__main__":
+    main()

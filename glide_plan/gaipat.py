@@ -1,0 +1,302 @@
+"""GAIPAT trials as GLIDE demonstrations: a Duplo PDDL problem, fixations, truth.
+
+``import_trial`` writes, for one participant's figure, the same files ``glide
+simulate`` writes (``fixations.csv`` with labels, ``truth.json``, ``scene.json``) plus
+``problem.pddl`` for ``domains/duplo``, so ``glide ground``, ``glide evaluate`` and
+``glide fit`` work on it unchanged.
+
+Slots: ``s<block>`` is a block's storage slot, ``d<step>`` the assembly slot of an
+instructed step (``d0`` was filled by the experimenter). A slot at level k rests on
+the slots of level k-1 whose footprints overlap it (one or two).
+
+Labels (for ``glide fit`` and the boundary error): the ``window_s`` before a block's
+grasp is the item segment of its pick step, the ``window_s`` before its release the
+item segment of its place step; other valid samples are transitions (-1); missing or
+low-confidence samples are -5.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from grounding.demo import (
+    DemoTruth,
+    Scene,
+    SceneObject,
+    TableModel,
+    TruthSegment,
+    relative_to,
+    write_model,
+)
+from perception.errors import GlideError, InputFileError
+from perception.files import atomic_write_text
+from perception.fixations import write_fixations_csv
+from perception.gaipat import (
+    Step,
+    Trial,
+    participant_quality,
+    read_blocks,
+    read_instructions,
+    read_trial,
+)
+
+logger = logging.getLogger(__name__)
+
+PLATE = TableModel(rect_m=(0.0, 0.0, 0.76, 0.38))
+MIN_OVERLAP_M2 = 1e-5
+
+
+@dataclass(frozen=True)
+class ImportedTrial:
+    """What one import wrote."""
+
+    folder: Path
+    participant: str
+    figure: str
+    steps: int
+    samples_kept: int
+    samples: int
+
+
+def supports(steps: list[Step]) -> dict[int, list[int]]:
+    """For each step, the steps whose destination slots hold its slot up.
+
+    Raises:
+        GlideError: a slot resting on more than two others (not in the domain).
+    """
+    out: dict[int, list[int]] = {}
+    for s in steps:
+        if s.destination.level == 0:
+            out[s.index] = []
+            continue
+        below = [
+            o.index
+            for o in steps
+            if o.destination.level == s.destination.level - 1
+            and o.destination.overlap_m2(s.destination) > MIN_OVERLAP_M2
+        ]
+        if not below or len(below) > 2:
+            raise GlideError(
+                f"step {s.index}: its slot rests on {len(below)} slots (1 or 2 supported)"
+            )
+        out[s.index] = below
+    return out
+
+
+def problem_pddl(name: str, steps: list[Step]) -> tuple[str, list[str]]:
+    """The Duplo problem of a figure and its instructed plan (grounded PDDL actions)."""
+    moved = [s for s in steps if s.index > 0]
+    held_up = supports(steps)
+    blocks = " ".join(f"b{s.block}" for s in moved)
+    slots = " ".join([*(f"s{s.block}" for s in moved), *(f"d{s.index}" for s in steps)])
+    init = ["(hand-empty)"]
+    for s in steps:
+        if s.index == 0:
+            init.append(f"(filled d{s.index})")
+        else:
+            init += [f"(at b{s.block} s{s.block})", f"(storage s{s.block})", f"(free d{s.index})"]
+            init.append(f"(destined b{s.block} d{s.index})")
+        below = held_up[s.index]
+        if not below:
+            init.append(f"(base d{s.index})")
+        elif len(below) == 1:
+            init.append(f"(rests-on d{s.index} d{below[0]})")
+        else:
+            init.append(f"(rests-on-two d{s.index} d{below[0]} d{below[1]})")
+    goal = [f"(at b{s.block} d{s.index})" for s in moved]
+    plan = []
+    for s in moved:
+        plan.append(f"(pick b{s.block} s{s.block})")
+        below = held_up[s.index]
+        if not below:
+            plan.append(f"(place-base b{s.block} d{s.index})")
+        elif len(below) == 1:
+            plan.append(f"(place-on b{s.block} d{s.index} d{below[0]})")
+        else:
+            plan.append(f"(place-on-two b{s.block} d{s.index} d{below[0]} d{below[1]})")
+    text = (
+        f"; GAIPAT figure '{name}': the participant's steps 1..{len(moved)}"
+        " (step 0 was the experimenter's).\n"
+        f"(define (problem {name})\n  (:domain duplo)\n"
+        f"  (:objects {blocks} - block\n            {slots} - slot)\n"
+        "  (:init\n    " + "\n    ".join(init) + ")\n"
+        "  (:goal (and\n    " + "\n    ".join(goal) + ")))\n"
+    )
+    return text, plan
+
+
+def _labels(
+    trial: Trial, steps: list[Step], valid: np.ndarray, window_s: float
+) -> tuple[np.ndarray, list[TruthSegment], list[str]]:
+    labels = np.where(valid, -1, -5)
+    segments: list[TruthSegment] = []
+    notes = []
+    moved = [s for s in steps if s.index > 0]
+    for k, s in enumerate(moved):
+        grasps = [t for t, e, b in trial.events if e == "grasp" and b == s.block]
+        releases = [t for t, e, b in trial.events if e == "release" and b == s.block]
+        if not grasps or not releases:
+            notes.append(f"block {s.block} has no grasp/release events")
+            continue
+        grasp = grasps[-1]
+        after = [t for t in releases if t >= grasp]
+        release = after[0] if after else releases[-1]
+        for j, end in ((2 * k, grasp), (2 * k + 1, release)):
+            inside = valid & (trial.t_s >= end - window_s) & (trial.t_s <= end)
+            labels[inside] = j
+            segments.append(
+                TruthSegment(
+                    step=j,
+                    item=f"b{s.block}" if j % 2 == 0 else f"d{s.index}",
+                    t_start_s=end - window_s,
+                    t_end_s=end,
+                )
+            )
+    return labels, segments, notes
+
+
+def import_trial(
+    trial_dir: str | Path,
+    setup: str | Path,
+    out_dir: str | Path,
+    domain: str | Path,
+    min_confidence: float = 0.6,
+    window_s: float = 0.8,
+) -> ImportedTrial:
+    """Import one trial folder as a demonstration folder.
+
+    Args:
+        trial_dir: ``.../<participant>/<figure>/table``.
+        setup: the GAIPAT ``setup`` folder.
+        out_dir: the demonstration folder to write.
+        domain: ``domains/duplo/domain.pddl`` (referenced from the truth file).
+        min_confidence: samples whose better eye has a lower confidence are dropped.
+        window_s: the labelled item window before a grasp or release (seconds).
+
+    Raises:
+        InputFileError: a missing file, a figure without instructions, a participant
+            marked ``impossible``, or no usable gaze.
+    """
+    trial = read_trial(trial_dir)
+    quality = participant_quality(setup).get(trial.participant)
+    if quality == "impossible":
+        raise InputFileError(
+            f"participant {trial.participant} is marked 'impossible' (no usable calibration)",
+            trial_dir,
+        )
+    steps = read_instructions(setup, trial.figure)
+    blocks = read_blocks(setup)
+    xy = trial.table_xy_m.copy()
+    valid = np.isfinite(xy).all(axis=1) & np.isfinite(trial.t_s)
+    valid &= np.nan_to_num(trial.confidence, nan=0.0) >= min_confidence
+    if not valid.any():
+        raise InputFileError(f"no gaze sample with confidence >= {min_confidence:g}", trial_dir)
+    xy[~valid] = np.nan
+    order = np.argsort(trial.t_s, kind="stable")
+    keep = np.concatenate([[True], np.diff(trial.t_s[order]) > 0])
+    order = order[keep]
+    name = f"{trial.figure}-{trial.participant}"
+    problem_text, instructed = problem_pddl(name.replace("_", "-"), steps)
+    # The executed order: the participant's last grasp of each block (instructed order
+    # where a block was never grasped).
+    moved = [s for s in steps if s.index > 0]
+    last_grasp = {
+        s.block: max(
+            (t for t, e, b in trial.events if e == "grasp" and b == s.block), default=float("inf")
+        )
+        for s in moved
+    }
+    done = sorted(moved, key=lambda s: (last_grasp[s.block], s.index))
+    by_step = {s.index: (instructed[2 * i], instructed[2 * i + 1]) for i, s in enumerate(moved)}
+    plan = [a for s in done for a in by_step[s.index]]
+    executed_steps = [steps[0], *done]
+    labels, segments, notes = _labels(trial, executed_steps, valid, window_s)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    moved = done
+    positions = {f"b{s.block}": s.origin.centre_m for s in moved}
+    positions.update({f"d{s.index}": s.destination.centre_m for s in steps})
+    targets = []
+    for s in moved:
+        targets += [s.origin.centre_m, s.destination.centre_m]
+    items = [f"b{s.block}" if i % 2 == 0 else f"d{s.index}" for s in moved for i in range(2)]
+    truth = DemoTruth(
+        domain=relative_to(domain, out),
+        problem="problem.pddl",
+        table=PLATE,
+        plan=plan,
+        steps=[
+            (p.strip("()").split()[0], p.strip("()").split()[1], p.strip("()").split()[2])
+            for p in plan
+        ],
+        items=items,
+        positions_m=positions,
+        targets_m=targets,
+        segments=sorted(segments, key=lambda s: s.step),
+        source=f"GAIPAT {trial.participant}/{trial.figure} ({quality or 'unknown'} calibration)"
+        + ("; " + "; ".join(notes) if notes else ""),
+        instructed_plan=instructed,
+    )
+    scene = Scene(
+        table=PLATE,
+        objects={
+            f"b{s.block}": SceneObject(
+                xy_m=s.origin.centre_m, size_m=0.032, colour=blocks.get(s.block, ("", None))[1]
+            )
+            for s in moved
+        },
+        locations={f"d{s.index}": s.destination.centre_m for s in steps},
+    )
+    atomic_write_text(out / "problem.pddl", problem_text)
+    write_fixations_csv(out / "fixations.csv", trial.t_s[order], xy[order], labels[order])
+    write_model(out / "scene.json", scene)
+    write_model(out / "truth.json", truth)
+    return ImportedTrial(
+        out, trial.participant, trial.figure, len(moved), int(valid.sum()), len(valid)
+    )
+
+
+def trial_dirs(root: str | Path) -> list[Path]:
+    """Trial folders under ``root``: itself if it holds ``gazepoints.csv``, else every
+    ``<participant>/<figure>/table`` below it."""
+    root = Path(root)
+    if (root / "gazepoints.csv").exists():
+        return [root]
+    return sorted(p.parent for p in root.rglob("gazepoints.csv") if p.parent.name == "table")
+
+
+def import_many(
+    root: str | Path,
+    setup: str | Path,
+    out_dir: str | Path,
+    domain: str | Path,
+    min_confidence: float = 0.6,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[list[ImportedTrial], list[tuple[Path, str]]]:
+    """Import every trial under ``root``; trials that fail are skipped with the reason.
+
+    Returns:
+        The imported trials and the skipped ones as ``(folder, reason)``.
+    """
+    dirs = trial_dirs(root)
+    if not dirs:
+        raise InputFileError("no GAIPAT trial folders (<participant>/<figure>/table)", root)
+    done, skipped = [], []
+    for i, d in enumerate(dirs):
+        target = (
+            Path(out_dir)
+            if len(dirs) == 1
+            else Path(out_dir) / d.parent.parent.name / d.parent.name
+        )
+        try:
+            done.append(import_trial(d, setup, target, domain, min_confidence))
+        except GlideError as err:
+            skipped.append((d, str(err)))
+        if progress is not None:
+            progress(i + 1, len(dirs))
+    return done, skipped

@@ -1,0 +1,199 @@
+"""Reading GAIPAT recordings (Grand, Pellier, Jambon, arXiv 2503.11186; LGPL-2.1).
+
+A trial is one participant's ``<figure>/table`` folder: ``gazepoints.csv``
+(``timestamp`` ms since the Unix epoch; ``x, y`` normalised on the 76 x 38 cm plate,
+origin at its top-left corner; NaN where no data), ``pupil_info.csv`` (per-sample
+confidence of each eye), ``events.csv`` (``start``, ``grasp``, ``release``, ``end`` with
+the block id) and ``states.csv``. The setup folder holds ``blocks.csv``,
+``instructions_<figure>.csv`` and ``participants.csv``. This module only reads them
+into arrays; turning a trial into a task and a demonstration is ``glide_plan.gaipat``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from perception.errors import InputFileError
+
+PLATE_M = (0.76, 0.38)
+TRIAL_FILES = ("gazepoints.csv", "pupil_info.csv", "events.csv")
+CUBE_M = 0.032
+BRICK_M = (0.064, 0.032)
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """A block's footprint on the plate: its four corners (metres) and stack level."""
+
+    corners_m: np.ndarray  # shape (4, 2)
+    level: int
+
+    @property
+    def centre_m(self) -> tuple[float, float]:
+        """The footprint's centre (metres)."""
+        c = self.corners_m.mean(axis=0)
+        return (float(c[0]), float(c[1]))
+
+    def bounds(self) -> tuple[float, float, float, float]:
+        """``(xmin, ymin, xmax, ymax)`` (metres)."""
+        lo, hi = self.corners_m.min(axis=0), self.corners_m.max(axis=0)
+        return (float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+
+    def overlap_m2(self, other: Footprint) -> float:
+        """Overlap of the two axis-aligned footprints (square metres)."""
+        a, b = self.bounds(), other.bounds()
+        w = min(a[2], b[2]) - max(a[0], b[0])
+        h = min(a[3], b[3]) - max(a[1], b[1])
+        return max(w, 0.0) * max(h, 0.0)
+
+
+@dataclass(frozen=True)
+class Step:
+    """One instructed step: a block moved from ``origin`` to ``destination``."""
+
+    index: int
+    block: int
+    origin: Footprint
+    destination: Footprint
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One GAIPAT trial, in seconds and metres.
+
+    Attributes:
+        folder: the trial folder.
+        participant: the participant id.
+        figure: the figure's name (``car``, ``house``, ...).
+        t_s: shape ``(T,)``: sample times since the ``start`` event.
+        table_xy_m: shape ``(T, 2)``: gaze on the plate (NaN where missing).
+        confidence: shape ``(T,)``: the better eye's confidence (NaN if none).
+        events: ``(t_s, event, block)`` in time order.
+    """
+
+    folder: Path
+    participant: str
+    figure: str
+    t_s: np.ndarray
+    table_xy_m: np.ndarray
+    confidence: np.ndarray
+    events: list[tuple[float, str, int | None]]
+
+
+def _rows(path: Path, required: tuple[str, ...]) -> list[dict[str, str]]:
+    if not path.exists():
+        raise InputFileError(f"missing {path.name}", path.parent)
+    with path.open(newline="") as handle:
+        reader = csv.DictReader(handle)
+        header = reader.fieldnames or []
+        missing = [c for c in required if c not in header]
+        if missing:
+            raise InputFileError(
+                f"missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}", path
+            )
+        rows = list(reader)
+    if not rows:
+        raise InputFileError("no rows", path)
+    return rows
+
+
+def _num(text: str | None) -> float:
+    if text is None or text.strip() == "" or text.strip().lower() in ("nan", "na"):
+        return math.nan
+    return float(text)
+
+
+def read_trial(folder: str | Path) -> Trial:
+    """Read one trial folder (``.../<participant>/<figure>/table``).
+
+    Raises:
+        InputFileError: a missing file or column, or a file that is not numbers.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputFileError("trial folder not found", folder)
+    for name in TRIAL_FILES:
+        if not (folder / name).exists():
+            raise InputFileError(f"trial folder lacks {name}", folder)
+    gaze = _rows(folder / "gazepoints.csv", ("timestamp", "x", "y"))
+    pupil = _rows(folder / "pupil_info.csv", ("timestamp", "confidence_right", "confidence_left"))
+    events = _rows(folder / "events.csv", ("timestamp", "event", "block_id"))
+    try:
+        ts = np.array([_num(r["timestamp"]) for r in gaze])
+        xy = np.array([[_num(r["x"]), _num(r["y"])] for r in gaze]) * np.array(PLATE_M)
+        conf_by_t = {
+            _num(r["timestamp"]): np.nanmax(
+                [_num(r["confidence_right"]), _num(r["confidence_left"]), -1.0]
+            )
+            for r in pupil
+        }
+        ev = [(_num(r["timestamp"]), r["event"].strip(), r["block_id"]) for r in events]
+    except ValueError as err:
+        raise InputFileError(f"a value is not a number ({err})", folder) from err
+    starts = [t for t, e, _ in ev if e == "start"]
+    t0 = starts[0] if starts else float(np.nanmin(ts))
+    conf = np.array([conf_by_t.get(t, math.nan) for t in ts])
+    conf[conf < 0] = math.nan
+    parsed = [
+        ((t - t0) / 1000.0, e, None if b.strip().lower() in ("", "nan") else int(float(b)))
+        for t, e, b in ev
+    ]
+    return Trial(
+        folder=folder,
+        participant=folder.parent.parent.name,
+        figure=folder.parent.name,
+        t_s=(ts - t0) / 1000.0,
+        table_xy_m=xy,
+        confidence=conf,
+        events=sorted(parsed, key=lambda x: x[0]),
+    )
+
+
+def read_blocks(setup: str | Path) -> dict[int, tuple[str, str]]:
+    """Block id -> (shape, colour) from ``blocks.csv``."""
+    rows = _rows(Path(setup) / "blocks.csv", ("id", "shape", "color"))
+    return {int(r["id"]): (r["shape"], r["color"]) for r in rows}
+
+
+def read_instructions(setup: str | Path, figure: str) -> list[Step]:
+    """The instructed steps of a figure (step 0 is the experimenter's).
+
+    Raises:
+        InputFileError: no instructions file for the figure.
+    """
+    path = Path(setup) / f"instructions_{figure}.csv"
+    if not path.exists():
+        raise InputFileError(
+            f"no instructions for figure '{figure}' (instructions_{figure}.csv)", setup
+        )
+    cols = ["id", "block", "origin_level", "destin_level"]
+    cols += [f"{w}_{a}{i}" for w in ("origin", "destin") for a in "xy" for i in range(4)]
+    steps = []
+    for r in _rows(path, tuple(cols)):
+
+        def fp(which: str, level: str) -> Footprint:
+            corners = np.array(
+                [[float(r[f"{which}_x{i}"]), float(r[f"{which}_y{i}"])] for i in range(4)]
+            )
+            return Footprint(corners * np.array(PLATE_M), int(float(r[level])))
+
+        steps.append(
+            Step(
+                int(r["id"]),
+                int(r["block"]),
+                fp("origin", "origin_level"),
+                fp("destin", "destin_level"),
+            )
+        )
+    return sorted(steps, key=lambda s: s.index)
+
+
+def participant_quality(setup: str | Path) -> dict[str, str]:
+    """Participant id -> calibration quality (``no_issue`` ... ``impossible``)."""
+    rows = _rows(Path(setup) / "participants.csv", ("id", "setup", "pupil"))
+    return {r["id"]: r["pupil"] for r in rows if r["setup"] == "head_mounted"}
