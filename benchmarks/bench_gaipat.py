@@ -119,7 +119,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         for root in roots:
-            done, skipped = import_many(root, setup, out / root.name, DOMAIN)
+            _, skipped = import_many(root, setup, out / root.name, DOMAIN)
             for folder, why in skipped:
                 print(f"skipped {folder}: {why}", file=sys.stderr)
         participants = sorted(p.name for p in out.iterdir())

@@ -476,9 +476,7 @@ def import_gaipat(
         done, skipped = import_many(trials, setup, out, dom, min_confidence, progress)
     for d, why in skipped:
         typer.echo(f"skipped {d}: {why}", err=True)
-    typer.echo(
-        f"imported {len(done)} trial{'s' if len(done) != 1 else ''}, skipped {len(skipped)} -> {out}",
-        err=True,
-    )
+    plural = "s" if len(done) != 1 else ""
+    typer.echo(f"imported {len(done)} trial{plural}, skipped {len(skipped)} -> {out}", err=True)
     if not done:
         raise typer.Exit(1)

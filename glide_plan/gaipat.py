@@ -262,8 +262,11 @@ def import_trial(
 
 
 def trial_dirs(root: str | Path) -> list[Path]:
-    """Trial folders under ``root``: itself if it holds ``gazepoints.csv``, else every
-    ``<participant>/<figure>/table`` below it."""
+    """Trial folders under ``root``.
+
+    That is ``root`` itself if it holds ``gazepoints.csv``, else every
+    ``<participant>/<figure>/table`` below it.
+    """
     root = Path(root)
     if (root / "gazepoints.csv").exists():
         return [root]

@@ -159,7 +159,7 @@ def ground_exact(
     t_len = len(program)
     lengths = list(plan_set.plan_lengths())
     _check_length(program, lengths[0])
-    pairs = pair_loglik(xy, program.table.d_max_m, params)
+    pairs = pair_loglik(xy, program.table.d_max_m, params, program.t_s)
     per_length = []
     for i, length in enumerate(lengths):
         if t_len < 2 * length - 1:
@@ -250,7 +250,7 @@ def ground_is(
     xy = program.table_xy_m
     t_len = len(program)
     _check_length(program, max(plan_set.plan_lengths()))
-    pairs = pair_loglik(xy, program.table.d_max_m, params)
+    pairs = pair_loglik(xy, program.table.d_max_m, params, program.t_s)
     cum_item = np.concatenate([[0.0], np.cumsum(pairs.item)])
     cum_trans = np.concatenate([[0.0], np.cumsum(pairs.trans)])
     single = plan_set.count() == 1

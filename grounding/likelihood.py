@@ -30,13 +30,16 @@ def _log_exp_density(d: np.ndarray, mean: float) -> np.ndarray:
     return np.asarray(-np.log(mean) - d / mean)
 
 
-def pair_loglik(table_xy_m: np.ndarray, d_max_m: float, params: ModelParams) -> PairLogLik:
+def pair_loglik(
+    table_xy_m: np.ndarray, d_max_m: float, params: ModelParams, t_s: np.ndarray | None = None
+) -> PairLogLik:
     """Log-likelihoods of every consecutive pair of fixations.
 
     Args:
         table_xy_m: fixations, shape ``(T, 2)``, metres.
         d_max_m: D_max, the table's diameter or diagonal (metres).
         params: the model.
+        t_s: sample times, shape ``(T,)``, seconds (used with ``params.gap_s``).
 
     Returns:
         The :class:`PairLogLik` arrays, each of shape ``(T-1,)``.
@@ -48,6 +51,9 @@ def pair_loglik(table_xy_m: np.ndarray, d_max_m: float, params: ModelParams) -> 
             np.log1p(-params.outlier_weight) + item,
             np.log(params.outlier_weight / d_max_m),
         )
+    if params.gap_s > 0 and t_s is not None:
+        # the person looked away (missing samples) between the two: rarely one look
+        item = item + np.where(np.diff(t_s) > params.gap_s, params.gap_log_penalty, 0.0)
     if params.likelihood == "paper":
         trans = _log_exp_density(np.maximum(d_max_m - d, 0.0), params.lambda_s_m)
     else:

@@ -52,6 +52,12 @@ class ModelParams(BaseModel):
     tower_drift: bool = Field(
         False, description="fit the building area with a drift per tower level"
     )
+    gap_s: float = Field(
+        0.0, ge=0, description="a time gap longer than this rarely falls inside an item look (s)"
+    )
+    gap_log_penalty: float = Field(
+        -3.0, le=0, description="log-likelihood added to an item pair across such a gap"
+    )
     revisit_sigma_m: float = Field(
         0.02, gt=0, description="spread of cluster means between looks at one instance (m)"
     )

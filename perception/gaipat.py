@@ -175,22 +175,17 @@ def read_instructions(setup: str | Path, figure: str) -> list[Step]:
     cols += [f"{w}_{a}{i}" for w in ("origin", "destin") for a in "xy" for i in range(4)]
     steps = []
     for r in _rows(path, tuple(cols)):
-
-        def fp(which: str, level: str) -> Footprint:
-            corners = np.array(
-                [[float(r[f"{which}_x{i}"]), float(r[f"{which}_y{i}"])] for i in range(4)]
-            )
-            return Footprint(corners * np.array(PLATE_M), int(float(r[level])))
-
-        steps.append(
-            Step(
-                int(r["id"]),
-                int(r["block"]),
-                fp("origin", "origin_level"),
-                fp("destin", "destin_level"),
-            )
-        )
+        origin = _footprint(r, "origin", "origin_level")
+        destination = _footprint(r, "destin", "destin_level")
+        steps.append(Step(int(r["id"]), int(r["block"]), origin, destination))
     return sorted(steps, key=lambda s: s.index)
+
+
+def _footprint(row: dict[str, str], which: str, level: str) -> Footprint:
+    corners = np.array(
+        [[float(row[f"{which}_x{i}"]), float(row[f"{which}_y{i}"])] for i in range(4)]
+    )
+    return Footprint(corners * np.array(PLATE_M), int(float(row[level])))
 
 
 def participant_quality(setup: str | Path) -> dict[str, str]:

@@ -125,3 +125,13 @@ def test_long_program_is_split_at_the_transitions() -> None:
     seg = segment(pl, 5)
     assert seg.start_prob.shape == (9, xy.shape[0])
     assert seg.map_bounds.tolist() == truth
+
+
+def test_time_gaps_penalise_item_pairs_only() -> None:
+    xy = np.array([[0.0, 0.0], [0.001, 0.0], [0.002, 0.0], [0.003, 0.0]])
+    t_s = np.array([0.0, 0.05, 1.0, 1.05])
+    params = ModelParams(likelihood="step", gap_s=0.3, gap_log_penalty=-4.0)
+    with_gap = pair_loglik(xy, 1.2, params, t_s)
+    plain = pair_loglik(xy, 1.2, ModelParams(likelihood="step"), t_s)
+    np.testing.assert_allclose(with_gap.item - plain.item, [0.0, -4.0, 0.0])
+    np.testing.assert_allclose(with_gap.trans, plain.trans)

@@ -1,0 +1,139 @@
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import DATA, DOMAINS
+from typer.testing import CliRunner
+
+from glide_plan.cli import app
+from glide_plan.gaipat import import_many, import_trial, supports
+from glide_plan.planner import load_plan_set
+from glide_plan.validate import validate_up
+from grounding.demo import read_truth
+from perception.errors import InputFileError
+from perception.fixations import read_labelled_fixations, table_outline
+from perception.gaipat import read_instructions, read_trial
+
+GAIPAT = DATA / "gaipat"
+SETUP = GAIPAT / "setup"
+TRIAL = GAIPAT / "participants" / "245213" / "tb" / "table"
+DUPLO = DOMAINS / "duplo" / "domain.pddl"
+runner = CliRunner()
+
+
+def test_read_trial_in_seconds_and_metres() -> None:
+    trial = read_trial(TRIAL)
+    assert trial.participant == "245213" and trial.figure == "tb"
+    ok = np.isfinite(trial.table_xy_m).all(axis=1)
+    assert 0.2 < ok.mean() < 0.6  # more than half the samples are missing
+    assert (trial.table_xy_m[ok] >= -0.05).all() and (trial.table_xy_m[ok, 0] <= 0.8).all()
+    dt = np.median(np.diff(trial.t_s))
+    assert 0.03 < dt < 0.07  # about 20 Hz
+    assert trial.events[0][1] == "start" and trial.events[0][0] == 0.0
+
+
+def test_supports_follow_levels() -> None:
+    steps = read_instructions(SETUP, "tb")
+    held = supports(steps)
+    assert held[1] == [0] and held[2] == [1]  # a tower of cubes on the experimenter's block
+    assert held[0] == [] and held[3] == []
+
+
+def test_import_writes_a_demo_that_grounds(tmp_path: Path) -> None:
+    out = tmp_path / "demo"
+    imported = import_trial(TRIAL, SETUP, out, DUPLO)
+    assert imported.steps == 7
+    truth = read_truth(out / "truth.json")
+    assert len(truth.plan) == 14 and truth.instructed_plan is not None
+    assert sorted(truth.plan) == sorted(truth.instructed_plan)
+    loaded = load_plan_set(DUPLO, out / "problem.pddl")
+    assert validate_up(loaded.task, truth.plan)
+    assert validate_up(loaded.task, truth.instructed_plan)
+    # cubes stack in order, so P_T holds only the orders the supports allow
+    assert 1 < loaded.graph.count() < 5040
+    _, labels = read_labelled_fixations(out / "fixations.csv", table_outline(None, "0,0,0.76,0.38"))
+    assert labels is not None and set(np.unique(labels)) >= {-1, 0, 1}
+    result = runner.invoke(
+        app,
+        [
+            "ground",
+            str(out / "fixations.csv"),
+            "--domain",
+            str(DUPLO),
+            "--problem",
+            str(out / "problem.pddl"),
+            "--table-rect",
+            "0,0,0.76,0.38",
+            "--out",
+            str(tmp_path / "g.json"),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    grounded = json.loads((tmp_path / "g.json").read_text())
+    assert len(grounded["plan"]["steps"]) == 14
+    assert grounded["posterior"]["num_plans"] == loaded.graph.count()
+    result = runner.invoke(app, ["evaluate", str(out), "--json"])
+    assert result.exit_code == 0 and json.loads(result.stdout)["n_objects"] == 7
+
+
+def test_bad_trials(tmp_path: Path) -> None:
+    broken = tmp_path / "p" / "1" / "tb" / "table"
+    shutil.copytree(TRIAL, broken)
+    (broken / "events.csv").unlink()
+    with pytest.raises(InputFileError, match=r"table: trial folder lacks events\.csv"):
+        import_trial(broken, SETUP, tmp_path / "o1", DUPLO)
+    nofig = tmp_path / "p" / "2" / "zoo" / "table"
+    shutil.copytree(TRIAL, nofig)
+    with pytest.raises(
+        InputFileError, match=r"setup: no instructions for figure 'zoo' \(instructions_zoo\.csv\)"
+    ):
+        import_trial(nofig, SETUP, tmp_path / "o2", DUPLO)
+    impossible = tmp_path / "p" / "62449968" / "tb" / "table"
+    shutil.copytree(TRIAL, impossible)
+    with pytest.raises(InputFileError, match=r"participant 62449968 is marked 'impossible'"):
+        import_trial(impossible, SETUP, tmp_path / "o3", DUPLO)
+    blind = tmp_path / "p" / "3" / "tb" / "table"
+    shutil.copytree(TRIAL, blind)
+    lines = (blind / "gazepoints.csv").read_text().splitlines()
+    (blind / "gazepoints.csv").write_text(
+        "\n".join([lines[0]] + [ln.split(",")[0] + ",nan,nan" for ln in lines[1:]]) + "\n"
+    )
+    with pytest.raises(InputFileError, match=r"no gaze sample with confidence >= 0\.6"):
+        import_trial(blind, SETUP, tmp_path / "o4", DUPLO)
+    assert not (tmp_path / "o4" / "truth.json").exists()
+    done, skipped = import_many(tmp_path / "p", SETUP, tmp_path / "many", DUPLO)
+    assert done == [] and len(skipped) == 4
+    assert any("marked 'impossible'" in why for _, why in skipped)
+
+
+def test_cli_import_reports_skips(tmp_path: Path) -> None:
+    root = tmp_path / "participants"
+    shutil.copytree(TRIAL, root / "245213" / "tb" / "table")
+    shutil.copytree(TRIAL, root / "62449968" / "tb" / "table")
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "glide_plan",
+            "import",
+            "gaipat",
+            str(root),
+            "--setup",
+            str(SETUP),
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "skipped" in done.stderr and "marked 'impossible'" in done.stderr
+    assert "imported 1 trial, skipped 1" in done.stderr
+    assert (tmp_path / "out" / "245213" / "tb" / "truth.json").exists()
