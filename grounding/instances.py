@@ -83,18 +83,18 @@ def dominant_dwell(
         return np.ones(n, dtype=bool)
     steps = np.linalg.norm(np.diff(table_xy_m, axis=0), axis=1)
     run_id = np.concatenate([[0], np.cumsum(steps >= step_m)])
-    runs = np.unique(run_id)
-    medians = np.array([np.median(table_xy_m[run_id == r], axis=0) for r in runs])
-    sizes = np.array([(run_id == r).sum() for r in runs])
-    best_mask = np.zeros(n, dtype=bool)
-    best_size = -1
-    for i in range(len(runs)):
-        near = np.linalg.norm(medians - medians[i], axis=1) < merge_m
-        size = int(sizes[near].sum())
-        if size > best_size:
-            best_size = size
-            best_mask = np.isin(run_id, runs[near])
-    return best_mask
+    n_runs = int(run_id[-1]) + 1
+    if n_runs == 1:
+        return np.ones(n, dtype=bool)
+    sizes = np.bincount(run_id, minlength=n_runs)
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    medians = np.array(
+        [np.median(table_xy_m[a : a + c], axis=0) for a, c in zip(starts, sizes, strict=True)]
+    )
+    near = np.linalg.norm(medians[:, None, :] - medians[None, :, :], axis=2) < merge_m
+    totals = near.astype(np.int64) @ sizes
+    best = int(np.argmax(totals))
+    return np.asarray(near[best][run_id])
 
 
 def summarise(weights: np.ndarray, table_xy_m: np.ndarray) -> SegmentSummary:

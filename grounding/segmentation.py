@@ -152,8 +152,7 @@ def segment(
         tail[:-1] = pairs.enters_trans + cum_t[-1] - cum_t[1:]
 
     fwd = np.empty((k_len, t_len))
-    arg = np.empty((k_len, t_len), dtype=np.int64)
-    idx = np.arange(t_len)
+    gvs = np.empty((k_len, t_len))
     g = np.empty(t_len)
     gv = np.empty(t_len)
     vit_prev = np.empty(t_len)
@@ -168,11 +167,9 @@ def segment(
             np.add(vit_prev[:-1], entry[kind], out=gv[1:])
         fwd[k] = cum[kind] + at_latest(np.logaddexp.accumulate(g), k)
         best = np.maximum.accumulate(gv)
-        run_arg = np.maximum.accumulate(np.where(gv >= best, idx, 0))
+        gvs[k] = gv  # the backtrack finds the arg max again, on one slice per segment
         if kind == 0 and use_min:
             best = np.where(latest_ok, best[latest_idx], _NEG)
-            run_arg = run_arg[latest_idx]
-        arg[k] = run_arg
         vit_prev = cum[kind] + best
     last = k_len - 1
     log_z = float(np.logaddexp.reduce(fwd[last] + tail))
@@ -180,7 +177,10 @@ def segment(
     bounds = np.zeros((k_len, 2), dtype=np.int64)
     end = int(np.argmax(vit_prev + tail))
     for k in range(last, -1, -1):
-        start = int(arg[k, end])
+        limit = int(latest[end]) if (k % 2 == 0 and use_min) else end
+        # the latest maximum among the admissible starts (as a running arg max gives)
+        window = gvs[k, : limit + 1][::-1]
+        start = limit - int(np.argmax(window))
         bounds[k] = (start, end)
         end = start - 1
 
@@ -219,14 +219,37 @@ def _log_count(
     k_len: int,
     at_latest: Callable[[np.ndarray, int], np.ndarray],
 ) -> float:
-    """Log of the number of admissible segmentations (the forward pass, all scores 0)."""
+    """Log of the number of admissible segmentations (the forward pass, all scores 0).
+
+    Counted as floats (cumulative sums: fast); should a count overflow, it is
+    counted again in the log domain.
+    """
     t_len = head_ok.shape[0]
+    neg_to_zero = np.float64(0.0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        count = _linear_at(at_latest, np.cumsum(head_ok.astype(float)), 0)
+        for k in range(1, k_len):
+            g = np.empty(t_len)
+            g[0] = neg_to_zero
+            g[1:] = count[:-1]
+            count = _linear_at(at_latest, np.cumsum(g), k)
+        total = float(count[tail_ok].sum())
+    if np.isfinite(total) and total > 0:
+        return float(np.log(total))
     fwd = at_latest(_log_cumsumexp(np.where(head_ok, 0.0, _NEG)), 0)
     for k in range(1, k_len):
         g = np.full(t_len, _NEG)
         g[1:] = fwd[:-1]
         fwd = at_latest(_log_cumsumexp(g), k)
     return float(np.logaddexp.reduce(np.where(tail_ok, fwd, _NEG)))
+
+
+def _linear_at(
+    at_latest: Callable[[np.ndarray, int], np.ndarray], acc: np.ndarray, k: int
+) -> np.ndarray:
+    """``at_latest`` for counts: its -inf (no admissible start) is a count of 0."""
+    out = at_latest(acc, k)
+    return np.where(np.isneginf(out), 0.0, out)
 
 
 def _log_binom(n: int, k: int) -> float:
