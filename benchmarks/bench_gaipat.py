@@ -12,8 +12,10 @@ boundary error (end of the pick segment against the grasp event). Methods, on th
 same trials in the same run:
 
 * ``exact`` with GLIDE's default robust model,
-* ``exact`` with parameters fitted by ``glide fit`` leave-one-participant-out (fitted
-  on the other participants' trials, never on the scored one's),
+* ``exact`` with the role prior (where pick looks, place looks and transitions fall on
+  the plate) learnt by ``glide fit --role-prior`` leave-one-participant-out (fitted on
+  the other participants' trials, never on the scored one's), and looks of 0.1 s,
+* ``exact`` with every parameter fitted, leave-one-participant-out,
 * ``is`` (the paper's Algorithm 1, 10,000 samples),
 * equal time split (2L equal segments between the first and last sample),
 * the labelled oracle: the median gaze in the 800 ms before each grasp.
@@ -124,14 +126,21 @@ def main() -> None:
                 print(f"skipped {folder}: {why}", file=sys.stderr)
         participants = sorted(p.name for p in out.iterdir())
         fitted: dict[str, ModelParams] = {}
+        roles: dict[str, ModelParams] = {}
         for p in participants:
             others = [q for q in participants if q != p]
             if not others:
                 continue
-            fitted[p] = fit_dir([out / q for q in others], ROBUST).params
+            report = fit_dir([out / q for q in others], ROBUST, role_prior=True)
+            fitted[p] = report.params
+            # the robust model with short looks allowed and the learnt role prior only
+            roles[p] = ROBUST.model_copy(
+                update={"min_item_s": 0.1, "role_prior": report.params.role_prior}
+            )
         methods = [
             "exact",
-            "exact (fitted, other participants)",
+            "exact + role prior (fitted, other participants)",
+            "exact (all fitted, other participants)",
             "is",
             "equal split",
             "oracle (labels)",
@@ -148,7 +157,11 @@ def main() -> None:
                         "equal split": "equal",
                         "oracle (labels)": "oracle",
                     }.get(m, "exact")
-                    params = fitted.get(p, ROBUST) if m.startswith("exact (fitted") else ROBUST
+                    params = ROBUST
+                    if m.startswith("exact (all fitted"):
+                        params = fitted.get(p, ROBUST)
+                    elif m.startswith("exact + role prior"):
+                        params = roles.get(p, ROBUST)
                     points, boundary = pick_points(key, d, params)
                     errs, ident = score(d, points)
                     results[m]["err"] += errs

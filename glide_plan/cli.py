@@ -353,15 +353,30 @@ def fit(
     out: Annotated[Path, typer.Option("--out", help="Parameter JSON to write.")],
     method: MethodOpt = "exact",
     params: ParamsOpt = None,
+    role_prior: Annotated[
+        bool, typer.Option("--role-prior", help="Also learn where each role's fixations fall.")
+    ] = False,
+    only: Annotated[
+        str | None,
+        typer.Option(
+            "--only", help="Keep only these fitted parameters (comma list), the rest from --params."
+        ),
+    ] = None,
 ) -> None:
     """Learn lambda_m, lambda_s and the robust model's parameters from labelled demos."""
     from glide_plan.pipeline import fit_dir, read_params
     from perception.files import atomic_write_text
 
     base = read_params(params, method)
-    report = fit_dir(folder, base)
-    atomic_write_text(out, report.params.model_dump_json(indent=2) + "\n")
+    report = fit_dir(folder, base, role_prior=role_prior)
     p = report.params
+    if only is not None:
+        names = [n.strip() for n in only.split(",") if n.strip()]
+        unknown = [n for n in names if n not in type(base).model_fields]
+        if unknown:
+            raise OptionError(f"--only: unknown parameter '{unknown[0]}'")
+        p = base.model_copy(update={n: getattr(report.params, n) for n in names})
+    atomic_write_text(out, p.model_dump_json(indent=2) + "\n")
     typer.echo(
         f"lambda_m = {p.lambda_m_m * 100:.3f} cm, lambda_s = {p.lambda_s_m * 100:.3f} cm "
         f"({p.likelihood} likelihood) from {report.n_item_pairs} item and "

@@ -273,7 +273,9 @@ def evaluate_dir(
     return out
 
 
-def fit_dir(folder: str | Path | list[Path], base: ModelParams) -> FitReport:
+def fit_dir(
+    folder: str | Path | list[Path], base: ModelParams, role_prior: bool = False
+) -> FitReport:
     """Fit the model's parameters on every labelled demonstration under ``folder``.
 
     ``folder`` may also be a list of folders (for a split by participant).
@@ -286,12 +288,26 @@ def fit_dir(folder: str | Path | list[Path], base: ModelParams) -> FitReport:
         program, labels = read_labelled_fixations(d / "fixations.csv", table)
         if labels is None:
             raise InputFileError("no 'label' column to fit from", d / "fixations.csv")
+        roles = [
+            "object" if item == step[1] else "location"
+            for item, step in zip(truth.items, truth.steps, strict=True)
+        ]
+        if table.kind == "circle":
+            extent = (-table.radius_m, -table.radius_m, table.radius_m, table.radius_m)
+        else:
+            extent = table.rect_m
         programs.append(
             LabelledProgram(
-                program.t_s, program.table_xy_m, labels, table.d_max_m, np.asarray(truth.targets_m)
+                program.t_s,
+                program.table_xy_m,
+                labels,
+                table.d_max_m,
+                np.asarray(truth.targets_m),
+                roles,
+                extent,
             )
         )
     try:
-        return fit_params(programs, base)
+        return fit_params(programs, base, role_prior=role_prior)
     except GlideError as err:
         raise GlideError(f"{folders[0]}: {err}") from err

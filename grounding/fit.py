@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grounding.params import ModelParams
+from grounding.params import ModelParams, RolePrior
 from perception.errors import GlideError
 
 
@@ -22,6 +22,8 @@ class LabelledProgram:
             -2 glance, -3 outlier (other negative codes are ignored).
         d_max_m: the table's D_max.
         targets_m: true position of each step's item, shape ``(L, 2)``, or None.
+        roles: what each step looks at (``object`` or ``location``), or None.
+        extent_m: the table's bounding box ``(xmin, ymin, xmax, ymax)``, or None.
     """
 
     t_s: np.ndarray
@@ -29,6 +31,8 @@ class LabelledProgram:
     labels: np.ndarray
     d_max_m: float
     targets_m: np.ndarray | None = None
+    roles: list[str] | None = None
+    extent_m: tuple[float, float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -54,8 +58,55 @@ def _em_exp_uniform(d: np.ndarray, d_max: float, iters: int = 100) -> tuple[floa
     return mean, w
 
 
+def fit_role_prior(
+    programs: Sequence[LabelledProgram], shape: tuple[int, int] = (12, 24), pseudo: float = 1.0
+) -> RolePrior:
+    """Histogram densities of item fixations by role and of transitions (see RolePrior).
+
+    Args:
+        programs: labelled programs with ``roles`` and ``extent_m``.
+        shape: grid rows (along y) and columns (along x).
+        pseudo: count added to every cell (smoothing).
+
+    Raises:
+        GlideError: no program has roles and an extent.
+    """
+    usable = [p for p in programs if p.roles is not None and p.extent_m is not None]
+    if not usable:
+        raise GlideError("no labelled demonstration says what its steps look at")
+    extent = usable[0].extent_m
+    assert extent is not None
+    xmin, ymin, xmax, ymax = extent
+    ny, nx = shape
+    counts = {r: np.full(shape, pseudo) for r in ("object", "location", "transition")}
+    for p in usable:
+        assert p.roles is not None
+        for role in ("object", "location", "transition"):
+            if role == "transition":
+                sel = p.labels == -1
+            else:
+                steps = [j for j, r in enumerate(p.roles) if r == role]
+                sel = np.isin(p.labels, steps)
+            xy = p.table_xy_m[sel]
+            h, _, _ = np.histogram2d(
+                xy[:, 1], xy[:, 0], bins=shape, range=[[ymin, ymax], [xmin, xmax]]
+            )
+            counts[role] += h
+    cell = (xmax - xmin) / nx * (ymax - ymin) / ny
+    logs = {r: np.log(c / c.sum() / cell).tolist() for r, c in counts.items()}
+    return RolePrior(
+        extent_m=extent,
+        object=logs["object"],
+        location=logs["location"],
+        transition=logs["transition"],
+    )
+
+
 def fit_params(
-    programs: Sequence[LabelledProgram], base: ModelParams, min_item_quantile: float = 0.05
+    programs: Sequence[LabelledProgram],
+    base: ModelParams,
+    min_item_quantile: float = 0.05,
+    role_prior: bool = False,
 ) -> FitReport:
     """Learn the model's parameters from labelled programs.
 
@@ -72,6 +123,7 @@ def fit_params(
         programs: labelled demonstrations.
         base: the model whose switches (likelihood, despike, ...) are kept.
         min_item_quantile: quantile of dwell durations that sets ``min_item_s``.
+        role_prior: also learn where each role's fixations fall (:func:`fit_role_prior`).
 
     Raises:
         GlideError: no labelled item or transition steps.
@@ -120,6 +172,8 @@ def fit_params(
     if deviations:
         dev = np.asarray(deviations)
         update["revisit_sigma_m"] = float(max(np.sqrt(np.mean(dev**2)), 1e-3))
+    if role_prior:
+        update["role_prior"] = fit_role_prior(programs)
     params = base.model_copy(update=update)
     ModelParams.model_validate(params.model_dump())
     return FitReport(params, int(items.size), int(trans.size), len(durations))

@@ -109,6 +109,42 @@ def prepare(program: FixationProgram, params: ModelParams) -> FixationProgram:
     return replace(program, t_s=program.t_s[keep], table_xy_m=program.table_xy_m[keep])
 
 
+def roles_by_step(plan_set: PlanSet, length: int) -> list[str] | None:
+    """What each step of a plan of ``length`` steps looks at, if all plans agree."""
+    roles: list[set[str]] = [set() for _ in range(length)]
+    frontier, seen = [plan_set.root], {plan_set.root}
+    while frontier:
+        nxt = []
+        for node in frontier:
+            d = plan_set.depth(node)
+            if d >= length or plan_set.is_final(node):
+                continue
+            for step, child in plan_set.successors(node):
+                roles[d].add(step.looks_at)
+                if child not in seen:
+                    seen.add(child)
+                    nxt.append(child)
+        frontier = nxt
+    if any(len(r) != 1 for r in roles):
+        return None
+    return [next(iter(r)) for r in roles]
+
+
+def _role_bonus(
+    program: FixationProgram, plan_set: PlanSet, length: int, params: ModelParams
+) -> tuple[list[np.ndarray] | None, np.ndarray | None]:
+    prior = params.role_prior
+    if prior is None:
+        return None, None
+    roles = roles_by_step(plan_set, length)
+    if roles is None:
+        logger.warning("plans of %d steps differ in what each step looks at: no role prior", length)
+        return None, None
+    xy = program.table_xy_m
+    by_role = {r: prior.log_density(r, xy) for r in set(roles)}
+    return [by_role[r] for r in roles], prior.log_density("transition", xy)
+
+
 def _labels_from_bounds(bounds: np.ndarray, t_len: int) -> np.ndarray:
     labels = np.zeros(t_len, dtype=np.int64)
     for k, (a, b) in enumerate(bounds):
@@ -164,12 +200,15 @@ def ground_exact(
     for i, length in enumerate(lengths):
         if t_len < 2 * length - 1:
             continue
+        item_bonus, trans_bonus = _role_bonus(program, plan_set, length, params)
         seg = segment(
             pairs,
             length,
             free_ends=params.free_ends,
             t_s=program.t_s,
             min_item_s=params.min_item_s,
+            item_bonus=item_bonus,
+            trans_bonus=trans_bonus,
         )
         if estimate == "map":
             weights = _indicator(seg.map_bounds, xy, params.trim_items)

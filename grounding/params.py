@@ -10,9 +10,40 @@ from __future__ import annotations
 
 from typing import Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 Likelihood = Literal["paper", "step"]
+
+
+class RolePrior(BaseModel):
+    """Where people look, by role, as log densities on a grid over the table (1/m²).
+
+    Learnt by ``glide fit --role-prior`` from labelled demonstrations of tasks whose
+    layout repeats (GAIPAT's plate: blocks in storage at the sides, the figure in the
+    middle). ``object``: fixations of steps that look at their object (a pick);
+    ``location``: of steps that look at their location (a place); ``transition``: the
+    rest. Rows run along y, columns along x.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    extent_m: tuple[float, float, float, float] = Field(description="xmin, ymin, xmax, ymax")
+    object: list[list[float]]
+    location: list[list[float]]
+    transition: list[list[float]]
+
+    def log_density(self, role: str, table_xy_m: np.ndarray) -> np.ndarray:
+        """Log density of ``role`` at each point, shape ``(N,)``.
+
+        Points off the grid take the nearest cell.
+        """
+        grid = np.asarray(getattr(self, role))
+        ny, nx = grid.shape
+        xmin, ymin, xmax, ymax = self.extent_m
+        ix = np.clip(((table_xy_m[:, 0] - xmin) / (xmax - xmin) * nx).astype(int), 0, nx - 1)
+        iy = np.clip(((table_xy_m[:, 1] - ymin) / (ymax - ymin) * ny).astype(int), 0, ny - 1)
+        return np.asarray(grid[iy, ix])
 
 
 class ModelParams(BaseModel):
@@ -57,6 +88,9 @@ class ModelParams(BaseModel):
     )
     gap_log_penalty: float = Field(
         -3.0, le=0, description="log-likelihood added to an item pair across such a gap"
+    )
+    role_prior: RolePrior | None = Field(
+        None, description="where item and transition fixations fall, by role (learnt)"
     )
     revisit_sigma_m: float = Field(
         0.02, gt=0, description="spread of cluster means between looks at one instance (m)"

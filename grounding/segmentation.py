@@ -16,7 +16,7 @@ samples.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from math import lgamma
 
 import numpy as np
@@ -86,6 +86,8 @@ def segment(
     t_s: np.ndarray | None = None,
     min_item_s: float = 0.0,
     normalise: bool = True,
+    item_bonus: Sequence[np.ndarray] | None = None,
+    trans_bonus: np.ndarray | None = None,
 ) -> Segmentation:
     """The exact posterior over the 2L-1 segments of a fixation program.
 
@@ -98,6 +100,9 @@ def segment(
             fixation); shorter looks can only be glances inside a transition.
         normalise: divide by the number of admissible segmentations (the uniform
             prior); with ``False`` the evidence is the plain sum.
+        item_bonus: optional per-fixation log-likelihood added inside each step's
+            item segment, L arrays of shape ``(T,)`` (a role prior).
+        trans_bonus: the same inside transitions, shape ``(T,)``.
 
     Returns:
         The :class:`Segmentation`.
@@ -112,13 +117,32 @@ def segment(
         raise ValueError(f"{t_len} fixations cannot fill {k_len} segments")
     # Per segment type (0: item, 1: transition): W = cumulative within-pair score,
     # D[a-1] = score of the pair entering a segment at a, minus W[a].
-    cum = (
-        np.concatenate([[0.0], np.cumsum(pairs.item)]),
-        np.concatenate([[0.0], np.cumsum(pairs.trans)]),
-    )
-    enters = (pairs.enters_item, pairs.enters_trans)
-    entry = (enters[0] - cum[0][1:], enters[1] - cum[1][1:])
-    cum_t = cum[1]
+    # Per segment k: C[k] = cumulative within-pair score, N[k][a-1] = score of the pair
+    # entering it at a, Y[k] = N[k] - C[k][1:]. Per-fixation bonuses (role priors) are
+    # added to the pair that ends at the fixation.
+    cache: dict[tuple[str, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def arrays(kind: str, bonus: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        key = (kind, id(bonus))
+        if key not in cache:
+            within = pairs.item if kind == "item" else pairs.trans
+            enters = pairs.enters_item if kind == "item" else pairs.enters_trans
+            if bonus is not None:
+                within, enters = within + bonus[1:], enters + bonus[1:]
+            c = np.concatenate([[0.0], np.cumsum(within)])
+            cache[key] = (c, enters, enters - c[1:])
+        return cache[key]
+
+    per_segment = [
+        arrays("item", item_bonus[k // 2] if item_bonus is not None else None)
+        if k % 2 == 0
+        else arrays("trans", trans_bonus)
+        for k in range(k_len)
+    ]
+    C = [a[0] for a in per_segment]
+    N = [a[1] for a in per_segment]
+    Y = [a[2] for a in per_segment]
+    cum_t, enters_t, _ = arrays("trans", trans_bonus)
     use_min = min_item_s > 0
     if use_min:
         if t_s is None:
@@ -148,8 +172,8 @@ def segment(
     tail = np.full(t_len, _NEG)
     tail[-1] = 0.0
     if free_ends:
-        head[1:] = cum_t[:-1] + entry[0]
-        tail[:-1] = pairs.enters_trans + cum_t[-1] - cum_t[1:]
+        head[1:] = cum_t[:-1] + Y[0]
+        tail[:-1] = enters_t + cum_t[-1] - cum_t[1:]
 
     fwd = np.empty((k_len, t_len))
     gvs = np.empty((k_len, t_len))
@@ -163,14 +187,14 @@ def segment(
             gv[:] = head
         else:
             g[0] = gv[0] = _NEG
-            np.add(fwd[k - 1, :-1], entry[kind], out=g[1:])
-            np.add(vit_prev[:-1], entry[kind], out=gv[1:])
-        fwd[k] = cum[kind] + at_latest(np.logaddexp.accumulate(g), k)
+            np.add(fwd[k - 1, :-1], Y[k], out=g[1:])
+            np.add(vit_prev[:-1], Y[k], out=gv[1:])
+        fwd[k] = C[k] + at_latest(np.logaddexp.accumulate(g), k)
         best = np.maximum.accumulate(gv)
         gvs[k] = gv  # the backtrack finds the arg max again, on one slice per segment
         if kind == 0 and use_min:
             best = np.where(latest_ok, best[latest_idx], _NEG)
-        vit_prev = cum[kind] + best
+        vit_prev = C[k] + best
     last = k_len - 1
     log_z = float(np.logaddexp.reduce(fwd[last] + tail))
 
@@ -186,17 +210,17 @@ def segment(
 
     def backward() -> tuple[np.ndarray, np.ndarray]:
         bwd = np.empty((k_len, t_len))
-        rev = (cum[last % 2] + tail)[::-1]
-        bwd[last] = -cum[last % 2] + at_earliest(np.logaddexp.accumulate(rev)[::-1], last)
+        rev = (C[last] + tail)[::-1]
+        bwd[last] = -C[last] + at_earliest(np.logaddexp.accumulate(rev)[::-1], last)
         h = np.empty(t_len)
         h[-1] = _NEG
         for k in range(last - 1, -1, -1):
-            np.add(cum[k % 2][:-1] + enters[(k + 1) % 2], bwd[k + 1, 1:], out=h[:-1])
-            bwd[k] = -cum[k % 2] + at_earliest(np.logaddexp.accumulate(h[::-1])[::-1], k)
+            np.add(C[k][:-1] + N[k + 1], bwd[k + 1, 1:], out=h[:-1])
+            bwd[k] = -C[k] + at_earliest(np.logaddexp.accumulate(h[::-1])[::-1], k)
         start_prob = np.zeros((k_len, t_len))
-        start_prob[0] = np.exp(head + cum[0] + bwd[0] - log_z)
+        start_prob[0] = np.exp(head + C[0] + bwd[0] - log_z)
         for k in range(1, k_len):
-            start_prob[k, 1:] = np.exp(fwd[k - 1, :-1] + enters[k % 2] + bwd[k, 1:] - log_z)
+            start_prob[k, 1:] = np.exp(fwd[k - 1, :-1] + N[k] + bwd[k, 1:] - log_z)
         end_prob = np.exp(fwd[last] + tail - log_z)
         return start_prob, end_prob
 

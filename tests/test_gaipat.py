@@ -137,3 +137,47 @@ def test_cli_import_reports_skips(tmp_path: Path) -> None:
     assert "skipped" in done.stderr and "marked 'impossible'" in done.stderr
     assert "imported 1 trial, skipped 1" in done.stderr
     assert (tmp_path / "out" / "245213" / "tb" / "truth.json").exists()
+
+
+def test_role_prior_is_learnt_and_used(tmp_path: Path) -> None:
+    from glide_plan.pipeline import fit_dir, ground_fixations
+    from grounding.params import ROBUST
+
+    out = tmp_path / "demo"
+    import_trial(TRIAL, SETUP, out, DUPLO)
+    prior = fit_dir(out, ROBUST, role_prior=True).params.role_prior
+    assert prior is not None
+    grid = np.asarray(prior.object)
+    assert grid.shape == (12, 24)
+    # picks happen at the plate's sides (storage), places in its middle (assembly)
+    obj, loc = np.exp(np.asarray(prior.object)), np.exp(np.asarray(prior.location))
+    cols = np.arange(24)
+    middle = (cols >= 8) & (cols < 16)
+    assert obj[:, middle].sum() / obj.sum() < loc[:, middle].sum() / loc.sum()
+    table = table_outline(None, "0,0,0.76,0.38")
+    plain = ground_fixations(
+        out / "fixations.csv", DUPLO, out / "problem.pddl", table, params=ROBUST
+    )
+    with_prior = ground_fixations(
+        out / "fixations.csv",
+        DUPLO,
+        out / "problem.pddl",
+        table,
+        params=ROBUST.model_copy(update={"role_prior": prior}),
+    )
+    assert not np.array_equal(plain.grounding.step_bounds, with_prior.grounding.step_bounds)
+    result = runner.invoke(
+        app,
+        [
+            "fit",
+            str(out),
+            "--out",
+            str(tmp_path / "p.json"),
+            "--role-prior",
+            "--only",
+            "role_prior",
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    saved = json.loads((tmp_path / "p.json").read_text())
+    assert saved["role_prior"] is not None and saved["lambda_m_m"] == ROBUST.lambda_m_m
