@@ -199,7 +199,9 @@ def ground(
     from perception.fixations import table_outline
 
     table = table_outline(table_radius, table_rect)
-    model_params = read_params(params, method)
+    model_params = read_params(params, method) if params is not None else None
+    if model_params is None and method not in ("exact", "is"):
+        raise OptionError(f"unknown method '{method}' (choose from exact, is)")
     if method == "is":
         options: dict[str, Any] = {"n_samples": samples, "seed": seed}
     else:
@@ -320,7 +322,7 @@ def evaluate(
     from grounding.evaluate import summarise_scores
     from grounding.figures import plot_error_histogram
 
-    model_params = read_params(params, method)
+    model_params = read_params(params, method) if params is not None else None
     options: dict[str, Any] = {"n_samples": samples} if method == "is" else {}
     with _progress("evaluating") as progress:
         results = evaluate_dir(folder, method, model_params, options, progress)

@@ -45,6 +45,23 @@ logger = logging.getLogger(__name__)
 Progress = Callable[[int, int], None]
 
 
+DOMAIN_PARAMS_FILENAME = "params.json"
+
+
+def domain_params_path(domain: str | Path) -> Path:
+    """``params.json`` beside a domain: the model a task ships (e.g. a learnt role prior)."""
+    return Path(domain).with_name(DOMAIN_PARAMS_FILENAME)
+
+
+def default_params(domain: str | Path, method: str) -> ModelParams:
+    """The model for ``method`` on a task: its ``params.json`` for ``exact``, if it has one."""
+    path = domain_params_path(domain)
+    if method == "exact" and path.exists():
+        logger.info("model parameters from %s", path)
+        return read_params(path, method)
+    return DEFAULT_PARAMS[method]
+
+
 def read_params(path: str | Path | None, method: str) -> ModelParams:
     """Model parameters from a JSON file (``glide fit`` writes one), or the method's defaults.
 
@@ -99,7 +116,8 @@ def ground_fixations(
         problem: the PDDL problem.
         table: the table outline.
         method: ``"exact"`` or ``"is"``.
-        params: the model (default: the method's).
+        params: the model (default: the task's ``params.json`` for ``exact``, if
+            any, else the method's defaults).
         options: method options (``n_samples``, ``seed`` for ``is``; ``estimate``
             for ``exact``).
         roles: the roles file (default: beside the domain).
@@ -109,7 +127,7 @@ def ground_fixations(
     """
     if method not in METHODS:
         raise OptionError(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
-    params = params or DEFAULT_PARAMS[method]
+    params = params or default_params(domain, method)
     plan_problem = loaded or load_plan_set(domain, problem, roles, slack=slack)
     program = read_fixations(fixations, table)
     n_before = len(prepare(program, params.model_copy(update={"despike": False})))

@@ -181,3 +181,32 @@ def test_role_prior_is_learnt_and_used(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     saved = json.loads((tmp_path / "p.json").read_text())
     assert saved["role_prior"] is not None and saved["lambda_m_m"] == ROBUST.lambda_m_m
+
+
+def test_the_duplo_task_ships_its_model(tmp_path: Path) -> None:
+    from glide_plan.pipeline import default_params
+    from grounding.params import ROBUST
+
+    shipped = default_params(DUPLO, "exact")
+    assert shipped.role_prior is not None and shipped.min_item_s == 0.1
+    assert default_params(DUPLO, "is").role_prior is None
+    assert default_params(DOMAINS / "tower" / "domain.pddl", "exact") == ROBUST
+    out = tmp_path / "demo"
+    import_trial(TRIAL, SETUP, out, DUPLO)
+    result = runner.invoke(
+        app,
+        [
+            "ground",
+            str(out / "fixations.csv"),
+            "--domain",
+            str(DUPLO),
+            "--problem",
+            str(out / "problem.pddl"),
+            "--table-rect",
+            "0,0,0.76,0.38",
+            "--out",
+            str(tmp_path / "g.json"),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    assert json.loads((tmp_path / "g.json").read_text())["parameters"]["role_prior"] is not None
