@@ -154,7 +154,7 @@ def accuracy(n: int) -> None:
 
 def long_program() -> None:
     graph = graph_of("tower", "tower-5")
-    config = SimConfig(dwell_s=(7.6, 8.4), outlier_burst_prob=0.3)
+    config = SimConfig(dwell_s=(9.5, 10.5), outlier_burst_prob=0.3)  # T > 5,000
     [(demo, program)] = demos(graph, config, 1, 7)
     times = []
     for _ in range(20):
@@ -183,7 +183,7 @@ def sort6(n: int) -> None:
     print(f"\n3. sort-6 ({graph.count()} plans) through the plan graph, {n} demos")
     print(
         f"   median {r['ms']:.1f} ms per demo; cubes within 10 cm {r['within10']:.1%}; "
-        f"bins median error {r['loc_median_cm']:.1f} cm"
+        f"bins median error by name {r['loc_median_cm']:.1f} cm (bins of equal use may swap names)"
     )
     print(
         f"   executed plan identified: {r['plan_equiv']:.1%} up to renamings gaze cannot see "
