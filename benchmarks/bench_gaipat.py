@@ -96,6 +96,50 @@ def pick_points(
     return points, boundary
 
 
+def plan_check(d: Path, params: ModelParams) -> dict[str, float]:
+    """Ground with the full plan set and with the instructed plan alone."""
+    from glide_plan.pipeline import executed_steps
+    from grounding.inference import ground_exact
+    from grounding.plans import LinearPlan
+
+    truth = read_truth(d / "truth.json")
+    domain, problem = resolve(truth.domain, d), resolve(truth.problem, d)
+    loaded = load_plan_set(domain, problem)
+    program = read_fixations(d / "fixations.csv", truth.table.outline())
+    full = ground_exact(
+        program,
+        loaded.graph,
+        params,
+        top_k=loaded.graph.count() if loaded.graph.count() <= 50 else 50,
+    )
+    instructed = [
+        s.pddl
+        for s in executed_steps(truth.model_copy(update={"plan": truth.instructed_plan}), loaded)
+    ]
+    executed = list(truth.plan)
+    ranked = [[s.pddl for s in p.steps] for p in full.top]
+    prob = {tuple(r): float(np.exp(p.log_prob)) for r, p in zip(ranked, full.top, strict=True)}
+    only = ground_exact(
+        program,
+        LinearPlan(
+            executed_steps(truth.model_copy(update={"plan": truth.instructed_plan}), loaded)
+        ),
+        params,
+    )
+    pts = [
+        only.instances[only.step_keys[j]].mean_m
+        for j, s in enumerate(only.plan)
+        if s.looks_at == "object"
+    ]
+    return {
+        "plans": float(loaded.graph.count()),
+        "map_is_instructed": float(ranked[0] == instructed),
+        "map_is_executed": float(ranked[0] == executed),
+        "p_instructed": prob.get(tuple(instructed), 0.0),
+        "instructed_only_points": pts,  # type: ignore[dict-item]
+    }
+
+
 def score(d: Path, points: list[np.ndarray]) -> tuple[list[float], list[bool]]:
     truth = read_truth(d / "truth.json")
     picked = [truth.targets_m[j] for j in range(0, len(truth.plan), 2)]
@@ -190,6 +234,29 @@ def main() -> None:
                 rows,
                 ["method", "<3.2 cm", "<5 cm", "<10 cm", "median cm", "block id", "boundary s"],
             )
+        )
+        print("\nplan posterior (exact + role prior), per trial")
+        checks = []
+        inst_err: list[float] = []
+        for p in participants:
+            for d in demo_dirs(out / p):
+                c = plan_check(d, roles.get(p, ROBUST))
+                truth = read_truth(d / "truth.json")
+                if truth.plan == truth.instructed_plan:
+                    inst_err += score(d, c.pop("instructed_only_points"))[0]  # type: ignore[arg-type]
+                else:
+                    c.pop("instructed_only_points")
+                checks.append(c)
+        print(
+            f"   median |P_T| {np.median([c['plans'] for c in checks]):.0f}; the instructed order is the "
+            f"MAP plan in {np.mean([c['map_is_instructed'] for c in checks]):.0%} of trials (the executed "
+            f"order in {np.mean([c['map_is_executed'] for c in checks]):.0%}); median posterior of the "
+            f"instructed order {np.median([c['p_instructed'] for c in checks]):.3f}"
+        )
+        e = np.asarray(inst_err)
+        print(
+            f"   grounded with the instructed plan alone (trials done in that order): "
+            f"{np.mean(e < 0.05):.2f} within 5 cm, {np.mean(e < 0.10):.2f} within 10 cm"
         )
         print("\nwithin 10 cm per participant")
         prow = []

@@ -80,3 +80,45 @@ class PlanSet(Protocol):
     def sample(self, rng: np.random.Generator) -> list[Step]:
         """One plan drawn uniformly from the plan set."""
         ...
+
+
+class LinearPlan:
+    """A plan set holding one plan: a chain of nodes ``0..L`` (satisfies :class:`PlanSet`).
+
+    Grounding against it asks where each symbol is if the person followed exactly
+    this plan (for instance the order they were instructed to follow).
+    """
+
+    def __init__(self, steps: Sequence[Step]) -> None:
+        if not steps:
+            raise ValueError("a plan needs at least one step")
+        self.steps = tuple(steps)
+
+    @property
+    def root(self) -> int:
+        """The start node."""
+        return 0
+
+    def successors(self, node: int) -> Sequence[tuple[Step, int]]:
+        """The one edge leaving ``node`` (none at the end)."""
+        return [] if node >= len(self.steps) else [(self.steps[node], node + 1)]
+
+    def is_final(self, node: int) -> bool:
+        """Whether ``node`` ends the plan."""
+        return node == len(self.steps)
+
+    def depth(self, node: int) -> int:
+        """Steps from the root."""
+        return node
+
+    def count(self) -> int:
+        """One plan."""
+        return 1
+
+    def plan_lengths(self) -> Sequence[int]:
+        """Its length."""
+        return [len(self.steps)]
+
+    def sample(self, rng: np.random.Generator) -> list[Step]:
+        """The plan (``rng`` is not used)."""
+        return list(self.steps)

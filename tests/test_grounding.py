@@ -128,3 +128,17 @@ def test_fewer_fixations_than_segments() -> None:
         ground_exact(program, graph)
     with pytest.raises(GroundingError, match="only 7 usable fixations for 19 segments"):
         ground_is(program, graph)
+
+
+def test_linear_plan_grounds_like_a_one_plan_graph() -> None:
+    from grounding.plans import LinearPlan
+
+    graph, demo = _demo("tower:tower-5", 1)
+    program = program_of(demo.table_xy_m, demo.t_s)  # type: ignore[attr-defined]
+    [plan] = list(graph.iter_plans())  # type: ignore[attr-defined]
+    a = ground_exact(program, graph, ROBUST)  # type: ignore[arg-type]
+    b = ground_exact(program, LinearPlan(plan), ROBUST)
+    np.testing.assert_array_equal(a.step_bounds, b.step_bounds)
+    assert a.plan == b.plan and b.num_plans == 1
+    with pytest.raises(ValueError, match="at least one step"):
+        LinearPlan([])
