@@ -136,6 +136,7 @@ def plan_check(d: Path, params: ModelParams) -> dict[str, float]:
         "map_is_instructed": float(ranked[0] == instructed),
         "map_is_executed": float(ranked[0] == executed),
         "p_instructed": prob.get(tuple(instructed), 0.0),
+        "all_tie": float(full.details["map_class_size"] == loaded.graph.count()),
         "instructed_only_points": pts,  # type: ignore[dict-item]
     }
 
@@ -248,10 +249,11 @@ def main() -> None:
                     c.pop("instructed_only_points")
                 checks.append(c)
         print(
-            f"   median |P_T| {np.median([c['plans'] for c in checks]):.0f}; the instructed order is the "
-            f"MAP plan in {np.mean([c['map_is_instructed'] for c in checks]):.0%} of trials (the executed "
-            f"order in {np.mean([c['map_is_executed'] for c in checks]):.0%}); median posterior of the "
-            f"instructed order {np.median([c['p_instructed'] for c in checks]):.3f}"
+            f"   median |P_T| {np.median([c['plans'] for c in checks]):.0f}; every plan ties (the MAP "
+            f"plan's gaze class is all of P_T) in {np.mean([c['all_tie'] for c in checks]):.0%} of "
+            f"trials; the instructed order is the listed MAP plan in "
+            f"{np.mean([c['map_is_instructed'] for c in checks]):.0%} (the executed order in "
+            f"{np.mean([c['map_is_executed'] for c in checks]):.0%})"
         )
         e = np.asarray(inst_err)
         print(
