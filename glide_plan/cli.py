@@ -273,8 +273,13 @@ def simulate_cmd(
         bool, typer.Option("--no-drift", help="No view-ray drift at the tower.")
     ] = False,
     keep_out: Annotated[
-        float, typer.Option("--keep-out", min=0, help="Keep objects this far from the centre (m).")
-    ] = 0.0,
+        float,
+        typer.Option(
+            "--keep-out",
+            min=0,
+            help="Keep objects this far from the centre (m): room for a robot base there.",
+        ),
+    ] = 0.25,
     roles: RolesOpt = None,
 ) -> None:
     """Simulate a demonstration: fixations.csv, truth.json and scene.json in OUT."""
