@@ -14,6 +14,7 @@ from typing import Annotated, Any, TypeVar
 
 import typer
 
+from glide_plan.plangraph import DEFAULT_MAX_STATES
 from perception.errors import GlideError, OptionError
 
 app = typer.Typer(
@@ -81,6 +82,9 @@ def plans(
     seed: Annotated[int, typer.Option("--seed", help="Seed of --sample.")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Write the plans as JSON.")] = False,
     roles: RolesOpt = None,
+    max_states: Annotated[
+        int, typer.Option("--max-states", min=1, help="Give up after this many states.")
+    ] = DEFAULT_MAX_STATES,
 ) -> None:
     """List the plan set P_T of a task as (action object location) steps."""
     import numpy as np
@@ -88,7 +92,7 @@ def plans(
     from glide_plan.planner import load_plan_set
     from glide_plan.plans_json import PlanListModel, StepModel
 
-    loaded = load_plan_set(domain, problem, roles, slack=slack)
+    loaded = load_plan_set(domain, problem, roles, slack=slack, max_states=max_states)
     graph = loaded.graph
     total = graph.count()
     if count:

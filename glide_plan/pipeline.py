@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -10,7 +9,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import ValidationError
 
 from glide_plan.planner import PlanProblem, load_plan_set
 from grounding.demo import (
@@ -32,7 +30,7 @@ from grounding.plans import Step
 from grounding.result import GroundedPlan, to_model
 from grounding.simulate import SimConfig, simulate
 from perception.errors import GlideError, InputFileError, OptionError
-from perception.files import atomic_write_text
+from perception.files import atomic_write_text, read_json_model
 from perception.fixations import (
     TableOutline,
     read_fixations,
@@ -73,17 +71,7 @@ def read_params(path: str | Path | None, method: str) -> ModelParams:
         raise OptionError(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
     if path is None:
         return DEFAULT_PARAMS[method]
-    p = Path(path)
-    if not p.exists():
-        raise InputFileError("parameter file not found", p)
-    try:
-        return ModelParams.model_validate(json.loads(p.read_text()))
-    except json.JSONDecodeError as err:
-        raise InputFileError(f"parameter file is not valid JSON ({err})", p) from err
-    except ValidationError as err:
-        first = err.errors()[0]
-        loc = ".".join(str(x) for x in first["loc"])
-        raise InputFileError(f"bad parameter {loc}: {first['msg']}", p) from err
+    return read_json_model(path, ModelParams, "parameter file")
 
 
 @dataclass(frozen=True)

@@ -244,6 +244,38 @@ class PlanningResult:
     states_explored: int
 
 
+def _solved(graph: PlanGraph, explored: int) -> PlanningResult:
+    logger.info(
+        "plan graph: %d states explored, %d nodes, %d edges, shortest plan %d steps",
+        explored,
+        graph.num_nodes,
+        graph.num_edges,
+        graph.shortest_length,
+    )
+    return PlanningResult(
+        PlanningStatus.SOLVED, graph, f"shortest plan has {graph.shortest_length} steps", explored
+    )
+
+
+def _unsolvable(explored: int) -> PlanningResult:
+    return PlanningResult(
+        PlanningStatus.UNSOLVABLE,
+        None,
+        f"goal unreachable: none of the {explored:,} states reachable from the initial state "
+        "satisfies the goal",
+        explored,
+    )
+
+
+def _state_limit(max_states: int, explored: int) -> PlanningResult:
+    return PlanningResult(
+        PlanningStatus.STATE_LIMIT,
+        None,
+        f"stopped after {max_states:,} states without completing the plan set (raise --max-states)",
+        explored,
+    )
+
+
 def _randbelow(rng: np.random.Generator, n: int) -> int:
     """A uniform integer in ``[0, n)`` for arbitrarily large ``n``."""
     if n <= 0:
@@ -402,23 +434,11 @@ def _build(
                     if shortest is None and task.is_goal(t):
                         shortest = depth + 1
             if len(g) > max_states:
-                return PlanningResult(
-                    PlanningStatus.STATE_LIMIT,
-                    None,
-                    f"stopped after {max_states:,} states without completing the plan set "
-                    f"(raise --max-states)",
-                    len(g),
-                )
+                return _state_limit(max_states, len(g))
         layer = nxt_layer
         depth += 1
     if shortest is None:
-        return PlanningResult(
-            PlanningStatus.UNSOLVABLE,
-            None,
-            f"goal unreachable: none of the {len(g):,} states reachable from the initial "
-            "state satisfies the goal",
-            len(g),
-        )
+        return _unsolvable(len(g))
     bound = shortest + slack
     for s in layer:
         if s not in succ:
@@ -471,16 +491,7 @@ def _build(
     for n in range(len(node_state) - 1, -1, -1):
         count_from[n] = 1 if final[n] else sum(count_from[c] for _, c in edges[n])
     graph = PlanGraph(task, slack, shortest, node_state, node_depth, edges, final, count_from)
-    logger.info(
-        "plan graph: %d states explored, %d nodes, %d edges, shortest plan %d steps",
-        len(g),
-        graph.num_nodes,
-        graph.num_edges,
-        shortest,
-    )
-    return PlanningResult(
-        PlanningStatus.SOLVED, graph, f"shortest plan has {shortest} steps", len(g)
-    )
+    return _solved(graph, len(g))
 
 
 def _build_shortest(
@@ -519,21 +530,9 @@ def _build_shortest(
                     out.append((op, t))
             layer_succ[s] = out
         if len(g) > max_states:
-            return PlanningResult(
-                PlanningStatus.STATE_LIMIT,
-                None,
-                f"stopped after {max_states:,} states without completing the plan set "
-                "(raise --max-states)",
-                len(g),
-            )
+            return _state_limit(max_states, len(g))
         if not nxt:
-            return PlanningResult(
-                PlanningStatus.UNSOLVABLE,
-                None,
-                f"goal unreachable: none of the {len(g):,} states reachable from the "
-                "initial state satisfies the goal",
-                len(g),
-            )
+            return _unsolvable(len(g))
         layers.append(nxt)
     shortest = len(layers) - 1
     # Backward over the layers: count paths to a goal state of the last layer.
@@ -560,13 +559,4 @@ def _build_shortest(
     final = [d == shortest for d in node_depth]
     count_from = [count[s] for s in node_state]
     graph = PlanGraph(task, 0, shortest, node_state, node_depth, edges, final, count_from)
-    logger.info(
-        "plan graph: %d states explored, %d nodes, %d edges, shortest plan %d steps",
-        len(g),
-        graph.num_nodes,
-        graph.num_edges,
-        shortest,
-    )
-    return PlanningResult(
-        PlanningStatus.SOLVED, graph, f"shortest plan has {shortest} steps", len(g)
-    )
+    return _solved(graph, len(g))

@@ -10,7 +10,6 @@ retreat motions.
 
 from __future__ import annotations
 
-import json
 import math
 import tomllib
 from dataclasses import dataclass, field, replace
@@ -18,7 +17,7 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
 from glide_plan.poses import (
     GripperTranslation,
@@ -35,6 +34,7 @@ from glide_plan.poses import (
 )
 from grounding.result import GroundedPlan
 from perception.errors import GlideError, InputFileError
+from perception.files import read_json_model
 
 GEOMETRY_FILENAME = "geometry.toml"
 DEFAULT_OBJECT_SIZE_M = 0.065
@@ -147,17 +147,7 @@ def read_grounded(path: str | Path) -> GroundedPlan:
     Raises:
         InputFileError: missing, not JSON, or not a grounded plan.
     """
-    p = Path(path)
-    if not p.exists():
-        raise InputFileError("grounded plan not found", p)
-    try:
-        return GroundedPlan.model_validate(json.loads(p.read_text()))
-    except json.JSONDecodeError as err:
-        raise InputFileError(f"not valid JSON ({err})", p) from err
-    except ValidationError as err:
-        first = err.errors()[0]
-        loc = ".".join(str(x) for x in first["loc"])
-        raise InputFileError(f"not a grounded plan: {loc}: {first['msg']}", p) from err
+    return read_json_model(path, GroundedPlan, "grounded plan")
 
 
 def _grasp_yaw(xy: np.ndarray, others: list[np.ndarray], world_from_table: np.ndarray) -> float:

@@ -13,18 +13,13 @@ A demonstration folder holds:
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
-from typing import TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
-from perception.errors import InputFileError
-from perception.files import atomic_write_text
+from perception.files import atomic_write_text, read_json_model
 from perception.fixations import TableOutline
-
-M = TypeVar("M", bound=BaseModel)
 
 #: Negative labels of fixations that belong to no item segment.
 LABELS = {-1: "transition", -2: "glance", -3: "outlier", -4: "off-table", -5: "missing"}
@@ -134,7 +129,7 @@ def read_truth(path: str | Path) -> DemoTruth:
     Raises:
         InputFileError: missing, not JSON, or not a demo truth file.
     """
-    return _read_model(Path(path), DemoTruth, "truth")
+    return read_json_model(path, DemoTruth, "truth file")
 
 
 def read_scene(path: str | Path) -> Scene:
@@ -143,19 +138,4 @@ def read_scene(path: str | Path) -> Scene:
     Raises:
         InputFileError: missing, not JSON, or not a scene file.
     """
-    return _read_model(Path(path), Scene, "scene")
-
-
-def _read_model(path: Path, model: type[M], what: str) -> M:
-    if not path.exists():
-        raise InputFileError(f"{what} file not found", path)
-    try:
-        raw = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise InputFileError(f"{what} file is not valid JSON ({err})", path) from err
-    try:
-        return model.model_validate(raw)
-    except ValidationError as err:
-        first = err.errors()[0]
-        loc = ".".join(str(x) for x in first["loc"])
-        raise InputFileError(f"not a {what} file: {loc}: {first['msg']}", path) from err
+    return read_json_model(path, Scene, "scene file")

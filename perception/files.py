@@ -1,10 +1,18 @@
-"""Atomic file output: a reader never sees a half-written file."""
+"""File helpers: atomic output (a reader never sees a half-written file) and JSON models."""
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 from pathlib import Path
+from typing import TypeVar
+
+from pydantic import BaseModel, ValidationError
+
+from perception.errors import InputFileError
+
+M = TypeVar("M", bound=BaseModel)
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> None:
@@ -32,3 +40,30 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
 def atomic_write_text(path: str | Path, text: str) -> None:
     """Write UTF-8 ``text`` to ``path`` atomically (see :func:`atomic_write_bytes`)."""
     atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def read_json_model(path: str | Path, model: type[M], what: str) -> M:
+    """Read a JSON file into a pydantic model.
+
+    Args:
+        path: the file.
+        model: the model class.
+        what: how the file is named in messages (``"grounded plan"``).
+
+    Raises:
+        InputFileError: ``<what> not found``, not valid JSON, or ``not a <what>: field:
+            problem``.
+    """
+    p = Path(path)
+    if not p.exists():
+        raise InputFileError(f"{what} not found", p)
+    try:
+        raw = json.loads(p.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise InputFileError(f"{what} is not valid JSON ({err})", p) from err
+    try:
+        return model.model_validate(raw)
+    except ValidationError as err:
+        first = err.errors()[0]
+        loc = ".".join(str(x) for x in first["loc"])
+        raise InputFileError(f"not a {what}: {loc}: {first['msg']}", p) from err

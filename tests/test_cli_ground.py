@@ -172,3 +172,19 @@ def test_bad_input_one_line_exit_1_nothing_written(
     assert "Traceback" not in done.stderr
     assert not out.exists()
     assert list(tmp_path.iterdir()) == [fixations]
+
+
+def test_bad_parameter_file(demo: Path, tmp_path: Path) -> None:
+    params = tmp_path / "p.json"
+    params.write_text('{"lambda_m_m": -1}')
+    args = ["ground", str(demo / "fixations.csv"), "--domain", str(TOWER), "--problem", str(TOWER5)]
+    args += ["--table-radius", "0.6", "--out", str(tmp_path / "g.json"), "--params", str(params)]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 1
+    assert (
+        "p.json: not a parameter file: lambda_m_m: Input should be greater than 0" in result.stderr
+    )
+    params.write_text("{")
+    result = runner.invoke(app, args)
+    assert result.exit_code == 1 and "p.json: parameter file is not valid JSON" in result.stderr
+    assert not (tmp_path / "g.json").exists()

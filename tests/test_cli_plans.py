@@ -121,3 +121,14 @@ def test_bad_input_is_one_line_exit_1_no_traceback(tmp_path: Path) -> None:
         assert expected in lines[0]
         assert lines[0].startswith("glide: ")
         assert done.stdout == ""
+
+
+def test_state_limit_is_reported_with_the_option() -> None:
+    result = runner.invoke(
+        app, ["plans", SORT, problem("sort", "sort-8"), "--count", "--max-states", "50"]
+    )
+    assert result.exit_code == 1
+    assert (
+        "stopped after 50 states without completing the plan set (raise --max-states)"
+        in result.stderr
+    )
