@@ -14,7 +14,9 @@ same trials in the same run:
 * ``exact`` with GLIDE's default robust model,
 * ``exact`` with the role prior (where pick looks, place looks and transitions fall on
   the plate) learnt by ``glide fit --role-prior`` leave-one-participant-out (fitted on
-  the other participants' trials, never on the scored one's), and looks of 0.1 s,
+  the other participants' trials, never on the scored one's), looks of 0.1 s, and
+  each instance taken from the last long dwell of its segment (the look before the
+  hand acts),
 * ``exact`` with every parameter fitted, leave-one-participant-out,
 * ``is`` (the paper's Algorithm 1, 10,000 samples),
 * equal time split (2L equal segments between the first and last sample),
@@ -180,7 +182,11 @@ def main() -> None:
             fitted[p] = report.params
             # the robust model with short looks allowed and the learnt role prior only
             roles[p] = ROBUST.model_copy(
-                update={"min_item_s": 0.1, "role_prior": report.params.role_prior}
+                update={
+                    "min_item_s": 0.1,
+                    "trim_choice": "last",
+                    "role_prior": report.params.role_prior,
+                }
             )
         methods = [
             "exact",

@@ -152,7 +152,9 @@ def _labels_from_bounds(bounds: np.ndarray, t_len: int) -> np.ndarray:
     return labels
 
 
-def _indicator(bounds: np.ndarray, xy: np.ndarray, trim: bool) -> np.ndarray:
+def _indicator(
+    bounds: np.ndarray, xy: np.ndarray, trim: bool, choose: str = "longest"
+) -> np.ndarray:
     """Item-segment weights (L, T) from all-segment bounds (K, 2).
 
     With ``trim``, only the longest dwell of each segment counts.
@@ -161,7 +163,7 @@ def _indicator(bounds: np.ndarray, xy: np.ndarray, trim: bool) -> np.ndarray:
     w = np.zeros((items.shape[0], xy.shape[0]))
     for j, (a, b) in enumerate(items):
         a, b = int(a), int(b)
-        w[j, a : b + 1] = dominant_dwell(xy[a : b + 1]) if trim else 1.0
+        w[j, a : b + 1] = dominant_dwell(xy[a : b + 1], choose=choose) if trim else 1.0
     return w
 
 
@@ -211,7 +213,7 @@ def ground_exact(
             trans_bonus=trans_bonus,
         )
         if estimate == "map":
-            weights = _indicator(seg.map_bounds, xy, params.trim_items)
+            weights = _indicator(seg.map_bounds, xy, params.trim_items, params.trim_choice)
         else:
             weights = seg.membership()[0::2]
         summary = summarise(weights, xy)
@@ -353,7 +355,7 @@ def ground_is(
     top = [PlanScore(p, math.log(w), math.log(w / total_w)) for p, w in ranked]
     plan = top[0].steps
     # Step 4: a diagonal Gaussian per item of interest.
-    summary = summarise(_indicator(bounds, xy, params.trim_items), xy)
+    summary = summarise(_indicator(bounds, xy, params.trim_items, params.trim_choice), xy)
     instances = beliefs(plan, summary, xy, tower_drift=params.tower_drift)
     ess = float(weights.sum() ** 2 / (weights**2).sum())
     log_evidence = float(np.log(weights.mean()) + log_ws.max())

@@ -62,18 +62,26 @@ class SegmentSummary:
 
 
 def dominant_dwell(
-    table_xy_m: np.ndarray, step_m: float = 0.025, merge_m: float = 0.03
+    table_xy_m: np.ndarray,
+    step_m: float = 0.025,
+    merge_m: float = 0.03,
+    choose: str = "longest",
+    min_share: float = 0.4,
 ) -> np.ndarray:
-    """The fixations of the longest dwell in a segment that may hold glances too.
+    """The fixations of the main dwell in a segment that may hold glances too.
 
     Consecutive fixations closer than ``step_m`` form runs; runs whose medians lie
-    within ``merge_m`` of each other are one dwell; the dwell with most fixations
-    wins.
+    within ``merge_m`` of each other are one dwell. ``choose="longest"`` keeps the
+    dwell with most fixations; ``"last"`` keeps the last dwell holding at least
+    ``min_share`` of the longest one's fixations (the look right before the hand
+    acts, after any search).
 
     Args:
         table_xy_m: a segment's fixations, shape ``(n, 2)``, metres.
         step_m: largest step inside a run.
         merge_m: largest distance between the medians of runs of one dwell.
+        choose: ``"longest"`` or ``"last"``.
+        min_share: with ``"last"``, how long a dwell must be, relative to the longest.
 
     Returns:
         Boolean mask, shape ``(n,)``.
@@ -94,6 +102,8 @@ def dominant_dwell(
     near = np.linalg.norm(medians[:, None, :] - medians[None, :, :], axis=2) < merge_m
     totals = near.astype(np.int64) @ sizes
     best = int(np.argmax(totals))
+    if choose == "last":
+        best = int(np.flatnonzero(totals >= min_share * totals[best])[-1])
     return np.asarray(near[best][run_id])
 
 

@@ -78,7 +78,11 @@ class ModelParams(BaseModel):
         False, description="drop short far bursts between agreeing fixations before inference"
     )
     trim_items: bool = Field(
-        False, description="estimate an instance from the longest dwell of its segment"
+        False, description="estimate an instance from the main dwell of its segment"
+    )
+    trim_choice: Literal["longest", "last"] = Field(
+        "longest",
+        description="the main dwell: the longest, or the last long one (before the hand acts)",
     )
     tower_drift: bool = Field(
         False, description="fit the building area with a drift per tower level"

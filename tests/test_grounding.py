@@ -142,3 +142,16 @@ def test_linear_plan_grounds_like_a_one_plan_graph() -> None:
     assert a.plan == b.plan and b.num_plans == 1
     with pytest.raises(ValueError, match="at least one step"):
         LinearPlan([])
+
+
+def test_dominant_dwell_longest_or_last() -> None:
+    from grounding.instances import dominant_dwell
+
+    rng = np.random.default_rng(0)
+    long_look = rng.normal([0.0, 0.0], 0.002, (30, 2))
+    glance = rng.normal([0.2, 0.0], 0.002, (4, 2))
+    last_look = rng.normal([0.4, 0.0], 0.002, (20, 2))
+    xy = np.concatenate([long_look, glance, last_look])
+    assert dominant_dwell(xy).tolist() == [True] * 30 + [False] * 24
+    assert dominant_dwell(xy, choose="last").tolist() == [False] * 34 + [True] * 20
+    assert dominant_dwell(xy, choose="last", min_share=0.9).tolist() == [True] * 30 + [False] * 24
