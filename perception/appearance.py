@@ -42,16 +42,6 @@ def _check_image(image_bgr: np.ndarray) -> None:
         raise AppearanceError(f"expected a BGR image of shape (H, W, 3), got {image_bgr.shape}")
 
 
-def background_colour(image_bgr: np.ndarray) -> np.ndarray:
-    """The dominant colour of an image or crop (the table), shape ``(3,)``."""
-    _check_image(image_bgr)
-    quant = (image_bgr.reshape(-1, 3) // 16).astype(np.int64)
-    codes = quant[:, 0] * 256 + quant[:, 1] * 16 + quant[:, 2]
-    mode = np.bincount(codes).argmax()
-    sel = codes == mode
-    return np.asarray(image_bgr.reshape(-1, 3)[sel].mean(axis=0))
-
-
 def background_colours(image_bgr: np.ndarray, min_share: float = 0.2) -> np.ndarray:
     """Colours covering at least ``min_share`` of an image or crop, shape ``(k, 3)``.
 
