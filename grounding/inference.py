@@ -37,7 +37,7 @@ from grounding.instances import (
 )
 from grounding.likelihood import pair_loglik
 from grounding.params import PAPER, ROBUST, ModelParams
-from grounding.plan_posterior import PlanScore, plan_posterior
+from grounding.plan_posterior import PlanScore, PosteriorTooLarge, plan_posterior
 from grounding.plans import PlanSet, Step
 from grounding.segmentation import segment
 from perception.errors import GlideError
@@ -218,7 +218,10 @@ def ground_exact(
             weights = seg.membership()[0::2]
         summary = summarise(weights, xy)
         evidence = GroupEvidence(summary, params.revisit_sigma_m, program.table.area_m2)
-        post = plan_posterior(plan_set, length, evidence, top_k=top_k)
+        try:
+            post = plan_posterior(plan_set, length, evidence, top_k=top_k)
+        except PosteriorTooLarge as err:
+            raise GroundingError(err.message, program.source) from err
         per_length.append((seg, summary, post))
         if progress is not None:
             progress(i + 1, len(lengths))

@@ -28,8 +28,16 @@ import numpy as np
 
 from grounding.instances import instance_keys
 from grounding.plans import PlanSet, Step
+from perception.errors import GlideError
 
 Signature = tuple[tuple[str, tuple[int, ...]], ...]
+
+#: Merged (node, signature) states the forward pass may visit before giving up.
+DEFAULT_MAX_STATES = 300_000
+
+
+class PosteriorTooLarge(GlideError):
+    """The plan posterior cannot be computed exactly within the state bound."""
 
 
 @dataclass(frozen=True)
@@ -111,6 +119,7 @@ def plan_posterior(
     top_k: int = 5,
     accept: Callable[[int, Step], bool] | None = None,
     same_groups_as: Sequence[Step] | None = None,
+    max_states: int = DEFAULT_MAX_STATES,
 ) -> PlanPosterior:
     """Sum and rank the plans of ``length`` steps by their instance evidence.
 
@@ -123,6 +132,11 @@ def plan_posterior(
         accept: optional filter ``(step index, step) -> bool`` on the steps.
         same_groups_as: keep only plans whose steps share instances exactly as in
             this plan (its class of plans that gaze alone cannot tell apart).
+        max_states: give up (``PosteriorTooLarge``) past this many merged states.
+
+    Raises:
+        PosteriorTooLarge: the plans share instances in too many ways to merge (for
+            instance many cubes into few bins, in any order).
 
     Returns:
         The :class:`PlanPosterior`; ``num_plans`` is 0 if no plan has that length.
@@ -147,6 +161,12 @@ def plan_posterior(
         if entries is None:
             continue
         num_states += len(entries)
+        if num_states > max_states:
+            raise PosteriorTooLarge(
+                f"the posterior over {plan_set.count():,} plans needs more than "
+                f"{max_states:,} partial-plan states (steps share instances in too many "
+                "ways); ground with --method is, or a task with fewer shared locations"
+            )
         if plan_set.is_final(node):
             finals.extend(entries.values())
             continue

@@ -155,3 +155,16 @@ def test_dominant_dwell_longest_or_last() -> None:
     assert dominant_dwell(xy).tolist() == [True] * 30 + [False] * 24
     assert dominant_dwell(xy, choose="last").tolist() == [False] * 34 + [True] * 20
     assert dominant_dwell(xy, choose="last", min_share=0.9).tolist() == [True] * 30 + [False] * 24
+
+
+def test_posterior_too_large_is_a_clear_error() -> None:
+    from grounding.plan_posterior import PosteriorTooLarge
+
+    graph = load_plan_set(*task("sort", "sort-6")).graph
+    rng = np.random.default_rng(0)
+    summary = summarise(rng.random((12, 30)), rng.uniform(-0.5, 0.5, (30, 2)))
+    with pytest.raises(
+        PosteriorTooLarge,
+        match=r"the posterior over 720 plans needs more than 10 partial-plan states .*--method is",
+    ):
+        plan_posterior(graph, 12, GroupEvidence(summary, 0.02, TABLE.area_m2), max_states=10)
