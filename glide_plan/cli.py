@@ -429,7 +429,6 @@ def execute(
 ) -> None:
     """Turn a grounded plan into robot pick/place targets and execute them."""
     import json
-    from dataclasses import asdict
 
     from glide_plan.backends import get_backend
     from glide_plan.targets import make_targets, parse_table_pose, read_geometry, read_grounded
@@ -470,7 +469,6 @@ def execute(
             }
         )
     )
-    del asdict
     if not report.success:
         raise typer.Exit(2)
 

@@ -440,7 +440,6 @@ def _run(
 ) -> ExecutionReport:
     cam = sim.camera()
     appearances: dict[str, Appearance] = {}
-    table_from_world = np.linalg.inv(sim.world_from_table)
     seen_at: dict[str, tuple[float, float]] = {}  # where the camera first saw each object
     if refine:
         # Instance learning: each object to pick is matched to one distinct blob of
@@ -554,7 +553,6 @@ def _run(
         if success
         else ("steps failed" if not ok_steps else "stack order differs from the plan")
     )
-    del table_from_world
     return ExecutionReport(
         "pybullet",
         success,
