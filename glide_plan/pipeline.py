@@ -24,7 +24,7 @@ from grounding.demo import (
 )
 from grounding.evaluate import DemoScore, score_demo
 from grounding.fit import FitReport, LabelledProgram, fit_params
-from grounding.inference import DEFAULT_PARAMS, METHODS, Grounding, prepare
+from grounding.inference import DEFAULT_PARAMS, METHODS, Grounding
 from grounding.params import ModelParams
 from grounding.plans import Step
 from grounding.result import GroundedPlan, to_model
@@ -118,7 +118,7 @@ def ground_fixations(
     params = params or default_params(domain, method)
     plan_problem = loaded or load_plan_set(domain, problem, roles, slack=slack)
     program = read_fixations(fixations, table)
-    n_before = len(prepare(program, params.model_copy(update={"despike": False})))
+    n_before = len(program)  # before despiking
     grounding = METHODS[method](
         program, plan_problem.graph, params, progress=progress, **(options or {})
     )
