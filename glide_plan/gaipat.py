@@ -88,6 +88,16 @@ def supports(steps: list[Step]) -> dict[int, list[int]]:
     return out
 
 
+def _support(index: int, below: list[int]) -> tuple[str, str, str]:
+    """For slot ``d<index>`` resting on ``below``: its init fact, place action, slots."""
+    slots = " ".join(f"d{i}" for i in [index, *below])
+    if not below:
+        return f"(base d{index})", "place-base", slots
+    if len(below) == 1:
+        return f"(rests-on {slots})", "place-on", slots
+    return f"(rests-on-two {slots})", "place-on-two", slots
+
+
 def problem_pddl(name: str, steps: list[Step]) -> tuple[str, list[str]]:
     """The Duplo problem of a figure and its instructed plan (grounded PDDL actions)."""
     moved = [s for s in steps if s.index > 0]
@@ -101,24 +111,13 @@ def problem_pddl(name: str, steps: list[Step]) -> tuple[str, list[str]]:
         else:
             init += [f"(at b{s.block} s{s.block})", f"(storage s{s.block})", f"(free d{s.index})"]
             init.append(f"(destined b{s.block} d{s.index})")
-        below = held_up[s.index]
-        if not below:
-            init.append(f"(base d{s.index})")
-        elif len(below) == 1:
-            init.append(f"(rests-on d{s.index} d{below[0]})")
-        else:
-            init.append(f"(rests-on-two d{s.index} d{below[0]} d{below[1]})")
+        init.append(_support(s.index, held_up[s.index])[0])
     goal = [f"(at b{s.block} d{s.index})" for s in moved]
     plan = []
     for s in moved:
         plan.append(f"(pick b{s.block} s{s.block})")
-        below = held_up[s.index]
-        if not below:
-            plan.append(f"(place-base b{s.block} d{s.index})")
-        elif len(below) == 1:
-            plan.append(f"(place-on b{s.block} d{s.index} d{below[0]})")
-        else:
-            plan.append(f"(place-on-two b{s.block} d{s.index} d{below[0]} d{below[1]})")
+        action, args = _support(s.index, held_up[s.index])[1:]
+        plan.append(f"({action} b{s.block} {args})")
     text = (
         f"; GAIPAT figure '{name}': the participant's steps 1..{len(moved)}"
         " (step 0 was the experimenter's).\n"
