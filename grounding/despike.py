@@ -30,8 +30,8 @@ def spike_mask(
     out = np.zeros(t_len, dtype=bool)
     if t_len < 2 * window + 1:
         return out
-    wins = sliding_window_view(table_xy_m, window, axis=0)  # (T-window+1, 2, window)
-    med = np.median(wins, axis=2)  # median of samples [s, s+window)
+    wins = np.sort(sliding_window_view(table_xy_m, window, axis=0), axis=2)  # (T-w+1, 2, w)
+    med = 0.5 * (wins[..., (window - 1) // 2] + wins[..., window // 2])  # of samples [s, s+w)
     idx = np.arange(window, t_len - window)
     before = med[idx - window]
     after = med[idx + 1]

@@ -31,7 +31,7 @@ from grounding.instances import (
     InstanceKey,
     SegmentSummary,
     beliefs,
-    dominant_dwell,
+    dominant_dwells,
     instance_keys,
     summarise,
 )
@@ -160,10 +160,11 @@ def _indicator(
     With ``trim``, only the longest dwell of each segment counts.
     """
     items = bounds[0::2]
+    if trim:
+        return dominant_dwells(xy, items, choose=choose)
     w = np.zeros((items.shape[0], xy.shape[0]))
     for j, (a, b) in enumerate(items):
-        a, b = int(a), int(b)
-        w[j, a : b + 1] = dominant_dwell(xy[a : b + 1], choose=choose) if trim else 1.0
+        w[j, int(a) : int(b) + 1] = 1.0
     return w
 
 
@@ -240,8 +241,10 @@ def ground_exact(
     plan = top[0].steps
     instances = beliefs(plan, summary, xy, tower_drift=params.tower_drift)
     # The MAP plan's class: the plans that group steps into instances as it does.
-    evidence = GroupEvidence(summary, params.revisit_sigma_m, program.table.area_m2)
-    same = plan_posterior(plan_set, len(plan), evidence, top_k=1, same_groups_as=plan)
+    same = next(post for s, _, post in per_length if s is seg)
+    if same.num_plans > 1:
+        evidence = GroupEvidence(summary, params.revisit_sigma_m, program.table.area_m2)
+        same = plan_posterior(plan_set, len(plan), evidence, top_k=1, same_groups_as=plan)
     class_log_prob = seg.log_evidence + same.log_z + log_prior - log_evidence
     return Grounding(
         method="exact",

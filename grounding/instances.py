@@ -53,12 +53,14 @@ class SegmentSummary:
         mean_m: shape ``(L, 2)``: weighted mean of each segment (metres).
         var_m2: shape ``(L,)``: mean per-axis variance of each segment (m²).
         n_eff: shape ``(L,)``: effective number of fixations of each segment.
+        second_m2: shape ``(L, 2)``: weighted mean of the squared coordinates (m²).
     """
 
     weights: np.ndarray
     mean_m: np.ndarray
     var_m2: np.ndarray
     n_eff: np.ndarray
+    second_m2: np.ndarray
 
 
 def dominant_dwell(
@@ -87,24 +89,74 @@ def dominant_dwell(
         Boolean mask, shape ``(n,)``.
     """
     n = table_xy_m.shape[0]
-    if n < 3:
-        return np.ones(n, dtype=bool)
-    steps = np.linalg.norm(np.diff(table_xy_m, axis=0), axis=1)
-    run_id = np.concatenate([[0], np.cumsum(steps >= step_m)])
-    n_runs = int(run_id[-1]) + 1
-    if n_runs == 1:
-        return np.ones(n, dtype=bool)
-    sizes = np.bincount(run_id, minlength=n_runs)
-    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-    medians = np.array(
-        [np.median(table_xy_m[a : a + c], axis=0) for a, c in zip(starts, sizes, strict=True)]
+    bounds = np.array([[0, n - 1]])
+    return dominant_dwells(table_xy_m, bounds, step_m, merge_m, choose, min_share)[0] > 0
+
+
+def _run_medians(
+    values: np.ndarray, run_id: np.ndarray, starts: np.ndarray, sizes: np.ndarray
+) -> np.ndarray:
+    """Median of ``values`` (shape ``(n,)``) within each run of consecutive samples."""
+    ordered = values[np.lexsort((values, run_id))]
+    return np.asarray(0.5 * (ordered[starts + (sizes - 1) // 2] + ordered[starts + sizes // 2]))
+
+
+def dominant_dwells(
+    table_xy_m: np.ndarray,
+    item_bounds: np.ndarray,
+    step_m: float = 0.025,
+    merge_m: float = 0.03,
+    choose: str = "longest",
+    min_share: float = 0.4,
+) -> np.ndarray:
+    """:func:`dominant_dwell` of every item segment at once.
+
+    Args:
+        table_xy_m: fixations, shape ``(T, 2)``, metres.
+        item_bounds: shape ``(L, 2)``: inclusive, disjoint, increasing fixation
+            index ranges of the item segments.
+        step_m: largest step inside a run (metres).
+        merge_m: largest distance between the medians of runs of one dwell (metres).
+        choose: ``"longest"`` or ``"last"`` (see :func:`dominant_dwell`).
+        min_share: with ``"last"``, how long a dwell must be, relative to the longest.
+
+    Returns:
+        Weights, shape ``(L, T)``: 1 for the fixations of each segment's main dwell.
+    """
+    if choose not in ("longest", "last"):
+        raise ValueError("choose must be 'longest' or 'last'")
+    n_items, t_len = item_bounds.shape[0], table_xy_m.shape[0]
+    lengths = item_bounds[:, 1] - item_bounds[:, 0] + 1
+    seg = np.repeat(np.arange(n_items), lengths)
+    idx = np.concatenate([np.arange(a, b + 1) for a, b in item_bounds])
+    xy = table_xy_m[idx]
+    steps = np.hypot(*np.diff(xy, axis=0).T)
+    new_run = np.concatenate([[True], (steps >= step_m) | (np.diff(seg) != 0)])
+    run_id = np.cumsum(new_run) - 1
+    starts = np.flatnonzero(new_run)
+    sizes = np.diff(np.append(starts, idx.shape[0]))
+    run_seg = seg[starts]
+    medians = np.stack(
+        [_run_medians(xy[:, axis], run_id, starts, sizes) for axis in (0, 1)], axis=1
     )
-    near = np.linalg.norm(medians[:, None, :] - medians[None, :, :], axis=2) < merge_m
+    gap = medians[:, None, :] - medians[None, :, :]
+    near = (np.hypot(gap[..., 0], gap[..., 1]) < merge_m) & (run_seg[:, None] == run_seg[None, :])
     totals = near.astype(np.int64) @ sizes
-    best = int(np.argmax(totals))
-    if choose == "last":
-        best = int(np.flatnonzero(totals >= min_share * totals[best])[-1])
-    return np.asarray(near[best][run_id])
+    runs = np.arange(starts.shape[0])
+    most = np.zeros(n_items, dtype=np.int64)
+    np.maximum.at(most, run_seg, totals)
+    if choose == "longest":  # the first run of the segment reaching its largest total
+        hits = runs[totals == most[run_seg]]
+        best = np.full(n_items, runs.shape[0])
+        np.minimum.at(best, run_seg[hits], hits)
+    else:  # the last run of the segment holding min_share of it
+        hits = runs[totals >= min_share * most[run_seg]]
+        best = np.full(n_items, -1)
+        np.maximum.at(best, run_seg[hits], hits)
+    keep = near[best[seg], run_id] | (lengths[seg] < 3)
+    weights = np.zeros((n_items, t_len))
+    weights[seg, idx] = keep
+    return weights
 
 
 def summarise(weights: np.ndarray, table_xy_m: np.ndarray) -> SegmentSummary:
@@ -117,9 +169,9 @@ def summarise(weights: np.ndarray, table_xy_m: np.ndarray) -> SegmentSummary:
     n_eff = weights.sum(axis=1)
     safe = np.maximum(n_eff, 1e-12)[:, None]
     mean = weights @ table_xy_m / safe
-    sq = weights @ (table_xy_m**2) / safe - mean**2
-    var = np.maximum(sq.mean(axis=1), 0.0)
-    return SegmentSummary(weights, mean, var, n_eff)
+    second = weights @ (table_xy_m**2) / safe
+    var = np.maximum((second - mean**2).mean(axis=1), 0.0)
+    return SegmentSummary(weights, mean, var, n_eff, second)
 
 
 class GroupEvidence:
@@ -135,6 +187,9 @@ class GroupEvidence:
         self.mean_m = summary.mean_m
         self.v = revisit_sigma_m**2 + summary.var_m2 / np.maximum(summary.n_eff, 1.0)
         self.log_uniform = -math.log(area_m2)
+        # plain floats: groups are a handful of steps, where numpy calls cost more
+        self._x, self._y = summary.mean_m[:, 0].tolist(), summary.mean_m[:, 1].tolist()
+        self._v = self.v.tolist()
         self._cache: dict[tuple[int, ...], float] = {(): 0.0}
 
     def __call__(self, group: tuple[int, ...]) -> float:
@@ -145,15 +200,18 @@ class GroupEvidence:
         if len(group) == 1:
             value = self.log_uniform
         else:
-            idx = list(group)
-            w = 1.0 / self.v[idx]
-            m = self.mean_m[idx]
-            total = float(w.sum())
-            centre = (w[:, None] * m).sum(axis=0) / total
-            sq = float((w * ((m - centre) ** 2).sum(axis=1)).sum())
+            w = [1.0 / self._v[j] for j in group]
+            xs = [self._x[j] for j in group]
+            ys = [self._y[j] for j in group]
+            total = math.fsum(w)
+            cx = math.fsum(wj * x for wj, x in zip(w, xs, strict=True)) / total
+            cy = math.fsum(wj * y for wj, y in zip(w, ys, strict=True)) / total
+            sq = math.fsum(
+                wj * ((x - cx) ** 2 + (y - cy) ** 2) for wj, x, y in zip(w, xs, ys, strict=True)
+            )
             value = (
                 self.log_uniform
-                - float(np.log(2 * math.pi * self.v[idx]).sum())
+                - math.fsum(math.log(2 * math.pi * self._v[j]) for j in group)
                 + math.log(2 * math.pi / total)
                 - 0.5 * sq
             )
@@ -206,29 +264,31 @@ def beliefs(
     groups: dict[InstanceKey, list[int]] = {}
     for j, key in enumerate(instance_keys(steps)):
         groups.setdefault(key, []).append(j)
+    # Per-segment sums (weight, first and second moments) are all a group needs.
+    n_seg = summary.n_eff
+    sum1 = summary.mean_m * n_seg[:, None]
+    sum2 = summary.second_m2 * n_seg[:, None]
     out = {}
     for key, idx in groups.items():
-        w = summary.weights[idx].sum(axis=0)
-        n = float(w.sum())
+        n = float(n_seg[idx].sum())
         if n <= 0:
             mean = summary.mean_m[idx].mean(axis=0)
             var = np.full(2, 0.05**2)
         else:
-            mean = w @ table_xy_m / n
-            var = w @ (table_xy_m - mean) ** 2 / n
+            mean = sum1[idx].sum(axis=0) / n
+            var = sum2[idx].sum(axis=0) / n - mean**2
         placing = [j for j in idx if steps[j].looks_at == "location"]
         if tower_drift and len(placing) >= 3 and len(placing) == len(idx):
             levels = np.arange(len(idx), dtype=float)
-            wj = np.maximum(summary.n_eff[idx], 1e-9)
+            wj = np.maximum(n_seg[idx], 1e-9)
             design = np.stack([np.ones_like(levels), levels], axis=1)
             sw = np.sqrt(wj)[:, None]
             coef, *_ = np.linalg.lstsq(design * sw, summary.mean_m[idx] * sw, rcond=None)
             mean = coef[0]
-            sq = np.zeros(2)
-            for j, level in zip(idx, levels, strict=True):
-                resid = table_xy_m - level * coef[1] - mean
-                sq += summary.weights[j] @ resid**2
-            var = sq / max(n, 1e-12)
+            # sum_j sum_i w_ji (x_i - c_j)^2 with c_j = mean + level_j * drift, per axis
+            centres = mean[None, :] + levels[:, None] * coef[1][None, :]
+            sq = sum2[idx] - 2 * centres * sum1[idx] + n_seg[idx][:, None] * centres**2
+            var = sq.sum(axis=0) / max(n, 1e-12)
         cov = np.diag(np.maximum(var, VAR_FLOOR_M2))
         out[key] = InstanceBelief(key, np.asarray(mean, dtype=float), cov, n, tuple(idx))
     return out

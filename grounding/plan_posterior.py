@@ -112,6 +112,34 @@ def _future_items(plan_set: PlanSet, length: int) -> tuple[dict[int, frozenset[s
     return future, [n for n in order if n in future]
 
 
+def _groups(steps: Sequence[Step]) -> list[tuple[int, ...]]:
+    """The step indices of each instance of a plan, in order of first look."""
+    groups: dict[tuple[str, int], list[int]] = {}
+    for j, key in enumerate(instance_keys(steps)):
+        groups.setdefault(key, []).append(j)
+    return [tuple(g) for g in groups.values()]
+
+
+def _single_plan(
+    plan_set: PlanSet,
+    length: int,
+    group_log_evidence: Callable[[tuple[int, ...]], float],
+    accept: Callable[[int, Step], bool] | None,
+    same_groups_as: Sequence[Step] | None,
+) -> PlanPosterior:
+    """The posterior when P_T holds one plan: its score, without the forward pass."""
+    plan = tuple(plan_set.sample(np.random.default_rng(0)))
+    groups = _groups(plan)
+    if (
+        len(plan) != length
+        or (accept is not None and not all(accept(j, s) for j, s in enumerate(plan)))
+        or (same_groups_as is not None and sorted(_groups(same_groups_as)) != sorted(groups))
+    ):
+        return PlanPosterior(length, 0, -math.inf, [], 0)
+    score = sum(group_log_evidence(g) for g in groups)
+    return PlanPosterior(length, 1, score, [PlanScore(plan, score, 0.0)], length + 1)
+
+
 def plan_posterior(
     plan_set: PlanSet,
     length: int,
@@ -141,12 +169,11 @@ def plan_posterior(
     Returns:
         The :class:`PlanPosterior`; ``num_plans`` is 0 if no plan has that length.
     """
+    if plan_set.count() == 1:
+        return _single_plan(plan_set, length, group_log_evidence, accept, same_groups_as)
     wanted: dict[int, tuple[int, ...]] | None = None
     if same_groups_as is not None:
-        groups: dict[tuple[str, int], list[int]] = {}
-        for j, key in enumerate(instance_keys(same_groups_as)):
-            groups.setdefault(key, []).append(j)
-        wanted = {j: tuple(g) for g in groups.values() for j in g}
+        wanted = {j: g for g in _groups(same_groups_as) for j in g}
     future, order = _future_items(plan_set, length)
     if plan_set.root not in future:
         return PlanPosterior(length, 0, -math.inf, [], 0)

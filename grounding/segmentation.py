@@ -75,10 +75,6 @@ class Segmentation:
         return np.clip(started - after, 0.0, 1.0)
 
 
-def _log_cumsumexp(x: np.ndarray) -> np.ndarray:
-    return np.asarray(np.logaddexp.accumulate(x))
-
-
 def segment(
     pairs: PairLogLik,
     num_steps: int,
@@ -144,24 +140,21 @@ def segment(
     Y = [a[2] for a in per_segment]
     cum_t, enters_t, _ = arrays("trans", trans_bonus)
     use_min = min_item_s > 0
+    # shifted[k]: index into a buffer holding -inf then an accumulated array, so that
+    # one take gives the value at the latest admissible start (-inf where none).
     if use_min:
         if t_s is None:
             raise ValueError("min_item_s needs t_s")
         # latest start for an item ending at b; earliest end for one starting at a
         latest = np.searchsorted(t_s, t_s - min_item_s, side="right") - 1
+        latest_shifted = latest + 1
         earliest = np.searchsorted(t_s, t_s + min_item_s, side="left")
-        latest_ok = latest >= 0
-        latest_idx = np.where(latest_ok, latest, 0)
         earliest_ok = earliest < t_len
         earliest_idx = np.where(earliest_ok, earliest, 0)
-
-    def at_latest(acc: np.ndarray, k: int) -> np.ndarray:
-        if k % 2 or not use_min:
-            return acc
-        return np.where(latest_ok, acc[latest_idx], _NEG)
+    constrained = [use_min and k % 2 == 0 for k in range(k_len)]
 
     def at_earliest(acc_rev: np.ndarray, k: int) -> np.ndarray:
-        if k % 2 or not use_min:
+        if not constrained[k]:
             return acc_rev
         return np.where(earliest_ok, acc_rev[earliest_idx], _NEG)
 
@@ -175,33 +168,44 @@ def segment(
         head[1:] = cum_t[:-1] + Y[0]
         tail[:-1] = enters_t + cum_t[-1] - cum_t[1:]
 
+    # Forward (sum) and Viterbi (max) passes. fwd[k][b]: log-sum over segmentations
+    # of segments 0..k with k ending at b; gvs[k][a]: best score with k starting at a.
     fwd = np.empty((k_len, t_len))
     gvs = np.empty((k_len, t_len))
+    vit = np.empty(t_len)
     g = np.empty(t_len)
-    gv = np.empty(t_len)
-    vit_prev = np.empty(t_len)
+    buf = np.empty(t_len + 1)
+    buf[0] = _NEG
+    acc = buf[1:]
     for k in range(k_len):
-        kind = k % 2
+        gv = gvs[k]
         if k == 0:
             g[:] = head
             gv[:] = head
         else:
             g[0] = gv[0] = _NEG
             np.add(fwd[k - 1, :-1], Y[k], out=g[1:])
-            np.add(vit_prev[:-1], Y[k], out=gv[1:])
-        fwd[k] = C[k] + at_latest(np.logaddexp.accumulate(g), k)
-        best = np.maximum.accumulate(gv)
-        gvs[k] = gv  # the backtrack finds the arg max again, on one slice per segment
-        if kind == 0 and use_min:
-            best = np.where(latest_ok, best[latest_idx], _NEG)
-        vit_prev = C[k] + best
+            np.add(vit[:-1], Y[k], out=gv[1:])
+        np.logaddexp.accumulate(g, out=acc)
+        row = fwd[k]
+        if constrained[k]:
+            np.take(buf, latest_shifted, out=row)
+        else:
+            row[:] = acc
+        row += C[k]
+        np.maximum.accumulate(gv, out=acc)
+        if constrained[k]:
+            np.take(buf, latest_shifted, out=vit)
+        else:
+            vit[:] = acc
+        vit += C[k]
     last = k_len - 1
     log_z = float(np.logaddexp.reduce(fwd[last] + tail))
 
     bounds = np.zeros((k_len, 2), dtype=np.int64)
-    end = int(np.argmax(vit_prev + tail))
+    end = int(np.argmax(vit + tail))
     for k in range(last, -1, -1):
-        limit = int(latest[end]) if (k % 2 == 0 and use_min) else end
+        limit = int(latest[end]) if constrained[k] else end
         # the latest maximum among the admissible starts (as a running arg max gives)
         window = gvs[k, : limit + 1][::-1]
         start = limit - int(np.argmax(window))
@@ -228,8 +232,8 @@ def segment(
     # partition function of the same recursion with every likelihood set to 0.
     if not normalise:
         log_prior = 0.0
-    elif min_item_s > 0:
-        log_prior = -_log_count(head > _NEG, tail > _NEG, k_len, at_latest)
+    elif use_min:
+        log_prior = -_log_count(head > _NEG, tail > _NEG, constrained, latest_shifted)
     else:
         n_seg = k_len + 2 if free_ends else k_len
         n_total = t_len + 2 if free_ends else t_len
@@ -240,40 +244,46 @@ def segment(
 def _log_count(
     head_ok: np.ndarray,
     tail_ok: np.ndarray,
-    k_len: int,
-    at_latest: Callable[[np.ndarray, int], np.ndarray],
+    constrained: Sequence[bool],
+    latest_shifted: np.ndarray,
 ) -> float:
     """Log of the number of admissible segmentations (the forward pass, all scores 0).
 
     Counted as floats (cumulative sums: fast); should a count overflow, it is
-    counted again in the log domain.
+    counted again in the log domain. ``latest_shifted[b]`` is one more than the
+    latest start of a constrained segment ending at ``b`` (0: none).
     """
     t_len = head_ok.shape[0]
-    neg_to_zero = np.float64(0.0)
+    buf = np.zeros(t_len + 1)
+    count = np.empty(t_len)
+    g = np.zeros(t_len)
     with np.errstate(over="ignore", invalid="ignore"):
-        count = _linear_at(at_latest, np.cumsum(head_ok.astype(float)), 0)
-        for k in range(1, k_len):
-            g = np.empty(t_len)
-            g[0] = neg_to_zero
-            g[1:] = count[:-1]
-            count = _linear_at(at_latest, np.cumsum(g), k)
+        for k, limited in enumerate(constrained):
+            if k == 0:
+                g[:] = head_ok
+            else:
+                g[0] = 0.0
+                g[1:] = count[:-1]
+            np.cumsum(g, out=buf[1:])
+            if limited:
+                np.take(buf, latest_shifted, out=count)
+            else:
+                count[:] = buf[1:]
         total = float(count[tail_ok].sum())
     if np.isfinite(total) and total > 0:
         return float(np.log(total))
-    fwd = at_latest(_log_cumsumexp(np.where(head_ok, 0.0, _NEG)), 0)
-    for k in range(1, k_len):
-        g = np.full(t_len, _NEG)
-        g[1:] = fwd[:-1]
-        fwd = at_latest(_log_cumsumexp(g), k)
+    lbuf = np.full(t_len + 1, _NEG)
+    fwd = np.empty(t_len)
+    g = np.full(t_len, _NEG)
+    for k, limited in enumerate(constrained):
+        if k == 0:
+            g[:] = np.where(head_ok, 0.0, _NEG)
+        else:
+            g[0] = _NEG
+            g[1:] = fwd[:-1]
+        np.logaddexp.accumulate(g, out=lbuf[1:])
+        fwd[:] = lbuf[latest_shifted] if limited else lbuf[1:]
     return float(np.logaddexp.reduce(np.where(tail_ok, fwd, _NEG)))
-
-
-def _linear_at(
-    at_latest: Callable[[np.ndarray, int], np.ndarray], acc: np.ndarray, k: int
-) -> np.ndarray:
-    """``at_latest`` for counts: its -inf (no admissible start) is a count of 0."""
-    out = at_latest(acc, k)
-    return np.where(np.isneginf(out), 0.0, out)
 
 
 def _log_binom(n: int, k: int) -> float:

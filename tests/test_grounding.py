@@ -41,9 +41,9 @@ def test_instance_keys_follow_moves() -> None:
     ]
 
 
-@pytest.mark.parametrize("name", ["sort-4", "sort-5", "sort-6"])
+@pytest.mark.parametrize("name", ["sort:sort-4", "sort:sort-5", "sort:sort-6", "tower:tower-5"])
 def test_plan_posterior_on_graph_equals_listing_every_plan(name: str) -> None:
-    graph = load_plan_set(*task("sort", name)).graph
+    graph = load_plan_set(*task(*name.split(":"))).graph
     length = graph.shortest_length
     rng = np.random.default_rng(0)
     summary = summarise(rng.random((length, 50)), rng.uniform(-0.5, 0.5, (50, 2)))
@@ -59,6 +59,19 @@ def test_plan_posterior_on_graph_equals_listing_every_plan(name: str) -> None:
     assert post.top[0].score == pytest.approx(max(scores), abs=1e-9)
     assert [p.score for p in post.top] == sorted([p.score for p in post.top], reverse=True)
     assert score(list(post.top[0].steps)) == pytest.approx(post.top[0].score, abs=1e-9)
+
+
+def test_single_plan_posterior_keeps_only_plans_grouped_alike() -> None:
+    graph = load_plan_set(*task("tower", "tower-3")).graph
+    [plan] = list(graph.iter_plans())
+    rng = np.random.default_rng(2)
+    summary = summarise(rng.random((6, 30)), rng.uniform(-0.5, 0.5, (30, 2)))
+    evidence = GroupEvidence(summary, 0.02, TABLE.area_m2)
+    assert plan_posterior(graph, 6, evidence, same_groups_as=plan).num_plans == 1
+    regrouped = [*plan[:4], plan[1], plan[5]]  # the building area in place of green
+    assert plan_posterior(graph, 6, evidence, same_groups_as=regrouped).num_plans == 0
+    assert plan_posterior(graph, 5, evidence).num_plans == 0
+    assert plan_posterior(graph, 6, evidence, accept=lambda j, s: j < 5).num_plans == 0
 
 
 def test_plan_posterior_merges_states_on_factorial_sets() -> None:

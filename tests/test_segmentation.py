@@ -135,3 +135,14 @@ def test_time_gaps_penalise_item_pairs_only() -> None:
     plain = pair_loglik(xy, 1.2, ModelParams(likelihood="step"), t_s)
     np.testing.assert_allclose(with_gap.item - plain.item, [0.0, -4.0, 0.0])
     np.testing.assert_allclose(with_gap.trans, plain.trans)
+
+
+@pytest.mark.parametrize(("t_len", "k_len"), [(50, 5), (3000, 301)])  # floats; log domain
+def test_count_of_unconstrained_segmentations_is_the_binomial(t_len: int, k_len: int) -> None:
+    from grounding.segmentation import _log_binom, _log_count
+
+    head, tail = np.zeros(t_len, bool), np.zeros(t_len, bool)
+    head[0] = tail[-1] = True
+    latest_shifted = np.arange(t_len) + 1  # every start is admissible
+    count = _log_count(head, tail, [k % 2 == 0 for k in range(k_len)], latest_shifted)
+    assert count == pytest.approx(_log_binom(t_len - 1, k_len - 1), rel=1e-12)
