@@ -172,7 +172,9 @@ def long_program() -> None:
     )
     print(
         f"   robust model {statistics.median(times) * 1e3:.2f} ms, paper likelihood "
-        f"{statistics.median(paper_times) * 1e3:.2f} ms; max pick error {max(errs) * 100:.1f} cm"
+        f"{statistics.median(paper_times) * 1e3:.2f} ms (a timing check: with 10 s dwells the "
+        f"simulated gaze drifts far off the cube, so the pick errors, up to {max(errs) * 100:.0f} cm, "
+        "are not a localisation figure)"
     )
 
 
