@@ -56,11 +56,11 @@ def pick_points(
     program = read_fixations(d / "fixations.csv", table_outline)
     t, xy = program.t_s, program.table_xy_m
     n_picks = len(truth.plan) // 2
-    grasps = [s.t_end_s for s in truth.segments if s.step % 2 == 0]
+    grasps = grasp_times(d)
     if method == "oracle":
         out = []
         for g in grasps:
-            inside = (t >= g - 0.8) & (t <= g)
+            inside = (t >= g - 0.8) & (t <= g) if g is not None else np.zeros(len(t), bool)
             out.append(
                 np.median(xy[inside], axis=0) if inside.any() else np.array([np.nan, np.nan])
             )
@@ -94,8 +94,15 @@ def pick_points(
     picks = [j for j, s in enumerate(g.plan) if s.looks_at == "object"]
     points = [g.instances[g.step_keys[j]].mean_m for j in picks]
     ends = [float(g.program.t_s[int(g.step_bounds[j][1])]) for j in picks]
-    boundary = [abs(e - gr) for e, gr in zip(ends, grasps, strict=False)]
+    boundary = [abs(e - gr) for e, gr in zip(ends, grasps, strict=False) if gr is not None]
     return points, boundary
+
+
+def grasp_times(d: Path) -> list[float | None]:
+    """The grasp time of each pick of the executed plan (None: the block was never grasped)."""
+    truth = read_truth(d / "truth.json")
+    by_step = {s.step: s.t_end_s for s in truth.segments}
+    return [by_step.get(j) for j in range(0, len(truth.plan), 2)]
 
 
 def plan_check(d: Path, params: ModelParams) -> dict[str, float]:
@@ -144,11 +151,18 @@ def plan_check(d: Path, params: ModelParams) -> dict[str, float]:
 
 
 def score(d: Path, points: list[np.ndarray]) -> tuple[list[float], list[bool]]:
+    """Error and block identification of the k-th point against the k-th picked block.
+
+    Only picks with a grasp event are scored (every method is scored on the same ones).
+    """
     truth = read_truth(d / "truth.json")
     picked = [truth.targets_m[j] for j in range(0, len(truth.plan), 2)]
     origins = np.asarray(picked)
+    graded = grasp_times(d)
     errs, ident = [], []
     for k, p in enumerate(points[: len(picked)]):
+        if graded[k] is None:
+            continue
         if not np.isfinite(p).all():
             errs.append(float("inf"))
             ident.append(False)
@@ -197,10 +211,13 @@ def main() -> None:
             "oracle (labels)",
         ]
         results: dict[str, dict[str, list]] = {
-            m: {"err": [], "ident": [], "bnd": [], "who": []} for m in methods
+            m: {"err": [], "ident": [], "bnd": [], "who": [], "gaze": []} for m in methods
         }
         for p in participants:
             for d in demo_dirs(out / p):
+                # picks whose 800 ms before the grasp hold gaze (where the oracle is defined)
+                oracle_points, _ = pick_points("oracle", d, None)
+                gaze = [bool(np.isfinite(e)) for e in score(d, oracle_points)[0]]
                 for m in methods:
                     key = {
                         "exact": "exact",
@@ -219,29 +236,33 @@ def main() -> None:
                     results[m]["ident"] += ident
                     results[m]["bnd"] += boundary
                     results[m]["who"] += [p] * len(errs)
-        rows = []
-        for m in methods:
-            e = np.asarray(results[m]["err"])
-            b = results[m]["bnd"]
-            rows.append(
-                [
-                    m,
-                    f"{np.mean(e < 0.032):.2f}",
-                    f"{np.mean(e < 0.05):.2f}",
-                    f"{np.mean(e < 0.10):.2f}",
-                    f"{np.median(e) * 100:.1f}",
-                    f"{np.mean(results[m]['ident']):.2f}",
-                    f"{np.median(b):.2f}" if b else "-",
-                ]
-            )
+                    results[m]["gaze"] += gaze
         n = len(results["oracle (labels)"]["err"])
+        n_gaze = int(np.sum(results["oracle (labels)"]["gaze"]))
         print(f"GAIPAT: {len(participants)} participants, {n} picked blocks")
-        print(
-            table(
-                rows,
-                ["method", "<3.2 cm", "<5 cm", "<10 cm", "median cm", "block id", "boundary s"],
-            )
-        )
+        for title, only_gaze in (
+            ("all picks (the oracle misses a pick with no gaze in its 800 ms)", False),
+            (f"the {n_gaze} picks with gaze in the 800 ms before the grasp", True),
+        ):
+            rows = []
+            for m in methods:
+                keep = np.asarray(results[m]["gaze"]) | (not only_gaze)
+                e = np.asarray(results[m]["err"])[keep]
+                b = results[m]["bnd"]
+                rows.append(
+                    [
+                        m,
+                        f"{np.mean(e < 0.032):.2f}",
+                        f"{np.mean(e < 0.05):.2f}",
+                        f"{np.mean(e < 0.10):.2f}",
+                        f"{np.median(e) * 100:.1f}",
+                        f"{np.mean(np.asarray(results[m]['ident'])[keep]):.2f}",
+                        f"{np.median(b):.2f}" if b else "-",
+                    ]
+                )
+            print(f"\n{title}")
+            header = ["method", "<3.2 cm", "<5 cm", "<10 cm", "median cm", "block id", "boundary s"]
+            print(table(rows, header))
         print("\nplan posterior (exact + role prior), per trial")
         checks = []
         inst_err: list[float] = []
@@ -266,7 +287,7 @@ def main() -> None:
             f"   grounded with the instructed plan alone (trials done in that order): "
             f"{np.mean(e < 0.05):.2f} within 5 cm, {np.mean(e < 0.10):.2f} within 10 cm"
         )
-        print("\nwithin 10 cm per participant")
+        print("\nper participant, all picks: within 5 cm / within 10 cm")
         prow = []
         for p in participants:
             row = [p]
@@ -274,7 +295,7 @@ def main() -> None:
                 e = np.asarray(
                     [x for x, w in zip(results[m]["err"], results[m]["who"], strict=True) if w == p]
                 )
-                row.append(f"{np.mean(e < 0.10):.2f}")
+                row.append(f"{np.mean(e < 0.05):.2f} / {np.mean(e < 0.10):.2f}")
             prow.append(row)
         print(table(prow, ["participant", *methods]))
 
