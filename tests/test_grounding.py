@@ -170,6 +170,57 @@ def test_dominant_dwell_longest_or_last() -> None:
     assert dominant_dwell(xy, choose="last", min_share=0.9).tolist() == [True] * 30 + [False] * 24
 
 
+def test_dwells_of_many_segments_are_trimmed_independently() -> None:
+    from grounding.instances import dominant_dwell, dominant_dwells
+
+    rng = np.random.default_rng(3)
+    xy = np.cumsum(rng.normal(0.0, 0.015, (200, 2)), axis=0)
+    xy[rng.random(200) < 0.1] += 0.2  # jumps that split runs
+    bounds = np.array([[0, 1], [5, 40], [41, 41], [60, 120], [150, 199]])
+    for choose in ("longest", "last"):
+        weights = dominant_dwells(xy, bounds, choose=choose)
+        assert weights.shape == (5, 200)
+        for j, (a, b) in enumerate(bounds):
+            alone = dominant_dwell(xy[a : b + 1], choose=choose)
+            assert (weights[j, a : b + 1] > 0).tolist() == alone.tolist()
+            assert weights[j].sum() == alone.sum()  # nothing outside the segment
+    with pytest.raises(ValueError, match="choose"):
+        dominant_dwells(xy, bounds, choose="first")
+
+
+def test_beliefs_from_segment_sums_match_the_fixations() -> None:
+    from grounding.instances import beliefs
+    from grounding.plans import Step
+
+    rng = np.random.default_rng(4)
+    xy = rng.normal(0.0, 0.1, (120, 2))
+    weights = np.zeros((6, 120))
+    for j in range(6):
+        weights[j, 20 * j : 20 * j + 15] = rng.random(15)
+    summary = summarise(weights, xy)
+    pick = Step("pick", "a", "table", "object", True, "(pick a)")
+    place = Step("place", "a", "area", "location", True, "(place a area)")
+    plan = [pick, place, pick, place, pick, place]
+    got = beliefs(plan, summary, xy, tower_drift=True)
+    w = weights[[1, 3, 5]]
+    levels = np.array([0.0, 1.0, 2.0])
+    # the drift fit by hand: weighted least squares of the segment means on the level
+    n = w.sum(axis=1)
+    means = w @ xy / n[:, None]
+    design = np.stack([np.ones(3), levels], axis=1) * np.sqrt(n)[:, None]
+    coef = np.linalg.lstsq(design, means * np.sqrt(n)[:, None], rcond=None)[0]
+    resid = sum(w[i] @ (xy - coef[0] - levels[i] * coef[1]) ** 2 for i in range(3))
+    area = got[("area", 0)]
+    np.testing.assert_allclose(area.mean_m, coef[0], atol=1e-12)
+    np.testing.assert_allclose(np.diag(area.cov_m2), resid / n.sum(), rtol=1e-9)
+    first = got[("a", 0)]  # a plain instance: weighted mean and variance of its fixations
+    m = weights[0] @ xy / weights[0].sum()
+    np.testing.assert_allclose(first.mean_m, m, atol=1e-12)
+    np.testing.assert_allclose(
+        np.diag(first.cov_m2), weights[0] @ (xy - m) ** 2 / weights[0].sum(), rtol=1e-9
+    )
+
+
 def test_posterior_too_large_is_a_clear_error() -> None:
     from grounding.plan_posterior import PosteriorTooLarge
 
