@@ -9,7 +9,29 @@ compares the median of the ``window`` samples before and after each sample.
 from __future__ import annotations
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
+
+
+def window_medians(values: np.ndarray, window: int) -> np.ndarray:
+    """Per-column medians of every run of ``window`` consecutive rows.
+
+    An odd-even transposition network sorts the ``window`` shifted copies elementwise
+    (``window`` rounds of minimum/maximum over whole arrays), which for short windows
+    is several times faster than sorting each window.
+
+    Args:
+        values: shape ``(T, C)``.
+        window: rows per run, at least 1 and at most T.
+
+    Returns:
+        Shape ``(T - window + 1, C)``: row ``s`` is the median of rows ``s .. s+window-1``.
+    """
+    n = values.shape[0] - window + 1
+    rows = [values[i : i + n] for i in range(window)]
+    for r in range(window):
+        for i in range(r % 2, window - 1, 2):
+            lo, hi = np.minimum(rows[i], rows[i + 1]), np.maximum(rows[i], rows[i + 1])
+            rows[i], rows[i + 1] = lo, hi
+    return np.asarray(0.5 * (rows[(window - 1) // 2] + rows[window // 2]))
 
 
 def spike_mask(
@@ -30,8 +52,7 @@ def spike_mask(
     out = np.zeros(t_len, dtype=bool)
     if t_len < 2 * window + 1:
         return out
-    wins = np.sort(sliding_window_view(table_xy_m, window, axis=0), axis=2)  # (T-w+1, 2, w)
-    med = 0.5 * (wins[..., (window - 1) // 2] + wins[..., window // 2])  # of samples [s, s+w)
+    med = window_medians(table_xy_m, window)  # median of samples [s, s + window)
     idx = np.arange(window, t_len - window)
     before = med[idx - window]
     after = med[idx + 1]

@@ -187,9 +187,14 @@ class GroupEvidence:
         self.mean_m = summary.mean_m
         self.v = revisit_sigma_m**2 + summary.var_m2 / np.maximum(summary.n_eff, 1.0)
         self.log_uniform = -math.log(area_m2)
-        # plain floats: groups are a handful of steps, where numpy calls cost more
-        self._x, self._y = summary.mean_m[:, 0].tolist(), summary.mean_m[:, 1].tolist()
-        self._v = self.v.tolist()
+        # plain floats: groups are a handful of steps, where numpy calls cost more.
+        # Per step: w = 1/v, w*m, w*|m|^2 and log(2 pi v), so that a group's terms are sums.
+        w = 1.0 / self.v
+        self._w = w.tolist()
+        self._wx = (w * summary.mean_m[:, 0]).tolist()
+        self._wy = (w * summary.mean_m[:, 1]).tolist()
+        self._wsq = (w * (summary.mean_m**2).sum(axis=1)).tolist()
+        self._lognorm = np.log(2 * math.pi * self.v).tolist()
         self._cache: dict[tuple[int, ...], float] = {(): 0.0}
 
     def __call__(self, group: tuple[int, ...]) -> float:
@@ -200,20 +205,16 @@ class GroupEvidence:
         if len(group) == 1:
             value = self.log_uniform
         else:
-            w = [1.0 / self._v[j] for j in group]
-            xs = [self._x[j] for j in group]
-            ys = [self._y[j] for j in group]
-            total = math.fsum(w)
-            cx = math.fsum(wj * x for wj, x in zip(w, xs, strict=True)) / total
-            cy = math.fsum(wj * y for wj, y in zip(w, ys, strict=True)) / total
-            sq = math.fsum(
-                wj * ((x - cx) ** 2 + (y - cy) ** 2) for wj, x, y in zip(w, xs, ys, strict=True)
-            )
+            total = sum(self._w[j] for j in group)
+            sx = sum(self._wx[j] for j in group)
+            sy = sum(self._wy[j] for j in group)
+            # sum_j w_j |m_j - centre|^2, with centre the w-weighted mean
+            sq = sum(self._wsq[j] for j in group) - (sx * sx + sy * sy) / total
             value = (
                 self.log_uniform
-                - math.fsum(math.log(2 * math.pi * self._v[j]) for j in group)
+                - sum(self._lognorm[j] for j in group)
                 + math.log(2 * math.pi / total)
-                - 0.5 * sq
+                - 0.5 * max(sq, 0.0)
             )
         self._cache[group] = value
         return value
@@ -264,31 +265,59 @@ def beliefs(
     groups: dict[InstanceKey, list[int]] = {}
     for j, key in enumerate(instance_keys(steps)):
         groups.setdefault(key, []).append(j)
-    # Per-segment sums (weight, first and second moments) are all a group needs.
-    n_seg = summary.n_eff
-    sum1 = summary.mean_m * n_seg[:, None]
-    sum2 = summary.second_m2 * n_seg[:, None]
+    # Per-segment sums (weight, first and second moments) are all a group needs; plain
+    # floats, as groups are a handful of steps.
+    n_seg = summary.n_eff.tolist()
+    means = summary.mean_m.tolist()
+    sum1 = (summary.mean_m * summary.n_eff[:, None]).tolist()
+    sum2 = (summary.second_m2 * summary.n_eff[:, None]).tolist()
     out = {}
     for key, idx in groups.items():
-        n = float(n_seg[idx].sum())
+        n = sum(n_seg[j] for j in idx)
         if n <= 0:
-            mean = summary.mean_m[idx].mean(axis=0)
-            var = np.full(2, 0.05**2)
+            mean = [sum(means[j][a] for j in idx) / len(idx) for a in (0, 1)]
+            var = [0.05**2, 0.05**2]
         else:
-            mean = sum1[idx].sum(axis=0) / n
-            var = sum2[idx].sum(axis=0) / n - mean**2
+            mean = [sum(sum1[j][a] for j in idx) / n for a in (0, 1)]
+            var = [sum(sum2[j][a] for j in idx) / n - mean[a] ** 2 for a in (0, 1)]
         placing = [j for j in idx if steps[j].looks_at == "location"]
         if tower_drift and len(placing) >= 3 and len(placing) == len(idx):
-            levels = np.arange(len(idx), dtype=float)
-            wj = np.maximum(n_seg[idx], 1e-9)
-            design = np.stack([np.ones_like(levels), levels], axis=1)
-            sw = np.sqrt(wj)[:, None]
-            coef, *_ = np.linalg.lstsq(design * sw, summary.mean_m[idx] * sw, rcond=None)
-            mean = coef[0]
-            # sum_j sum_i w_ji (x_i - c_j)^2 with c_j = mean + level_j * drift, per axis
-            centres = mean[None, :] + levels[:, None] * coef[1][None, :]
-            sq = sum2[idx] - 2 * centres * sum1[idx] + n_seg[idx][:, None] * centres**2
-            var = sq.sum(axis=0) / max(n, 1e-12)
+            mean, var = _drift_fit(idx, n_seg, means, sum1, sum2)
         cov = np.diag(np.maximum(var, VAR_FLOOR_M2))
         out[key] = InstanceBelief(key, np.asarray(mean, dtype=float), cov, n, tuple(idx))
     return out
+
+
+def _drift_fit(
+    idx: list[int],
+    n_seg: list[float],
+    means: list[list[float]],
+    sum1: list[list[float]],
+    sum2: list[list[float]],
+) -> tuple[list[float], list[float]]:
+    """Base and per-axis variance of ``m_j = mu + level_j * delta`` (levels 0, 1, ...).
+
+    Weighted least squares of the segment means on the level (weights: the segments'
+    fixation counts), in closed form; the variance is that of the fixations about
+    their level's centre.
+    """
+    w = [max(n_seg[j], 1e-9) for j in idx]
+    levels = range(len(idx))
+    s0 = sum(w)
+    s1 = sum(wj * lv for wj, lv in zip(w, levels, strict=False))
+    s2 = sum(wj * lv * lv for wj, lv in zip(w, levels, strict=False))
+    det = s0 * s2 - s1 * s1
+    n = max(sum(n_seg[j] for j in idx), 1e-12)
+    base, var = [0.0, 0.0], [0.0, 0.0]
+    for a in (0, 1):
+        ty = sum(wj * means[j][a] for wj, j in zip(w, idx, strict=True))
+        tly = sum(wj * lv * means[j][a] for wj, lv, j in zip(w, levels, idx, strict=False))
+        mu = (s2 * ty - s1 * tly) / det
+        delta = (s0 * tly - s1 * ty) / det
+        # sum_j sum_i w_ji (x_i - c_j)^2 with c_j = mu + level_j * delta
+        sq = 0.0
+        for lv, j in zip(levels, idx, strict=False):
+            c = mu + lv * delta
+            sq += sum2[j][a] - 2 * c * sum1[j][a] + n_seg[j] * c * c
+        base[a], var[a] = mu, sq / n
+    return base, var

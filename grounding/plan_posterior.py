@@ -32,6 +32,8 @@ from perception.errors import GlideError
 
 Signature = tuple[tuple[str, tuple[int, ...]], ...]
 
+_ANY = np.random.default_rng(0)
+
 #: Merged (node, signature) states the forward pass may visit before giving up.
 DEFAULT_MAX_STATES = 300_000
 
@@ -128,7 +130,7 @@ def _single_plan(
     same_groups_as: Sequence[Step] | None,
 ) -> PlanPosterior:
     """The posterior when P_T holds one plan: its score, without the forward pass."""
-    plan = tuple(plan_set.sample(np.random.default_rng(0)))
+    plan = tuple(plan_set.sample(_ANY))  # the one plan, whatever the draw
     groups = _groups(plan)
     if (
         len(plan) != length

@@ -168,37 +168,30 @@ def segment(
         head[1:] = cum_t[:-1] + Y[0]
         tail[:-1] = enters_t + cum_t[-1] - cum_t[1:]
 
-    # Forward (sum) and Viterbi (max) passes. fwd[k][b]: log-sum over segmentations
-    # of segments 0..k with k ending at b; gvs[k][a]: best score with k starting at a.
-    fwd = np.empty((k_len, t_len))
-    gvs = np.empty((k_len, t_len))
-    vit = np.empty(t_len)
-    g = np.empty(t_len)
-    buf = np.empty(t_len + 1)
-    buf[0] = _NEG
-    acc = buf[1:]
+    # Forward (sum, row 0) and Viterbi (max, row 1) passes, side by side so that one
+    # call serves both. ends[k, :, b]: over segmentations of segments 0..k with k
+    # ending at b; starts[k, :, a]: the same with k starting at a (before its pairs).
+    ends = np.empty((k_len, 2, t_len))
+    starts = np.empty((k_len, 2, t_len))
+    buf = np.empty((2, t_len + 1))
+    buf[:, 0] = _NEG
     for k in range(k_len):
-        gv = gvs[k]
+        here = starts[k]
         if k == 0:
-            g[:] = head
-            gv[:] = head
+            here[:] = head
         else:
-            g[0] = gv[0] = _NEG
-            np.add(fwd[k - 1, :-1], Y[k], out=g[1:])
-            np.add(vit[:-1], Y[k], out=gv[1:])
-        np.logaddexp.accumulate(g, out=acc)
-        row = fwd[k]
+            here[:, 0] = _NEG
+            np.add(ends[k - 1, :, :-1], Y[k], out=here[:, 1:])
+        np.logaddexp.accumulate(here[0], out=buf[0, 1:])
+        np.maximum.accumulate(here[1], out=buf[1, 1:])
         if constrained[k]:
-            np.take(buf, latest_shifted, out=row)
+            np.take(buf, latest_shifted, axis=1, out=ends[k])
         else:
-            row[:] = acc
-        row += C[k]
-        np.maximum.accumulate(gv, out=acc)
-        if constrained[k]:
-            np.take(buf, latest_shifted, out=vit)
-        else:
-            vit[:] = acc
-        vit += C[k]
+            ends[k] = buf[:, 1:]
+        ends[k] += C[k]
+    fwd = ends[:, 0]
+    vit = ends[-1, 1]
+    gvs = starts[:, 1]
     last = k_len - 1
     log_z = float(np.logaddexp.reduce(fwd[last] + tail))
 

@@ -232,3 +232,14 @@ def test_posterior_too_large_is_a_clear_error() -> None:
         match=r"the posterior over 720 plans needs more than 10 partial-plan states .*--method is",
     ):
         plan_posterior(graph, 12, GroupEvidence(summary, 0.02, TABLE.area_m2), max_states=10)
+
+
+@pytest.mark.parametrize("window", [1, 2, 5, 6, 9])
+def test_window_medians_equal_numpy_medians(window: int) -> None:
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    from grounding.despike import window_medians
+
+    values = np.random.default_rng(window).normal(size=(40, 2))
+    expected = np.median(sliding_window_view(values, window, axis=0), axis=2)
+    np.testing.assert_allclose(window_medians(values, window), expected, rtol=0, atol=1e-15)
