@@ -91,6 +91,7 @@ def run(
     method: Method, graph: PlanSet, cases: list[tuple[SimulatedDemo, FixationProgram]]
 ) -> dict[str, float]:
     errs, locs, times, exact_plan, equivalent = [], [], [], 0, 0
+    method(cases[0][1], graph)  # warm-up (imports, caches), untimed
     for demo, program in cases:
         start = time.perf_counter()
         result = method(program, graph)
@@ -144,7 +145,7 @@ def accuracy(n: int) -> None:
                     f"{r['within5']:.1%}",
                     f"{r['median_cm']:.2f}",
                     f"{r['ms']:.1f}",
-                    f"{r['ms'] / base:.0f}x",
+                    f"{r['ms'] / base:.1f}x",
                 ]
             )
     print(f"1. tower-5, {n} simulated demos per setting (5 cubes each)")
