@@ -13,10 +13,11 @@ same trials in the same run:
 
 * ``exact`` with GLIDE's default robust model,
 * ``exact`` with the role prior (where pick looks, place looks and transitions fall on
-  the plate) learnt by ``glide fit --role-prior`` leave-one-participant-out (fitted on
-  the other participants' trials, never on the scored one's), looks of 0.1 s, and
-  each instance taken from the last long dwell of its segment (the look before the
-  hand acts),
+  the plate) and the look-around before the first pick (``min_head_s``: the first
+  instruction is read first) learnt by ``glide fit --role-prior``
+  leave-one-participant-out (fitted on the other participants' trials, never on the
+  scored one's), looks of 0.1 s, and each instance taken from the last long dwell of
+  its segment (the look before the hand acts),
 * ``exact`` with every parameter fitted, leave-one-participant-out,
 * ``is`` (the paper's Algorithm 1, 10,000 samples),
 * equal time split (2L equal segments between the first and last sample),
@@ -192,14 +193,18 @@ def main() -> None:
             others = [q for q in participants if q != p]
             if not others:
                 continue
-            report = fit_dir([out / q for q in others], ROBUST, role_prior=True)
+            # min_head_s > 0 switches the look-around before the first pick on (fitted)
+            base = ROBUST.model_copy(update={"min_head_s": 1.0})
+            report = fit_dir([out / q for q in others], base, role_prior=True)
             fitted[p] = report.params
-            # the robust model with short looks allowed and the learnt role prior only
+            # the robust model with short looks allowed, the learnt role prior and the
+            # learnt look-around before the first pick
             roles[p] = ROBUST.model_copy(
                 update={
                     "min_item_s": 0.1,
                     "trim_choice": "last",
                     "role_prior": report.params.role_prior,
+                    "min_head_s": report.params.min_head_s,
                 }
             )
         methods = [

@@ -111,13 +111,15 @@ def fit_params(
     """Learn the model's parameters from labelled programs.
 
     It fits lambda_m, lambda_s, the outlier and glance weights, the shortest item
-    look and the revisit spread.
+    look, the shortest look-around before the first step and the revisit spread.
 
     lambda_m is the mean step inside labelled item dwells (with an outlier component
     fitted by EM when ``base.outlier_weight > 0``); lambda_s the mean step inside
     transitions (of ``D_max - d`` for the paper's likelihood, matching eq. 5);
     ``glance_weight`` the share of glance steps among the steps between two items;
-    ``min_item_s`` 80% of the ``min_item_quantile`` quantile of dwell durations.
+    ``min_item_s`` 80% of the ``min_item_quantile`` quantile of dwell durations;
+    ``min_head_s`` (when ``base`` uses it) half that quantile of the time to the
+    first labelled look (a labelled look may start after the gaze reached the item).
 
     Args:
         programs: labelled demonstrations.
@@ -130,6 +132,7 @@ def fit_params(
     """
     item_d, trans_d, trans_dmax, between, glance = [], [], [], 0, 0
     durations: list[float] = []
+    first_looks: list[float] = []
     deviations: list[np.ndarray] = []
     for prog in programs:
         lab, xy, t = prog.labels, prog.table_xy_m, prog.t_s
@@ -142,6 +145,8 @@ def fit_params(
         in_between = (lab[1:] < 0) & (lab[:-1] < 0) & (lab[1:] >= -2) & (lab[:-1] >= -2)
         between += int(in_between.sum())
         glance += int((in_between & (lab[1:] == -2) & (lab[:-1] == -2)).sum())
+        if (lab >= 0).any():
+            first_looks.append(float(t[np.argmax(lab >= 0)] - t[0]))
         for step in np.unique(lab[lab >= 0]):
             idx = np.flatnonzero(lab == step)
             durations.append(float(t[idx[-1]] - t[idx[0]]))
@@ -169,6 +174,8 @@ def fit_params(
         update["glance_weight"] = float(np.clip(glance / between, 1e-3, 0.9))
     if base.min_item_s > 0 and durations:
         update["min_item_s"] = float(0.8 * np.quantile(durations, min_item_quantile))
+    if base.min_head_s > 0 and first_looks:
+        update["min_head_s"] = float(0.5 * np.quantile(first_looks, min_item_quantile))
     if deviations:
         dev = np.asarray(deviations)
         update["revisit_sigma_m"] = float(max(np.sqrt(np.mean(dev**2)), 1e-3))

@@ -200,19 +200,25 @@ def ground_exact(
     _check_length(program, lengths[0])
     pairs = pair_loglik(xy, program.table.d_max_m, params, program.t_s)
     per_length = []
+    unfit: list[str] = []
     for i, length in enumerate(lengths):
         if t_len < 2 * length - 1:
             continue
         item_bonus, trans_bonus = _role_bonus(program, plan_set, length, params)
-        seg = segment(
-            pairs,
-            length,
-            free_ends=params.free_ends,
-            t_s=program.t_s,
-            min_item_s=params.min_item_s,
-            item_bonus=item_bonus,
-            trans_bonus=trans_bonus,
-        )
+        try:
+            seg = segment(
+                pairs,
+                length,
+                free_ends=params.free_ends,
+                t_s=program.t_s,
+                min_item_s=params.min_item_s,
+                item_bonus=item_bonus,
+                trans_bonus=trans_bonus,
+                min_head_s=params.min_head_s if params.free_ends else 0.0,
+            )
+        except ValueError as err:  # this length does not fit (min_head_s): try the others
+            unfit.append(f"{length} plan steps: {err}")
+            continue
         if estimate == "map":
             weights = _indicator(seg.map_bounds, xy, params.trim_items, params.trim_choice)
         else:
@@ -226,6 +232,8 @@ def ground_exact(
         per_length.append((seg, summary, post))
         if progress is not None:
             progress(i + 1, len(lengths))
+    if not per_length:
+        raise GroundingError(f"cannot segment {'; '.join(unfit)}", program.source)
     total_plans = plan_set.count()
     log_prior = -math.log(total_plans)
     totals = [seg.log_evidence + post.log_z for seg, _, post in per_length]

@@ -74,6 +74,12 @@ class ModelParams(BaseModel):
     free_ends: bool = Field(
         False, description="allow looking around before the first and after the last item"
     )
+    min_head_s: float = Field(
+        0.0,
+        ge=0,
+        description="with free_ends, the first step's look starts at least this long after "
+        "the first fixation, e.g. while the first instruction is read (s)",
+    )
     despike: bool = Field(
         False, description="drop short far bursts between agreeing fixations before inference"
     )

@@ -84,6 +84,7 @@ def segment(
     normalise: bool = True,
     item_bonus: Sequence[np.ndarray] | None = None,
     trans_bonus: np.ndarray | None = None,
+    min_head_s: float = 0.0,
 ) -> Segmentation:
     """The exact posterior over the 2L-1 segments of a fixation program.
 
@@ -99,6 +100,8 @@ def segment(
         item_bonus: optional per-fixation log-likelihood added inside each step's
             item segment, L arrays of shape ``(T,)`` (a role prior).
         trans_bonus: the same inside transitions, shape ``(T,)``.
+        min_head_s: with ``free_ends``, the first item starts at least this long
+            after the first fixation (needs ``t_s``).
 
     Returns:
         The :class:`Segmentation`.
@@ -111,6 +114,8 @@ def segment(
     k_len = 2 * num_steps - 1
     if t_len < k_len:
         raise ValueError(f"{t_len} fixations cannot fill {k_len} segments")
+    if min_head_s > 0 and (t_s is None or not free_ends):
+        raise ValueError("min_head_s needs t_s and free_ends")
     # Per segment type (0: item, 1: transition): W = cumulative within-pair score,
     # D[a-1] = score of the pair entering a segment at a, minus W[a].
     # Per segment k: C[k] = cumulative within-pair score, N[k][a-1] = score of the pair
@@ -167,6 +172,13 @@ def segment(
     if free_ends:
         head[1:] = cum_t[:-1] + Y[0]
         tail[:-1] = enters_t + cum_t[-1] - cum_t[1:]
+        if min_head_s > 0:
+            assert t_s is not None
+            head[t_s - t_s[0] < min_head_s] = _NEG
+            if not np.isfinite(head[: t_len - k_len + 1]).any():
+                raise ValueError(
+                    f"no {k_len} segments fit after the first {min_head_s:g} s (min_head_s)"
+                )
 
     # Forward (sum, row 0) and Viterbi (max, row 1) passes, side by side so that one
     # call serves both. ends[k, :, b]: over segmentations of segments 0..k with k
@@ -194,6 +206,11 @@ def segment(
     gvs = starts[:, 1]
     last = k_len - 1
     log_z = float(np.logaddexp.reduce(fwd[last] + tail))
+    if not np.isfinite(log_z):
+        raise ValueError(
+            f"no way to split {t_len} fixations into {k_len} segments with items of at "
+            f"least {min_item_s:g} s" + (f" after the first {min_head_s:g} s" if min_head_s else "")
+        )
 
     bounds = np.zeros((k_len, 2), dtype=np.int64)
     end = int(np.argmax(vit + tail))
@@ -225,8 +242,9 @@ def segment(
     # partition function of the same recursion with every likelihood set to 0.
     if not normalise:
         log_prior = 0.0
-    elif use_min:
-        log_prior = -_log_count(head > _NEG, tail > _NEG, constrained, latest_shifted)
+    elif use_min or min_head_s > 0:
+        shifted = latest_shifted if use_min else np.arange(1, t_len + 1)
+        log_prior = -_log_count(head > _NEG, tail > _NEG, constrained, shifted)
     else:
         n_seg = k_len + 2 if free_ends else k_len
         n_total = t_len + 2 if free_ends else t_len

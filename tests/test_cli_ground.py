@@ -10,6 +10,7 @@ from conftest import DOMAINS
 from typer.testing import CliRunner
 
 from glide_plan.cli import app
+from grounding.params import ROBUST
 from grounding.result import GroundedPlan
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
@@ -188,3 +189,19 @@ def test_bad_parameter_file(demo: Path, tmp_path: Path) -> None:
     result = runner.invoke(app, args)
     assert result.exit_code == 1 and "p.json: parameter file is not valid JSON" in result.stderr
     assert not (tmp_path / "g.json").exists()
+
+
+def test_look_around_longer_than_the_program_is_one_line(demo: Path, tmp_path: Path) -> None:
+    params = tmp_path / "p.json"
+    params.write_text(ROBUST.model_copy(update={"min_head_s": 100.0}).model_dump_json())
+    done, out = _ground(
+        tmp_path, demo / "fixations.csv", "--table-radius", "0.6", "--params", str(params)
+    )
+    assert done.returncode == 1, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    assert (
+        "fixations.csv: cannot segment 10 plan steps: no 19 segments fit after the first 100 s "
+        "(min_head_s)" in lines[0]
+    )
+    assert not out.exists()

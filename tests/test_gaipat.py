@@ -183,12 +183,32 @@ def test_role_prior_is_learnt_and_used(tmp_path: Path) -> None:
     assert saved["role_prior"] is not None and saved["lambda_m_m"] == ROBUST.lambda_m_m
 
 
+def test_the_look_around_before_the_first_pick_is_fitted(tmp_path: Path) -> None:
+    from glide_plan.pipeline import fit_dir
+    from grounding.params import ROBUST
+
+    out = tmp_path / "demo"
+    import_trial(TRIAL, SETUP, out, DUPLO)
+    off = fit_dir(out, ROBUST).params
+    assert off.min_head_s == 0.0  # fitted only where the model uses it
+    fitted = fit_dir(out, ROBUST.model_copy(update={"min_head_s": 1.0})).params
+    program, labels = read_labelled_fixations(
+        out / "fixations.csv", table_outline(None, "0,0,0.76,0.38")
+    )
+    assert labels is not None
+    # half the time from the first fixation to the first labelled look (one trial)
+    to_first_look_s = program.t_s[np.argmax(labels >= 0)] - program.t_s[0]
+    assert 1.0 < to_first_look_s < 10.0
+    assert fitted.min_head_s == pytest.approx(0.5 * to_first_look_s, rel=1e-9)
+
+
 def test_the_duplo_task_ships_its_model(tmp_path: Path) -> None:
     from glide_plan.pipeline import default_params
     from grounding.params import ROBUST
 
     shipped = default_params(DUPLO, "exact")
     assert shipped.role_prior is not None and shipped.min_item_s == 0.1
+    assert 0.5 < shipped.min_head_s < 2.0
     assert default_params(DUPLO, "is").role_prior is None
     assert default_params(DOMAINS / "tower" / "domain.pddl", "exact") == ROBUST
     out = tmp_path / "demo"

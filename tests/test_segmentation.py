@@ -28,11 +28,18 @@ def score_of(pl: PairLogLik, bounds: list[list[int]], t_len: int) -> float:
 
 
 def brute_force(
-    pl: PairLogLik, t_s: np.ndarray, k_len: int, free: bool, min_item_s: float
+    pl: PairLogLik,
+    t_s: np.ndarray,
+    k_len: int,
+    free: bool,
+    min_item_s: float,
+    min_head_s: float = 0.0,
 ) -> tuple[float, list[list[int]], np.ndarray]:
     t_len = t_s.shape[0]
     found = []
     for p0 in range(t_len) if free else [0]:
+        if t_s[p0] - t_s[0] < min_head_s:
+            continue
         for q in range(t_len) if free else [t_len - 1]:
             if q - p0 + 1 < k_len:
                 continue
@@ -146,3 +153,28 @@ def test_count_of_unconstrained_segmentations_is_the_binomial(t_len: int, k_len:
     latest_shifted = np.arange(t_len) + 1  # every start is admissible
     count = _log_count(head, tail, [k % 2 == 0 for k in range(k_len)], latest_shifted)
     assert count == pytest.approx(_log_binom(t_len - 1, k_len - 1), rel=1e-12)
+
+
+@pytest.mark.parametrize("min_item_s", [0.0, 0.05])
+@pytest.mark.parametrize("min_head_s", [0.05, 0.1])
+def test_late_first_look_matches_brute_force(min_item_s: float, min_head_s: float) -> None:
+    rng = np.random.default_rng(7)
+    xy = np.concatenate(
+        [rng.normal([0.0, 0.0], 0.005, (4, 2)), rng.normal([0.3, 0.0], 0.05, (3, 2))]
+    )
+    xy = np.concatenate([xy, rng.normal([0.3, 0.3], 0.005, (5, 2))])
+    t_s = np.cumsum(rng.uniform(0.01, 0.05, xy.shape[0]))
+    pl = pair_loglik(xy, 1.2, ROBUST)
+    seg = segment(pl, 2, free_ends=True, t_s=t_s, min_item_s=min_item_s, min_head_s=min_head_s)
+    log_ev, best, _ = brute_force(pl, t_s, 3, True, min_item_s, min_head_s)
+    assert seg.log_evidence == pytest.approx(log_ev, abs=1e-9)
+    assert t_s[seg.map_bounds[0][0]] - t_s[0] >= min_head_s
+    assert score_of(pl, seg.map_bounds.tolist(), xy.shape[0]) == pytest.approx(
+        score_of(pl, best, xy.shape[0]), abs=1e-9
+    )
+    with pytest.raises(ValueError, match="no way to split 12 fixations into 3 segments"):
+        segment(pl, 2, free_ends=True, t_s=t_s, min_item_s=0.2, min_head_s=min_head_s)
+    with pytest.raises(ValueError, match="no 3 segments fit after the first 10 s"):
+        segment(pl, 2, free_ends=True, t_s=t_s, min_head_s=10.0)
+    with pytest.raises(ValueError, match="min_head_s needs t_s and free_ends"):
+        segment(pl, 2, free_ends=False, t_s=t_s, min_head_s=0.1)
