@@ -311,6 +311,7 @@ def fit_dir(
                 np.asarray(truth.targets_m),
                 roles,
                 extent,
+                program.start_s,
             )
         )
     try:

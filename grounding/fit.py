@@ -24,6 +24,7 @@ class LabelledProgram:
         targets_m: true position of each step's item, shape ``(L, 2)``, or None.
         roles: what each step looks at (``object`` or ``location``), or None.
         extent_m: the table's bounding box ``(xmin, ymin, xmax, ymax)``, or None.
+        start_s: when the recording started (s), or None (the first fixation).
     """
 
     t_s: np.ndarray
@@ -33,6 +34,7 @@ class LabelledProgram:
     targets_m: np.ndarray | None = None
     roles: list[str] | None = None
     extent_m: tuple[float, float, float, float] | None = None
+    start_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -118,8 +120,9 @@ def fit_params(
     transitions (of ``D_max - d`` for the paper's likelihood, matching eq. 5);
     ``glance_weight`` the share of glance steps among the steps between two items;
     ``min_item_s`` 80% of the ``min_item_quantile`` quantile of dwell durations;
-    ``min_head_s`` (when ``base`` uses it) half that quantile of the time to the
-    first labelled look (a labelled look may start after the gaze reached the item).
+    ``min_head_s`` (when ``base`` uses it) half that quantile of the time from the
+    recording's start to the first labelled look (a labelled look may start after the
+    gaze reached the item).
 
     Args:
         programs: labelled demonstrations.
@@ -146,7 +149,8 @@ def fit_params(
         between += int(in_between.sum())
         glance += int((in_between & (lab[1:] == -2) & (lab[:-1] == -2)).sum())
         if (lab >= 0).any():
-            first_looks.append(float(t[np.argmax(lab >= 0)] - t[0]))
+            start = float(t[0]) if prog.start_s is None else prog.start_s
+            first_looks.append(float(t[np.argmax(lab >= 0)]) - start)
         for step in np.unique(lab[lab >= 0]):
             idx = np.flatnonzero(lab == step)
             durations.append(float(t[idx[-1]] - t[idx[0]]))

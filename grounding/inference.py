@@ -215,6 +215,7 @@ def ground_exact(
                 item_bonus=item_bonus,
                 trans_bonus=trans_bonus,
                 min_head_s=params.min_head_s if params.free_ends else 0.0,
+                t0_s=program.t0_s,
             )
         except ValueError as err:  # this length does not fit (min_head_s): try the others
             unfit.append(f"{length} plan steps: {err}")

@@ -78,7 +78,8 @@ class ModelParams(BaseModel):
         0.0,
         ge=0,
         description="with free_ends, the first step's look starts at least this long after "
-        "the first fixation, e.g. while the first instruction is read (s)",
+        "the recording starts (its first sample, missing ones included), e.g. while the "
+        "first instruction is read (s)",
     )
     despike: bool = Field(
         False, description="drop short far bursts between agreeing fixations before inference"

@@ -85,6 +85,7 @@ def segment(
     item_bonus: Sequence[np.ndarray] | None = None,
     trans_bonus: np.ndarray | None = None,
     min_head_s: float = 0.0,
+    t0_s: float | None = None,
 ) -> Segmentation:
     """The exact posterior over the 2L-1 segments of a fixation program.
 
@@ -101,7 +102,8 @@ def segment(
             item segment, L arrays of shape ``(T,)`` (a role prior).
         trans_bonus: the same inside transitions, shape ``(T,)``.
         min_head_s: with ``free_ends``, the first item starts at least this long
-            after the first fixation (needs ``t_s``).
+            after ``t0_s`` (needs ``t_s``).
+        t0_s: when the recording started, seconds (default: the first fixation).
 
     Returns:
         The :class:`Segmentation`.
@@ -174,7 +176,8 @@ def segment(
         tail[:-1] = enters_t + cum_t[-1] - cum_t[1:]
         if min_head_s > 0:
             assert t_s is not None
-            head[t_s - t_s[0] < min_head_s] = _NEG
+            start_s = float(t_s[0]) if t0_s is None else t0_s
+            head[t_s - start_s < min_head_s] = _NEG
             if not np.isfinite(head[: t_len - k_len + 1]).any():
                 raise ValueError(
                     f"no {k_len} segments fit after the first {min_head_s:g} s (min_head_s)"

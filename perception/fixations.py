@@ -124,6 +124,8 @@ class FixationProgram:
         n_rows: rows in the file.
         n_missing: rows dropped as missing (NaN).
         n_off_table: rows dropped as off the table.
+        start_s: time of the recording's first sample, seconds, missing and off-table
+            samples included (None: the first fixation's).
     """
 
     t_s: np.ndarray
@@ -133,6 +135,12 @@ class FixationProgram:
     n_rows: int
     n_missing: int
     n_off_table: int
+    start_s: float | None = None
+
+    @property
+    def t0_s(self) -> float:
+        """When the recording started (``start_s``, else the first fixation's time), s."""
+        return float(self.t_s[0]) if self.start_s is None else self.start_s
 
     def __len__(self) -> int:
         return int(self.t_s.shape[0])
@@ -260,6 +268,7 @@ def read_labelled_fixations(
         n_rows=len(rows),
         n_missing=n_missing,
         n_off_table=n_off,
+        start_s=float(np.min(t_s[np.isfinite(t_s)])),
     )
     labels = np.asarray(labels_raw, dtype=np.int64)[on] if label_col is not None else None
     return program, labels

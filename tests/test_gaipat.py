@@ -196,8 +196,9 @@ def test_the_look_around_before_the_first_pick_is_fitted(tmp_path: Path) -> None
         out / "fixations.csv", table_outline(None, "0,0,0.76,0.38")
     )
     assert labels is not None
-    # half the time from the first fixation to the first labelled look (one trial)
-    to_first_look_s = program.t_s[np.argmax(labels >= 0)] - program.t_s[0]
+    # half the time from the recording's start (its first row) to the first labelled look
+    assert program.start_s == 0.0 < program.t_s[0]  # the importer writes t from the start
+    to_first_look_s = program.t_s[np.argmax(labels >= 0)] - program.t0_s
     assert 1.0 < to_first_look_s < 10.0
     assert fitted.min_head_s == pytest.approx(0.5 * to_first_look_s, rel=1e-9)
 
