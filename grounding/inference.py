@@ -188,7 +188,8 @@ def ground_exact(
         progress: called as ``progress(done, total)`` per plan length.
 
     Raises:
-        GroundingError: fewer usable fixations than segments.
+        GroundingError: fewer usable fixations than segments, or no split of them
+            meets the minimum durations (``min_item_s``, ``min_head_s``).
     """
     if estimate not in ("map", "posterior"):
         raise ValueError("estimate must be 'map' or 'posterior'")
@@ -217,7 +218,7 @@ def ground_exact(
                 min_head_s=params.min_head_s if params.free_ends else 0.0,
                 t0_s=program.t0_s,
             )
-        except ValueError as err:  # this length does not fit (min_head_s): try the others
+        except ValueError as err:  # no split meets the minimum durations: try other lengths
             unfit.append(f"{length} plan steps: {err}")
             continue
         if estimate == "map":
