@@ -32,6 +32,7 @@ from perception.errors import GlideError
 
 Signature = tuple[tuple[str, tuple[int, ...]], ...]
 
+#: Draws the plan of a one-plan set (any draw gives it; one generator, made once).
 _ANY = np.random.default_rng(0)
 
 #: Merged (node, signature) states the forward pass may visit before giving up.
