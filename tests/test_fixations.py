@@ -102,3 +102,25 @@ def test_missing_file(tmp_path: Path) -> None:
 def test_table_options(radius: float | None, rect: str | None, message: str) -> None:
     with pytest.raises(OptionError, match=message):
         table_outline(radius, rect)
+
+
+def test_atomic_writes_get_the_usual_permissions(tmp_path: Path) -> None:
+    import os
+    import stat
+
+    from perception.files import atomic_write_text
+
+    mask = os.umask(0o022)
+    try:
+        new = tmp_path / "out" / "new.json"
+        atomic_write_text(new, "{}")
+        assert stat.S_IMODE(new.stat().st_mode) == 0o644  # not the temporary file's 0600
+        assert new.read_text() == "{}"
+        kept = tmp_path / "kept.json"
+        kept.write_text("old")
+        kept.chmod(0o640)
+        atomic_write_text(kept, "new")
+        assert stat.S_IMODE(kept.stat().st_mode) == 0o640 and kept.read_text() == "new"
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["kept.json", "out"]
+    finally:
+        os.umask(mask)
