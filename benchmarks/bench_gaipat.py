@@ -1,8 +1,10 @@
 """Real-data benchmark: GAIPAT trials imported, grounded, and scored against the truth.
 
-Run: ``python benchmarks/bench_gaipat.py [PARTICIPANT_FOLDER ...]`` (default: every
-participant in ``../shared/data/gaipat/participants``; the setup folder is found beside
-them, or given with ``--setup``).
+Run: ``python benchmarks/bench_gaipat.py [PARTICIPANT_FOLDER ...] [--setup SETUP]``: every
+participant in ``../shared/data/gaipat/participants`` plus the given participant folders
+(or folders of them); each is scored with models fitted on all the others. The setup
+folder is ``../shared/data/gaipat/setup``, else found beside the given folders, or given
+with ``--setup``. With given folders, the figures for them alone are printed too.
 
 Per picked block (in the order the participant picked them): the distance from the
 inferred pick location to the block's true origin; the share within 3.2 cm (one
@@ -173,13 +175,71 @@ def score(d: Path, points: list[np.ndarray]) -> tuple[list[float], list[bool]]:
     return errs, ident
 
 
+def accuracy_tables(
+    results: dict[str, dict[str, list]], methods: list[str], who: set[str] | None
+) -> None:
+    """Print the accuracy of every method on all picks, and on the picks with gaze in
+    the oracle's window; ``who``: only these participants' picks (None: all)."""
+    oracle = results["oracle (labels)"]
+    mine = np.asarray([who is None or w in who for w in oracle["who"]])
+    n, n_gaze = int(mine.sum()), int((np.asarray(oracle["gaze"]) & mine).sum())
+    for title, only_gaze in (
+        (f"all {n} picks (the oracle misses a pick with no gaze in its 800 ms)", False),
+        (f"the {n_gaze} picks with gaze in the 800 ms before the grasp", True),
+    ):
+        rows = []
+        for m in methods:
+            keep = mine & (np.asarray(results[m]["gaze"]) | (not only_gaze))
+            e = np.asarray(results[m]["err"])[keep]
+            b = [
+                x
+                for x, w in zip(results[m]["bnd"], results[m]["bnd_who"], strict=True)
+                if who is None or w in who
+            ]
+            rows.append(
+                [
+                    m,
+                    f"{np.mean(e < 0.032):.2f}",
+                    f"{np.mean(e < 0.05):.2f}",
+                    f"{np.mean(e < 0.10):.3f}",
+                    f"{np.median(e) * 100:.1f}",
+                    f"{np.mean(np.asarray(results[m]['ident'])[keep]):.2f}",
+                    f"{np.median(b):.2f}" if b else "-",
+                ]
+            )
+        print(f"\n{title}")
+        header = ["method", "<3.2 cm", "<5 cm", "<10 cm", "median cm", "block id", "boundary s"]
+        print(table(rows, header))
+
+
+def participant_folders(folder: Path) -> list[Path]:
+    """``folder`` if it is one participant's (``<figure>/table`` inside), else the
+    participant folders under it."""
+    if any(folder.glob("*/table")):
+        return [folder]
+    return sorted(p for p in folder.iterdir() if p.is_dir() and any(p.glob("*/table")))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("participants", nargs="*", type=Path, help="participant folders")
-    parser.add_argument("--setup", type=Path, default=None)
+    parser.add_argument(
+        "participants",
+        nargs="*",
+        type=Path,
+        help="more participant folders (or folders of them), scored with the development ones",
+    )
+    parser.add_argument("--setup", type=Path, default=None, help="GAIPAT's setup folder")
     args = parser.parse_args()
-    roots = args.participants or sorted((SHARED / "participants").iterdir())
-    setup = args.setup or (roots[0].parent.parent / "setup")
+    by_name = {p.name: p for p in participant_folders(SHARED / "participants")}
+    given = [p for folder in args.participants for p in participant_folders(folder)]
+    by_name.update({p.name: p for p in given})  # a given folder wins over the shared one
+    roots = sorted(by_name.values(), key=lambda p: p.name)
+    if not roots:
+        sys.exit("no GAIPAT participant folders found")
+    setup = args.setup or next(
+        (s for s in (SHARED / "setup", roots[0].parent.parent / "setup") if s.is_dir()),
+        SHARED / "setup",
+    )
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         for root in roots:
@@ -216,7 +276,8 @@ def main() -> None:
             "oracle (labels)",
         ]
         results: dict[str, dict[str, list]] = {
-            m: {"err": [], "ident": [], "bnd": [], "who": [], "gaze": []} for m in methods
+            m: {"err": [], "ident": [], "bnd": [], "bnd_who": [], "who": [], "gaze": []}
+            for m in methods
         }
         for p in participants:
             for d in demo_dirs(out / p):
@@ -240,34 +301,15 @@ def main() -> None:
                     results[m]["err"] += errs
                     results[m]["ident"] += ident
                     results[m]["bnd"] += boundary
+                    results[m]["bnd_who"] += [p] * len(boundary)
                     results[m]["who"] += [p] * len(errs)
                     results[m]["gaze"] += gaze
-        n = len(results["oracle (labels)"]["err"])
-        n_gaze = int(np.sum(results["oracle (labels)"]["gaze"]))
-        print(f"GAIPAT: {len(participants)} participants, {n} picked blocks")
-        for title, only_gaze in (
-            ("all picks (the oracle misses a pick with no gaze in its 800 ms)", False),
-            (f"the {n_gaze} picks with gaze in the 800 ms before the grasp", True),
-        ):
-            rows = []
-            for m in methods:
-                keep = np.asarray(results[m]["gaze"]) | (not only_gaze)
-                e = np.asarray(results[m]["err"])[keep]
-                b = results[m]["bnd"]
-                rows.append(
-                    [
-                        m,
-                        f"{np.mean(e < 0.032):.2f}",
-                        f"{np.mean(e < 0.05):.2f}",
-                        f"{np.mean(e < 0.10):.2f}",
-                        f"{np.median(e) * 100:.1f}",
-                        f"{np.mean(np.asarray(results[m]['ident'])[keep]):.2f}",
-                        f"{np.median(b):.2f}" if b else "-",
-                    ]
-                )
-            print(f"\n{title}")
-            header = ["method", "<3.2 cm", "<5 cm", "<10 cm", "median cm", "block id", "boundary s"]
-            print(table(rows, header))
+        print(f"GAIPAT: {len(participants)} participants")
+        accuracy_tables(results, methods, None)
+        given_names = sorted({g.name for g in given})
+        if given_names:
+            print(f"\n=== the given participants only: {', '.join(given_names)}")
+            accuracy_tables(results, methods, set(given_names))
         print("\nplan posterior (exact + role prior), per trial")
         checks = []
         inst_err: list[float] = []
