@@ -42,7 +42,7 @@ sys.path.insert(0, str(ROOT))
 from glide_plan.gaipat import import_many  # noqa: E402
 from glide_plan.pipeline import demo_dirs, fit_dir, ground_fixations  # noqa: E402
 from glide_plan.planner import load_plan_set  # noqa: E402
-from grounding.demo import read_truth, resolve  # noqa: E402
+from grounding.demo import DemoTruth, read_truth, resolve  # noqa: E402
 from grounding.params import PAPER, ROBUST, ModelParams  # noqa: E402
 from perception.fixations import read_fixations  # noqa: E402
 
@@ -59,7 +59,7 @@ def pick_points(
     program = read_fixations(d / "fixations.csv", table_outline)
     t, xy = program.t_s, program.table_xy_m
     n_picks = len(truth.plan) // 2
-    grasps = grasp_times(d)
+    grasps = grasp_times(truth)
     if method == "oracle":
         out = []
         for g in grasps:
@@ -101,9 +101,8 @@ def pick_points(
     return points, boundary
 
 
-def grasp_times(d: Path) -> list[float | None]:
+def grasp_times(truth: DemoTruth) -> list[float | None]:
     """The grasp time of each pick of the executed plan (None: the block was never grasped)."""
-    truth = read_truth(d / "truth.json")
     by_step = {s.step: s.t_end_s for s in truth.segments}
     return [by_step.get(j) for j in range(0, len(truth.plan), 2)]
 
@@ -161,7 +160,7 @@ def score(d: Path, points: list[np.ndarray]) -> tuple[list[float], list[bool]]:
     truth = read_truth(d / "truth.json")
     picked = [truth.targets_m[j] for j in range(0, len(truth.plan), 2)]
     origins = np.asarray(picked)
-    graded = grasp_times(d)
+    graded = grasp_times(truth)
     errs, ident = [], []
     for k, p in enumerate(points[: len(picked)]):
         if graded[k] is None:

@@ -184,17 +184,16 @@ class GroupEvidence:
     """
 
     def __init__(self, summary: SegmentSummary, revisit_sigma_m: float, area_m2: float) -> None:
-        self.mean_m = summary.mean_m
-        self.v = revisit_sigma_m**2 + summary.var_m2 / np.maximum(summary.n_eff, 1.0)
+        v = revisit_sigma_m**2 + summary.var_m2 / np.maximum(summary.n_eff, 1.0)
         self.log_uniform = -math.log(area_m2)
         # plain floats: groups are a handful of steps, where numpy calls cost more.
         # Per step: w = 1/v, w*m, w*|m|^2 and log(2 pi v), so that a group's terms are sums.
-        w = 1.0 / self.v
+        w = 1.0 / v
         self._w = w.tolist()
         self._wx = (w * summary.mean_m[:, 0]).tolist()
         self._wy = (w * summary.mean_m[:, 1]).tolist()
         self._wsq = (w * (summary.mean_m**2).sum(axis=1)).tolist()
-        self._lognorm = np.log(2 * math.pi * self.v).tolist()
+        self._lognorm = np.log(2 * math.pi * v).tolist()
         self._cache: dict[tuple[int, ...], float] = {(): 0.0}
 
     def __call__(self, group: tuple[int, ...]) -> float:

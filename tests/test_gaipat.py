@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import DATA, DOMAINS
-from typer.testing import CliRunner
+from typer.testing import CliRunner, Result
 
 from glide_plan.cli import app
 from glide_plan.gaipat import import_many, import_trial, supports
@@ -25,6 +25,13 @@ SETUP = GAIPAT / "setup"
 TRIAL = GAIPAT / "participants" / "245213" / "tb" / "table"
 DUPLO = DOMAINS / "duplo" / "domain.pddl"
 runner = CliRunner()
+
+
+def ground_demo(demo: Path, grounded: Path) -> Result:
+    """``glide ground`` on an imported trial, on GAIPAT's plate, with the task's defaults."""
+    args = ["ground", str(demo / "fixations.csv"), "--domain", str(DUPLO)]
+    args += ["--problem", str(demo / "problem.pddl"), "--table-rect", "0,0,0.76,0.38"]
+    return runner.invoke(app, [*args, "--out", str(grounded)])
 
 
 def test_read_trial_in_seconds_and_metres() -> None:
@@ -59,21 +66,7 @@ def test_import_writes_a_demo_that_grounds(tmp_path: Path) -> None:
     assert 1 < loaded.graph.count() < 5040
     _, labels = read_labelled_fixations(out / "fixations.csv", table_outline(None, "0,0,0.76,0.38"))
     assert labels is not None and set(np.unique(labels)) >= {-1, 0, 1}
-    result = runner.invoke(
-        app,
-        [
-            "ground",
-            str(out / "fixations.csv"),
-            "--domain",
-            str(DUPLO),
-            "--problem",
-            str(out / "problem.pddl"),
-            "--table-rect",
-            "0,0,0.76,0.38",
-            "--out",
-            str(tmp_path / "g.json"),
-        ],
-    )
+    result = ground_demo(out, tmp_path / "g.json")
     assert result.exit_code == 0, result.output
     grounded = json.loads((tmp_path / "g.json").read_text())
     assert len(grounded["plan"]["steps"]) == 14
@@ -214,20 +207,6 @@ def test_the_duplo_task_ships_its_model(tmp_path: Path) -> None:
     assert default_params(DOMAINS / "tower" / "domain.pddl", "exact") == ROBUST
     out = tmp_path / "demo"
     import_trial(TRIAL, SETUP, out, DUPLO)
-    result = runner.invoke(
-        app,
-        [
-            "ground",
-            str(out / "fixations.csv"),
-            "--domain",
-            str(DUPLO),
-            "--problem",
-            str(out / "problem.pddl"),
-            "--table-rect",
-            "0,0,0.76,0.38",
-            "--out",
-            str(tmp_path / "g.json"),
-        ],
-    )
+    result = ground_demo(out, tmp_path / "g.json")
     assert result.exit_code == 0, result.output
     assert json.loads((tmp_path / "g.json").read_text())["parameters"]["role_prior"] is not None
