@@ -9,7 +9,8 @@ simulate``'s demonstrator, 60 Hz, round table of radius 0.6 m):
    cubes localised within 10 cm (the k-th picked cube's instance against the true
    position of the k-th cube picked), median error, median time per demo, for
    ``exact`` (GLIDE's robust model), ``exact`` with the paper's likelihood, and the
-   paper's importance sampling (``is``, 10,000 samples); the time ratio is/exact.
+   paper's importance sampling (``is``, with 1,000, 10,000 and 100,000 samples: more
+   samples buy accuracy at a proportional cost); the time ratio to ``exact``.
 2. ``exact`` on T = 5,000 fixations and L = 10 actions: median of 20 runs.
 3. sort-6 (720 plans) grounded through the plan graph: time, and how often the
    executed plan is identified (exactly, and up to renamings gaze cannot see).
@@ -129,7 +130,9 @@ def accuracy(n: int) -> None:
     methods = {
         "exact (robust)": exact_with(ROBUST),
         "exact (paper likelihood)": exact_with(PAPER),
+        "is (paper, 1k samples)": is_with(PAPER, 1_000),
         "is (paper, 10k samples)": is_with(PAPER),
+        "is (paper, 100k samples)": is_with(PAPER, 100_000),
     }
     rows = []
     for setting, config in settings.items():

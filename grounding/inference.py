@@ -313,19 +313,29 @@ def ground_is(
     single = plan_set.count() == 1
     fixed_plan = tuple(plan_set.sample(rng)) if single else None
     chunk = 1000
-    plans: list[tuple[Step, ...]] = []
-    all_bounds: list[np.ndarray] = []
-    all_log_w: list[np.ndarray] = []
+    # Bookkeeping in arrays: each sample's plan is an index into ``distinct`` and its
+    # boundaries are kept per plan length, so the per-sample cost is the draw itself.
+    distinct: list[tuple[Step, ...]] = [fixed_plan] if fixed_plan is not None else []
+    index_of: dict[tuple[Step, ...], int] = {}
+    plan_idx = np.empty(n_samples, dtype=np.int64)
+    log_ws = np.empty(n_samples)
+    rows_by_len: dict[int, list[np.ndarray]] = {}
+    bounds_by_len: dict[int, list[np.ndarray]] = {}
     done = 0
     while done < n_samples:
         n = min(chunk, n_samples - done)
         # Step 1: plans drawn uniformly from P_T.
-        chunk_plans = (
-            [fixed_plan] * n
-            if fixed_plan is not None
-            else [tuple(plan_set.sample(rng)) for _ in range(n)]
-        )
-        lengths = np.array([len(p) for p in chunk_plans])
+        if fixed_plan is not None:
+            plan_idx[done : done + n] = 0
+        else:
+            for i in range(done, done + n):
+                plan = tuple(plan_set.sample(rng))
+                j = index_of.setdefault(plan, len(distinct))
+                if j == len(distinct):
+                    distinct.append(plan)
+                plan_idx[i] = j
+        plan_len = np.fromiter((len(p) for p in distinct), np.int64, len(distinct))
+        lengths = plan_len[plan_idx[done : done + n]]
         for length in np.unique(lengths):
             rows = np.flatnonzero(lengths == length)
             k_len = 2 * int(length) - 1
@@ -341,34 +351,32 @@ def ground_is(
             for k in range(k_len):
                 cum = cum_item if k % 2 == 0 else cum_trans
                 log_w += cum[hi[:, k]] - cum[starts[:, k]]
-            for r, row in enumerate(rows):
-                plans.append(chunk_plans[row])
-                all_bounds.append(np.stack([starts[r], ends[r]], axis=1))
-            all_log_w.append(log_w)
+            log_ws[done + rows] = log_w
+            rows_by_len.setdefault(int(length), []).append(done + rows)
+            bounds_by_len.setdefault(int(length), []).append(np.stack([starts, ends], axis=2))
         done += n
         if progress is not None:
             progress(done, n_samples)
-    log_ws = np.concatenate(all_log_w)
     weights = np.exp(log_ws - log_ws.max())
     # Weighted average of the boundaries, among samples of the winning length.
-    by_len: dict[int, float] = {}
-    for plan, w in zip(plans, weights, strict=True):
-        by_len[len(plan)] = by_len.get(len(plan), 0.0) + float(w)
+    sample_len = np.fromiter((len(p) for p in distinct), np.int64, len(distinct))[plan_idx]
+    by_len = {length: float(weights[sample_len == length].sum()) for length in rows_by_len}
     length = max(by_len, key=lambda k: by_len[k])
-    keep = [i for i, plan in enumerate(plans) if len(plan) == length]
+    keep = np.concatenate(rows_by_len[length])
     w_arr = weights[keep]
-    bounds_arr = np.stack([all_bounds[i] for i in keep]).astype(float)
+    bounds_arr = np.concatenate(bounds_by_len[length]).astype(float)
     mean_bounds = np.tensordot(w_arr / w_arr.sum(), bounds_arr, axes=1)
     bounds = np.rint(mean_bounds).astype(np.int64)
     bounds[:, 1] = np.maximum(bounds[:, 1], bounds[:, 0])
-    chosen = [(plans[i], weights[i]) for i in keep]
     # The plan: summed weight per distinct plan (plans of one length tie in eqs. 3-5).
-    plan_weight: dict[tuple[Step, ...], float] = {}
-    for plan, w in chosen:
-        plan_weight[plan] = plan_weight.get(plan, 0.0) + float(w)
+    plan_weight = np.bincount(plan_idx[keep], weights=w_arr, minlength=len(distinct))
     total_w = float(weights.sum())
-    ranked = sorted(plan_weight.items(), key=lambda kv: -kv[1])[:top_k]
-    top = [PlanScore(p, math.log(w), math.log(w / total_w)) for p, w in ranked]
+    kept_plans = np.unique(plan_idx[keep])
+    ranked = sorted(kept_plans.tolist(), key=lambda j: -plan_weight[j])[:top_k]
+    top = [
+        PlanScore(distinct[j], math.log(plan_weight[j]), math.log(plan_weight[j] / total_w))
+        for j in ranked
+    ]
     plan = top[0].steps
     # Step 4: a diagonal Gaussian per item of interest.
     summary = summarise(_indicator(bounds, xy, params.trim_items, params.trim_choice), xy)
