@@ -62,8 +62,12 @@ def pick_points(
     grasps = grasp_times(truth)
     if method == "oracle":
         out = []
-        for g in grasps:
-            inside = (t >= g - 0.8) & (t <= g) if g is not None else np.zeros(len(t), bool)
+        for grasp_s in grasps:
+            inside = (
+                (t >= grasp_s - 0.8) & (t <= grasp_s)
+                if grasp_s is not None
+                else np.zeros(len(t), bool)
+            )
             out.append(
                 np.median(xy[inside], axis=0) if inside.any() else np.array([np.nan, np.nan])
             )

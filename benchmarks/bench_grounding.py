@@ -26,6 +26,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from common import table
@@ -199,7 +200,7 @@ def sort6(n: int) -> None:
 
 def robustness(n: int) -> None:
     graph = graph_of("tower", "tower-5")
-    stress = {
+    stress: dict[str, tuple[str, SimConfig, dict[str, Any]]] = {
         "despike + outlier weight": (
             "outlier bursts",
             SimConfig(outlier_burst_prob=0.8),

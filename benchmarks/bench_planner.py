@@ -19,6 +19,7 @@ import argparse
 import math
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 from common import peak_mb, table, timed
@@ -115,7 +116,7 @@ def part2(sizes: dict[str, list[int]], timeout: int) -> None:
         dead: set[str] = set()
         for n in ns:
             domain, problem = problem_path(family, n)
-            mine, t_mine = timed(lambda d=domain, p=problem: glide_plans(d, p), repeat=3)
+            mine, t_mine = timed(partial(glide_plans, domain, problem), repeat=3)
             row = [f"{family}-{n}", f"{len(mine):,}", f"{t_mine:.2f}"]
             for name, peer in peers.items():
                 if name in dead:

@@ -50,7 +50,7 @@ def test_plan_posterior_on_graph_equals_listing_every_plan(name: str) -> None:
     evidence = GroupEvidence(summary, 0.02, TABLE.area_m2)
     post = plan_posterior(graph, length, evidence, top_k=3)
 
-    def score(plan: list) -> float:  # type: ignore[type-arg]
+    def score(plan: list) -> float:
         return sum(evidence(tuple(sorted(g))) for g in partition(plan))
 
     scores = [score(p) for p in graph.iter_plans()]
@@ -87,7 +87,7 @@ def _demo(name: str, seed: int, **config: object) -> tuple[object, object]:
     graph = load_plan_set(*task(*name.split(":"))).graph
     rng = np.random.default_rng(seed)
     plan = graph.sample(rng)
-    demo = simulate(plan, SimConfig(**config), rng)  # type: ignore[arg-type]
+    demo = simulate(plan, SimConfig(**config), rng)
     return graph, demo
 
 

@@ -33,7 +33,7 @@ def reference_plans(task: Task, max_len: int) -> set[tuple[str, ...]]:
 
     problem = task.up_problem
     found: set[tuple[str, ...]] = set()
-    with SequentialSimulator(problem=problem) as sim:  # type: ignore[arg-type]
+    with SequentialSimulator(problem=problem) as sim:
         start = sim.get_initial_state()
         seen: list[object] = [start]
 
@@ -46,13 +46,13 @@ def reference_plans(task: Task, max_len: int) -> set[tuple[str, ...]]:
         keys = {key(start)}
 
         def dfs(state: object, prefix: list[str]) -> None:
-            if sim.is_goal(state):  # type: ignore[arg-type]
+            if sim.is_goal(state):
                 found.add(tuple(prefix))
                 return
             if len(prefix) == max_len:
                 return
-            for action, params in sim.get_applicable_actions(state):  # type: ignore[arg-type]
-                nxt = sim.apply(state, action, params)  # type: ignore[arg-type]
+            for action, params in sim.get_applicable_actions(state):
+                nxt = sim.apply(state, action, params)
                 k = key(nxt)
                 if nxt is None or k in keys:
                     continue
