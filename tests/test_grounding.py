@@ -2,18 +2,20 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 from conftest import DOMAINS
 
+from glide_plan.plangraph import PlanGraph
 from glide_plan.planner import load_plan_set
 from grounding.evaluate import partition
 from grounding.inference import GroundingError, ground_exact, ground_is
 from grounding.instances import GroupEvidence, instance_keys, summarise
 from grounding.params import PAPER, ROBUST
 from grounding.plan_posterior import plan_posterior
-from grounding.simulate import SimConfig, simulate
+from grounding.simulate import SimConfig, SimulatedDemo, simulate
 from perception.fixations import FixationProgram, TableOutline
 
 TABLE = TableOutline("circle", radius_m=0.6)
@@ -83,7 +85,7 @@ def test_plan_posterior_merges_states_on_factorial_sets() -> None:
     assert post.num_states < 40320  # not one state per plan
 
 
-def _demo(name: str, seed: int, **config: object) -> tuple[object, object]:
+def _demo(name: str, seed: int, **config: Any) -> tuple[PlanGraph, SimulatedDemo]:
     graph = load_plan_set(*task(*name.split(":"))).graph
     rng = np.random.default_rng(seed)
     plan = graph.sample(rng)
@@ -94,12 +96,12 @@ def _demo(name: str, seed: int, **config: object) -> tuple[object, object]:
 @pytest.mark.parametrize("seed", range(3))
 def test_exact_localises_the_tower5_cubes(seed: int) -> None:
     graph, demo = _demo("tower:tower-5", seed)
-    program = program_of(demo.table_xy_m, demo.t_s)  # type: ignore[attr-defined]
-    result = ground_exact(program, graph, ROBUST)  # type: ignore[arg-type]
-    assert [s.pddl for s in result.plan] == [s.pddl for s in demo.plan]  # type: ignore[attr-defined]
+    program = program_of(demo.table_xy_m, demo.t_s)
+    result = ground_exact(program, graph, ROBUST)
+    assert [s.pddl for s in result.plan] == [s.pddl for s in demo.plan]
     for j, step in enumerate(result.plan):
         if step.looks_at == "object":
-            err = np.linalg.norm(result.instances[result.step_keys[j]].mean_m - demo.targets_m[j])  # type: ignore[attr-defined]
+            err = np.linalg.norm(result.instances[result.step_keys[j]].mean_m - demo.targets_m[j])
             assert err < 0.10, (j, err)
     assert len(result.instances) == 6  # five cubes and the building area
     assert math.isclose(math.exp(result.top[0].log_prob), 1.0)
@@ -107,22 +109,73 @@ def test_exact_localises_the_tower5_cubes(seed: int) -> None:
 
 def test_is_follows_algorithm_1() -> None:
     graph, demo = _demo("tower:tower-5", 0)
-    program = program_of(demo.table_xy_m, demo.t_s)  # type: ignore[attr-defined]
-    a = ground_is(program, graph, PAPER, n_samples=2000, seed=4)  # type: ignore[arg-type]
-    b = ground_is(program, graph, PAPER, n_samples=2000, seed=4)  # type: ignore[arg-type]
+    program = program_of(demo.table_xy_m, demo.t_s)
+    a = ground_is(program, graph, PAPER, n_samples=2000, seed=4)
+    b = ground_is(program, graph, PAPER, n_samples=2000, seed=4)
     np.testing.assert_array_equal(a.step_bounds, b.step_bounds)
     assert a.details["n_samples"] == 2000 and 1.0 <= a.details["effective_sample_size"] <= 2000
     assert a.step_bounds[0, 0] == 0 and a.step_bounds[-1, 1] == len(program) - 1  # s_1 = 1, l_L = T
     assert (np.diff(a.step_bounds[:, 0]) > 0).all()
 
 
+def _algorithm_1_by_hand(
+    program: FixationProgram, graph: PlanGraph, n: int, seed: int
+) -> tuple[np.ndarray, dict[tuple[str, ...], float], float]:
+    """Algorithm 1 one sample at a time, with eqs. 3-5 summed over every pair (no
+    prefix sums), drawing from the generator in the order ``ground_is`` documents."""
+    rng = np.random.default_rng(seed)
+    xy, t_len = program.table_xy_m, len(program)
+    d = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    lam_m, lam_s = PAPER.lambda_m_m, PAPER.lambda_s_m
+    item = -np.log(lam_m) - d / lam_m
+    trans = -np.log(lam_s) - np.maximum(program.table.d_max_m - d, 0.0) / lam_s
+    plans = [tuple(s.pddl for s in graph.sample(rng)) for _ in range(n)]
+    length = len(plans[0])
+    assert all(len(p) == length for p in plans)
+    k_len = 2 * length - 1
+    props = rng.dirichlet(np.full(k_len, 2.0 * length), size=n)
+    log_w, bounds = np.empty(n), np.empty((n, k_len, 2))
+    for i in range(n):
+        edges = np.rint(np.concatenate([[0.0], np.cumsum(props[i])]) * t_len).astype(int)
+        edges[-1] = t_len
+        total = 0.0
+        for k in range(k_len):
+            first, last = edges[k], edges[k + 1] - 1
+            for j in range(first, last):  # pairs (j, j+1) inside segment k
+                total += item[j] if k % 2 == 0 else trans[j]
+            bounds[i, k] = (first, last)
+        log_w[i] = total
+    w = np.exp(log_w - log_w.max())
+    mean = np.rint(np.tensordot(w / w.sum(), bounds, axes=1)).astype(int)
+    mean[:, 1] = np.maximum(mean[:, 1], mean[:, 0])
+    by_plan: dict[tuple[str, ...], float] = {}
+    for plan, wi in zip(plans, w, strict=True):
+        by_plan[plan] = by_plan.get(plan, 0.0) + wi / w.sum()
+    return mean, by_plan, float(np.log(w.mean()) + log_w.max())
+
+
+def test_is_equals_algorithm_1_computed_sample_by_sample() -> None:
+    graph, demo = _demo("sort:sort-3", 2)
+    program = program_of(demo.table_xy_m, demo.t_s)
+    result = ground_is(program, graph, PAPER, n_samples=600, seed=11, top_k=6)
+    bounds, by_plan, log_evidence = _algorithm_1_by_hand(program, graph, 600, 11)
+    np.testing.assert_array_equal(result.step_bounds, bounds[0::2])
+    assert result.log_evidence == pytest.approx(log_evidence, rel=1e-12)
+    assert graph.count() == 6 and len(result.top) == len(by_plan)
+    for scored in result.top:
+        assert math.exp(scored.log_prob) == pytest.approx(
+            by_plan[tuple(s.pddl for s in scored.steps)], rel=1e-9
+        )
+    assert [s.pddl for s in result.top[0].steps] == list(max(by_plan, key=by_plan.__getitem__))
+
+
 def test_sort_plan_posterior_identifies_the_executed_plan_up_to_renaming() -> None:
     hits = 0
     for seed in range(5):
         graph, demo = _demo("sort:sort-6", seed)
-        program = program_of(demo.table_xy_m, demo.t_s)  # type: ignore[attr-defined]
-        result = ground_exact(program, graph, ROBUST)  # type: ignore[arg-type]
-        hits += partition(result.plan) == partition(demo.plan)  # type: ignore[attr-defined]
+        program = program_of(demo.table_xy_m, demo.t_s)
+        result = ground_exact(program, graph, ROBUST)
+        hits += partition(result.plan) == partition(demo.plan)
         assert result.num_plans == 720
         # blue-1/blue-2 and red-1/red-2 swap, and so do the bins used twice and once: 16 plans
         assert result.details["map_class_size"] == 16
@@ -147,9 +200,9 @@ def test_linear_plan_grounds_like_a_one_plan_graph() -> None:
     from grounding.plans import LinearPlan
 
     graph, demo = _demo("tower:tower-5", 1)
-    program = program_of(demo.table_xy_m, demo.t_s)  # type: ignore[attr-defined]
-    [plan] = list(graph.iter_plans())  # type: ignore[attr-defined]
-    a = ground_exact(program, graph, ROBUST)  # type: ignore[arg-type]
+    program = program_of(demo.table_xy_m, demo.t_s)
+    [plan] = list(graph.iter_plans())
+    a = ground_exact(program, graph, ROBUST)
     b = ground_exact(program, LinearPlan(plan), ROBUST)
     np.testing.assert_array_equal(a.step_bounds, b.step_bounds)
     assert a.plan == b.plan and b.num_plans == 1
