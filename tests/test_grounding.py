@@ -166,7 +166,9 @@ def test_is_equals_algorithm_1_computed_sample_by_sample() -> None:
         assert math.exp(scored.log_prob) == pytest.approx(
             by_plan[tuple(s.pddl for s in scored.steps)], rel=1e-9
         )
-    assert [s.pddl for s in result.top[0].steps] == list(max(by_plan.items(), key=lambda kv: kv[1])[0])
+    assert [s.pddl for s in result.top[0].steps] == list(
+        max(by_plan.items(), key=lambda kv: kv[1])[0]
+    )
 
 
 def test_sort_plan_posterior_identifies_the_executed_plan_up_to_renaming() -> None:
