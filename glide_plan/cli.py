@@ -222,14 +222,15 @@ def ground(
     post = job.model.posterior
     cls = ""
     if post.map_class_size and post.map_class_size > 1:
+        others = post.map_class_size - 1
         cls = (
-            f" (with the {post.map_class_size - 1} plans gaze cannot tell from it: "
-            f"{post.map_class_probability:.3g})"
+            f", or {post.map_class_probability:.3g} together with the {others:,} other "
+            f"plan{'s' if others > 1 else ''} gaze cannot tell from it"
         )
     typer.echo(
         f"grounded {len(job.model.plan.steps)} steps, {len(job.model.instances)} instances "
-        f"from {job.model.fixations.n_used} fixations; plan probability "
-        f"{post.top[0].probability:.3g}{cls} of {post.num_plans:,} plans -> {out}",
+        f"from {job.model.fixations.n_used} fixations; the MAP plan (of {post.num_plans:,}) "
+        f"has probability {post.top[0].probability:.3g}{cls} -> {out}",
         err=True,
     )
 

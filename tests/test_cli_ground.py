@@ -71,6 +71,22 @@ def test_ground_writes_a_valid_grounded_plan_and_figure(
     assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_ground_summary_names_the_plans_gaze_cannot_tell_apart(tmp_path: Path) -> None:
+    example = Path(__file__).resolve().parent.parent / "examples" / "sort-6"
+    sort = DOMAINS / "sort"
+    args = ["ground", str(example / "fixations.csv"), "--domain", str(sort / "domain.pddl")]
+    args += ["--problem", str(sort / "problems" / "sort-6.pddl"), "--table-radius", "0.6"]
+    result = runner.invoke(app, [*args, "--out", str(tmp_path / "g.json")])
+    assert result.exit_code == 0, result.output
+    model = GroundedPlan.model_validate_json((tmp_path / "g.json").read_text())
+    p = model.posterior
+    assert p.num_plans == 720 and p.map_class_size == 16
+    assert (
+        f"the MAP plan (of 720) has probability {p.top[0].probability:.3g}, or "
+        f"{p.map_class_probability:.3g} together with the 15 other plans gaze cannot tell from it"
+    ) in result.output
+
+
 def test_schema_is_published() -> None:
     result = runner.invoke(app, ["schema"])
     schema = json.loads(result.stdout)
