@@ -217,7 +217,11 @@ def ground(
             fixations, domain, problem, table, method, model_params, options, roles, slack, progress
         )
     if figure is not None:
-        plot_grounding(job.grounding, figure, title=f"{fixations.name}: {method}")
+        plot_grounding(
+            job.grounding,
+            figure,
+            title=f"{fixations.parent.name}/{fixations.name} against {problem.stem}: {method}",
+        )
     write_grounded(out, job.model)
     post = job.model.posterior
     cls = ""
