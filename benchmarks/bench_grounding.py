@@ -1,6 +1,7 @@
 """Grounding benchmark on simulated demonstrations: accuracy, speed, robustness.
 
-Run: ``python benchmarks/bench_grounding.py`` (``--demos N`` per setting, default 40).
+Run: ``python benchmarks/bench_grounding.py`` (``--demos N`` per setting, default 40;
+``--is-samples 1000,10000,100000``: the sample counts of the ``is`` runs).
 
 Every figure is measured in this run on the same seeded demonstrations (``glide
 simulate``'s demonstrator, 60 Hz, round table of radius 0.6 m):
@@ -9,8 +10,9 @@ simulate``'s demonstrator, 60 Hz, round table of radius 0.6 m):
    cubes localised within 10 cm (the k-th picked cube's instance against the true
    position of the k-th cube picked), median error, median time per demo, for
    ``exact`` (GLIDE's robust model), ``exact`` with the paper's likelihood, and the
-   paper's importance sampling (``is``, with 1,000, 10,000 and 100,000 samples: more
-   samples buy accuracy at a proportional cost); the time ratio to ``exact``.
+   paper's importance sampling (``is``, by default with 1,000, 10,000 and 100,000
+   samples: more samples buy accuracy at a proportional cost); the time ratio to
+   ``exact``.
 2. ``exact`` on T = 5,000 fixations and L = 10 actions: median of 20 runs.
 3. sort-6 (720 plans) grounded through the plan graph: time, and how often the
    executed plan is identified (exactly, and up to renamings gaze cannot see).
@@ -122,7 +124,7 @@ def is_with(params: ModelParams, n_samples: int = 10_000) -> Method:
     return lambda program, graph: ground_is(program, graph, params, n_samples=n_samples, seed=0)
 
 
-def accuracy(n: int) -> None:
+def accuracy(n: int, is_samples: list[int]) -> None:
     graph = graph_of("tower", "tower-5")
     settings = {
         "paper-like noise": SimConfig(),
@@ -131,10 +133,9 @@ def accuracy(n: int) -> None:
     methods = {
         "exact (robust)": exact_with(ROBUST),
         "exact (paper likelihood)": exact_with(PAPER),
-        "is (paper, 1k samples)": is_with(PAPER, 1_000),
-        "is (paper, 10k samples)": is_with(PAPER),
-        "is (paper, 100k samples)": is_with(PAPER, 100_000),
     }
+    for k in is_samples:
+        methods[f"is (paper, {k:,} samples)"] = is_with(PAPER, k)
     rows = []
     for setting, config in settings.items():
         cases = demos(graph, config, n, 1000)
@@ -232,8 +233,13 @@ def robustness(n: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--demos", type=int, default=40, help="demos per setting")
+    parser.add_argument(
+        "--is-samples",
+        default="1000,10000,100000",
+        help="sample counts of the is runs in part 1, comma-separated",
+    )
     args = parser.parse_args()
-    accuracy(args.demos)
+    accuracy(args.demos, [int(k) for k in args.is_samples.split(",")])
     long_program()
     sort6(max(args.demos // 2, 5))
     robustness(max(args.demos // 2, 5))
