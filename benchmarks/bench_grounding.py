@@ -18,6 +18,8 @@ simulate``'s demonstrator, 60 Hz, round table of radius 0.6 m):
    executed plan is identified (exactly, and up to renamings gaze cannot see).
 4. Robustness: each switch of the robust model turned off in turn, on the setting
    that stresses it.
+5. sort-8, sort-10 and sort-12 with the beam-search plan posterior (``--beam 10``;
+   sort-10 and sort-12 are beyond the exact pass): accuracy, plan identification, time.
 """
 
 from __future__ import annotations
@@ -199,6 +201,45 @@ def sort6(n: int) -> None:
     )
 
 
+def beam(n: int, width: int = 10) -> None:
+    rows = []
+    for name, count in (("sort-8", n), ("sort-10", n), ("sort-12", max(n // 2, 2))):
+        graph = graph_of("sort", name)
+        cases = demos(graph, SimConfig(), count, 4000)
+        r = run(lambda program, g: ground_exact(program, g, ROBUST, beam=width), graph, cases)
+        agree = "-"
+        if name == "sort-8":  # small enough for the exact pass: compare the MAP plans'
+            # classes (plans of one class tie, so which one is listed first is arbitrary)
+            same = [
+                partition(ground_exact(p, graph, ROBUST, beam=width).plan)
+                == partition(ground_exact(p, graph, ROBUST).plan)
+                for _, p in cases
+            ]
+            agree = f"{np.mean(same):.0%}"
+        rows.append(
+            [
+                name,
+                f"{graph.count():,}",
+                str(count),
+                f"{r['within10']:.1%}",
+                f"{r['plan_equiv']:.1%}",
+                agree,
+                f"{r['ms'] / 1e3:.2f}",
+            ]
+        )
+    print(f"\n5. plan sets too large for the exact plan posterior: exact with --beam {width}")
+    header = [
+        "task",
+        "plans",
+        "demos",
+        "cubes <10 cm",
+        "plan up to renaming",
+        "MAP class = exact's",
+        "s/demo",
+    ]
+    print(table(rows, header))
+
+
 def robustness(n: int) -> None:
     graph = graph_of("tower", "tower-5")
     stress: dict[str, tuple[str, SimConfig, dict[str, Any]]] = {
@@ -243,6 +284,7 @@ def main() -> None:
     long_program()
     sort6(max(args.demos // 2, 5))
     robustness(max(args.demos // 2, 5))
+    beam(max(args.demos // 8, 3))
 
 
 if __name__ == "__main__":

@@ -196,6 +196,15 @@ def ground(
     ] = None,
     roles: RolesOpt = None,
     slack: SlackOpt = 0,
+    beam: Annotated[
+        int | None,
+        typer.Option(
+            "--beam",
+            min=1,
+            help="exact: keep this many partial plans per plan-graph node (approximate; "
+            "for tasks whose steps share instances in too many ways).",
+        ),
+    ] = None,
 ) -> None:
     """Ground a fixation program against a task: bind every plan symbol to an instance."""
     from glide_plan.pipeline import ground_fixations, read_params, write_grounded
@@ -207,11 +216,13 @@ def ground(
     if model_params is None and method not in ("exact", "is"):
         raise OptionError(f"unknown method '{method}' (choose from exact, is)")
     if method == "is":
+        if beam is not None:
+            raise OptionError("--beam applies to --method exact")
         options: dict[str, Any] = {"n_samples": samples, "seed": seed}
     else:
         if estimate not in ("map", "posterior"):
             raise OptionError(f"--estimate must be 'map' or 'posterior', got '{estimate}'")
-        options = {"estimate": estimate}
+        options = {"estimate": estimate, "beam": beam}
     with _progress("grounding", enabled=method == "is") as progress:
         job = ground_fixations(
             fixations, domain, problem, table, method, model_params, options, roles, slack, progress
@@ -234,7 +245,9 @@ def ground(
     typer.echo(
         f"grounded {len(job.model.plan.steps)} steps, {len(job.model.instances)} instances "
         f"from {job.model.fixations.n_used} fixations; the MAP plan (of {post.num_plans:,}) "
-        f"has probability {post.top[0].probability:.3g}{cls} -> {out}",
+        f"has probability {post.top[0].probability:.3g}{cls}"
+        + (f" (approximate: beam of {post.beam:,})" if post.approximate else "")
+        + f" -> {out}",
         err=True,
     )
 

@@ -175,6 +175,7 @@ def ground_exact(
     estimate: str = "map",
     top_k: int = 5,
     progress: Progress | None = None,
+    beam: int | None = None,
 ) -> Grounding:
     """Ground with exact segment inference and the plan posterior on the graph.
 
@@ -186,10 +187,15 @@ def ground_exact(
             ``"posterior"`` (fixations weighted by their posterior membership).
         top_k: plans kept in the posterior summary.
         progress: called as ``progress(done, total)`` per plan length.
+        beam: keep at most this many partial plans per plan-graph node in the plan
+            posterior (approximate, for plan sets whose steps share instances in too
+            many ways; :func:`~grounding.plan_posterior.plan_posterior`). ``None``:
+            exact.
 
     Raises:
-        GroundingError: fewer usable fixations than segments, or no split of them
-            meets the minimum durations (``min_item_s``, ``min_head_s``).
+        GroundingError: fewer usable fixations than segments, no split of them
+            meets the minimum durations (``min_item_s``, ``min_head_s``), or the
+            exact plan posterior needs too many states (use ``beam``).
     """
     if estimate not in ("map", "posterior"):
         raise ValueError("estimate must be 'map' or 'posterior'")
@@ -228,7 +234,7 @@ def ground_exact(
         summary = summarise(weights, xy)
         evidence = GroupEvidence(summary, params.revisit_sigma_m, program.table.area_m2)
         try:
-            post = plan_posterior(plan_set, length, evidence, top_k=top_k)
+            post = plan_posterior(plan_set, length, evidence, top_k=top_k, beam=beam)
         except PosteriorTooLarge as err:
             raise GroundingError(err.message, program.source) from err
         per_length.append((seg, summary, post))
@@ -254,7 +260,9 @@ def ground_exact(
     same = next(post for s, _, post in per_length if s is seg)
     if same.num_plans > 1:
         evidence = GroupEvidence(summary, params.revisit_sigma_m, program.table.area_m2)
-        same = plan_posterior(plan_set, len(plan), evidence, top_k=1, same_groups_as=plan)
+        same = plan_posterior(
+            plan_set, len(plan), evidence, top_k=1, same_groups_as=plan, beam=beam
+        )
     class_log_prob = seg.log_evidence + same.log_z + log_prior - log_evidence
     return Grounding(
         method="exact",
@@ -274,6 +282,8 @@ def ground_exact(
             "lengths": lengths,
             "map_class_size": same.num_plans,
             "map_class_probability": float(math.exp(min(class_log_prob, 0.0))),
+            "beam": beam,
+            "pruned": any(post.pruned for _, _, post in per_length) or same.pruned,
         },
     )
 

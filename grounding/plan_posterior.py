@@ -15,6 +15,12 @@ signature have the same future, so they are merged (their probabilities add;
 the best ``top_k`` are kept). Symbols that no later step looks at are dropped
 from the signature, which is what keeps factorial plan sets (``sort-8``: 40,320
 plans) small.
+
+When steps share few instances in any order (ten cubes into four bins), the merged
+states still grow combinatorially. With ``beam``, each node keeps only its ``beam``
+partial plans of highest summed probability: an approximation (beam search over the
+merged states) whose ``log_z`` is a lower bound and whose best plan may be missed;
+the result says it was pruned.
 """
 
 from __future__ import annotations
@@ -62,6 +68,8 @@ class PlanPosterior:
         log_z: log of the sum of ``exp(score)`` over those plans.
         top: the best plans, best first.
         num_states: merged (node, signature) states the forward pass visited.
+        pruned: the beam dropped partial plans (``log_z`` is then a lower bound,
+            ``num_plans`` counts the plans kept, and ``top`` may miss better plans).
     """
 
     length: int
@@ -69,6 +77,7 @@ class PlanPosterior:
     log_z: float
     top: list[PlanScore]
     num_states: int
+    pruned: bool = False
 
 
 @dataclass
@@ -151,6 +160,7 @@ def plan_posterior(
     accept: Callable[[int, Step], bool] | None = None,
     same_groups_as: Sequence[Step] | None = None,
     max_states: int = DEFAULT_MAX_STATES,
+    beam: int | None = None,
 ) -> PlanPosterior:
     """Sum and rank the plans of ``length`` steps by their instance evidence.
 
@@ -163,15 +173,20 @@ def plan_posterior(
         accept: optional filter ``(step index, step) -> bool`` on the steps.
         same_groups_as: keep only plans whose steps share instances exactly as in
             this plan (its class of plans that gaze alone cannot tell apart).
-        max_states: give up (``PosteriorTooLarge``) past this many merged states.
+        max_states: give up (``PosteriorTooLarge``) past this many merged states
+            (without ``beam``).
+        beam: keep at most this many partial plans per node, the most probable
+            (approximate; ``None``: exact).
 
     Raises:
-        PosteriorTooLarge: the plans share instances in too many ways to merge (for
-            instance many cubes into few bins, in any order).
+        PosteriorTooLarge: without ``beam``, the plans share instances in too many
+            ways to merge (for instance many cubes into few bins, in any order).
 
     Returns:
         The :class:`PlanPosterior`; ``num_plans`` is 0 if no plan has that length.
     """
+    if beam is not None and beam < 1:
+        raise ValueError("beam must be at least 1")
     if plan_set.count() == 1:
         return _single_plan(plan_set, length, group_log_evidence, accept, same_groups_as)
     wanted: dict[int, tuple[int, ...]] | None = None
@@ -186,16 +201,21 @@ def plan_posterior(
     finals: list[_Entry] = []
     tie = 0
     num_states = 0
+    pruned = False
     for node in order:
         entries = layers.pop(node, None)
         if entries is None:
             continue
+        if beam is not None and len(entries) > beam:
+            kept = heapq.nlargest(beam, entries.items(), key=lambda kv: kv[1].log_sum)
+            entries, pruned = dict(kept), True
         num_states += len(entries)
-        if num_states > max_states:
+        if beam is None and num_states > max_states:
             raise PosteriorTooLarge(
                 f"the posterior over {plan_set.count():,} plans needs more than "
                 f"{max_states:,} partial-plan states (steps share instances in too many "
-                "ways); ground with --method is, or a task with fewer shared locations"
+                "ways); ground with --beam N (approximate, e.g. 10), --method is, or a task with "
+                "fewer shared locations"
             )
         if plan_set.is_final(node):
             finals.extend(entries.values())
@@ -231,8 +251,8 @@ def plan_posterior(
                     elif item[0] > out.best[0][0]:
                         heapq.heapreplace(out.best, item)
     if not finals:
-        return PlanPosterior(length, 0, -math.inf, [], num_states)
+        return PlanPosterior(length, 0, -math.inf, [], num_states, pruned)
     log_z = float(np.logaddexp.reduce([e.log_sum for e in finals]))
     best = heapq.nlargest(top_k, (b for e in finals for b in e.best))
     top = [PlanScore(path, score, score - log_z) for score, _, path in best]
-    return PlanPosterior(length, sum(e.count for e in finals), log_z, top, num_states)
+    return PlanPosterior(length, sum(e.count for e in finals), log_z, top, num_states, pruned)

@@ -88,6 +88,14 @@ class Posterior(BaseModel):
     map_class_probability: float | None = Field(
         None, description="posterior probability of that class"
     )
+    beam: int | None = Field(
+        None, description="partial plans kept per plan-graph node (None: exact posterior)"
+    )
+    approximate: bool = Field(
+        False,
+        description="the beam dropped partial plans: probabilities are relative to the plans "
+        "kept, and a better plan may have been missed",
+    )
 
 
 class FixationsInfo(BaseModel):
@@ -208,6 +216,8 @@ def to_model(
             top=top,
             map_class_size=grounding.details.get("map_class_size"),
             map_class_probability=grounding.details.get("map_class_probability"),
+            beam=grounding.details.get("beam"),
+            approximate=bool(grounding.details.get("pruned", False)),
         ),
     )
 

@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import DOMAINS
 from typer.testing import CliRunner
@@ -85,6 +86,36 @@ def test_ground_summary_names_the_plans_gaze_cannot_tell_apart(tmp_path: Path) -
         f"the MAP plan (of 720) has probability {p.top[0].probability:.3g}, or "
         f"{p.map_class_probability:.3g} together with the 15 other plans gaze cannot tell from it"
     ) in result.output
+
+
+def test_beam_grounds_a_task_too_large_for_the_exact_posterior(tmp_path: Path) -> None:
+    sort = DOMAINS / "sort"
+    sort10 = sort / "problems" / "sort-10.pddl"
+    made = runner.invoke(
+        app,
+        ["simulate", str(sort / "domain.pddl"), str(sort10), "--out", str(tmp_path), "--seed", "1"],
+    )
+    assert made.exit_code == 0, made.output
+    args = ["ground", str(tmp_path / "fixations.csv"), "--domain", str(sort / "domain.pddl")]
+    args += ["--problem", str(sort10), "--table-radius", "0.6", "--out", str(tmp_path / "g.json")]
+    result = runner.invoke(app, [*args, "--beam", "10"])
+    assert result.exit_code == 0, result.output
+    assert "(approximate: beam of 10)" in result.output
+    model = GroundedPlan.model_validate_json((tmp_path / "g.json").read_text())
+    assert model.posterior.approximate and model.posterior.beam == 10
+    assert model.posterior.num_plans == 3_628_800
+    # the k-th pick's instance is where the k-th picked cube lay (targets_m: per step)
+    truth = json.loads((tmp_path / "truth.json").read_text())
+    picks = [s for s in model.plan.steps if s.action == "pick"]
+    for k, step in enumerate(picks):
+        mean = np.asarray(model.instances[step.instance].mean)
+        assert np.linalg.norm(mean - truth["targets_m"][2 * k]) < 0.10, step.pddl
+    refused = runner.invoke(
+        app, [*args[:-1], str(tmp_path / "g2.json"), "--beam", "10", "--method", "is"]
+    )
+    assert refused.exit_code == 1
+    assert refused.output.strip().endswith("--beam applies to --method exact")
+    assert not (tmp_path / "g2.json").exists()
 
 
 def test_schema_is_published() -> None:

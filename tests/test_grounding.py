@@ -284,9 +284,37 @@ def test_posterior_too_large_is_a_clear_error() -> None:
     summary = summarise(rng.random((12, 30)), rng.uniform(-0.5, 0.5, (30, 2)))
     with pytest.raises(
         PosteriorTooLarge,
-        match=r"the posterior over 720 plans needs more than 10 partial-plan states .*--method is",
+        match=r"the posterior over 720 plans needs more than 10 partial-plan states .*"
+        r"--beam N \(approximate, e\.g\. 10\), --method is",
     ):
         plan_posterior(graph, 12, GroupEvidence(summary, 0.02, TABLE.area_m2), max_states=10)
+
+
+def test_beam_is_exact_when_wide_and_a_bounded_approximation_when_narrow() -> None:
+    graph, demo = _demo("sort:sort-6", 3)
+    program = program_of(demo.table_xy_m, demo.t_s)
+    exact = ground_exact(program, graph, ROBUST, top_k=3)
+    wide = ground_exact(program, graph, ROBUST, top_k=3, beam=10_000)
+    assert not exact.details["pruned"] and not wide.details["pruned"]
+    assert wide.log_evidence == exact.log_evidence
+    assert [p.log_prob for p in wide.top] == [p.log_prob for p in exact.top]
+    # Below the widest node's state count the beam prunes: its evidence is a lower
+    # bound, its plans are among the exact ones and score no better.
+    length = len(demo.plan)
+    segs = exact.summary
+    evidence = GroupEvidence(segs, ROBUST.revisit_sigma_m, TABLE.area_m2)
+    full = plan_posterior(graph, length, evidence, top_k=720)
+    for width in (1, 2, 4):
+        narrow = plan_posterior(graph, length, evidence, top_k=3, beam=width)
+        assert narrow.pruned and narrow.num_states < full.num_states
+        assert narrow.log_z < full.log_z
+        assert narrow.num_plans < full.num_plans == 720
+        exact_scores = {p.steps: p.score for p in full.top}
+        for p in narrow.top:
+            assert p.score == pytest.approx(exact_scores[p.steps], abs=1e-9)
+        assert narrow.top[0].score <= full.top[0].score
+    with pytest.raises(ValueError, match="beam must be at least 1"):
+        plan_posterior(graph, length, evidence, beam=0)
 
 
 @pytest.mark.parametrize("window", [1, 2, 5, 6, 9])
