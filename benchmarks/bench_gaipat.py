@@ -40,9 +40,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from glide_plan.gaipat import import_many  # noqa: E402
-from glide_plan.pipeline import demo_dirs, fit_dir, ground_fixations  # noqa: E402
+from glide_plan.pipeline import demo_dirs, fit_dir, ground_fixations, task_files  # noqa: E402
 from glide_plan.planner import load_plan_set  # noqa: E402
-from grounding.demo import DemoTruth, read_truth, resolve  # noqa: E402
+from grounding.demo import DemoTruth, read_truth  # noqa: E402
 from grounding.params import PAPER, ROBUST, ModelParams  # noqa: E402
 from perception.fixations import read_fixations  # noqa: E402
 
@@ -55,7 +55,7 @@ def pick_points(
 ) -> tuple[list[np.ndarray], list[float]]:
     truth = read_truth(d / "truth.json")
     table_outline = truth.table.outline()
-    domain, problem = resolve(truth.domain, d), resolve(truth.problem, d)
+    domain, problem = task_files(truth, d)
     program = read_fixations(d / "fixations.csv", table_outline)
     t, xy = program.t_s, program.table_xy_m
     n_picks = len(truth.plan) // 2
@@ -118,7 +118,7 @@ def plan_check(d: Path, params: ModelParams) -> dict[str, float]:
     from grounding.plans import LinearPlan
 
     truth = read_truth(d / "truth.json")
-    domain, problem = resolve(truth.domain, d), resolve(truth.problem, d)
+    domain, problem = task_files(truth, d)
     loaded = load_plan_set(domain, problem)
     program = read_fixations(d / "fixations.csv", truth.table.outline())
     full = ground_exact(

@@ -168,6 +168,15 @@ TableRectOpt = Annotated[
     str | None, typer.Option("--table-rect", help="Rectangular table XMIN,YMIN,XMAX,YMAX (m).")
 ]
 MethodOpt = Annotated[str, typer.Option("--method", help="Inference method: exact or is.")]
+BeamOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--beam",
+        min=1,
+        help="exact: keep this many partial plans per plan-graph node (approximate; "
+        "for tasks whose steps share instances in too many ways).",
+    ),
+]
 ParamsOpt = Annotated[
     Path | None, typer.Option("--params", help="Model parameters (JSON, from glide fit).")
 ]
@@ -196,15 +205,7 @@ def ground(
     ] = None,
     roles: RolesOpt = None,
     slack: SlackOpt = 0,
-    beam: Annotated[
-        int | None,
-        typer.Option(
-            "--beam",
-            min=1,
-            help="exact: keep this many partial plans per plan-graph node (approximate; "
-            "for tasks whose steps share instances in too many ways).",
-        ),
-    ] = None,
+    beam: BeamOpt = None,
 ) -> None:
     """Ground a fixation program against a task: bind every plan symbol to an instance."""
     from glide_plan.pipeline import ground_fixations, read_params, write_grounded
@@ -340,6 +341,7 @@ def evaluate(
         Path | None, typer.Option("--figure", help="Error histogram (PNG, the paper's Fig. 7).")
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
+    beam: BeamOpt = None,
 ) -> None:
     """Ground every demonstration in FOLDER and score it against its ground truth."""
     import json
@@ -350,7 +352,9 @@ def evaluate(
     from grounding.figures import plot_error_histogram
 
     model_params = read_params(params, method) if params is not None else None
-    options: dict[str, Any] = {"n_samples": samples} if method == "is" else {}
+    if method == "is" and beam is not None:
+        raise OptionError("--beam applies to --method exact")
+    options: dict[str, Any] = {"n_samples": samples} if method == "is" else {"beam": beam}
     with _progress("evaluating") as progress:
         results = evaluate_dir(folder, method, model_params, options, progress)
     summary = summarise_scores([s for _, s, _ in results])

@@ -245,6 +245,26 @@ def executed_steps(truth: DemoTruth, problem: PlanProblem) -> list[Step]:
         raise InputFileError(f"executed plan has an action the task lacks: {err.args[0]}") from err
 
 
+def task_files(truth: DemoTruth, folder: Path) -> tuple[Path, Path]:
+    """The domain and problem files a demo's ``truth.json`` names, resolved.
+
+    Raises:
+        InputFileError: one of them does not exist (paths in ``truth.json`` are
+            relative to its folder, so a demo copied elsewhere loses them).
+    """
+    files = resolve(truth.domain, folder), resolve(truth.problem, folder)
+    for kind, stored, path in zip(
+        ("domain", "problem"), (truth.domain, truth.problem), files, strict=True
+    ):
+        if not path.is_file():
+            raise InputFileError(
+                f"{kind} file '{stored}' not found (paths here are relative to this "
+                "folder: was the demo moved without its task?)",
+                folder / "truth.json",
+            )
+    return files
+
+
 def evaluate_dir(
     folder: str | Path,
     method: str = "exact",
@@ -258,7 +278,7 @@ def evaluate_dir(
     out = []
     for i, d in enumerate(dirs):
         truth = read_truth(d / "truth.json")
-        domain, problem = resolve(truth.domain, d), resolve(truth.problem, d)
+        domain, problem = task_files(truth, d)
         key = (domain, problem)
         if key not in cache:
             cache[key] = load_plan_set(domain, problem)

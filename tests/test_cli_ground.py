@@ -151,6 +151,22 @@ def test_evaluate_and_fit(tmp_path: Path) -> None:
     assert again.exit_code == 0 and json.loads(again.stdout)["n_objects"] == 15
 
 
+def test_evaluate_a_demo_moved_away_from_its_task(tmp_path: Path, demo: Path) -> None:
+    import shutil
+
+    moved = tmp_path / "elsewhere" / "deeper" / "d"
+    shutil.copytree(demo, moved)
+    result = runner.invoke(app, ["evaluate", str(moved)])
+    assert result.exit_code == 1
+    stored = json.loads((moved / "truth.json").read_text())["domain"]
+    assert result.output.strip() == (
+        f"glide: {moved / 'truth.json'}: domain file '{stored}' not found (paths here are "
+        "relative to this folder: was the demo moved without its task?)"
+    )
+    refused = runner.invoke(app, ["evaluate", str(demo), "--method", "is", "--beam", "5"])
+    assert refused.exit_code == 1 and "--beam applies to --method exact" in refused.output
+
+
 def _ground(
     tmp_path: Path, fixations: Path, *extra: str
 ) -> tuple[subprocess.CompletedProcess[str], Path]:
