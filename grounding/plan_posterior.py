@@ -124,6 +124,15 @@ def _future_items(plan_set: PlanSet, length: int) -> tuple[dict[int, frozenset[s
     return future, [n for n in order if n in future]
 
 
+def _logaddexp(a: float, b: float) -> float:
+    """``log(exp(a) + exp(b))`` for plain floats (a numpy scalar call costs ~1 µs)."""
+    if a < b:
+        a, b = b, a
+    if b == -math.inf:
+        return a
+    return a + math.log1p(math.exp(b - a))
+
+
 def _groups(steps: Sequence[Step]) -> list[tuple[int, ...]]:
     """The step indices of each instance of a plan, in order of first look."""
     groups: dict[tuple[str, int], list[int]] = {}
@@ -241,7 +250,7 @@ def plan_posterior(
                 if out is None:
                     out = _Entry(-math.inf, 0)
                     target[new_sig] = out
-                out.log_sum = float(np.logaddexp(out.log_sum, entry.log_sum + delta))
+                out.log_sum = _logaddexp(out.log_sum, entry.log_sum + delta)
                 out.count += entry.count
                 for score, _, path in entry.best:
                     tie += 1
