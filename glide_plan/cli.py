@@ -59,7 +59,7 @@ def main(
 DomainArg = Annotated[Path, typer.Argument(help="PDDL domain file.")]
 ProblemArg = Annotated[Path, typer.Argument(help="PDDL problem file.")]
 RolesOpt = Annotated[
-    Path | None, typer.Option("--roles", help="Roles file [default: roles.toml beside DOMAIN].")
+    Path | None, typer.Option("--roles", help="Roles file (default: roles.toml beside DOMAIN).")
 ]
 SlackOpt = Annotated[
     int, typer.Option("--slack", min=0, help="Admit plans up to K steps longer than the shortest.")
@@ -433,17 +433,19 @@ def execute(
         float | None,
         typer.Option(
             "--max-sigma",
-            help="Grasp threshold on an instance's 1-sigma (m) [half the object size].",
+            help="Grasp threshold on an instance's 1-sigma (m) (default: half the object size).",
         ),
     ] = None,
     table_pose: Annotated[
         str | None,
         typer.Option(
-            "--table-pose", help="Table frame in the robot's world: X,Y,Z,YAW_DEG [0,0,0,0]."
+            "--table-pose",
+            help="Table frame in the robot's world: X,Y,Z,YAW_DEG (default: 0,0,0,0).",
         ),
     ] = None,
     object_size: Annotated[
-        float | None, typer.Option("--object-size", help="Object size (m) [from geometry.toml].")
+        float | None,
+        typer.Option("--object-size", help="Object size (m) (default: from geometry.toml)."),
     ] = None,
     no_refine: Annotated[
         bool, typer.Option("--no-refine", help="pybullet: act on the grounded positions only.")
@@ -511,7 +513,8 @@ def import_gaipat(
         float, typer.Option("--min-confidence", help="Drop samples below this pupil confidence.")
     ] = 0.6,
     domain: Annotated[
-        Path | None, typer.Option("--domain", help="Duplo domain [domains/duplo/domain.pddl].")
+        Path | None,
+        typer.Option("--domain", help="Duplo domain (default: domains/duplo/domain.pddl)."),
     ] = None,
 ) -> None:
     """Import GAIPAT trials: fixations in metres, a Duplo problem, truth and labels."""

@@ -118,6 +118,21 @@ def test_beam_grounds_a_task_too_large_for_the_exact_posterior(tmp_path: Path) -
     assert not (tmp_path / "g2.json").exists()
 
 
+@pytest.mark.parametrize(
+    ("command", "shown"),
+    [
+        (["ground"], "(default: roles.toml beside DOMAIN)"),
+        (["execute"], "(default: half the object size)"),
+        (["import", "gaipat"], "(default: domains/duplo/domain.pddl)"),
+    ],
+)
+def test_help_shows_defaults_in_brackets_rich_would_eat(command: list[str], shown: str) -> None:
+    # rich reads "[...]" in help text as markup and drops it
+    result = runner.invoke(app, [*command, "--help"], env={"COLUMNS": "200"})
+    assert result.exit_code == 0
+    assert shown in " ".join(result.output.split())
+
+
 def test_schema_is_published() -> None:
     result = runner.invoke(app, ["schema"])
     schema = json.loads(result.stdout)
