@@ -135,12 +135,23 @@ def plans(
     )
 
 
-def _progress(label: str, enabled: bool = True) -> Any:
-    """A rich progress bar on stderr, as a context manager yielding a callback."""
+def _progress(label: str, enabled: bool = True, counted: bool = True) -> Any:
+    """A rich progress bar on stderr, as a context manager yielding a callback.
+
+    The bar appears once the work has been reporting for half a second (quick work
+    shows none); ``counted``: show done/total, else a percentage.
+    """
     import contextlib
+    import time
 
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TaskProgressColumn,
+        TimeElapsedColumn,
+    )
 
     @contextlib.contextmanager
     def bar() -> Any:
@@ -148,15 +159,28 @@ def _progress(label: str, enabled: bool = True) -> Any:
         if not enabled or not console.is_terminal:
             yield None
             return
-        with Progress(
-            label, BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console
-        ) as prog:
-            task = prog.add_task(label, total=None)
+        first_s: float | None = None  # when the work first reported
+        shown: tuple[Progress, Any] | None = None  # made once it has reported for 0.5 s
 
-            def update(done: int, total: int) -> None:
-                prog.update(task, completed=done, total=total)
+        def update(done: int, total: int) -> None:
+            nonlocal first_s, shown
+            if shown is None:
+                now = time.monotonic()
+                if first_s is None:
+                    first_s = now
+                if now - first_s <= 0.5:
+                    return
+                count = MofNCompleteColumn() if counted else TaskProgressColumn()
+                prog = Progress(label, BarColumn(), count, TimeElapsedColumn(), console=console)
+                prog.start()
+                shown = (prog, prog.add_task(label, total=None))
+            shown[0].update(shown[1], completed=done, total=total)
 
+        try:
             yield update
+        finally:
+            if shown is not None:
+                shown[0].stop()
 
     return bar()
 
@@ -224,7 +248,7 @@ def ground(
         if estimate not in ("map", "posterior"):
             raise OptionError(f"--estimate must be 'map' or 'posterior', got '{estimate}'")
         options = {"estimate": estimate, "beam": beam}
-    with _progress("grounding", enabled=method == "is") as progress:
+    with _progress("grounding", counted=method == "is") as progress:
         job = ground_fixations(
             fixations, domain, problem, table, method, model_params, options, roles, slack, progress
         )

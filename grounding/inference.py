@@ -168,6 +168,18 @@ def _indicator(
     return w
 
 
+def _part(progress: Progress | None, i: int, n: int) -> Progress | None:
+    """Part ``i`` of ``n`` of a progress callback counting to 1,000."""
+    if progress is None:
+        return None
+    report = progress
+
+    def update(done: int, total: int) -> None:
+        report((1000 * i + 1000 * done // max(total, 1)) // n, 1000)
+
+    return update
+
+
 def ground_exact(
     program: FixationProgram,
     plan_set: PlanSet,
@@ -186,7 +198,8 @@ def ground_exact(
         estimate: ``"map"`` (instances from the MAP segmentation) or
             ``"posterior"`` (fixations weighted by their posterior membership).
         top_k: plans kept in the posterior summary.
-        progress: called as ``progress(done, total)`` per plan length.
+        progress: called as ``progress(done, total)`` as the plan posterior runs,
+            in thousandths of the work (plan lengths in turn).
         beam: keep at most this many partial plans per plan-graph node in the plan
             posterior (approximate, for plan sets whose steps share instances in too
             many ways; :func:`~grounding.plan_posterior.plan_posterior`). ``None``:
@@ -234,12 +247,19 @@ def ground_exact(
         summary = summarise(weights, xy)
         evidence = GroupEvidence(summary, params.revisit_sigma_m, program.table.area_m2)
         try:
-            post = plan_posterior(plan_set, length, evidence, top_k=top_k, beam=beam)
+            post = plan_posterior(
+                plan_set,
+                length,
+                evidence,
+                top_k=top_k,
+                beam=beam,
+                progress=_part(progress, i, len(lengths)),
+            )
         except PosteriorTooLarge as err:
             raise GroundingError(err.message, program.source) from err
         per_length.append((seg, summary, post))
         if progress is not None:
-            progress(i + 1, len(lengths))
+            progress((i + 1) * 1000 // len(lengths), 1000)
     if not per_length:
         raise GroundingError(f"cannot segment {'; '.join(unfit)}", program.source)
     total_plans = plan_set.count()

@@ -170,6 +170,7 @@ def plan_posterior(
     same_groups_as: Sequence[Step] | None = None,
     max_states: int = DEFAULT_MAX_STATES,
     beam: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> PlanPosterior:
     """Sum and rank the plans of ``length`` steps by their instance evidence.
 
@@ -186,6 +187,8 @@ def plan_posterior(
             (without ``beam``).
         beam: keep at most this many partial plans per node, the most probable
             (approximate; ``None``: exact).
+        progress: called as ``progress(done, total)`` with plan-graph nodes done,
+            about a hundred times over the pass.
 
     Raises:
         PosteriorTooLarge: without ``beam``, the plans share instances in too many
@@ -211,7 +214,10 @@ def plan_posterior(
     tie = 0
     num_states = 0
     pruned = False
-    for node in order:
+    every = max(len(order) // 100, 1)
+    for done, node in enumerate(order):
+        if progress is not None and done % every == 0:
+            progress(done, len(order))
         entries = layers.pop(node, None)
         if entries is None:
             continue
@@ -259,6 +265,8 @@ def plan_posterior(
                         heapq.heappush(out.best, item)
                     elif item[0] > out.best[0][0]:
                         heapq.heapreplace(out.best, item)
+    if progress is not None:
+        progress(len(order), len(order))
     if not finals:
         return PlanPosterior(length, 0, -math.inf, [], num_states, pruned)
     log_z = float(np.logaddexp.reduce([e.log_sum for e in finals]))

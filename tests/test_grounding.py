@@ -290,6 +290,16 @@ def test_posterior_too_large_is_a_clear_error() -> None:
         plan_posterior(graph, 12, GroupEvidence(summary, 0.02, TABLE.area_m2), max_states=10)
 
 
+def test_exact_reports_progress_through_the_plan_posterior() -> None:
+    graph, demo = _demo("sort:sort-6", 1)
+    program = program_of(demo.table_xy_m, demo.t_s)
+    calls: list[tuple[int, int]] = []
+    ground_exact(program, graph, ROBUST, progress=lambda done, total: calls.append((done, total)))
+    assert len(calls) > 10 and {t for _, t in calls} == {1000}
+    done = [d for d, _ in calls]
+    assert done == sorted(done) and done[0] == 0 and done[-1] == 1000
+
+
 def test_beam_is_exact_when_wide_and_a_bounded_approximation_when_narrow() -> None:
     graph, demo = _demo("sort:sort-6", 3)
     program = program_of(demo.table_xy_m, demo.t_s)
