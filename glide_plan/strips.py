@@ -124,19 +124,24 @@ def ground(task: Task, roles: Roles) -> StripsTask:
 
     """
     from pyperplan import grounding as pp_grounding
+    from pyperplan.pddl.errors import ParseError
     from pyperplan.pddl.parser import Parser
 
     parser = Parser(str(task.domain_path), str(task.problem_path))
+    # pyperplan reads the text unified-planning read (a UTF-8 byte-order mark, which
+    # some editors write, removed: pyperplan takes it for a token)
+    parser.domInput = task.domain_path.read_text(encoding="utf-8-sig")
+    parser.probInput = task.problem_path.read_text(encoding="utf-8-sig")
     # pyperplan prints and exits on some errors; unified-planning has validated the
     # files already, so anything raised here is reported as a grounding failure.
     try:
         with contextlib.redirect_stdout(io.StringIO()):
-            domain = parser.parse_domain()
-            problem = parser.parse_problem(domain)
+            domain = parser.parse_domain(read_from_file=False)
+            problem = parser.parse_problem(domain, read_from_file=False)
             pp_task = pp_grounding.ground(
                 problem, remove_statics_from_initial_state=True, remove_irrelevant_operators=False
             )
-    except (ValueError, KeyError, SystemExit) as err:
+    except (ValueError, KeyError, SystemExit, ParseError) as err:
         raise PDDLError(f"pyperplan could not ground the task: {err}", task.problem_path) from err
     facts = tuple(sorted(pp_task.facts))
     index = {fact: i for i, fact in enumerate(facts)}

@@ -88,3 +88,15 @@ def test_missing_and_empty_files(tmp_path: Path) -> None:
 def test_not_a_problem_file(tmp_path: Path) -> None:
     with pytest.raises(PDDLError, match=r"domain\.pddl: not a PDDL problem"):
         read_task(TOWER, TOWER)
+
+
+def test_byte_order_mark_and_crlf_as_windows_editors_write(tmp_path: Path) -> None:
+    from glide_plan.planner import load_plan_set
+
+    files = []
+    for source in (DOMAINS / "sort" / "domain.pddl", DOMAINS / "sort" / "problems" / "sort-3.pddl"):
+        out = tmp_path / source.name
+        out.write_bytes(b"\xef\xbb\xbf" + source.read_text().replace("\n", "\r\n").encode())
+        files.append(out)
+    loaded = load_plan_set(files[0], files[1], DOMAINS / "sort" / "roles.toml")
+    assert loaded.graph.count() == 6
