@@ -60,7 +60,7 @@ def _read_text(path: Path, what: str) -> str:
     if path.is_dir():
         raise PDDLError(f"{what} path is a folder, expected a .pddl file", path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as err:
         raise PDDLError(f"{what} file is not UTF-8 text ({err.reason})", path) from err
     if not _COMMENT.sub("", text).strip():

@@ -89,7 +89,7 @@ def read_roles(path: str | Path, action_parameters: dict[str, list[str]]) -> Rol
             path,
         )
     try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+        raw = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except tomllib.TOMLDecodeError as err:
         raise RolesError(f"TOML syntax error: {err}", path) from err
     except UnicodeDecodeError as err:

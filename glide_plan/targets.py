@@ -129,9 +129,11 @@ def read_geometry(domain: str | Path, override_m: float | None = None) -> dict[s
     path = Path(domain).with_name(GEOMETRY_FILENAME)
     if path.exists():
         try:
-            raw = tomllib.loads(path.read_text())
+            raw = tomllib.loads(path.read_text(encoding="utf-8-sig"))
         except tomllib.TOMLDecodeError as err:
             raise InputFileError(f"TOML syntax error: {err}", path) from err
+        except UnicodeDecodeError as err:
+            raise InputFileError("geometry file is not UTF-8 text", path) from err
         sizes["*"] = float(raw.get("default-size-m", DEFAULT_OBJECT_SIZE_M))
         sizes.update({k: float(v) for k, v in raw.get("sizes", {}).items()})
     if override_m is not None:

@@ -70,7 +70,7 @@ def read_json_model(path: str | Path, model: type[M], what: str) -> M:
     if not p.exists():
         raise InputFileError(f"{what} not found", p)
     try:
-        raw = json.loads(p.read_text(encoding="utf-8"))
+        raw = json.loads(p.read_text(encoding="utf-8-sig"))
     except (json.JSONDecodeError, UnicodeDecodeError) as err:
         raise InputFileError(f"{what} is not valid JSON ({err})", p) from err
     try:

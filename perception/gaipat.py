@@ -88,15 +88,29 @@ class Trial:
 def _rows(path: Path, required: tuple[str, ...]) -> list[dict[str, str]]:
     if not path.exists():
         raise InputFileError(f"missing {path.name}", path.parent)
-    with path.open(newline="") as handle:
-        reader = csv.DictReader(handle)
-        header = reader.fieldnames or []
-        missing = [c for c in required if c not in header]
-        if missing:
-            raise InputFileError(
-                f"missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}", path
-            )
-        rows = list(reader)
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as handle:
+            reader = csv.DictReader(handle)
+            header = reader.fieldnames or []
+            missing = [c for c in required if c not in header]
+            if missing:
+                raise InputFileError(
+                    f"missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}", path
+                )
+            rows = []
+            for row in reader:
+                if None in row or None in row.values():  # fields missing or extra
+                    found = sum(v is not None for k, v in row.items() if k is not None)
+                    found += len(row.get(None) or [])
+                    raise InputFileError(
+                        f"line {reader.line_num}: {found} fields, the header has {len(header)}",
+                        path,
+                    )
+                rows.append(row)
+    except UnicodeDecodeError as err:
+        raise InputFileError("not UTF-8 text", path) from err
+    except csv.Error as err:
+        raise InputFileError(f"not a readable CSV file ({err})", path) from err
     if not rows:
         raise InputFileError("no rows", path)
     return rows
@@ -132,17 +146,21 @@ def read_trial(folder: str | Path) -> Trial:
             )
             for r in pupil
         }
-        ev = [(_num(r["timestamp"]), r["event"].strip(), r["block_id"]) for r in events]
+        ev = [
+            (
+                _num(r["timestamp"]),
+                r["event"].strip(),
+                None if r["block_id"].strip().lower() in ("", "nan") else int(float(r["block_id"])),
+            )
+            for r in events
+        ]
     except ValueError as err:
         raise InputFileError(f"a value is not a number ({err})", folder) from err
     starts = [t for t, e, _ in ev if e == "start"]
     t0 = starts[0] if starts else float(np.nanmin(ts))
     conf = np.array([conf_by_t.get(t, math.nan) for t in ts])
     conf[conf < 0] = math.nan
-    parsed = [
-        ((t - t0) / 1000.0, e, None if b.strip().lower() in ("", "nan") else int(float(b)))
-        for t, e, b in ev
-    ]
+    parsed = [((t - t0) / 1000.0, e, b) for t, e, b in ev]
     return Trial(
         folder=folder,
         participant=folder.parent.parent.name,
@@ -156,8 +174,12 @@ def read_trial(folder: str | Path) -> Trial:
 
 def read_blocks(setup: str | Path) -> dict[int, tuple[str, str]]:
     """Block id -> (shape, colour) from ``blocks.csv``."""
-    rows = _rows(Path(setup) / "blocks.csv", ("id", "shape", "color"))
-    return {int(r["id"]): (r["shape"], r["color"]) for r in rows}
+    path = Path(setup) / "blocks.csv"
+    rows = _rows(path, ("id", "shape", "color"))
+    try:
+        return {int(r["id"]): (r["shape"], r["color"]) for r in rows}
+    except ValueError as err:
+        raise InputFileError(f"a block id is not a number ({err})", path) from err
 
 
 def read_instructions(setup: str | Path, figure: str) -> list[Step]:
@@ -174,10 +196,13 @@ def read_instructions(setup: str | Path, figure: str) -> list[Step]:
     cols = ["id", "block", "origin_level", "destin_level"]
     cols += [f"{w}_{a}{i}" for w in ("origin", "destin") for a in "xy" for i in range(4)]
     steps = []
-    for r in _rows(path, tuple(cols)):
-        origin = _footprint(r, "origin", "origin_level")
-        destination = _footprint(r, "destin", "destin_level")
-        steps.append(Step(int(r["id"]), int(r["block"]), origin, destination))
+    try:
+        for r in _rows(path, tuple(cols)):
+            origin = _footprint(r, "origin", "origin_level")
+            destination = _footprint(r, "destin", "destin_level")
+            steps.append(Step(int(r["id"]), int(r["block"]), origin, destination))
+    except ValueError as err:
+        raise InputFileError(f"a value is not a number ({err})", path) from err
     return sorted(steps, key=lambda s: s.index)
 
 

@@ -132,6 +132,40 @@ def test_cli_import_reports_skips(tmp_path: Path) -> None:
     assert (tmp_path / "out" / "245213" / "tb" / "truth.json").exists()
 
 
+def _import_cli(trials: Path, setup: Path, out: Path) -> subprocess.CompletedProcess[str]:
+    args = ["import", "gaipat", str(trials), "--setup", str(setup), "--out", str(out)]
+    return subprocess.run(
+        [sys.executable, "-m", "glide_plan", *args], capture_output=True, text=True, check=False
+    )
+
+
+def test_damaged_setup_and_trial_files_are_one_line(tmp_path: Path) -> None:
+    setup = tmp_path / "setup"
+    shutil.copytree(SETUP, setup)
+    instructions = setup / "instructions_tb.csv"
+    lines = instructions.read_text().splitlines()
+    instructions.write_text("\n".join([*lines[:2], lines[2][: len(lines[2]) // 2], *lines[3:]]))
+    done = _import_cli(TRIAL, setup, tmp_path / "o1")
+    assert done.returncode == 1
+    assert done.stderr.strip() == (
+        f"glide: {instructions}: line 3: {lines[2][: len(lines[2]) // 2].count(',') + 1} fields, "
+        f"the header has {lines[0].count(',') + 1}"
+    )
+    assert not (tmp_path / "o1").exists()
+    instructions.write_text("\n".join([*lines[:2], lines[2].replace(",", ",x", 1), *lines[3:]]))
+    done = _import_cli(TRIAL, setup, tmp_path / "o2")
+    assert done.returncode == 1 and done.stderr.count("\n") == 1
+    assert done.stderr.startswith(f"glide: {instructions}: a value is not a number (")
+    trial = tmp_path / "trial" / "245213" / "tb" / "table"
+    shutil.copytree(TRIAL, trial)
+    events = trial / "events.csv"
+    rows = events.read_text().splitlines()
+    events.write_text("\n".join([rows[0], rows[1].rsplit(",", 1)[0] + ",b7", *rows[2:]]))
+    done = _import_cli(trial, SETUP, tmp_path / "o3")
+    assert done.returncode == 1 and done.stderr.count("\n") == 1
+    assert done.stderr.startswith(f"glide: {trial}: a value is not a number (")
+
+
 def test_role_prior_is_learnt_and_used(tmp_path: Path) -> None:
     from glide_plan.pipeline import fit_dir, ground_fixations
     from grounding.params import ROBUST
