@@ -133,6 +133,14 @@ def test_unknown_backend_reach_and_scene_mismatch(demo: tuple[Path, GroundedPlan
         match=r"scene does not match the plan: no object 'blue-2' \(scene has: blue-1, green-1, red-1, yellow-1\)",
     ):
         get_backend("pybullet")(plan, partial, {})
+    red = scene.objects["red-1"].model_copy(update={"colour": "crimson"})
+    odd = scene.model_copy(update={"objects": {**scene.objects, "red-1": red}})
+    with pytest.raises(
+        ExecutorError,
+        match=r"scene object 'red-1' has colour 'crimson', which the simulator cannot draw "
+        r"\(it knows blue, red, green, yellow; leave it out for grey\)",
+    ):
+        get_backend("pybullet")(plan, odd, {})
 
 
 def test_pybullet_builds_the_tower_from_the_grounded_plan(demo: tuple[Path, GroundedPlan]) -> None:

@@ -415,8 +415,8 @@ def execute(
         gui: open the pybullet window instead of running headless.
 
     Raises:
-        ExecutorError: no scene, a scene without the plan's objects, a target out of
-            reach, or pybullet missing.
+        ExecutorError: no scene, a scene without the plan's objects or with a colour
+            the simulator cannot draw, a target out of reach, or pybullet missing.
     """
     if scene is None:
         raise ExecutorError("the pybullet backend needs --scene (the objects on the table)")
@@ -425,6 +425,13 @@ def execute(
         raise ExecutorError(
             f"scene does not match the plan: no object '{missing[0]}' "
             f"(scene has: {', '.join(sorted(scene.objects)) or 'nothing'})"
+        )
+    unknown = {n: o.colour for n, o in scene.objects.items() if o.colour not in (None, *COLOURS)}
+    if unknown:
+        name, colour = sorted(unknown.items())[0]
+        raise ExecutorError(
+            f"scene object '{name}' has colour '{colour}', which the simulator cannot draw "
+            f"(it knows {', '.join(COLOURS)}; leave it out for grey)"
         )
     check_reach(plan)
     start_wall = time.perf_counter()
