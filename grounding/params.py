@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 Likelihood = Literal["paper", "step"]
 
@@ -32,6 +32,26 @@ class RolePrior(BaseModel):
     object: list[list[float]]
     location: list[list[float]]
     transition: list[list[float]]
+
+    @model_validator(mode="after")
+    def _grids_agree(self) -> RolePrior:
+        xmin, ymin, xmax, ymax = self.extent_m
+        if not (xmin < xmax and ymin < ymax):
+            raise ValueError(
+                "extent_m must be xmin, ymin, xmax, ymax with xmin < xmax, ymin < ymax"
+            )
+        shapes = set()
+        for role in ("object", "location", "transition"):
+            grid = getattr(self, role)
+            widths = {len(row) for row in grid}
+            if not grid or len(widths) != 1 or 0 in widths:
+                raise ValueError(f"the {role} grid must be a non-empty table of equal rows")
+            if not np.isfinite(np.asarray(grid)).all():
+                raise ValueError(f"the {role} grid holds a value that is not finite")
+            shapes.add((len(grid), widths.pop()))
+        if len(shapes) != 1:
+            raise ValueError("the object, location and transition grids differ in shape")
+        return self
 
     def log_density(self, role: str, table_xy_m: np.ndarray) -> np.ndarray:
         """Log density of ``role`` at each point, shape ``(N,)``.

@@ -78,4 +78,5 @@ def read_json_model(path: str | Path, model: type[M], what: str) -> M:
     except ValidationError as err:
         first = err.errors()[0]
         loc = ".".join(str(x) for x in first["loc"])
-        raise InputFileError(f"not a {what}: {loc}: {first['msg']}", p) from err
+        msg = str(first["msg"]).removeprefix("Value error, ")  # our validators' own words
+        raise InputFileError(f"not a {what}: {loc}: {msg}", p) from err

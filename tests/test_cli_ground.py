@@ -266,6 +266,21 @@ def test_bad_parameter_file(demo: Path, tmp_path: Path) -> None:
     params.write_text("{")
     result = runner.invoke(app, args)
     assert result.exit_code == 1 and "p.json: parameter file is not valid JSON" in result.stderr
+    shipped = json.loads((DOMAINS / "duplo" / "params.json").read_text())
+    for broken, message in [
+        (lambda g: g["object"][3].pop(), "the object grid must be a non-empty table of equal rows"),
+        (
+            lambda g: g["location"].pop(),
+            "the object, location and transition grids differ in shape",
+        ),
+        (lambda g: g.update(extent_m=[0, 0, 0, 0.38]), "extent_m must be xmin, ymin, xmax, ymax"),
+    ]:
+        prior = json.loads(json.dumps(shipped["role_prior"]))
+        broken(prior)
+        params.write_text(json.dumps({**shipped, "role_prior": prior}))
+        result = runner.invoke(app, args)
+        assert result.exit_code == 1
+        assert f"p.json: not a parameter file: role_prior: {message}" in result.stderr
     assert not (tmp_path / "g.json").exists()
 
 
