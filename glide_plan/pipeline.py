@@ -120,7 +120,7 @@ def ground_fixations(
     program = read_fixations(fixations, table)
     n_before = len(program)  # before despiking
     grounding = METHODS[method](
-        program, plan_problem.graph, params, progress=progress, **(options or {})
+        program, plan_problem.graph.as_plan_set(), params, progress=progress, **(options or {})
     )
     model = to_model(
         grounding,

@@ -12,10 +12,12 @@ supports without listing the plans:
 * an explicit list up to a limit, with a status saying whether it was truncated.
 
 With ``slack >= 2`` a walk on the DAG can repeat a state (for instance pick a cube and
-put it back). Such walks are not plans: enumeration skips them, sampling rejects
-them, and the count is made by enumeration (exact, but it costs time in the number
-of plans). With ``slack <= 1`` no walk can repeat a state (a cycle costs at least
-two steps), so the DAG's path count is the plan count.
+put it back). Such walks are not plans: enumeration skips them and the count is made
+by enumeration (exact, but it costs time in the number of plans). Sampling and
+grounding, which walk the graph, use :meth:`PlanGraph.as_plan_set` instead: the plans
+listed once into a prefix tree (:class:`PlanTrie`), whose walks are exactly the plans.
+With ``slack <= 1`` no walk can repeat a state (a cycle costs at least two steps), so
+the DAG's path count is the plan count and the graph serves as it is.
 """
 
 from __future__ import annotations
@@ -29,12 +31,15 @@ import numpy as np
 
 from glide_plan.strips import StripsTask
 from grounding.plans import Step
+from perception.errors import GlideError
 
 logger = logging.getLogger(__name__)
 
 DEFAULT_MAX_STATES = 2_000_000
 #: With ``prune="auto"``, searches that pass this many states restart with pruning.
 AUTO_PRUNE_STATES = 100_000
+#: With ``slack >= 2``: the most plans listed into a prefix tree to walk them.
+MAX_TRIE_PLANS = 200_000
 
 
 class PlanningStatus(enum.Enum):
@@ -85,6 +90,28 @@ class PlanGraph:
     final: list[bool]
     count_from: list[int]
     _plan_count: int | None = field(default=None, repr=False)
+    _trie: PlanTrie | None = field(default=None, repr=False)
+
+    def as_plan_set(self, max_plans: int = MAX_TRIE_PLANS) -> PlanGraph | PlanTrie:
+        """A plan set whose walks are exactly the plans, for grounding and sampling.
+
+        The graph itself when no walk can repeat a state (``slack <= 1``); else its
+        plans listed once into a :class:`PlanTrie`.
+
+        Raises:
+            PlanSetTooLarge: with ``slack >= 2``, more than ``max_plans`` plans.
+        """
+        if not self._walk_may_repeat():
+            return self
+        if self._trie is None:
+            if self.count() > max_plans:
+                raise PlanSetTooLarge(
+                    f"with --slack {self.slack} the {self.count():,} plans must be listed to "
+                    f"walk them (a walk on the graph may repeat a state), more than "
+                    f"{max_plans:,}: use a smaller --slack"
+                )
+            self._trie = PlanTrie.from_paths(self, self._simple_paths())
+        return self._trie
 
     @property
     def root(self) -> int:
@@ -143,15 +170,6 @@ class PlanGraph:
                 index -= c
         return ops
 
-    def _is_simple(self, ops: list[int]) -> bool:
-        state, seen = self.task.initial, {self.task.initial}
-        for op in ops:
-            state = self.task.operators[op].apply(state)
-            if state in seen:
-                return False
-            seen.add(state)
-        return True
-
     def _steps(self, ops: list[int]) -> list[Step]:
         return [self.task.operators[op].step for op in ops]
 
@@ -165,11 +183,16 @@ class PlanGraph:
         return self._steps(self.sample_ops(rng))
 
     def sample_ops(self, rng: np.random.Generator) -> list[int]:
-        """Operator indices of one uniformly drawn plan."""
-        while True:
-            ops = self._path_at(_randbelow(rng, self.count_from[0]))
-            if not self._walk_may_repeat() or self._is_simple(ops):
-                return ops
+        """Operator indices of one uniformly drawn plan.
+
+        With ``slack >= 2``, drawn from the plans' prefix tree (rejecting the walks
+        that repeat a state could take forever when few walks are plans).
+        """
+        if self._walk_may_repeat():
+            trie = self.as_plan_set()
+            assert isinstance(trie, PlanTrie)
+            return trie.sample_ops(rng)
+        return self._path_at(_randbelow(rng, self.count_from[0]))
 
     def _simple_paths(self) -> Iterator[list[int]]:
         """DAG paths from the root that repeat no state, in the fixed order."""
@@ -274,6 +297,93 @@ def _state_limit(max_states: int, explored: int) -> PlanningResult:
         f"stopped after {max_states:,} states without completing the plan set (raise --max-states)",
         explored,
     )
+
+
+class PlanSetTooLarge(GlideError):
+    """The plans would have to be listed to walk them, and there are too many."""
+
+
+@dataclass
+class PlanTrie:
+    """P_T as the prefix tree of its plans (satisfies :class:`grounding.plans.PlanSet`).
+
+    For plan graphs with walks that are not plans (``slack >= 2``): every walk from the
+    root to a final node here is a plan, so the plan posterior and uniform sampling
+    can run on it. Nodes are integers, the root is 0; ``count_from[n]`` is the number
+    of plans through ``n``.
+    """
+
+    task: StripsTask
+    edges: list[list[tuple[int, int]]]  # per node: (operator index, child node)
+    node_depth: list[int]
+    final: list[bool]
+    count_from: list[int]
+
+    @classmethod
+    def from_paths(cls, graph: PlanGraph, paths: Iterator[list[int]]) -> PlanTrie:
+        """The prefix tree of ``paths`` (operator indices), in their order."""
+        edges: list[list[tuple[int, int]]] = [[]]
+        depth, final = [0], [False]
+        child_of: dict[tuple[int, int], int] = {}
+        for ops in paths:
+            node = 0
+            for op in ops:
+                nxt = child_of.get((node, op))
+                if nxt is None:
+                    nxt = len(edges)
+                    child_of[(node, op)] = nxt
+                    edges[node].append((op, nxt))
+                    edges.append([])
+                    depth.append(depth[node] + 1)
+                    final.append(False)
+                node = nxt
+            final[node] = True
+        count = [0] * len(edges)
+        for node in range(len(edges) - 1, -1, -1):  # children come after their parent
+            count[node] = int(final[node]) + sum(count[c] for _, c in edges[node])
+        return cls(graph.task, edges, depth, final, count)
+
+    @property
+    def root(self) -> int:
+        """The empty prefix."""
+        return 0
+
+    def successors(self, node: int) -> Sequence[tuple[Step, int]]:
+        """Edges leaving ``node`` as ``(step, child)``."""
+        ops = self.task.operators
+        return [(ops[op].step, child) for op, child in self.edges[node]]
+
+    def is_final(self, node: int) -> bool:
+        """Whether a plan ends at ``node``."""
+        return self.final[node]
+
+    def depth(self, node: int) -> int:
+        """Steps from the root to ``node``."""
+        return self.node_depth[node]
+
+    def count(self) -> int:
+        """The number of plans."""
+        return self.count_from[0]
+
+    def plan_lengths(self) -> list[int]:
+        """The distinct plan lengths, ascending."""
+        return sorted({d for d, f in zip(self.node_depth, self.final, strict=True) if f})
+
+    def sample_ops(self, rng: np.random.Generator) -> list[int]:
+        """Operator indices of one plan drawn uniformly."""
+        index, node, ops = _randbelow(rng, self.count_from[0]), 0, []
+        while not self.final[node]:
+            for op, child in self.edges[node]:
+                if index < self.count_from[child]:
+                    ops.append(op)
+                    node = child
+                    break
+                index -= self.count_from[child]
+        return ops
+
+    def sample(self, rng: np.random.Generator) -> list[Step]:
+        """One plan drawn uniformly from P_T."""
+        return [self.task.operators[op].step for op in self.sample_ops(rng)]
 
 
 def _randbelow(rng: np.random.Generator, n: int) -> int:

@@ -9,7 +9,7 @@ import pytest
 from conftest import DATA, DOMAINS, all_problems
 
 from glide_plan.pddl import Task
-from glide_plan.plangraph import ListStatus, PlanningStatus, build_plan_graph
+from glide_plan.plangraph import ListStatus, PlanningStatus, PlanSetTooLarge, build_plan_graph
 from glide_plan.planner import PlanProblem, UnsolvableError, load_plan_set
 from glide_plan.validate import validate_up, validate_val
 
@@ -166,6 +166,48 @@ def test_sampling_with_slack_rejects_repeated_states() -> None:
     rng = np.random.default_rng(1)
     plans = {tuple(s.pddl for s in graph.sample(rng)) for _ in range(2000)}
     assert plans == {tuple(s.pddl for s in p) for p in graph.iter_plans()}
+
+
+def test_slack_plan_set_for_grounding_walks_only_plans() -> None:
+    from grounding.instances import GroupEvidence, summarise
+    from grounding.plan_posterior import plan_posterior
+    from perception.fixations import TableOutline
+
+    exact = load_plan_set(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=1).graph
+    assert exact.as_plan_set() is exact  # no walk can repeat a state
+    graph = load_plan_set(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=4).graph
+    trie = graph.as_plan_set()
+    assert trie is not graph and trie is graph.as_plan_set()  # built once
+    plans = {tuple(s.pddl for s in p) for p in graph.iter_plans()}
+    assert trie.count() == graph.count() == len(plans) == 6
+    assert trie.plan_lengths() == sorted({len(p) for p in plans})
+    # the graph has walks that repeat a state, so it holds more lengths and paths than plans
+    assert graph.count_from[0] > 6
+    draw_rng = np.random.default_rng(2)
+    draws = Counter(tuple(s.pddl for s in trie.sample(draw_rng)) for _ in range(3000))
+    assert set(draws) == plans and min(draws.values()) > 350 and max(draws.values()) < 650
+    # the plan posterior on it sums over the plans, each once
+    rng = np.random.default_rng(0)
+    for length in trie.plan_lengths():
+        summary = summarise(rng.random((length, 40)), rng.uniform(-0.5, 0.5, (40, 2)))
+        evidence = GroupEvidence(summary, 0.02, TableOutline("circle", radius_m=0.6).area_m2)
+        post = plan_posterior(trie, length, evidence, top_k=10)
+        assert post.num_plans == sum(len(p) == length for p in plans)
+        assert {tuple(s.pddl for s in p.steps) for p in post.top} <= plans
+    with pytest.raises(
+        PlanSetTooLarge,
+        match=r"with --slack 4 the 6 plans must be listed .* more than 5: use a smaller --slack",
+    ):
+        fresh = load_plan_set(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=4).graph
+        fresh.as_plan_set(max_plans=5)
+
+
+def test_grounding_with_a_large_slack_does_not_hang_on_sampling() -> None:
+    # tower-5 with --slack 16: one plan, and a graph of walks that almost never are one
+    graph = load_plan_set(TOWER, tower("tower-5"), slack=16).graph
+    assert graph.count() == 1
+    plan = graph.sample(np.random.default_rng(0))
+    assert [s.pddl for s in plan] == [s.pddl for s in next(graph.iter_plans())]
 
 
 def test_sampling_large_set_is_deterministic_per_seed() -> None:
