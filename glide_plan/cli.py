@@ -79,7 +79,7 @@ def plans(
     sample: Annotated[
         int | None, typer.Option("--sample", min=1, help="Draw N plans uniformly at random.")
     ] = None,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of --sample.")] = 0,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="Seed of --sample.")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Write the plans as JSON.")] = False,
     roles: RolesOpt = None,
     max_states: Annotated[
@@ -220,7 +220,7 @@ def ground(
     samples: Annotated[
         int, typer.Option("--samples", min=1, help="Importance samples (method is).")
     ] = 10_000,
-    seed: Annotated[int, typer.Option("--seed", help="Seed (method is).")] = 0,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="Seed (method is).")] = 0,
     estimate: Annotated[
         str, typer.Option("--estimate", help="exact: instances from 'map' or 'posterior'.")
     ] = "map",
@@ -301,7 +301,7 @@ def simulate_cmd(
     domain: DomainArg,
     problem: ProblemArg,
     out: Annotated[Path, typer.Option("--out", help="Demo folder to write.")],
-    seed: Annotated[int, typer.Option("--seed", help="Seed of layout and gaze.")] = 0,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="Seed of layout and gaze.")] = 0,
     count: Annotated[
         int, typer.Option("--count", min=1, help="Write N demos (seeds seed..seed+N-1).")
     ] = 1,

@@ -28,7 +28,7 @@ from grounding.inference import DEFAULT_PARAMS, METHODS, Grounding
 from grounding.params import ModelParams
 from grounding.plans import Step
 from grounding.result import GroundedPlan, to_model
-from grounding.simulate import SimConfig, simulate
+from grounding.simulate import LayoutError, SimConfig, simulate
 from perception.errors import GlideError, InputFileError, OptionError
 from perception.files import atomic_write_text, read_json_model
 from perception.fixations import (
@@ -173,7 +173,14 @@ def simulate_demo(
         if not 0 <= plan_index < total:
             raise OptionError(f"--plan-index must be in 0..{total - 1}, got {plan_index}")
         plan = graph._steps(graph._path_at(plan_index))
-    demo = simulate(plan, config, rng)
+    try:
+        demo = simulate(plan, config, rng)
+    except LayoutError as err:
+        raise OptionError(
+            f"{err}: {len({s.item for s in plan} | {s.object for s in plan})} symbols do not fit "
+            f"on a table of radius {config.table_radius_m:g} m outside --keep-out "
+            f"{config.keep_out_m:g} m (use a larger --table-radius or a smaller --keep-out)"
+        ) from err
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     table = TableModel(radius_m=config.table_radius_m)

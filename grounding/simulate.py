@@ -99,6 +99,10 @@ def destinations(plan: Sequence[Step]) -> list[str]:
     return out
 
 
+class LayoutError(ValueError):
+    """The objects do not fit on the table (its radius, the keep-out, their spacing)."""
+
+
 def random_layout(
     symbols: Sequence[str],
     config: SimConfig,
@@ -109,6 +113,9 @@ def random_layout(
 
     Symbols in ``near`` (destinations: where the person builds) are placed on the
     half of the table nearer the person, so a growing tower's drift stays on it.
+
+    Raises:
+        LayoutError: they do not fit, even with the spacing relaxed.
     """
     usable = config.table_radius_m - config.cube_size_m
     towards = np.asarray(config.person_xy_m) / max(np.linalg.norm(config.person_xy_m), 1e-9)
@@ -130,7 +137,7 @@ def random_layout(
                 break
         if len(placed) == len(symbols):
             return placed
-    raise ValueError("cannot place the objects on the table")
+    raise LayoutError("cannot place the objects on the table")
 
 
 def _project(point_xy: np.ndarray, height_m: float, config: SimConfig) -> np.ndarray:

@@ -133,6 +133,21 @@ def test_help_shows_defaults_in_brackets_rich_would_eat(command: list[str], show
     assert shown in " ".join(result.output.split())
 
 
+def test_simulate_a_table_too_small_for_the_layout(tmp_path: Path) -> None:
+    out = tmp_path / "sim"
+    args = ["simulate", str(TOWER), str(TOWER5), "--out", str(out), "--table-radius", "0.2"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 1
+    assert result.output.strip() == (
+        "glide: cannot place the objects on the table: 6 symbols do not fit on a table of "
+        "radius 0.2 m outside --keep-out 0.25 m (use a larger --table-radius or a smaller "
+        "--keep-out)"
+    )
+    assert not out.exists()
+    negative = runner.invoke(app, [*args[:-2], "--seed", "-1"])
+    assert negative.exit_code == 2 and "--seed" in negative.output
+
+
 def test_schema_is_published() -> None:
     result = runner.invoke(app, ["schema"])
     schema = json.loads(result.stdout)
