@@ -457,6 +457,7 @@ def execute(
         float | None,
         typer.Option(
             "--max-sigma",
+            min=0.0,
             help="Grasp threshold on an instance's 1-sigma (m) (default: half the object size).",
         ),
     ] = None,

@@ -33,7 +33,7 @@ from glide_plan.poses import (
     transform,
 )
 from grounding.result import GroundedPlan
-from perception.errors import GlideError, InputFileError
+from perception.errors import GlideError, InputFileError, OptionError
 from perception.files import read_json_model
 
 GEOMETRY_FILENAME = "geometry.toml"
@@ -137,6 +137,10 @@ def read_geometry(domain: str | Path, override_m: float | None = None) -> dict[s
         sizes["*"] = float(raw.get("default-size-m", DEFAULT_OBJECT_SIZE_M))
         sizes.update({k: float(v) for k, v in raw.get("sizes", {}).items()})
     if override_m is not None:
+        if not override_m > 0:  # also NaN
+            raise OptionError(
+                f"--object-size must be a positive number of metres, got {override_m}"
+            )
         sizes = {"*": override_m}
     if any(v <= 0 for v in sizes.values()):
         raise InputFileError("object sizes must be positive", path)

@@ -197,6 +197,14 @@ def test_cli_end_to_end_and_dry_run(demo: tuple[Path, GroundedPlan], tmp_path: P
         check=False,
     )
     assert done.returncode == 1 and "bad.json: not a grounded plan" in done.stderr
+    grounded = str(folder / "grounded.json")
+    zero = runner.invoke(app, ["execute", grounded, "--object-size", "0", "--out", str(out)])
+    assert zero.exit_code == 1
+    assert (
+        zero.output.strip() == "glide: --object-size must be a positive number of metres, got 0.0"
+    )
+    negative = runner.invoke(app, ["execute", grounded, "--max-sigma", "-1"])
+    assert negative.exit_code == 2 and "--max-sigma" in negative.output
 
 
 def test_read_grounded_missing(tmp_path: Path) -> None:
