@@ -172,7 +172,7 @@ def simulate_demo(
         total = graph.count()
         if not 0 <= plan_index < total:
             raise OptionError(f"--plan-index must be in 0..{total - 1}, got {plan_index}")
-        plan = graph._steps(graph._path_at(plan_index))
+        plan = graph.plan_at(plan_index)
     try:
         demo = simulate(plan, config, rng)
     except LayoutError as err:

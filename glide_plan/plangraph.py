@@ -173,6 +173,20 @@ class PlanGraph:
     def _steps(self, ops: list[int]) -> list[Step]:
         return [self.task.operators[op].step for op in ops]
 
+    def plan_at(self, index: int) -> list[Step]:
+        """The ``index``-th plan in the fixed order (``0 <= index < count()``).
+
+        Raises:
+            IndexError: ``index`` out of range.
+        """
+        if not 0 <= index < self.count():
+            raise IndexError(f"plan index {index} not in 0..{self.count() - 1}")
+        if self._walk_may_repeat():
+            trie = self.as_plan_set()
+            assert isinstance(trie, PlanTrie)
+            return self._steps(trie.ops_at(index))
+        return self._steps(self._path_at(index))
+
     def sample(self, rng: np.random.Generator) -> list[Step]:
         """One plan drawn uniformly from P_T.
 
@@ -371,7 +385,11 @@ class PlanTrie:
 
     def sample_ops(self, rng: np.random.Generator) -> list[int]:
         """Operator indices of one plan drawn uniformly."""
-        index, node, ops = _randbelow(rng, self.count_from[0]), 0, []
+        return self.ops_at(_randbelow(rng, self.count_from[0]))
+
+    def ops_at(self, index: int) -> list[int]:
+        """Operator indices of the ``index``-th plan, in the order the plans were listed."""
+        node, ops = 0, []
         while not self.final[node]:
             for op, child in self.edges[node]:
                 if index < self.count_from[child]:

@@ -137,10 +137,13 @@ def test_enumeration_order_is_fixed_and_matches_unranking() -> None:
     first = [tuple(map(str, p)) for p in graph.iter_plans()]
     again = [tuple(map(str, p)) for p in graph.iter_plans()]
     assert first == again
-    unranked = [
-        tuple(str(s) for s in graph._steps(graph._path_at(i))) for i in range(graph.count())
-    ]
+    unranked = [tuple(str(s) for s in graph.plan_at(i)) for i in range(graph.count())]
     assert unranked == first
+    walks = load_plan_set(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=4).graph
+    listed = [tuple(map(str, p)) for p in walks.iter_plans()]
+    assert [tuple(map(str, walks.plan_at(i))) for i in range(walks.count())] == listed
+    with pytest.raises(IndexError, match=r"plan index 6 not in 0\.\.5"):
+        walks.plan_at(6)
 
 
 def test_list_limit_status() -> None:
