@@ -549,8 +549,7 @@ def import_gaipat(
     with _progress("importing") as progress:
         done, skipped = import_many(trials, setup, out, dom, min_confidence, progress)
     if not done and len(skipped) == 1:  # one trial, and it failed: its one line
-        typer.echo(f"glide: {skipped[0][1]}", err=True)
-        raise typer.Exit(1)
+        raise GlideError(skipped[0][1])
     for d, why in skipped:
         typer.echo(f"skipped {d}: {why.removeprefix(f'{d}: ')}", err=True)
     plural = "s" if len(done) != 1 else ""

@@ -73,8 +73,52 @@ class PlanList:
     status: ListStatus
 
 
+class _Walks:
+    """What the plan graph and the plans' prefix tree share: nodes walked from root 0.
+
+    ``edges[n]``: ``(operator index, child)`` pairs; ``count_from[n]``: walks from
+    ``n`` to a final node.
+    """
+
+    task: StripsTask
+    node_depth: list[int]
+    edges: list[list[tuple[int, int]]]
+    final: list[bool]
+    count_from: list[int]
+
+    @property
+    def root(self) -> int:
+        """The start node."""
+        return 0
+
+    def successors(self, node: int) -> Sequence[tuple[Step, int]]:
+        """Edges leaving ``node`` as ``(step, child)``."""
+        ops = self.task.operators
+        return [(ops[op].step, child) for op, child in self.edges[node]]
+
+    def is_final(self, node: int) -> bool:
+        """Whether a plan ends at ``node`` (plans end at their first goal state)."""
+        return self.final[node]
+
+    def depth(self, node: int) -> int:
+        """Steps from the root to ``node``."""
+        return self.node_depth[node]
+
+    def _unrank(self, index: int) -> list[int]:
+        """Operator indices of the ``index``-th walk from the root, in edge order."""
+        node, ops = 0, []
+        while not self.final[node]:
+            for op, child in self.edges[node]:
+                if index < self.count_from[child]:
+                    ops.append(op)
+                    node = child
+                    break
+                index -= self.count_from[child]
+        return ops
+
+
 @dataclass
-class PlanGraph:
+class PlanGraph(_Walks):
     """The plan set as a DAG (satisfies :class:`grounding.plans.PlanSet`).
 
     Nodes are integers in topological order (by depth). ``count_from[n]`` is the
@@ -114,11 +158,6 @@ class PlanGraph:
         return self._trie
 
     @property
-    def root(self) -> int:
-        """The start node (the initial state at depth 0)."""
-        return 0
-
-    @property
     def num_nodes(self) -> int:
         """Number of nodes of the DAG."""
         return len(self.node_state)
@@ -127,19 +166,6 @@ class PlanGraph:
     def num_edges(self) -> int:
         """Number of edges of the DAG."""
         return sum(len(e) for e in self.edges)
-
-    def successors(self, node: int) -> Sequence[tuple[Step, int]]:
-        """Edges leaving ``node`` as ``(step, child)``, sorted by PDDL action name."""
-        ops = self.task.operators
-        return [(ops[op].step, child) for op, child in self.edges[node]]
-
-    def is_final(self, node: int) -> bool:
-        """Whether ``node`` is a goal state (plans end at their first goal state)."""
-        return self.final[node]
-
-    def depth(self, node: int) -> int:
-        """Steps from the root to ``node``."""
-        return self.node_depth[node]
 
     def plan_lengths(self) -> list[int]:
         """The distinct plan lengths, ascending."""
@@ -157,19 +183,6 @@ class PlanGraph:
                 self._plan_count = self.count_from[0]
         return self._plan_count
 
-    def _path_at(self, index: int) -> list[int]:
-        """Operator indices of the ``index``-th DAG path in the fixed order."""
-        node, ops = 0, []
-        while not self.final[node]:
-            for op, child in self.edges[node]:
-                c = self.count_from[child]
-                if index < c:
-                    ops.append(op)
-                    node = child
-                    break
-                index -= c
-        return ops
-
     def _steps(self, ops: list[int]) -> list[Step]:
         return [self.task.operators[op].step for op in ops]
 
@@ -185,7 +198,7 @@ class PlanGraph:
             trie = self.as_plan_set()
             assert isinstance(trie, PlanTrie)
             return self._steps(trie.ops_at(index))
-        return self._steps(self._path_at(index))
+        return self._steps(self._unrank(index))
 
     def sample(self, rng: np.random.Generator) -> list[Step]:
         """One plan drawn uniformly from P_T.
@@ -206,7 +219,7 @@ class PlanGraph:
             trie = self.as_plan_set()
             assert isinstance(trie, PlanTrie)
             return trie.sample_ops(rng)
-        return self._path_at(_randbelow(rng, self.count_from[0]))
+        return self._unrank(_randbelow(rng, self.count_from[0]))
 
     def _simple_paths(self) -> Iterator[list[int]]:
         """DAG paths from the root that repeat no state, in the fixed order."""
@@ -318,7 +331,7 @@ class PlanSetTooLarge(GlideError):
 
 
 @dataclass
-class PlanTrie:
+class PlanTrie(_Walks):
     """P_T as the prefix tree of its plans (satisfies :class:`grounding.plans.PlanSet`).
 
     For plan graphs with walks that are not plans (``slack >= 2``): every walk from the
@@ -357,24 +370,6 @@ class PlanTrie:
             count[node] = int(final[node]) + sum(count[c] for _, c in edges[node])
         return cls(graph.task, edges, depth, final, count)
 
-    @property
-    def root(self) -> int:
-        """The empty prefix."""
-        return 0
-
-    def successors(self, node: int) -> Sequence[tuple[Step, int]]:
-        """Edges leaving ``node`` as ``(step, child)``."""
-        ops = self.task.operators
-        return [(ops[op].step, child) for op, child in self.edges[node]]
-
-    def is_final(self, node: int) -> bool:
-        """Whether a plan ends at ``node``."""
-        return self.final[node]
-
-    def depth(self, node: int) -> int:
-        """Steps from the root to ``node``."""
-        return self.node_depth[node]
-
     def count(self) -> int:
         """The number of plans."""
         return self.count_from[0]
@@ -389,15 +384,7 @@ class PlanTrie:
 
     def ops_at(self, index: int) -> list[int]:
         """Operator indices of the ``index``-th plan, in the order the plans were listed."""
-        node, ops = 0, []
-        while not self.final[node]:
-            for op, child in self.edges[node]:
-                if index < self.count_from[child]:
-                    ops.append(op)
-                    node = child
-                    break
-                index -= self.count_from[child]
-        return ops
+        return self._unrank(index)
 
     def sample(self, rng: np.random.Generator) -> list[Step]:
         """One plan drawn uniformly from P_T."""

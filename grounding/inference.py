@@ -348,6 +348,7 @@ def ground_is(
     distinct: list[tuple[Step, ...]] = [fixed_plan] if fixed_plan is not None else []
     index_of: dict[tuple[Step, ...], int] = {}
     plan_idx = np.empty(n_samples, dtype=np.int64)
+    sample_len = np.empty(n_samples, dtype=np.int64)
     log_ws = np.empty(n_samples)
     rows_by_len: dict[int, list[np.ndarray]] = {}
     bounds_by_len: dict[int, list[np.ndarray]] = {}
@@ -365,7 +366,8 @@ def ground_is(
                     distinct.append(plan)
                 plan_idx[i] = j
         plan_len = np.fromiter((len(p) for p in distinct), np.int64, len(distinct))
-        lengths = plan_len[plan_idx[done : done + n]]
+        sample_len[done : done + n] = plan_len[plan_idx[done : done + n]]
+        lengths = sample_len[done : done + n]
         for length in np.unique(lengths):
             rows = np.flatnonzero(lengths == length)
             k_len = 2 * int(length) - 1
@@ -389,7 +391,6 @@ def ground_is(
             progress(done, n_samples)
     weights = np.exp(log_ws - log_ws.max())
     # Weighted average of the boundaries, among samples of the winning length.
-    sample_len = np.fromiter((len(p) for p in distinct), np.int64, len(distinct))[plan_idx]
     by_len = {length: float(weights[sample_len == length].sum()) for length in rows_by_len}
     length = max(by_len, key=lambda k: by_len[k])
     keep = np.concatenate(rows_by_len[length])
