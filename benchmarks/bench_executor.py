@@ -29,7 +29,7 @@ from glide_plan.planner import load_plan_set  # noqa: E402
 from glide_plan.targets import make_targets, parse_table_pose, read_geometry  # noqa: E402
 from grounding.demo import read_scene  # noqa: E402
 from grounding.simulate import SimConfig  # noqa: E402
-from perception.fixations import TableOutline  # noqa: E402
+from perception.table import CircleTable  # noqa: E402
 
 DOMAIN = ROOT / "domains" / "tower" / "domain.pddl"
 PROBLEM = ROOT / "domains" / "tower" / "problems" / "tower-5.pddl"
@@ -51,7 +51,7 @@ def main() -> None:
                 folder / "fixations.csv",
                 DOMAIN,
                 PROBLEM,
-                TableOutline("circle", radius_m=0.6),
+                CircleTable(0.6),
                 loaded=loaded,
             )
             targets = make_targets(job.model, parse_table_pose(None), sizes)

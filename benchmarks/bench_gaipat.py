@@ -43,7 +43,7 @@ from glide_plan.gaipat import import_many  # noqa: E402
 from glide_plan.pipeline import demo_dirs, fit_dir, ground_fixations, task_files  # noqa: E402
 from glide_plan.planner import load_plan_set  # noqa: E402
 from grounding.demo import DemoTruth, read_truth  # noqa: E402
-from grounding.params import PAPER, ROBUST, ModelParams  # noqa: E402
+from grounding.params import PAPER, ROBUST, ModelParams, value_at, with_values  # noqa: E402
 from perception.fixations import read_fixations  # noqa: E402
 
 DOMAIN = ROOT / "domains" / "duplo" / "domain.pddl"
@@ -114,7 +114,7 @@ def grasp_times(truth: DemoTruth) -> list[float | None]:
 def plan_check(d: Path, params: ModelParams) -> dict[str, float]:
     """Ground with the full plan set and with the instructed plan alone."""
     from glide_plan.pipeline import executed_steps
-    from grounding.inference import ground_exact
+    from grounding.exact import ground_exact
     from grounding.plans import LinearPlan
 
     truth = read_truth(d / "truth.json")
@@ -257,18 +257,21 @@ def main() -> None:
             if not others:
                 continue
             # min_head_s > 0 switches the look-around before the first pick on (fitted)
-            base = ROBUST.model_copy(update={"min_head_s": 1.0})
+            base = with_values(ROBUST, {"segmentation.free_ends.min_head_s": 1.0})
             report = fit_dir([out / q for q in others], base, role_prior=True)
             fitted[p] = report.params
             # the robust model with short looks allowed, the learnt role prior and the
             # learnt look-around before the first pick
-            roles[p] = ROBUST.model_copy(
-                update={
-                    "min_item_s": 0.1,
-                    "trim_choice": "last",
+            roles[p] = with_values(
+                ROBUST,
+                {
+                    "segmentation.min_item_s": 0.1,
+                    "instances.trim.choice": "last",
                     "role_prior": report.params.role_prior,
-                    "min_head_s": report.params.min_head_s,
-                }
+                    "segmentation.free_ends.min_head_s": value_at(
+                        report.params, "segmentation.free_ends.min_head_s"
+                    ),
+                },
             )
         methods = [
             "exact",

@@ -40,13 +40,16 @@ sys.path.insert(0, str(ROOT))
 
 from glide_plan.planner import load_plan_set  # noqa: E402
 from grounding.evaluate import partition  # noqa: E402
-from grounding.inference import Grounding, ground_exact, ground_is  # noqa: E402
-from grounding.params import PAPER, ROBUST, ModelParams  # noqa: E402
+from grounding.exact import ground_exact  # noqa: E402
+from grounding.importance_sampling import ground_is  # noqa: E402
+from grounding.method import Grounding  # noqa: E402
+from grounding.params import PAPER, ROBUST, ModelParams, with_values  # noqa: E402
 from grounding.plans import PlanSet, Step  # noqa: E402
 from grounding.simulate import SimConfig, SimulatedDemo, simulate  # noqa: E402
-from perception.fixations import FixationProgram, TableOutline  # noqa: E402
+from perception.fixations import FixationProgram  # noqa: E402
+from perception.table import CircleTable  # noqa: E402
 
-TABLE = TableOutline("circle", radius_m=0.6)
+TABLE = CircleTable(0.6)
 DOMAINS = ROOT / "domains"
 
 
@@ -242,18 +245,19 @@ def beam(n: int, width: int = 10) -> None:
 
 def robustness(n: int) -> None:
     graph = graph_of("tower", "tower-5")
+    glances = SimConfig(glances=2, distractors=3)
     stress: dict[str, tuple[str, SimConfig, dict[str, Any]]] = {
         "despike + outlier weight": (
             "outlier bursts",
             SimConfig(outlier_burst_prob=0.8),
-            {"despike": False, "outlier_weight": 0.0},
+            {"despike": False, "likelihood.outlier_weight": 0.0},
         ),
-        "min_item_s": ("glances", SimConfig(glances=2, distractors=3), {"min_item_s": 0.0}),
-        "free_ends": ("glances", SimConfig(glances=2, distractors=3), {"free_ends": False}),
-        "trim_items": ("glances", SimConfig(glances=2, distractors=3), {"trim_items": False}),
-        "glance_weight": ("glances", SimConfig(glances=2, distractors=3), {"glance_weight": 0.0}),
-        "likelihood=step": ("paper-like noise", SimConfig(), {"likelihood": "paper"}),
-        "tower_drift": ("tower drift", SimConfig(), {"tower_drift": False}),
+        "min_item_s": ("glances", glances, {"segmentation.min_item_s": 0.0}),
+        "free_ends": ("glances", glances, {"segmentation.free_ends": None}),
+        "trim": ("glances", glances, {"instances.trim": None}),
+        "glance_weight": ("glances", glances, {"likelihood.glance_weight": 0.0}),
+        "likelihood=step": ("paper-like noise", SimConfig(), {"likelihood.kind": "paper"}),
+        "tower_drift": ("tower drift", SimConfig(), {"instances.tower_drift": False}),
     }
     rows = []
     cache: dict[str, list[tuple[SimulatedDemo, FixationProgram]]] = {}
@@ -261,7 +265,7 @@ def robustness(n: int) -> None:
     for switch, (setting, config, off) in stress.items():
         cases = cache.setdefault(setting, demos(graph, config, n, 3000))
         full = full_cache.setdefault(setting, run(exact_with(ROBUST), graph, cases))
-        ablated = run(exact_with(ROBUST.model_copy(update=off)), graph, cases)
+        ablated = run(exact_with(with_values(ROBUST, off)), graph, cases)
         metric = "loc_median_cm" if switch == "tower_drift" else "within10"
         fmt = (lambda v: f"{v:.1f} cm") if metric == "loc_median_cm" else (lambda v: f"{v:.1%}")
         rows.append([switch, setting, fmt(full[metric]), fmt(ablated[metric])])

@@ -234,9 +234,9 @@ def ground(
     """Ground a fixation program against a task: bind every plan symbol to an instance."""
     from glide_plan.pipeline import ground_fixations, read_params, write_grounded
     from grounding.figures import plot_grounding
-    from perception.fixations import table_outline
+    from perception.table import parse_table
 
-    table = table_outline(table_radius, table_rect)
+    table = parse_table(table_radius, table_rect)
     model_params = read_params(params, method) if params is not None else None
     if model_params is None and method not in ("exact", "is"):
         raise OptionError(f"unknown method '{method}' (choose from exact, is)")
@@ -285,7 +285,7 @@ def schema(
     """Print the JSON schema of the grounded-plan file."""
     import json
 
-    from grounding.result import GroundedPlan
+    from grounding.grounded_plan import GroundedPlan
     from perception.files import atomic_write_text
 
     text = json.dumps(GroundedPlan.model_json_schema(), indent=2)
@@ -422,6 +422,7 @@ def fit(
 ) -> None:
     """Learn lambda_m, lambda_s and the robust model's parameters from labelled demos."""
     from glide_plan.pipeline import fit_dir, read_params
+    from grounding.params import value_at, with_values
     from perception.files import atomic_write_text
 
     base = read_params(params, method)
@@ -429,14 +430,15 @@ def fit(
     p = report.params
     if only is not None:
         names = [n.strip() for n in only.split(",") if n.strip()]
-        unknown = [n for n in names if n not in type(base).model_fields]
-        if unknown:
-            raise OptionError(f"--only: unknown parameter '{unknown[0]}'")
-        p = base.model_copy(update={n: getattr(report.params, n) for n in names})
+        try:
+            p = with_values(base, {n: value_at(report.params, n) for n in names})
+        except KeyError as err:
+            raise OptionError(f"--only: unknown parameter '{err.args[0]}'") from None
     atomic_write_text(out, p.model_dump_json(indent=2) + "\n")
     typer.echo(
-        f"lambda_m = {p.lambda_m_m * 100:.3f} cm, lambda_s = {p.lambda_s_m * 100:.3f} cm "
-        f"({p.likelihood} likelihood) from {report.n_item_pairs} item and "
+        f"lambda_m = {p.likelihood.lambda_m_m * 100:.3f} cm, "
+        f"lambda_s = {p.likelihood.lambda_s_m * 100:.3f} cm ({p.likelihood.kind} likelihood) "
+        f"from {report.n_item_pairs} item and "
         f"{report.n_transition_pairs} transition steps in {report.n_dwells} dwells -> {out}"
     )
 

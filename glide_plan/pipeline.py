@@ -24,10 +24,11 @@ from grounding.demo import (
 )
 from grounding.evaluate import DemoScore, score_demo
 from grounding.fit import FitReport, LabelledProgram, fit_params
-from grounding.inference import DEFAULT_PARAMS, METHODS, Grounding
+from grounding.grounded_plan import GroundedPlan, to_model
+from grounding.method import Grounding
+from grounding.methods import DEFAULT_PARAMS, METHODS, method_name
 from grounding.params import ModelParams
 from grounding.plans import Step
-from grounding.result import GroundedPlan, to_model
 from grounding.simulate import LayoutError, SimConfig, simulate
 from perception.errors import GlideError, InputFileError, OptionError
 from perception.files import atomic_write_text, read_json_model
@@ -53,11 +54,12 @@ def domain_params_path(domain: str | Path) -> Path:
 
 def default_params(domain: str | Path, method: str) -> ModelParams:
     """The model for ``method`` on a task: its ``params.json`` for ``exact``, if it has one."""
+    name = method_name(method)
     path = domain_params_path(domain)
-    if method == "exact" and path.exists():
+    if name == "exact" and path.exists():
         logger.info("model parameters from %s", path)
-        return read_params(path, method)
-    return DEFAULT_PARAMS[method]
+        return read_params(path, name)
+    return DEFAULT_PARAMS[name]
 
 
 def read_params(path: str | Path | None, method: str) -> ModelParams:
@@ -67,10 +69,9 @@ def read_params(path: str | Path | None, method: str) -> ModelParams:
         InputFileError: unreadable or invalid parameter file.
         OptionError: unknown method.
     """
-    if method not in METHODS:
-        raise OptionError(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
+    name = method_name(method)
     if path is None:
-        return DEFAULT_PARAMS[method]
+        return DEFAULT_PARAMS[name]
     return read_json_model(path, ModelParams, "parameter file")
 
 
@@ -325,10 +326,7 @@ def fit_dir(
             "object" if item == step[1] else "location"
             for item, step in zip(truth.items, truth.steps, strict=True)
         ]
-        if table.kind == "circle":
-            extent = (-table.radius_m, -table.radius_m, table.radius_m, table.radius_m)
-        else:
-            extent = table.rect_m
+        extent = table.bounds_m
         programs.append(
             LabelledProgram(
                 program.t_s,

@@ -32,7 +32,7 @@ from glide_plan.poses import (
     top_down_rotation,
     transform,
 )
-from grounding.result import GroundedPlan
+from grounding.grounded_plan import GroundedPlan
 from perception.errors import GlideError, InputFileError, OptionError
 from perception.files import read_json_model
 

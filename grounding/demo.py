@@ -19,7 +19,7 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field
 
 from perception.files import atomic_write_text, read_json_model
-from perception.fixations import TableOutline
+from perception.table import CircleTable, RectTable, TableOutline
 
 #: Negative labels of fixations that belong to no item segment.
 LABELS = {-1: "transition", -2: "glance", -3: "outlier", -4: "off-table", -5: "missing"}
@@ -36,14 +36,14 @@ class TableModel(BaseModel):
     def outline(self) -> TableOutline:
         """The :class:`TableOutline`."""
         if self.radius_m is not None:
-            return TableOutline("circle", radius_m=self.radius_m)
+            return CircleTable(self.radius_m)
         assert self.rect_m is not None
-        return TableOutline("rect", rect_m=self.rect_m)
+        return RectTable(self.rect_m)
 
     @classmethod
     def of(cls, table: TableOutline) -> TableModel:
         """The model of an outline."""
-        if table.kind == "circle":
+        if isinstance(table, CircleTable):
             return cls(radius_m=table.radius_m)
         return cls(rect_m=table.rect_m)
 

@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from grounding.demo import DemoTruth
-from grounding.inference import Grounding
 from grounding.instances import instance_keys
+from grounding.method import Grounding
 from grounding.plans import Step
 
 

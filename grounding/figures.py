@@ -8,9 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from grounding.inference import Grounding
 from grounding.instances import key_name
+from grounding.method import Grounding
 from perception.files import atomic_write_bytes
+from perception.table import CircleTable
 
 
 def _figure_bytes(fig: object) -> bytes:
@@ -40,10 +41,10 @@ def plot_grounding(grounding: Grounding, path: str | Path, title: str = "") -> N
     xy = program.table_xy_m
     fig, ax = plt.subplots(figsize=(7, 7))
     table = program.table
-    if table.kind == "circle":
+    if isinstance(table, CircleTable):
         ax.add_patch(Circle((0, 0), table.radius_m, fill=False, color="0.6", lw=1))
     else:
-        xmin, ymin, xmax, ymax = table.rect_m
+        xmin, ymin, xmax, ymax = table.bounds_m
         ax.add_patch(Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, fill=False, color="0.6"))
     labels = grounding.labels
     trans = labels % 2 == 1

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grounding.params import ModelParams, RolePrior
+from grounding.params import ModelParams, RolePrior, with_values
 from perception.errors import GlideError
 
 
@@ -116,7 +116,7 @@ def fit_params(
     look, the shortest look-around before the first step and the revisit spread.
 
     lambda_m is the mean step inside labelled item dwells (with an outlier component
-    fitted by EM when ``base.outlier_weight > 0``); lambda_s the mean step inside
+    fitted by EM when the base has an outlier weight); lambda_s the mean step inside
     transitions (of ``D_max - d`` for the paper's likelihood, matching eq. 5);
     ``glance_weight`` the share of glance steps among the steps between two items;
     ``min_item_s`` 80% of the ``min_item_quantile`` quantile of dwell durations;
@@ -163,28 +163,30 @@ def fit_params(
     if trans.size < 2:
         raise GlideError("no labelled transitions to fit lambda_s (label -1)")
     d_max = float(np.median([p.d_max_m for p in programs]))
+    lik, seg = base.likelihood, base.segmentation
     update: dict[str, object] = {}
-    if base.outlier_weight > 0:
+    if lik.outlier_weight > 0:
         lam_m, w = _em_exp_uniform(items, d_max)
-        update["outlier_weight"] = w
+        update["likelihood.outlier_weight"] = w
     else:
         lam_m = float(items.mean())
-    update["lambda_m_m"] = max(lam_m, 1e-4)
-    if base.likelihood == "paper":
-        update["lambda_s_m"] = float(np.concatenate(trans_dmax).mean())
+    update["likelihood.lambda_m_m"] = max(lam_m, 1e-4)
+    if lik.kind == "paper":
+        update["likelihood.lambda_s_m"] = float(np.concatenate(trans_dmax).mean())
     else:
-        update["lambda_s_m"] = float(trans.mean())
-    if base.glance_weight > 0 and between:
-        update["glance_weight"] = float(np.clip(glance / between, 1e-3, 0.9))
-    if base.min_item_s > 0 and durations:
-        update["min_item_s"] = float(0.8 * np.quantile(durations, min_item_quantile))
-    if base.min_head_s > 0 and first_looks:
-        update["min_head_s"] = float(0.5 * np.quantile(first_looks, min_item_quantile))
+        update["likelihood.lambda_s_m"] = float(trans.mean())
+    if lik.glance_weight > 0 and between:
+        update["likelihood.glance_weight"] = float(np.clip(glance / between, 1e-3, 0.9))
+    if seg.min_item_s > 0 and durations:
+        update["segmentation.min_item_s"] = float(0.8 * np.quantile(durations, min_item_quantile))
+    if seg.free_ends is not None and seg.free_ends.min_head_s > 0 and first_looks:
+        update["segmentation.free_ends.min_head_s"] = float(
+            0.5 * np.quantile(first_looks, min_item_quantile)
+        )
     if deviations:
         dev = np.asarray(deviations)
-        update["revisit_sigma_m"] = float(max(np.sqrt(np.mean(dev**2)), 1e-3))
+        update["instances.revisit_sigma_m"] = float(max(np.sqrt(np.mean(dev**2)), 1e-3))
     if role_prior:
         update["role_prior"] = fit_role_prior(programs)
-    params = base.model_copy(update=update)
-    ModelParams.model_validate(params.model_dump())
+    params = with_values(base, update)
     return FitReport(params, int(items.size), int(trans.size), len(durations))

@@ -9,7 +9,6 @@ symbol was at the start.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -63,102 +62,6 @@ class SegmentSummary:
     second_m2: np.ndarray
 
 
-def dominant_dwell(
-    table_xy_m: np.ndarray,
-    step_m: float = 0.025,
-    merge_m: float = 0.03,
-    choose: str = "longest",
-    min_share: float = 0.4,
-) -> np.ndarray:
-    """The fixations of the main dwell in a segment that may hold glances too.
-
-    Consecutive fixations closer than ``step_m`` form runs; runs whose medians lie
-    within ``merge_m`` of each other are one dwell. ``choose="longest"`` keeps the
-    dwell with most fixations; ``"last"`` keeps the last dwell holding at least
-    ``min_share`` of the longest one's fixations (the look right before the hand
-    acts, after any search).
-
-    Args:
-        table_xy_m: a segment's fixations, shape ``(n, 2)``, metres.
-        step_m: largest step inside a run.
-        merge_m: largest distance between the medians of runs of one dwell.
-        choose: ``"longest"`` or ``"last"``.
-        min_share: with ``"last"``, how long a dwell must be, relative to the longest.
-
-    Returns:
-        Boolean mask, shape ``(n,)``.
-    """
-    n = table_xy_m.shape[0]
-    bounds = np.array([[0, n - 1]])
-    return dominant_dwells(table_xy_m, bounds, step_m, merge_m, choose, min_share)[0] > 0
-
-
-def _run_medians(
-    values: np.ndarray, run_id: np.ndarray, starts: np.ndarray, sizes: np.ndarray
-) -> np.ndarray:
-    """Median of ``values`` (shape ``(n,)``) within each run of consecutive samples."""
-    ordered = values[np.lexsort((values, run_id))]
-    return np.asarray(0.5 * (ordered[starts + (sizes - 1) // 2] + ordered[starts + sizes // 2]))
-
-
-def dominant_dwells(
-    table_xy_m: np.ndarray,
-    item_bounds: np.ndarray,
-    step_m: float = 0.025,
-    merge_m: float = 0.03,
-    choose: str = "longest",
-    min_share: float = 0.4,
-) -> np.ndarray:
-    """:func:`dominant_dwell` of every item segment at once.
-
-    Args:
-        table_xy_m: fixations, shape ``(T, 2)``, metres.
-        item_bounds: shape ``(L, 2)``: inclusive, disjoint, increasing fixation
-            index ranges of the item segments.
-        step_m: largest step inside a run (metres).
-        merge_m: largest distance between the medians of runs of one dwell (metres).
-        choose: ``"longest"`` or ``"last"`` (see :func:`dominant_dwell`).
-        min_share: with ``"last"``, how long a dwell must be, relative to the longest.
-
-    Returns:
-        Weights, shape ``(L, T)``: 1 for the fixations of each segment's main dwell.
-    """
-    if choose not in ("longest", "last"):
-        raise ValueError("choose must be 'longest' or 'last'")
-    n_items, t_len = item_bounds.shape[0], table_xy_m.shape[0]
-    lengths = item_bounds[:, 1] - item_bounds[:, 0] + 1
-    seg = np.repeat(np.arange(n_items), lengths)
-    idx = np.concatenate([np.arange(a, b + 1) for a, b in item_bounds])
-    xy = table_xy_m[idx]
-    steps = np.hypot(*np.diff(xy, axis=0).T)
-    new_run = np.concatenate([[True], (steps >= step_m) | (np.diff(seg) != 0)])
-    run_id = np.cumsum(new_run) - 1
-    starts = np.flatnonzero(new_run)
-    sizes = np.diff(np.append(starts, idx.shape[0]))
-    run_seg = seg[starts]
-    medians = np.stack(
-        [_run_medians(xy[:, axis], run_id, starts, sizes) for axis in (0, 1)], axis=1
-    )
-    gap = medians[:, None, :] - medians[None, :, :]
-    near = (np.hypot(gap[..., 0], gap[..., 1]) < merge_m) & (run_seg[:, None] == run_seg[None, :])
-    totals = near.astype(np.int64) @ sizes
-    runs = np.arange(starts.shape[0])
-    most = np.zeros(n_items, dtype=np.int64)
-    np.maximum.at(most, run_seg, totals)
-    if choose == "longest":  # the first run of the segment reaching its largest total
-        hits = runs[totals == most[run_seg]]
-        best = np.full(n_items, runs.shape[0])
-        np.minimum.at(best, run_seg[hits], hits)
-    else:  # the last run of the segment holding min_share of it
-        hits = runs[totals >= min_share * most[run_seg]]
-        best = np.full(n_items, -1)
-        np.maximum.at(best, run_seg[hits], hits)
-    keep = near[best[seg], run_id] | (lengths[seg] < 3)
-    weights = np.zeros((n_items, t_len))
-    weights[seg, idx] = keep
-    return weights
-
-
 def summarise(weights: np.ndarray, table_xy_m: np.ndarray) -> SegmentSummary:
     """Weighted mean and spread of each item segment.
 
@@ -172,51 +75,6 @@ def summarise(weights: np.ndarray, table_xy_m: np.ndarray) -> SegmentSummary:
     second = weights @ (table_xy_m**2) / safe
     var = np.maximum((second - mean**2).mean(axis=1), 0.0)
     return SegmentSummary(weights, mean, var, n_eff, second)
-
-
-class GroupEvidence:
-    """Log marginal likelihood of the segment means that one instance explains.
-
-    Each look ``j`` at an instance at ``mu`` gives a segment mean
-    ``m_j ~ N(mu, v_j I)`` with ``v_j = revisit_sigma² + var_j / n_j``, and ``mu`` is
-    uniform over the table (density ``1 / area``). Integrating ``mu`` out:
-    ``log(1/area) + sum_j log N-terms``, in closed form.
-    """
-
-    def __init__(self, summary: SegmentSummary, revisit_sigma_m: float, area_m2: float) -> None:
-        v = revisit_sigma_m**2 + summary.var_m2 / np.maximum(summary.n_eff, 1.0)
-        self.log_uniform = -math.log(area_m2)
-        # plain floats: groups are a handful of steps, where numpy calls cost more.
-        # Per step: w = 1/v, w*m, w*|m|^2 and log(2 pi v), so that a group's terms are sums.
-        w = 1.0 / v
-        self._w = w.tolist()
-        self._wx = (w * summary.mean_m[:, 0]).tolist()
-        self._wy = (w * summary.mean_m[:, 1]).tolist()
-        self._wsq = (w * (summary.mean_m**2).sum(axis=1)).tolist()
-        self._lognorm = np.log(2 * math.pi * v).tolist()
-        self._cache: dict[tuple[int, ...], float] = {(): 0.0}
-
-    def __call__(self, group: tuple[int, ...]) -> float:
-        """Log marginal of the steps in ``group`` (step indices) sharing one instance."""
-        found = self._cache.get(group)
-        if found is not None:
-            return found
-        if len(group) == 1:
-            value = self.log_uniform
-        else:
-            total = sum(self._w[j] for j in group)
-            sx = sum(self._wx[j] for j in group)
-            sy = sum(self._wy[j] for j in group)
-            # sum_j w_j |m_j - centre|^2, with centre the w-weighted mean
-            sq = sum(self._wsq[j] for j in group) - (sx * sx + sy * sy) / total
-            value = (
-                self.log_uniform
-                - sum(self._lognorm[j] for j in group)
-                + math.log(2 * math.pi / total)
-                - 0.5 * max(sq, 0.0)
-            )
-        self._cache[group] = value
-        return value
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grounding.params import ModelParams
+from grounding.params import LikelihoodParams
 
 
 @dataclass(frozen=True)
@@ -30,16 +30,13 @@ def _log_exp_density(d: np.ndarray, mean: float) -> np.ndarray:
     return np.asarray(-np.log(mean) - d / mean)
 
 
-def pair_loglik(
-    table_xy_m: np.ndarray, d_max_m: float, params: ModelParams, t_s: np.ndarray | None = None
-) -> PairLogLik:
+def pair_loglik(table_xy_m: np.ndarray, d_max_m: float, params: LikelihoodParams) -> PairLogLik:
     """Log-likelihoods of every consecutive pair of fixations.
 
     Args:
         table_xy_m: fixations, shape ``(T, 2)``, metres.
         d_max_m: D_max, the table's diameter or diagonal (metres).
-        params: the model.
-        t_s: sample times, shape ``(T,)``, seconds (used with ``params.gap_s``).
+        params: the likelihood.
 
     Returns:
         The :class:`PairLogLik` arrays, each of shape ``(T-1,)``.
@@ -51,10 +48,7 @@ def pair_loglik(
             np.log1p(-params.outlier_weight) + item,
             np.log(params.outlier_weight / d_max_m),
         )
-    if params.gap_s > 0 and t_s is not None:
-        # the person looked away (missing samples) between the two: rarely one look
-        item = item + np.where(np.diff(t_s) > params.gap_s, params.gap_log_penalty, 0.0)
-    if params.likelihood == "paper":
+    if params.kind == "paper":
         trans = _log_exp_density(np.maximum(d_max_m - d, 0.0), params.lambda_s_m)
     else:
         trans = _log_exp_density(d, params.lambda_s_m)
@@ -63,7 +57,7 @@ def pair_loglik(
             np.log1p(-params.glance_weight) + trans,
             np.log(params.glance_weight) + item,
         )
-    if params.likelihood == "paper":
+    if params.kind == "paper":
         zero = np.zeros_like(d)
         return PairLogLik(item, trans, zero, zero)
     # A pair entering a segment is a jump: the transition density emits it.

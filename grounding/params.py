@@ -66,65 +66,93 @@ class RolePrior(BaseModel):
         return np.asarray(grid[iy, ix])
 
 
-class ModelParams(BaseModel):
-    """Parameters of the likelihood and the instance model (lengths in metres).
-
-    ``likelihood="paper"`` is eqs. 3-5 of the paper: an exponential of the distance
-    between consecutive fixations inside an item segment, of ``D_max - d`` inside a
-    transition, and a factor 1 for pairs that straddle a segment boundary.
-    ``likelihood="step"`` reads lambda_s literally, as the mean step inside a
-    transition (an exponential of ``d``), and lets the segment a pair enters emit it,
-    so every pair has a likelihood.
-    """
-
+class _Params(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
+
+class LikelihoodParams(_Params):
+    """The per-pair likelihood of consecutive fixations (lengths in metres).
+
+    ``kind="paper"`` is eqs. 3-5 of the paper: an exponential of the distance
+    between consecutive fixations inside an item segment, of ``D_max - d`` inside a
+    transition, and a factor 1 for pairs that straddle a segment boundary.
+    ``kind="step"`` reads lambda_s literally, as the mean step inside a transition
+    (an exponential of ``d``), and lets the segment a pair enters emit it, so every
+    pair has a likelihood.
+    """
+
+    kind: Likelihood = Field("paper", description="'paper' (eqs. 3-5) or 'step'")
     lambda_m_m: float = Field(0.0081, gt=0, description="mean step on an item (m)")
     lambda_s_m: float = Field(0.0629, gt=0, description="mean step in a transition (m)")
-    likelihood: Likelihood = Field("paper", description="'paper' (eqs. 3-5) or 'step'")
     outlier_weight: float = Field(
         0.0, ge=0, lt=1, description="weight of a uniform outlier component in item steps"
     )
     glance_weight: float = Field(
         0.0, ge=0, lt=1, description="weight of short item-like glances inside transitions"
     )
-    min_item_s: float = Field(
-        0.0, ge=0, description="shortest look that counts as a step's item (s)"
-    )
-    free_ends: bool = Field(
-        False, description="allow looking around before the first and after the last item"
-    )
+
+
+class FreeEnds(_Params):
+    """Looking around before the first and after the last step is allowed."""
+
     min_head_s: float = Field(
         0.0,
         ge=0,
-        description="with free_ends, the first step's look starts at least this long after "
-        "the recording starts (its first sample, missing ones included), e.g. while the "
-        "first instruction is read (s)",
+        description="the first step's look starts at least this long after the recording "
+        "starts (its first sample, missing ones included), e.g. while the first "
+        "instruction is read (s)",
     )
-    despike: bool = Field(
-        False, description="drop short far bursts between agreeing fixations before inference"
+
+
+class SegmentationParams(_Params):
+    """Constraints on the item/transition segmentation."""
+
+    min_item_s: float = Field(
+        0.0, ge=0, description="shortest look that counts as a step's item (s)"
     )
-    trim_items: bool = Field(
-        False, description="estimate an instance from the main dwell of its segment"
+    free_ends: FreeEnds | None = Field(
+        None, description="allow looking around before the first and after the last item"
     )
-    trim_choice: Literal["longest", "last"] = Field(
+
+
+class Trim(_Params):
+    """An instance comes from the main dwell of its segment, not the whole segment."""
+
+    choice: Literal["longest", "last"] = Field(
         "longest",
         description="the main dwell: the longest, or the last long one (before the hand acts)",
     )
+
+
+class InstanceParams(_Params):
+    """How instances are estimated from their segments (lengths in metres)."""
+
+    trim: Trim | None = Field(None, description="estimate from the main dwell of a segment")
     tower_drift: bool = Field(
         False, description="fit the building area with a drift per tower level"
     )
-    gap_s: float = Field(
-        0.0, ge=0, description="a time gap longer than this rarely falls inside an item look (s)"
+    revisit_sigma_m: float = Field(
+        0.02, gt=0, description="spread of cluster means between looks at one instance (m)"
     )
-    gap_log_penalty: float = Field(
-        -3.0, le=0, description="log-likelihood added to an item pair across such a gap"
+
+
+class ModelParams(_Params):
+    """Parameters of the fixation-program model, in groups.
+
+    ``likelihood``: the per-pair likelihood; ``segmentation``: minimum look and the
+    free ends; ``instances``: trimming, tower drift, revisit spread; ``despike``: drop
+    short far bursts before inference; ``role_prior``: where each role's fixations
+    fall (learnt). An optional group (``free_ends``, ``trim``) is off when ``null``.
+    """
+
+    likelihood: LikelihoodParams = LikelihoodParams()
+    segmentation: SegmentationParams = SegmentationParams()
+    instances: InstanceParams = InstanceParams()
+    despike: bool = Field(
+        False, description="drop short far bursts between agreeing fixations before inference"
     )
     role_prior: RolePrior | None = Field(
         None, description="where item and transition fixations fall, by role (learnt)"
-    )
-    revisit_sigma_m: float = Field(
-        0.02, gt=0, description="spread of cluster means between looks at one instance (m)"
     )
 
 
@@ -132,12 +160,43 @@ class ModelParams(BaseModel):
 PAPER = ModelParams()
 #: GLIDE's robust model: literal step likelihood, outliers, glances, tower drift.
 ROBUST = ModelParams(
-    likelihood="step",
-    outlier_weight=0.005,
-    glance_weight=0.05,
-    min_item_s=0.3,
-    free_ends=True,
+    likelihood=LikelihoodParams(kind="step", outlier_weight=0.005, glance_weight=0.05),
+    segmentation=SegmentationParams(min_item_s=0.3, free_ends=FreeEnds()),
+    instances=InstanceParams(trim=Trim(), tower_drift=True),
     despike=True,
-    trim_items=True,
-    tower_drift=True,
 )
+
+
+def value_at(params: BaseModel, path: str) -> object:
+    """The value at a dotted ``path`` (``"likelihood.lambda_m_m"``).
+
+    Raises:
+        KeyError: no such parameter (or a group that is off, ``null``, on the way).
+    """
+    value: object = params
+    for name in path.split("."):
+        if not isinstance(value, BaseModel) or name not in type(value).model_fields:
+            raise KeyError(path)
+        value = getattr(value, name)
+    return value
+
+
+def with_values(params: ModelParams, values: dict[str, object]) -> ModelParams:
+    """A copy of ``params`` with the values at dotted paths replaced, validated.
+
+    Args:
+        params: the model.
+        values: ``{"likelihood.lambda_m_m": 0.009, "segmentation.free_ends.min_head_s": 1.2}``.
+
+    Raises:
+        KeyError: a path names no parameter, or runs through a group that is off.
+    """
+    data = params.model_dump()
+    for path, value in values.items():
+        value_at(params, path)
+        node = data
+        *groups, leaf = path.split(".")
+        for name in groups:
+            node = node[name]
+        node[leaf] = value.model_dump() if isinstance(value, BaseModel) else value
+    return ModelParams.model_validate(data)

@@ -3,7 +3,7 @@
 Given the item segments of a fixation program (one per step), a plan says which
 segments look at the same instance (:mod:`grounding.instances`). Its score is the
 sum over its instances of the log marginal likelihood of their segment means
-(:class:`~grounding.instances.GroupEvidence`), which is what tells plans apart: a
+(:class:`GroupEvidence`), which is what tells plans apart: a
 plan that drops two cubes into one bin predicts that those two drop segments are
 at one place.
 
@@ -32,9 +32,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from grounding.instances import instance_keys
+from grounding.errors import GroundingError
+from grounding.instances import SegmentSummary, instance_keys
 from grounding.plans import PlanSet, Step
-from perception.errors import GlideError
 
 Signature = tuple[tuple[str, tuple[int, ...]], ...]
 
@@ -45,8 +45,53 @@ _ANY = np.random.default_rng(0)
 DEFAULT_MAX_STATES = 300_000
 
 
-class PosteriorTooLarge(GlideError):
+class PosteriorTooLarge(GroundingError):
     """The plan posterior cannot be computed exactly within the state bound."""
+
+
+class GroupEvidence:
+    """Log marginal likelihood of the segment means that one instance explains.
+
+    Each look ``j`` at an instance at ``mu`` gives a segment mean
+    ``m_j ~ N(mu, v_j I)`` with ``v_j = revisit_sigma² + var_j / n_j``, and ``mu`` is
+    uniform over the table (density ``1 / area``). Integrating ``mu`` out:
+    ``log(1/area) + sum_j log N-terms``, in closed form.
+    """
+
+    def __init__(self, summary: SegmentSummary, revisit_sigma_m: float, area_m2: float) -> None:
+        v = revisit_sigma_m**2 + summary.var_m2 / np.maximum(summary.n_eff, 1.0)
+        self.log_uniform = -math.log(area_m2)
+        # plain floats: groups are a handful of steps, where numpy calls cost more.
+        # Per step: w = 1/v, w*m, w*|m|^2 and log(2 pi v), so that a group's terms are sums.
+        w = 1.0 / v
+        self._w = w.tolist()
+        self._wx = (w * summary.mean_m[:, 0]).tolist()
+        self._wy = (w * summary.mean_m[:, 1]).tolist()
+        self._wsq = (w * (summary.mean_m**2).sum(axis=1)).tolist()
+        self._lognorm = np.log(2 * math.pi * v).tolist()
+        self._cache: dict[tuple[int, ...], float] = {(): 0.0}
+
+    def __call__(self, group: tuple[int, ...]) -> float:
+        """Log marginal of the steps in ``group`` (step indices) sharing one instance."""
+        found = self._cache.get(group)
+        if found is not None:
+            return found
+        if len(group) == 1:
+            value = self.log_uniform
+        else:
+            total = sum(self._w[j] for j in group)
+            sx = sum(self._wx[j] for j in group)
+            sy = sum(self._wy[j] for j in group)
+            # sum_j w_j |m_j - centre|^2, with centre the w-weighted mean
+            sq = sum(self._wsq[j] for j in group) - (sx * sx + sy * sy) / total
+            value = (
+                self.log_uniform
+                - sum(self._lognorm[j] for j in group)
+                + math.log(2 * math.pi / total)
+                - 0.5 * max(sq, 0.0)
+            )
+        self._cache[group] = value
+        return value
 
 
 @dataclass(frozen=True)

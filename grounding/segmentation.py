@@ -21,6 +21,7 @@ from math import lgamma
 
 import numpy as np
 
+from grounding.errors import InfeasibleSegmentation
 from grounding.likelihood import PairLogLik
 
 _NEG = -np.inf
@@ -109,13 +110,14 @@ def segment(
         The :class:`Segmentation`.
 
     Raises:
-        ValueError: fewer fixations than segments.
+        InfeasibleSegmentation: fewer fixations than segments, or no split meets the
+            minimum durations.
     """
     n_pairs = pairs.item.shape[0]
     t_len = n_pairs + 1
     k_len = 2 * num_steps - 1
     if t_len < k_len:
-        raise ValueError(f"{t_len} fixations cannot fill {k_len} segments")
+        raise InfeasibleSegmentation(f"{t_len} fixations cannot fill {k_len} segments")
     if min_head_s > 0 and (t_s is None or not free_ends):
         raise ValueError("min_head_s needs t_s and free_ends")
     # Per segment type (0: item, 1: transition): W = cumulative within-pair score,
@@ -179,7 +181,7 @@ def segment(
             start_s = float(t_s[0]) if t0_s is None else t0_s
             head[t_s - start_s < min_head_s] = _NEG
             if not np.isfinite(head[: t_len - k_len + 1]).any():
-                raise ValueError(
+                raise InfeasibleSegmentation(
                     f"no {k_len} segments fit after the first {min_head_s:g} s (min_head_s)"
                 )
 
@@ -210,7 +212,7 @@ def segment(
     last = k_len - 1
     log_z = float(np.logaddexp.reduce(fwd[last] + tail))
     if not np.isfinite(log_z):
-        raise ValueError(
+        raise InfeasibleSegmentation(
             f"no way to split {t_len} fixations into {k_len} segments with items of at "
             f"least {min_item_s:g} s" + (f" after the first {min_head_s:g} s" if min_head_s else "")
         )
@@ -302,3 +304,102 @@ def _log_count(
 
 def _log_binom(n: int, k: int) -> float:
     return lgamma(n + 1) - lgamma(k + 1) - lgamma(n - k + 1)
+
+
+# Dwell trimming: the main look inside an item segment that may hold glances too.
+
+
+def dominant_dwell(
+    table_xy_m: np.ndarray,
+    step_m: float = 0.025,
+    merge_m: float = 0.03,
+    choose: str = "longest",
+    min_share: float = 0.4,
+) -> np.ndarray:
+    """The fixations of the main dwell in a segment that may hold glances too.
+
+    Consecutive fixations closer than ``step_m`` form runs; runs whose medians lie
+    within ``merge_m`` of each other are one dwell. ``choose="longest"`` keeps the
+    dwell with most fixations; ``"last"`` keeps the last dwell holding at least
+    ``min_share`` of the longest one's fixations (the look right before the hand
+    acts, after any search).
+
+    Args:
+        table_xy_m: a segment's fixations, shape ``(n, 2)``, metres.
+        step_m: largest step inside a run.
+        merge_m: largest distance between the medians of runs of one dwell.
+        choose: ``"longest"`` or ``"last"``.
+        min_share: with ``"last"``, how long a dwell must be, relative to the longest.
+
+    Returns:
+        Boolean mask, shape ``(n,)``.
+    """
+    n = table_xy_m.shape[0]
+    bounds = np.array([[0, n - 1]])
+    return dominant_dwells(table_xy_m, bounds, step_m, merge_m, choose, min_share)[0] > 0
+
+
+def _run_medians(
+    values: np.ndarray, run_id: np.ndarray, starts: np.ndarray, sizes: np.ndarray
+) -> np.ndarray:
+    """Median of ``values`` (shape ``(n,)``) within each run of consecutive samples."""
+    ordered = values[np.lexsort((values, run_id))]
+    return np.asarray(0.5 * (ordered[starts + (sizes - 1) // 2] + ordered[starts + sizes // 2]))
+
+
+def dominant_dwells(
+    table_xy_m: np.ndarray,
+    item_bounds: np.ndarray,
+    step_m: float = 0.025,
+    merge_m: float = 0.03,
+    choose: str = "longest",
+    min_share: float = 0.4,
+) -> np.ndarray:
+    """:func:`dominant_dwell` of every item segment at once.
+
+    Args:
+        table_xy_m: fixations, shape ``(T, 2)``, metres.
+        item_bounds: shape ``(L, 2)``: inclusive, disjoint, increasing fixation
+            index ranges of the item segments.
+        step_m: largest step inside a run (metres).
+        merge_m: largest distance between the medians of runs of one dwell (metres).
+        choose: ``"longest"`` or ``"last"`` (see :func:`dominant_dwell`).
+        min_share: with ``"last"``, how long a dwell must be, relative to the longest.
+
+    Returns:
+        Weights, shape ``(L, T)``: 1 for the fixations of each segment's main dwell.
+    """
+    if choose not in ("longest", "last"):
+        raise ValueError("choose must be 'longest' or 'last'")
+    n_items, t_len = item_bounds.shape[0], table_xy_m.shape[0]
+    lengths = item_bounds[:, 1] - item_bounds[:, 0] + 1
+    seg = np.repeat(np.arange(n_items), lengths)
+    idx = np.concatenate([np.arange(a, b + 1) for a, b in item_bounds])
+    xy = table_xy_m[idx]
+    steps = np.hypot(*np.diff(xy, axis=0).T)
+    new_run = np.concatenate([[True], (steps >= step_m) | (np.diff(seg) != 0)])
+    run_id = np.cumsum(new_run) - 1
+    starts = np.flatnonzero(new_run)
+    sizes = np.diff(np.append(starts, idx.shape[0]))
+    run_seg = seg[starts]
+    medians = np.stack(
+        [_run_medians(xy[:, axis], run_id, starts, sizes) for axis in (0, 1)], axis=1
+    )
+    gap = medians[:, None, :] - medians[None, :, :]
+    near = (np.hypot(gap[..., 0], gap[..., 1]) < merge_m) & (run_seg[:, None] == run_seg[None, :])
+    totals = near.astype(np.int64) @ sizes
+    runs = np.arange(starts.shape[0])
+    most = np.zeros(n_items, dtype=np.int64)
+    np.maximum.at(most, run_seg, totals)
+    if choose == "longest":  # the first run of the segment reaching its largest total
+        hits = runs[totals == most[run_seg]]
+        best = np.full(n_items, runs.shape[0])
+        np.minimum.at(best, run_seg[hits], hits)
+    else:  # the last run of the segment holding min_share of it
+        hits = runs[totals >= min_share * most[run_seg]]
+        best = np.full(n_items, -1)
+        np.maximum.at(best, run_seg[hits], hits)
+    keep = near[best[seg], run_id] | (lengths[seg] < 3)
+    weights = np.zeros((n_items, t_len))
+    weights[seg, idx] = keep
+    return weights

@@ -12,104 +12,13 @@ import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
 
-from perception.errors import InputFileError, OptionError
+from perception.errors import InputFileError
+from perception.table import TableOutline
 
 REQUIRED_COLUMNS = ("t", "x", "y")
-
-
-@dataclass(frozen=True)
-class TableOutline:
-    """The table top in the table frame (metres).
-
-    Attributes:
-        kind: ``"circle"`` (centred on the origin) or ``"rect"``.
-        radius_m: the circle's radius.
-        rect_m: ``(xmin, ymin, xmax, ymax)`` of the rectangle.
-    """
-
-    kind: Literal["circle", "rect"]
-    radius_m: float = 0.0
-    rect_m: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-
-    @property
-    def d_max_m(self) -> float:
-        """D_max: the largest distance between two points of the table (metres)."""
-        if self.kind == "circle":
-            return 2.0 * self.radius_m
-        xmin, ymin, xmax, ymax = self.rect_m
-        return math.hypot(xmax - xmin, ymax - ymin)
-
-    @property
-    def area_m2(self) -> float:
-        """The table's area (square metres)."""
-        if self.kind == "circle":
-            return math.pi * self.radius_m**2
-        xmin, ymin, xmax, ymax = self.rect_m
-        return (xmax - xmin) * (ymax - ymin)
-
-    @property
-    def centre_m(self) -> tuple[float, float]:
-        """The outline's centre (metres)."""
-        if self.kind == "circle":
-            return (0.0, 0.0)
-        xmin, ymin, xmax, ymax = self.rect_m
-        return ((xmin + xmax) / 2, (ymin + ymax) / 2)
-
-    def contains(self, table_xy_m: np.ndarray) -> np.ndarray:
-        """Which points lie on the table.
-
-        Args:
-            table_xy_m: points, shape ``(N, 2)``, metres.
-
-        Returns:
-            Boolean mask, shape ``(N,)`` (NaN points are off the table).
-        """
-        x, y = table_xy_m[:, 0], table_xy_m[:, 1]
-        with np.errstate(invalid="ignore"):
-            if self.kind == "circle":
-                return np.asarray(x * x + y * y <= self.radius_m**2)
-            xmin, ymin, xmax, ymax = self.rect_m
-            return np.asarray((x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax))
-
-    def describe(self) -> str:
-        """The outline as the CLI option that makes it."""
-        if self.kind == "circle":
-            return f"--table-radius {self.radius_m:g}"
-        return "--table-rect " + ",".join(f"{v:g}" for v in self.rect_m)
-
-
-def table_outline(radius_m: float | None, rect: str | None) -> TableOutline:
-    """The table outline from ``--table-radius R`` or ``--table-rect XMIN,YMIN,XMAX,YMAX``.
-
-    Raises:
-        OptionError: neither or both given, or a malformed or empty outline.
-    """
-    if radius_m is None and rect is None:
-        raise OptionError(
-            "no table outline: give --table-radius R (metres) or --table-rect XMIN,YMIN,XMAX,YMAX"
-        )
-    if radius_m is not None and rect is not None:
-        raise OptionError("give either --table-radius or --table-rect, not both")
-    if radius_m is not None:
-        if not math.isfinite(radius_m) or radius_m <= 0:
-            raise OptionError(f"--table-radius must be a positive number of metres, got {radius_m}")
-        return TableOutline("circle", radius_m=float(radius_m))
-    assert rect is not None
-    parts = rect.split(",")
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        values = ()
-    if len(values) != 4 or not all(math.isfinite(v) for v in values):
-        raise OptionError(f"--table-rect must be four numbers XMIN,YMIN,XMAX,YMAX, got '{rect}'")
-    xmin, ymin, xmax, ymax = values
-    if xmax <= xmin or ymax <= ymin:
-        raise OptionError(f"--table-rect needs XMIN < XMAX and YMIN < YMAX, got '{rect}'")
-    return TableOutline("rect", rect_m=(xmin, ymin, xmax, ymax))
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,8 @@ from conftest import DOMAINS
 from typer.testing import CliRunner
 
 from glide_plan.cli import app
-from grounding.params import ROBUST
-from grounding.result import GroundedPlan
+from grounding.grounded_plan import GroundedPlan
+from grounding.params import ROBUST, with_values
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
 TOWER5 = DOMAINS / "tower" / "problems" / "tower-5.pddl"
@@ -175,8 +175,9 @@ def test_evaluate_and_fit(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     fitted = json.loads(params.read_text())
     # the simulator's dwell jitter (4.5 mm per axis) gives a mean step near 8 mm
-    assert 0.006 < fitted["lambda_m_m"] < 0.011
-    assert fitted["lambda_s_m"] > 5 * fitted["lambda_m_m"]
+    lik = fitted["likelihood"]
+    assert 0.006 < lik["lambda_m_m"] < 0.011
+    assert lik["lambda_s_m"] > 5 * lik["lambda_m_m"]
     again = runner.invoke(app, ["evaluate", str(demos), "--params", str(params), "--json"])
     assert again.exit_code == 0 and json.loads(again.stdout)["n_objects"] == 15
 
@@ -270,13 +271,14 @@ def test_bad_input_one_line_exit_1_nothing_written(
 
 def test_bad_parameter_file(demo: Path, tmp_path: Path) -> None:
     params = tmp_path / "p.json"
-    params.write_text('{"lambda_m_m": -1}')
+    params.write_text('{"likelihood": {"lambda_m_m": -1}}')
     args = ["ground", str(demo / "fixations.csv"), "--domain", str(TOWER), "--problem", str(TOWER5)]
     args += ["--table-radius", "0.6", "--out", str(tmp_path / "g.json"), "--params", str(params)]
     result = runner.invoke(app, args)
     assert result.exit_code == 1
     assert (
-        "p.json: not a parameter file: lambda_m_m: Input should be greater than 0" in result.stderr
+        "p.json: not a parameter file: likelihood.lambda_m_m: Input should be greater than 0"
+        in result.stderr
     )
     params.write_text("{")
     result = runner.invoke(app, args)
@@ -301,7 +303,9 @@ def test_bad_parameter_file(demo: Path, tmp_path: Path) -> None:
 
 def test_look_around_longer_than_the_program_is_one_line(demo: Path, tmp_path: Path) -> None:
     params = tmp_path / "p.json"
-    params.write_text(ROBUST.model_copy(update={"min_head_s": 100.0}).model_dump_json())
+    params.write_text(
+        with_values(ROBUST, {"segmentation.free_ends.min_head_s": 100.0}).model_dump_json()
+    )
     done, out = _ground(
         tmp_path, demo / "fixations.csv", "--table-radius", "0.6", "--params", str(params)
     )

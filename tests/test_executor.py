@@ -23,9 +23,9 @@ from glide_plan.targets import (
     read_grounded,
 )
 from grounding.demo import read_scene
-from grounding.result import GroundedPlan
+from grounding.grounded_plan import GroundedPlan
 from grounding.simulate import SimConfig
-from perception.fixations import TableOutline
+from perception.table import CircleTable
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
 TOWER5 = DOMAINS / "tower" / "problems" / "tower-5.pddl"
@@ -37,9 +37,7 @@ def demo(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, GroundedPlan]:
     folder = tmp_path_factory.mktemp("exec") / "demo"
     loaded = load_plan_set(TOWER, TOWER5)
     simulate_demo(TOWER, TOWER5, folder, SimConfig(keep_out_m=0.25), seed=2, loaded=loaded)
-    job = ground_fixations(
-        folder / "fixations.csv", TOWER, TOWER5, TableOutline("circle", radius_m=0.6), loaded=loaded
-    )
+    job = ground_fixations(folder / "fixations.csv", TOWER, TOWER5, CircleTable(0.6), loaded=loaded)
     (folder / "grounded.json").write_text(job.model.model_dump_json())
     return folder, job.model
 

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from perception.errors import InputFileError, OptionError
-from perception.fixations import read_fixations, read_labelled_fixations, table_outline
+from perception.fixations import read_fixations, read_labelled_fixations
+from perception.table import parse_table
 
-TABLE = table_outline(0.6, None)
+TABLE = parse_table(0.6, None)
 
 
 def write(tmp_path: Path, text: str, name: str = "fix.csv") -> Path:
@@ -30,7 +31,7 @@ def test_reads_drops_nan_and_off_table_and_ignores_extra_columns(tmp_path: Path)
 
 
 def test_rect_table(tmp_path: Path) -> None:
-    table = table_outline(None, "0,0,0.76,0.38")
+    table = parse_table(None, "0,0,0.76,0.38")
     assert table.d_max_m == pytest.approx(np.hypot(0.76, 0.38))
     path = write(tmp_path, "t,x,y\n0,0.1,0.1\n1,0.8,0.1\n2,0.7,0.3\n")
     assert len(read_fixations(path, table)) == 2
@@ -101,7 +102,7 @@ def test_missing_file(tmp_path: Path) -> None:
 )
 def test_table_options(radius: float | None, rect: str | None, message: str) -> None:
     with pytest.raises(OptionError, match=message):
-        table_outline(radius, rect)
+        parse_table(radius, rect)
 
 
 def test_atomic_writes_get_the_usual_permissions(tmp_path: Path) -> None:

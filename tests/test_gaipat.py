@@ -17,8 +17,9 @@ from glide_plan.planner import load_plan_set
 from glide_plan.validate import validate_up
 from grounding.demo import read_truth
 from perception.errors import InputFileError
-from perception.fixations import read_labelled_fixations, table_outline
+from perception.fixations import read_labelled_fixations
 from perception.gaipat import read_instructions, read_trial
+from perception.table import parse_table
 
 GAIPAT = DATA / "gaipat"
 SETUP = GAIPAT / "setup"
@@ -64,7 +65,7 @@ def test_import_writes_a_demo_that_grounds(tmp_path: Path) -> None:
     assert validate_up(loaded.task, truth.instructed_plan)
     # cubes stack in order, so P_T holds only the orders the supports allow
     assert 1 < loaded.graph.count() < 5040
-    _, labels = read_labelled_fixations(out / "fixations.csv", table_outline(None, "0,0,0.76,0.38"))
+    _, labels = read_labelled_fixations(out / "fixations.csv", parse_table(None, "0,0,0.76,0.38"))
     assert labels is not None and set(np.unique(labels)) >= {-1, 0, 1}
     result = ground_demo(out, tmp_path / "g.json")
     assert result.exit_code == 0, result.output
@@ -181,7 +182,7 @@ def test_role_prior_is_learnt_and_used(tmp_path: Path) -> None:
     cols = np.arange(24)
     middle = (cols >= 8) & (cols < 16)
     assert obj[:, middle].sum() / obj.sum() < loc[:, middle].sum() / loc.sum()
-    table = table_outline(None, "0,0,0.76,0.38")
+    table = parse_table(None, "0,0,0.76,0.38")
     plain = ground_fixations(
         out / "fixations.csv", DUPLO, out / "problem.pddl", table, params=ROBUST
     )
@@ -207,27 +208,33 @@ def test_role_prior_is_learnt_and_used(tmp_path: Path) -> None:
     )
     assert result.exit_code == 0, result.output
     saved = json.loads((tmp_path / "p.json").read_text())
-    assert saved["role_prior"] is not None and saved["lambda_m_m"] == ROBUST.lambda_m_m
+    assert (
+        saved["role_prior"] is not None
+        and saved["likelihood"]["lambda_m_m"] == ROBUST.likelihood.lambda_m_m
+    )
 
 
 def test_the_look_around_before_the_first_pick_is_fitted(tmp_path: Path) -> None:
     from glide_plan.pipeline import fit_dir
-    from grounding.params import ROBUST
+    from grounding.params import ROBUST, value_at, with_values
 
     out = tmp_path / "demo"
     import_trial(TRIAL, SETUP, out, DUPLO)
     off = fit_dir(out, ROBUST).params
-    assert off.min_head_s == 0.0  # fitted only where the model uses it
-    fitted = fit_dir(out, ROBUST.model_copy(update={"min_head_s": 1.0})).params
+    assert off.segmentation.free_ends is not None
+    assert off.segmentation.free_ends.min_head_s == 0.0  # fitted only where the model uses it
+    fitted = fit_dir(out, with_values(ROBUST, {"segmentation.free_ends.min_head_s": 1.0})).params
     program, labels = read_labelled_fixations(
-        out / "fixations.csv", table_outline(None, "0,0,0.76,0.38")
+        out / "fixations.csv", parse_table(None, "0,0,0.76,0.38")
     )
     assert labels is not None
     # half the time from the recording's start (its first row) to the first labelled look
     assert program.start_s == 0.0 < program.t_s[0]  # the importer writes t from the start
     to_first_look_s = program.t_s[np.argmax(labels >= 0)] - program.t0_s
     assert 1.0 < to_first_look_s < 10.0
-    assert fitted.min_head_s == pytest.approx(0.5 * to_first_look_s, rel=1e-9)
+    assert value_at(fitted, "segmentation.free_ends.min_head_s") == pytest.approx(
+        0.5 * to_first_look_s, rel=1e-9
+    )
 
 
 def test_the_duplo_task_ships_its_model(tmp_path: Path) -> None:
@@ -235,8 +242,9 @@ def test_the_duplo_task_ships_its_model(tmp_path: Path) -> None:
     from grounding.params import ROBUST
 
     shipped = default_params(DUPLO, "exact")
-    assert shipped.role_prior is not None and shipped.min_item_s == 0.1
-    assert 0.5 < shipped.min_head_s < 2.0
+    assert shipped.role_prior is not None and shipped.segmentation.min_item_s == 0.1
+    assert shipped.segmentation.free_ends is not None
+    assert 0.5 < shipped.segmentation.free_ends.min_head_s < 2.0
     assert default_params(DUPLO, "is").role_prior is None
     assert default_params(DOMAINS / "tower" / "domain.pddl", "exact") == ROBUST
     out = tmp_path / "demo"

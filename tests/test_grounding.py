@@ -10,15 +10,18 @@ from conftest import DOMAINS
 
 from glide_plan.plangraph import PlanGraph
 from glide_plan.planner import load_plan_set
+from grounding.errors import GroundingError
 from grounding.evaluate import partition
-from grounding.inference import GroundingError, ground_exact, ground_is
-from grounding.instances import GroupEvidence, instance_keys, summarise
+from grounding.exact import ground_exact
+from grounding.importance_sampling import ground_is
+from grounding.instances import instance_keys, summarise
 from grounding.params import PAPER, ROBUST
-from grounding.plan_posterior import plan_posterior
+from grounding.plan_posterior import GroupEvidence, plan_posterior
 from grounding.simulate import SimConfig, SimulatedDemo, simulate
-from perception.fixations import FixationProgram, TableOutline
+from perception.fixations import FixationProgram
+from perception.table import CircleTable
 
-TABLE = TableOutline("circle", radius_m=0.6)
+TABLE = CircleTable(0.6)
 
 
 def task(domain: str, name: str) -> tuple[Path, Path]:
@@ -126,7 +129,7 @@ def _algorithm_1_by_hand(
     rng = np.random.default_rng(seed)
     xy, t_len = program.table_xy_m, len(program)
     d = np.linalg.norm(np.diff(xy, axis=0), axis=1)
-    lam_m, lam_s = PAPER.lambda_m_m, PAPER.lambda_s_m
+    lam_m, lam_s = PAPER.likelihood.lambda_m_m, PAPER.likelihood.lambda_s_m
     item = -np.log(lam_m) - d / lam_m
     trans = -np.log(lam_s) - np.maximum(program.table.d_max_m - d, 0.0) / lam_s
     plans = [tuple(s.pddl for s in graph.sample(rng)) for _ in range(n)]
@@ -213,7 +216,7 @@ def test_linear_plan_grounds_like_a_one_plan_graph() -> None:
 
 
 def test_dominant_dwell_longest_or_last() -> None:
-    from grounding.instances import dominant_dwell
+    from grounding.segmentation import dominant_dwell
 
     rng = np.random.default_rng(0)
     long_look = rng.normal([0.0, 0.0], 0.002, (30, 2))
@@ -226,7 +229,7 @@ def test_dominant_dwell_longest_or_last() -> None:
 
 
 def test_dwells_of_many_segments_are_trimmed_independently() -> None:
-    from grounding.instances import dominant_dwell, dominant_dwells
+    from grounding.segmentation import dominant_dwell, dominant_dwells
 
     rng = np.random.default_rng(3)
     xy = np.cumsum(rng.normal(0.0, 0.015, (200, 2)), axis=0)
@@ -312,7 +315,7 @@ def test_beam_is_exact_when_wide_and_a_bounded_approximation_when_narrow() -> No
     # bound, its plans are among the exact ones and score no better.
     length = len(demo.plan)
     segs = exact.summary
-    evidence = GroupEvidence(segs, ROBUST.revisit_sigma_m, TABLE.area_m2)
+    evidence = GroupEvidence(segs, ROBUST.instances.revisit_sigma_m, TABLE.area_m2)
     full = plan_posterior(graph, length, evidence, top_k=720)
     for width in (1, 2, 4):
         narrow = plan_posterior(graph, length, evidence, top_k=3, beam=width)

@@ -172,9 +172,9 @@ def test_sampling_with_slack_rejects_repeated_states() -> None:
 
 
 def test_slack_plan_set_for_grounding_walks_only_plans() -> None:
-    from grounding.instances import GroupEvidence, summarise
-    from grounding.plan_posterior import plan_posterior
-    from perception.fixations import TableOutline
+    from grounding.instances import summarise
+    from grounding.plan_posterior import GroupEvidence, plan_posterior
+    from perception.table import CircleTable
 
     exact = load_plan_set(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=1).graph
     assert exact.as_plan_set() is exact  # no walk can repeat a state
@@ -193,7 +193,7 @@ def test_slack_plan_set_for_grounding_walks_only_plans() -> None:
     rng = np.random.default_rng(0)
     for length in trie.plan_lengths():
         summary = summarise(rng.random((length, 40)), rng.uniform(-0.5, 0.5, (40, 2)))
-        evidence = GroupEvidence(summary, 0.02, TableOutline("circle", radius_m=0.6).area_m2)
+        evidence = GroupEvidence(summary, 0.02, CircleTable(0.6).area_m2)
         post = plan_posterior(trie, length, evidence, top_k=10)
         assert post.num_plans == sum(len(p) == length for p in plans)
         assert {tuple(s.pddl for s in p.steps) for p in post.top} <= plans

@@ -8,8 +8,9 @@ import math
 import numpy as np
 import pytest
 
+from grounding.errors import InfeasibleSegmentation
 from grounding.likelihood import PairLogLik, pair_loglik
-from grounding.params import PAPER, ROBUST, ModelParams
+from grounding.params import PAPER, ROBUST, LikelihoodParams
 from grounding.segmentation import segment
 
 
@@ -73,13 +74,15 @@ def brute_force(
 
 
 @pytest.mark.parametrize(
-    "params", [PAPER, ROBUST, ModelParams(likelihood="step")], ids=["paper", "robust", "step"]
+    "params",
+    [PAPER.likelihood, ROBUST.likelihood, LikelihoodParams(kind="step")],
+    ids=["paper", "robust", "step"],
 )
 @pytest.mark.parametrize("free", [False, True])
 @pytest.mark.parametrize("min_item_s", [0.0, 0.07])
 @pytest.mark.parametrize("steps", [2, 3])
 def test_matches_brute_force(
-    params: ModelParams, free: bool, min_item_s: float, steps: int
+    params: LikelihoodParams, free: bool, min_item_s: float, steps: int
 ) -> None:
     rng = np.random.default_rng(steps)
     xy = np.concatenate(
@@ -109,8 +112,8 @@ def test_matches_brute_force(
 
 
 def test_too_few_fixations() -> None:
-    pl = pair_loglik(np.zeros((4, 2)), 1.0, PAPER)
-    with pytest.raises(ValueError, match="4 fixations cannot fill 5 segments"):
+    pl = pair_loglik(np.zeros((4, 2)), 1.0, PAPER.likelihood)
+    with pytest.raises(InfeasibleSegmentation, match="4 fixations cannot fill 5 segments"):
         segment(pl, 3)
 
 
@@ -128,20 +131,10 @@ def test_long_program_is_split_at_the_transitions() -> None:
             truth.append([at, at + 3])
             at += 4
     xy = np.concatenate(parts)
-    pl = pair_loglik(xy, 1.2, ModelParams(likelihood="step"))
+    pl = pair_loglik(xy, 1.2, LikelihoodParams(kind="step"))
     seg = segment(pl, 5)
     assert seg.start_prob.shape == (9, xy.shape[0])
     assert seg.map_bounds.tolist() == truth
-
-
-def test_time_gaps_penalise_item_pairs_only() -> None:
-    xy = np.array([[0.0, 0.0], [0.001, 0.0], [0.002, 0.0], [0.003, 0.0]])
-    t_s = np.array([0.0, 0.05, 1.0, 1.05])
-    params = ModelParams(likelihood="step", gap_s=0.3, gap_log_penalty=-4.0)
-    with_gap = pair_loglik(xy, 1.2, params, t_s)
-    plain = pair_loglik(xy, 1.2, ModelParams(likelihood="step"), t_s)
-    np.testing.assert_allclose(with_gap.item - plain.item, [0.0, -4.0, 0.0])
-    np.testing.assert_allclose(with_gap.trans, plain.trans)
 
 
 @pytest.mark.parametrize(("t_len", "k_len"), [(50, 5), (3000, 301)])  # floats; log domain
@@ -164,7 +157,7 @@ def test_late_first_look_matches_brute_force(min_item_s: float, min_head_s: floa
     )
     xy = np.concatenate([xy, rng.normal([0.3, 0.3], 0.005, (5, 2))])
     t_s = np.cumsum(rng.uniform(0.01, 0.05, xy.shape[0]))
-    pl = pair_loglik(xy, 1.2, ROBUST)
+    pl = pair_loglik(xy, 1.2, ROBUST.likelihood)
     seg = segment(pl, 2, free_ends=True, t_s=t_s, min_item_s=min_item_s, min_head_s=min_head_s)
     log_ev, best, _ = brute_force(pl, t_s, 3, True, min_item_s, min_head_s)
     assert seg.log_evidence == pytest.approx(log_ev, abs=1e-9)
@@ -172,9 +165,11 @@ def test_late_first_look_matches_brute_force(min_item_s: float, min_head_s: floa
     assert score_of(pl, seg.map_bounds.tolist(), xy.shape[0]) == pytest.approx(
         score_of(pl, best, xy.shape[0]), abs=1e-9
     )
-    with pytest.raises(ValueError, match="no way to split 12 fixations into 3 segments"):
+    with pytest.raises(
+        InfeasibleSegmentation, match="no way to split 12 fixations into 3 segments"
+    ):
         segment(pl, 2, free_ends=True, t_s=t_s, min_item_s=0.2, min_head_s=min_head_s)
-    with pytest.raises(ValueError, match="no 3 segments fit after the first 10 s"):
+    with pytest.raises(InfeasibleSegmentation, match="no 3 segments fit after the first 10 s"):
         segment(pl, 2, free_ends=True, t_s=t_s, min_head_s=10.0)
     with pytest.raises(ValueError, match="min_head_s needs t_s and free_ends"):
         segment(pl, 2, free_ends=False, t_s=t_s, min_head_s=0.1)

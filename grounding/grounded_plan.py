@@ -12,8 +12,9 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from grounding.inference import Grounding
 from grounding.instances import key_name
+from grounding.method import Grounding
+from perception.table import CircleTable
 
 SCHEMA_VERSION = "1"
 
@@ -180,10 +181,10 @@ def to_model(
         )
     table = program.table
     table_info: dict[str, Any] = {"d_max_m": table.d_max_m}
-    if table.kind == "circle":
+    if isinstance(table, CircleTable):
         table_info["radius_m"] = table.radius_m
     else:
-        table_info["rect_m"] = list(table.rect_m)
+        table_info["rect_m"] = list(table.bounds_m)
     top = [
         RankedPlan(probability=float(math.exp(p.log_prob)), steps=[str(s) for s in p.steps])
         for p in grounding.top

@@ -1,0 +1,215 @@
+"""Exact grounding: the segment posterior by forward-backward, the plan posterior on the graph.
+
+The exact posterior over segment boundaries for each plan length
+(:mod:`grounding.segmentation`), its MAP segmentation (or the posterior
+memberships), and the posterior over plans computed on the plan graph from which
+steps share an instance (:mod:`grounding.plan_posterior`). The plan posterior is
+exact given the segmentation; the two stages are not iterated.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Literal
+
+import numpy as np
+
+from grounding.errors import GroundingError, InfeasibleSegmentation
+from grounding.instances import beliefs, instance_keys, summarise
+from grounding.likelihood import pair_loglik
+from grounding.method import (
+    Grounding,
+    Progress,
+    check_length,
+    item_weights,
+    labels_from_bounds,
+    prepare,
+)
+from grounding.params import ROBUST, ModelParams
+from grounding.plan_posterior import GroupEvidence, PlanScore, PosteriorTooLarge, plan_posterior
+from grounding.plans import PlanSet
+from grounding.segmentation import segment
+from perception.fixations import FixationProgram
+
+logger = logging.getLogger(__name__)
+
+#: How instances are estimated: from the MAP segmentation, or posterior memberships.
+Estimate = Literal["map", "posterior"]
+
+
+def roles_by_step(plan_set: PlanSet, length: int) -> list[str] | None:
+    """What each step of a plan of ``length`` steps looks at, if all plans agree."""
+    roles: list[set[str]] = [set() for _ in range(length)]
+    frontier, seen = [plan_set.root], {plan_set.root}
+    while frontier:
+        nxt = []
+        for node in frontier:
+            d = plan_set.depth(node)
+            if d >= length or plan_set.is_final(node):
+                continue
+            for step, child in plan_set.successors(node):
+                roles[d].add(step.looks_at)
+                if child not in seen:
+                    seen.add(child)
+                    nxt.append(child)
+        frontier = nxt
+    if any(len(r) != 1 for r in roles):
+        return None
+    return [next(iter(r)) for r in roles]
+
+
+def _role_bonus(
+    program: FixationProgram, plan_set: PlanSet, length: int, params: ModelParams
+) -> tuple[list[np.ndarray] | None, np.ndarray | None]:
+    prior = params.role_prior
+    if prior is None:
+        return None, None
+    roles = roles_by_step(plan_set, length)
+    if roles is None:
+        logger.warning("plans of %d steps differ in what each step looks at: no role prior", length)
+        return None, None
+    xy = program.table_xy_m
+    by_role = {r: prior.log_density(r, xy) for r in set(roles)}
+    return [by_role[r] for r in roles], prior.log_density("transition", xy)
+
+
+def _part(progress: Progress | None, i: int, n: int) -> Progress | None:
+    """Part ``i`` of ``n`` of a progress callback counting to 1,000."""
+    if progress is None:
+        return None
+    report = progress
+
+    def update(done: int, total: int) -> None:
+        report((1000 * i + 1000 * done // max(total, 1)) // n, 1000)
+
+    return update
+
+
+def ground_exact(
+    program: FixationProgram,
+    plan_set: PlanSet,
+    params: ModelParams = ROBUST,
+    estimate: Estimate = "map",
+    top_k: int = 5,
+    progress: Progress | None = None,
+    beam: int | None = None,
+) -> Grounding:
+    """Ground with exact segment inference and the plan posterior on the graph.
+
+    Args:
+        program: the fixation program.
+        plan_set: P_T.
+        params: the model (default: GLIDE's robust model).
+        estimate: ``"map"`` (instances from the MAP segmentation) or
+            ``"posterior"`` (fixations weighted by their posterior membership).
+        top_k: plans kept in the posterior summary.
+        progress: called as ``progress(done, total)`` as the plan posterior runs,
+            in thousandths of the work (plan lengths in turn).
+        beam: keep at most this many partial plans per plan-graph node in the plan
+            posterior (approximate, for plan sets whose steps share instances in too
+            many ways; :func:`~grounding.plan_posterior.plan_posterior`). ``None``:
+            exact.
+
+    Raises:
+        GroundingError: fewer usable fixations than segments, no split of them
+            meets the minimum durations (``min_item_s``, ``min_head_s``), or the
+            exact plan posterior needs too many states (use ``beam``).
+    """
+    if estimate not in ("map", "posterior"):
+        raise ValueError("estimate must be 'map' or 'posterior'")
+    check_length(program, min(plan_set.plan_lengths()))
+    program = prepare(program, params)
+    xy = program.table_xy_m
+    t_len = len(program)
+    lengths = list(plan_set.plan_lengths())
+    check_length(program, lengths[0])
+    pairs = pair_loglik(xy, program.table.d_max_m, params.likelihood)
+    free_ends = params.segmentation.free_ends
+    per_length = []
+    unfit: list[str] = []
+    for i, length in enumerate(lengths):
+        if t_len < 2 * length - 1:
+            continue
+        item_bonus, trans_bonus = _role_bonus(program, plan_set, length, params)
+        try:
+            seg = segment(
+                pairs,
+                length,
+                free_ends=free_ends is not None,
+                t_s=program.t_s,
+                min_item_s=params.segmentation.min_item_s,
+                item_bonus=item_bonus,
+                trans_bonus=trans_bonus,
+                min_head_s=free_ends.min_head_s if free_ends is not None else 0.0,
+                t0_s=program.t0_s,
+            )
+        except InfeasibleSegmentation as err:  # no split fits this length: try the others
+            unfit.append(f"{length} plan steps: {err.message}")
+            continue
+        if estimate == "map":
+            weights = item_weights(seg.map_bounds, xy, params.instances.trim)
+        else:
+            weights = seg.membership()[0::2]
+        summary = summarise(weights, xy)
+        evidence = GroupEvidence(summary, params.instances.revisit_sigma_m, program.table.area_m2)
+        try:
+            post = plan_posterior(
+                plan_set,
+                length,
+                evidence,
+                top_k=top_k,
+                beam=beam,
+                progress=_part(progress, i, len(lengths)),
+            )
+        except PosteriorTooLarge as err:
+            raise GroundingError(err.message, program.source) from err
+        per_length.append((seg, summary, post))
+        if progress is not None:
+            progress((i + 1) * 1000 // len(lengths), 1000)
+    if not per_length:
+        raise InfeasibleSegmentation(f"cannot segment {'; '.join(unfit)}", program.source)
+    total_plans = plan_set.count()
+    log_prior = -math.log(total_plans)
+    totals = [seg.log_evidence + post.log_z for seg, _, post in per_length]
+    log_evidence = float(np.logaddexp.reduce(totals)) + log_prior
+    scored = []
+    for (seg, summary, post), _total in zip(per_length, totals, strict=True):
+        for p in post.top:
+            log_prob = seg.log_evidence + p.score + log_prior - log_evidence
+            scored.append((log_prob, seg, summary, p))
+    scored.sort(key=lambda x: -x[0])
+    _, seg, summary, _ = scored[0]
+    top = [PlanScore(p.steps, p.score, lp) for lp, _, _, p in scored[:top_k]]
+    plan = top[0].steps
+    instances = beliefs(plan, summary, xy, tower_drift=params.instances.tower_drift)
+    # The MAP plan's class: the plans that group steps into instances as it does.
+    same = next(post for s, _, post in per_length if s is seg)
+    if same.num_plans > 1:
+        evidence = GroupEvidence(summary, params.instances.revisit_sigma_m, program.table.area_m2)
+        same = plan_posterior(
+            plan_set, len(plan), evidence, top_k=1, same_groups_as=plan, beam=beam
+        )
+    class_log_prob = seg.log_evidence + same.log_z + log_prior - log_evidence
+    return Grounding(
+        method="exact",
+        params=params,
+        program=program,
+        plan=plan,
+        step_bounds=seg.map_bounds[0::2].copy(),
+        labels=labels_from_bounds(seg.map_bounds, t_len),
+        summary=summary,
+        instances=instances,
+        step_keys=instance_keys(plan),
+        top=top,
+        num_plans=total_plans,
+        log_evidence=log_evidence,
+        details={
+            "estimate": estimate,
+            "lengths": lengths,
+            "map_class_size": same.num_plans,
+            "map_class_probability": float(math.exp(min(class_log_prob, 0.0))),
+            "beam": beam,
+            "pruned": any(post.pruned for _, _, post in per_length) or same.pruned,
+        },
+    )
