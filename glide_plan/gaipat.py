@@ -44,6 +44,7 @@ from perception.gaipat import (
     read_instructions,
     read_trial,
 )
+from perception.labels import FixationLabel
 
 logger = logging.getLogger(__name__)
 
@@ -132,7 +133,7 @@ def problem_pddl(name: str, steps: list[Step]) -> tuple[str, list[str]]:
 def _labels(
     trial: Trial, steps: list[Step], valid: np.ndarray, window_s: float
 ) -> tuple[np.ndarray, list[TruthSegment], list[str]]:
-    labels = np.where(valid, -1, -5)
+    labels = np.where(valid, FixationLabel.TRANSITION, FixationLabel.MISSING)
     segments: list[TruthSegment] = []
     notes = []
     moved = [s for s in steps if s.index > 0]

@@ -3,8 +3,8 @@
 A demonstration folder holds:
 
 * ``fixations.csv``: ``t,x,y,label`` (seconds, metres); ``label`` is the step index
-  of an item dwell, or a negative code (:data:`LABELS`). The grounding reader
-  ignores the label column.
+  of an item dwell, or a negative code (:class:`~perception.labels.FixationLabel`).
+  The grounding reader ignores the label column.
 * ``truth.json``: :class:`DemoTruth`: the task, the table, the executed plan, where
   every symbol was, and the labelled item segments.
 * ``scene.json``: :class:`Scene`: the objects on the table with their sizes, for a
@@ -20,9 +20,6 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from perception.files import atomic_write_text, read_json_model
 from perception.table import CircleTable, RectTable, TableOutline
-
-#: Negative labels of fixations that belong to no item segment.
-LABELS = {-1: "transition", -2: "glance", -3: "outlier", -4: "off-table", -5: "missing"}
 
 
 class TableModel(BaseModel):

@@ -9,6 +9,7 @@ import numpy as np
 
 from grounding.params import ModelParams, RolePrior, with_values
 from perception.errors import GlideError
+from perception.labels import FixationLabel
 
 
 @dataclass(frozen=True)
@@ -85,7 +86,7 @@ def fit_role_prior(
         assert p.roles is not None
         for role in ("object", "location", "transition"):
             if role == "transition":
-                sel = p.labels == -1
+                sel = p.labels == FixationLabel.TRANSITION
             else:
                 steps = [j for j, r in enumerate(p.roles) if r == role]
                 sel = np.isin(p.labels, steps)
@@ -142,12 +143,14 @@ def fit_params(
         d = np.linalg.norm(np.diff(xy, axis=0), axis=1)
         same = lab[1:] == lab[:-1]
         item_d.append(d[same & (lab[1:] >= 0)])
-        tr = same & (lab[1:] == -1)
+        tr = same & (lab[1:] == FixationLabel.TRANSITION)
         trans_d.append(d[tr])
         trans_dmax.append(np.maximum(prog.d_max_m - d[tr], 0.0))
-        in_between = (lab[1:] < 0) & (lab[:-1] < 0) & (lab[1:] >= -2) & (lab[:-1] >= -2)
+        between_codes = (FixationLabel.TRANSITION, FixationLabel.GLANCE)
+        in_between = np.isin(lab[1:], between_codes) & np.isin(lab[:-1], between_codes)
         between += int(in_between.sum())
-        glance += int((in_between & (lab[1:] == -2) & (lab[:-1] == -2)).sum())
+        is_glance = lab == FixationLabel.GLANCE
+        glance += int((in_between & is_glance[1:] & is_glance[:-1]).sum())
         if (lab >= 0).any():
             start = float(t[0]) if prog.start_s is None else prog.start_s
             first_looks.append(float(t[np.argmax(lab >= 0)]) - start)

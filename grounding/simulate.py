@@ -21,8 +21,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from grounding.plans import Step
-
-LABEL_TRANSITION, LABEL_GLANCE, LABEL_OUTLIER, LABEL_OFF_TABLE, LABEL_MISSING = -1, -2, -3, -4, -5
+from perception.labels import FixationLabel
 
 
 class SimConfig(BaseModel):
@@ -195,7 +194,7 @@ def simulate(
             u = i / (n + 1)
             p = a + (b - a) * u + normal * bend * 4 * u * (1 - u)
             xs.append(p + rng.normal(0.0, 0.005, 2))
-            labels.append(LABEL_TRANSITION)
+            labels.append(FixationLabel.TRANSITION)
 
     last: np.ndarray | None = None
     for j, step in enumerate(plan):
@@ -217,7 +216,11 @@ def simulate(
                 g = others[int(rng.integers(len(others)))]
                 if last is not None:
                     transition(last, g)
-                dwell(g, max(2, int(rng.uniform(*config.glance_s) * config.rate_hz)), LABEL_GLANCE)
+                dwell(
+                    g,
+                    max(2, int(rng.uniform(*config.glance_s) * config.rate_hz)),
+                    FixationLabel.GLANCE,
+                )
                 last = g
         seen = _project(np.asarray(target, dtype=float), look_height, config)
         if last is not None:
@@ -231,7 +234,7 @@ def simulate(
             far = rng.uniform(-config.table_radius_m, config.table_radius_m, 2)
             for i in range(at, min(at + k, len(xs))):
                 xs[i] = far + rng.normal(0.0, 0.01, 2)
-                labels[i] = LABEL_OUTLIER
+                labels[i] = FixationLabel.OUTLIER
         segments.append((j, start * dt, (len(xs) - 1) * dt))
         last = seen
         if step.moves and step.looks_at == "location":
@@ -248,10 +251,10 @@ def simulate(
     angle = rng.uniform(0, 2 * math.pi, t_len)
     radius = config.table_radius_m * rng.uniform(1.05, 1.6, t_len)
     xy[off] = np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=1)[off]
-    lab[off] = LABEL_OFF_TABLE
+    lab[off] = FixationLabel.OFF_TABLE
     missing = rng.random(t_len) < config.missing_fraction
     xy[missing] = np.nan
-    lab[missing] = LABEL_MISSING
+    lab[missing] = FixationLabel.MISSING
     t_s = np.arange(t_len) * dt
     return SimulatedDemo(
         t_s=t_s,
