@@ -27,7 +27,7 @@ from common import peak_mb, table, timed
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from glide_plan.plangraph import build_plan_graph  # noqa: E402
+from glide_plan.enumerate import build_plan_graph  # noqa: E402
 from glide_plan.planner import load_plan_set  # noqa: E402
 
 TOWER = ROOT / "domains" / "tower"

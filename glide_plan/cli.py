@@ -14,7 +14,7 @@ from typing import Annotated, Any, TypeVar
 
 import typer
 
-from glide_plan.plangraph import DEFAULT_MAX_STATES
+from glide_plan.enumerate import DEFAULT_MAX_STATES
 from perception.errors import GlideError, OptionError
 
 app = typer.Typer(

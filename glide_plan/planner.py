@@ -5,8 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from glide_plan.enumerate import DEFAULT_MAX_STATES, PlanningStatus, build_plan_graph
 from glide_plan.pddl import Task, read_task
-from glide_plan.plangraph import DEFAULT_MAX_STATES, PlanGraph, PlanningStatus, build_plan_graph
+from glide_plan.plan_set import PlanGraph
 from glide_plan.roles import Roles, default_roles_path, read_roles
 from glide_plan.strips import StripsTask, ground
 from perception.errors import GlideError

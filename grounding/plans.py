@@ -1,6 +1,6 @@
 """What grounding needs of a plan set: steps and a graph over them.
 
-The planner (``glide_plan.plangraph``) satisfies :class:`PlanSet`; grounding only
+The planner's plan set (``glide_plan.plan_set``) satisfies :class:`PlanSet`; grounding only
 relies on this protocol, so the arrows between packages run one way.
 """
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import DOMAINS
 
-from glide_plan.plangraph import PlanGraph
+from glide_plan.plan_set import PlanGraph
 from glide_plan.planner import load_plan_set
 from grounding.errors import GroundingError
 from grounding.evaluate import partition

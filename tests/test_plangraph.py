@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 from conftest import DATA, DOMAINS, all_problems
 
+from glide_plan.enumerate import PlanningStatus, build_plan_graph
 from glide_plan.pddl import Task
-from glide_plan.plangraph import ListStatus, PlanningStatus, PlanSetTooLarge, build_plan_graph
+from glide_plan.plan_set import ListStatus, PlanSetTooLarge
 from glide_plan.planner import PlanProblem, UnsolvableError, load_plan_set
 from glide_plan.validate import validate_up, validate_val
 

@@ -1,0 +1,405 @@
+"""The simulated world of the ``pybullet`` backend: table, objects, a Franka Panda, a camera.
+
+The world frame is the robot's: the arm's base stands at the origin on the table top.
+The table, the objects of a scene file (at their true positions) and the Panda from
+``pybullet_data`` are loaded headless. The world moves the arm (inverse kinematics,
+transit, descent, grasp by friction only), reports where the objects are, and renders
+the overhead camera's image.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any
+
+import numpy as np
+
+from glide_plan.poses import quaternion_xyzw, top_down_rotation
+from glide_plan.targets import ExecutorError, Target, TargetPlan
+from grounding.demo import Scene
+from perception.camera import PinholeCamera
+
+logger = logging.getLogger(__name__)
+
+ARM_JOINTS = list(range(7))
+FINGERS = (9, 10)
+EE_LINK = 11
+SHOULDER = np.array([0.0, 0.0, 0.333])
+#: Largest distance from the shoulder the Panda reaches with a top-down grasp (m).
+REACH_M = 0.80
+#: Closest the targets may be to the base axis (m).
+MIN_RADIUS_M = 0.22
+#: Height of the overhead camera above the table (m).
+CAMERA_HEIGHT_M = 3.0
+#: The fingers close this far above the object's centre (m): pads on its upper half.
+GRASP_ABOVE_CENTRE_M = 0.01
+#: Mass of a simulated cube (a light plastic 6.5 cm cube).
+CUBE_MASS_KG = 0.08
+REST = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785]
+#: The arm upright, out of the overhead camera's view of the table.
+UPRIGHT = [0.0, 0.0, 0.0, -0.1, 0.0, 0.1, 0.785]
+COLOURS = {
+    "blue": (0.1, 0.2, 0.9, 1.0),
+    "red": (0.9, 0.1, 0.1, 1.0),
+    "green": (0.1, 0.7, 0.2, 1.0),
+    "yellow": (0.95, 0.85, 0.1, 1.0),
+}
+
+
+def _import_pybullet() -> Any:
+    try:
+        import pybullet
+        import pybullet_data
+    except ImportError as err:
+        raise ExecutorError("the pybullet backend needs pybullet: pip install -e '.[sim]'") from err
+    return pybullet, pybullet_data
+
+
+def check_reach(plan: TargetPlan) -> None:
+    """Refuse a plan with a target the arm cannot reach (naming the step and distance)."""
+    for t in plan.targets:
+        p = np.array([t.pose.pose.position.x, t.pose.pose.position.y, t.pose.pose.position.z])
+        d = float(np.linalg.norm(p - SHOULDER))
+        r = float(np.hypot(p[0], p[1]))
+        if d > REACH_M:
+            raise ExecutorError(
+                f"step {t.step} {t.step_text}: target is {d:.2f} m from the arm's shoulder, "
+                f"beyond its reach of {REACH_M:.2f} m"
+            )
+        if r < MIN_RADIUS_M:
+            raise ExecutorError(
+                f"step {t.step} {t.step_text}: target is {r:.2f} m from the arm's base axis, "
+                f"closer than {MIN_RADIUS_M:.2f} m"
+            )
+
+
+class World:
+    """The simulation: pybullet connected headless (or with its window), the scene loaded."""
+
+    def __init__(self, plan: TargetPlan, scene: Scene, gui: bool = False) -> None:
+        self.p, data = _import_pybullet()
+        p = self.p
+        self.client = p.connect(p.GUI if gui else p.DIRECT)
+        p.setAdditionalSearchPath(data.getDataPath(), physicsClientId=self.client)
+        p.setGravity(0, 0, -9.81, physicsClientId=self.client)
+        self.dt = 1.0 / 240.0
+        p.setTimeStep(self.dt, physicsClientId=self.client)
+        self.world_from_table = np.asarray(plan.world_from_table)
+        self.table_z = plan.table_z_m
+        radius = scene.table.radius_m or 0.6
+        col = p.createCollisionShape(
+            p.GEOM_CYLINDER, radius=radius, height=0.04, physicsClientId=self.client
+        )
+        vis = p.createVisualShape(
+            p.GEOM_CYLINDER,
+            radius=radius,
+            length=0.04,
+            rgbaColor=(0.75, 0.62, 0.45, 1),
+            physicsClientId=self.client,
+        )
+        centre = self.world_from_table[:3, 3]
+        p.createMultiBody(
+            0, col, vis, [centre[0], centre[1], self.table_z - 0.02], physicsClientId=self.client
+        )
+        self.robot = p.loadURDF(
+            "franka_panda/panda.urdf",
+            [0, 0, self.table_z],
+            useFixedBase=True,
+            physicsClientId=self.client,
+        )
+        for j, q in zip(ARM_JOINTS, REST, strict=True):
+            p.resetJointState(self.robot, j, q, physicsClientId=self.client)
+        for f in FINGERS:
+            p.resetJointState(self.robot, f, 0.04, physicsClientId=self.client)
+            p.changeDynamics(
+                self.robot,
+                f,
+                lateralFriction=1.5,
+                spinningFriction=0.01,
+                physicsClientId=self.client,
+            )
+        # The Panda's fingers move together (a rack in the real hand): a gear constraint.
+        gear = p.createConstraint(
+            self.robot,
+            FINGERS[0],
+            self.robot,
+            FINGERS[1],
+            p.JOINT_GEAR,
+            [1, 0, 0],
+            [0, 0, 0],
+            [0, 0, 0],
+            physicsClientId=self.client,
+        )
+        p.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=50, physicsClientId=self.client)
+        self.objects: dict[str, int] = {}
+        self.sizes: dict[str, float] = {}
+        for name, obj in scene.objects.items():
+            s = obj.size_m
+            half = [s / 2] * 3
+            colour = COLOURS.get(obj.colour or "", (0.5, 0.5, 0.5, 1.0))
+            c = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=self.client)
+            v = p.createVisualShape(
+                p.GEOM_BOX, halfExtents=half, rgbaColor=colour, physicsClientId=self.client
+            )
+            world = self.world_from_table @ np.array([obj.xy_m[0], obj.xy_m[1], s / 2, 1.0])
+            yaw = math.atan2(self.world_from_table[1, 0], self.world_from_table[0, 0])
+            body = p.createMultiBody(
+                CUBE_MASS_KG,
+                c,
+                v,
+                world[:3].tolist(),
+                p.getQuaternionFromEuler([0, 0, yaw]),
+                physicsClientId=self.client,
+            )
+            p.changeDynamics(
+                body, -1, lateralFriction=1.2, spinningFriction=0.01, physicsClientId=self.client
+            )
+            self.objects[name] = body
+            self.sizes[name] = s
+        self.sim_s = 0.0
+        self.settle(120)
+
+    def close(self) -> None:
+        """Disconnect from pybullet."""
+        self.p.disconnect(physicsClientId=self.client)
+
+    def settle(self, steps: int) -> None:
+        """Step the physics ``steps`` times without commands."""
+        for _ in range(steps):
+            self.p.stepSimulation(physicsClientId=self.client)
+        self.sim_s += steps * self.dt
+
+    def joints(self) -> np.ndarray:
+        """The arm's seven joint angles, shape ``(7,)``, radians."""
+        return np.array(
+            [
+                self.p.getJointState(self.robot, j, physicsClientId=self.client)[0]
+                for j in ARM_JOINTS
+            ]
+        )
+
+    def ik(self, xyz: np.ndarray, quat: tuple[float, ...], seed: list[float]) -> np.ndarray:
+        """Joint angles for a hand pose, solved from ``seed`` (the state is restored)."""
+        p = self.p
+        saved = self.joints()
+        for j, q in zip(ARM_JOINTS, seed, strict=True):
+            p.resetJointState(self.robot, j, q, physicsClientId=self.client)
+        sol = np.array(seed)
+        for _ in range(4):
+            sol = np.array(
+                p.calculateInverseKinematics(
+                    self.robot,
+                    EE_LINK,
+                    xyz.tolist(),
+                    list(quat),
+                    lowerLimits=[-2.9, -1.8, -2.9, -3.0, -2.9, -0.08, -2.9],
+                    upperLimits=[2.9, 1.8, 2.9, -0.07, 2.9, 3.8, 2.9],
+                    jointRanges=[5.8, 3.6, 5.8, 2.9, 5.8, 3.9, 5.8],
+                    restPoses=list(seed),
+                    maxNumIterations=200,
+                    residualThreshold=1e-6,
+                    physicsClientId=self.client,
+                )[:7]
+            )
+            for j, q in zip(ARM_JOINTS, sol, strict=True):
+                p.resetJointState(self.robot, j, q, physicsClientId=self.client)
+        for j, q in zip(ARM_JOINTS, saved, strict=True):
+            p.resetJointState(self.robot, j, q, physicsClientId=self.client)
+        return sol
+
+    def drive(self, goal: np.ndarray, speed_rad_s: float = 1.5) -> None:
+        """Follow a straight joint-space path to ``goal`` at a bounded joint speed."""
+        p = self.p
+        start = self.joints()
+        n = max(8, int(np.abs(goal - start).max() / (speed_rad_s * self.dt)))
+        for i in range(1, n + 1):
+            q = start + (goal - start) * (i / n)
+            p.setJointMotorControlArray(
+                self.robot,
+                ARM_JOINTS,
+                p.POSITION_CONTROL,
+                targetPositions=q.tolist(),
+                forces=[200.0] * 7,
+                physicsClientId=self.client,
+            )
+            p.stepSimulation(physicsClientId=self.client)
+        self.settle(24)
+        self.sim_s += n * self.dt
+
+    def hand(self) -> np.ndarray:
+        """The tool point's position, shape ``(3,)``, metres, world frame."""
+        return np.array(self.p.getLinkState(self.robot, EE_LINK, physicsClientId=self.client)[4])
+
+    def move(self, xyz: np.ndarray, quat: tuple[float, ...]) -> bool:
+        """Transit to a hand pose, from an IK solution seeded near the arm's rest pose."""
+        seed = list(REST)
+        seed[0] = float(np.clip(math.atan2(xyz[1], xyz[0]), -2.8, 2.8))
+        self.drive(self.ik(xyz, quat, seed))
+        return bool(np.linalg.norm(self.hand() - xyz) < 0.01)
+
+    def transit(self, end: np.ndarray, quat: tuple[float, ...], n: int = 10) -> bool:
+        """Move at the height of ``end`` along an arc around the base (never over it).
+
+        Radius and bearing from the base axis are interpolated, so the hand neither
+        sags into the objects (as a joint-space path can) nor crosses the base.
+        """
+        start = self.hand()
+        if np.hypot(start[0], start[1]) < 0.1:
+            return self.move(end, quat)
+        r0, r1 = np.hypot(start[0], start[1]), np.hypot(end[0], end[1])
+        a0, a1 = math.atan2(start[1], start[0]), math.atan2(end[1], end[0])
+        da = a1 - a0  # not wrapped: the arc never passes behind the base (joint 1's limit)
+        # the hand turns with the bearing, so the wrist stays inside its limits
+        yaw0 = self._hand_yaw()
+        rot1 = np.array(self.p.getMatrixFromQuaternion(list(quat))).reshape(3, 3)
+        yaw1 = math.atan2(rot1[1, 0], rot1[0, 0])
+        rel0 = math.atan2(math.sin(yaw0 - a0), math.cos(yaw0 - a0))
+        rel1 = math.atan2(math.sin(yaw1 - a1), math.cos(yaw1 - a1))
+        drel = math.atan2(math.sin(rel1 - rel0), math.cos(rel1 - rel0))
+        lift = np.array([start[0], start[1], end[2]])
+        self.drive(self.ik(lift, top_down(yaw0), self.joints().tolist()), 1.0)
+        for u in np.linspace(0, 1, n + 1)[1:]:
+            r, a = r0 + (r1 - r0) * u, a0 + da * u
+            point = np.array([r * math.cos(a), r * math.sin(a), end[2]])
+            self.drive(self.ik(point, top_down(a + rel0 + drel * u), self.joints().tolist()), 1.2)
+        if np.linalg.norm(self.hand() - end) > 0.01:
+            self.drive(self.ik(end, quat, self.joints().tolist()), 1.0)
+        return bool(np.linalg.norm(self.hand() - end) < 0.01)
+
+    def _hand_yaw(self) -> float:
+        quat = self.p.getLinkState(self.robot, EE_LINK, physicsClientId=self.client)[5]
+        rot = np.array(self.p.getMatrixFromQuaternion(quat)).reshape(3, 3)
+        return math.atan2(rot[1, 0], rot[0, 0])
+
+    def line(self, start: np.ndarray, end: np.ndarray, quat: tuple[float, ...], n: int = 8) -> bool:
+        """A straight Cartesian motion (approach or retreat) in ``n`` IK steps."""
+        for u in np.linspace(0, 1, n + 1)[1:]:
+            self.drive(self.ik(start + (end - start) * u, quat, self.joints().tolist()), 0.8)
+        return bool(np.linalg.norm(self.hand() - end) < 0.01)
+
+    def grip(self, width_m: float, force: float = 40.0, steps: int = 120) -> None:
+        """Drive the fingers to an opening of ``width_m`` metres (with ``force`` N)."""
+        for f in FINGERS:
+            self.p.setJointMotorControl2(
+                self.robot,
+                f,
+                self.p.POSITION_CONTROL,
+                targetPosition=width_m / 2,
+                force=force,
+                physicsClientId=self.client,
+            )
+        self.settle(steps)
+
+    def release(self, name: str, max_steps: int = 480) -> None:
+        """Open the fingers and wait until they are open and off the object."""
+        for f in FINGERS:
+            self.p.setJointMotorControl2(
+                self.robot,
+                f,
+                self.p.POSITION_CONTROL,
+                targetPosition=0.04,
+                force=60.0,
+                physicsClientId=self.client,
+            )
+        for i in range(max_steps // 12):
+            self.settle(12)
+            opened = all(
+                self.p.getJointState(self.robot, f, physicsClientId=self.client)[0] > 0.037
+                for f in FINGERS
+            )
+            touching = any(
+                self.p.getContactPoints(
+                    self.robot, self.objects[name], f, -1, physicsClientId=self.client
+                )
+                for f in FINGERS
+            )
+            if opened and not touching and i > 2:
+                break
+        # A finger still touching the object (it shifted in the grip) would drag it
+        # up: feel for a small sideways step of the hand that frees it (finger
+        # contact sensing), and retreat from there.
+        if self._touching(name):
+            quat = self.p.getLinkState(self.robot, EE_LINK, physicsClientId=self.client)[5]
+            rot = np.array(self.p.getMatrixFromQuaternion(quat)).reshape(3, 3)
+            start = self.hand()
+            for axis in (rot[:, 1], -rot[:, 1], rot[:, 0], -rot[:, 0]):
+                step = np.array([axis[0], axis[1], 0.0])
+                length = max(float(np.linalg.norm(step)), 1e-9)
+                self.line(start, start + 0.008 * step / length, quat, n=2)
+                if not self._touching(name):
+                    break
+                self.line(self.hand(), start, quat, n=2)
+
+    def _touching(self, name: str) -> bool:
+        return any(
+            self.p.getContactPoints(
+                self.robot, self.objects[name], f, -1, physicsClientId=self.client
+            )
+            for f in FINGERS
+        )
+
+    def position(self, name: str) -> np.ndarray:
+        """Where object ``name`` is, shape ``(3,)``, metres, world frame."""
+        return np.array(
+            self.p.getBasePositionAndOrientation(self.objects[name], physicsClientId=self.client)[0]
+        )
+
+    def holding(self, name: str) -> bool:
+        """Whether both fingers touch object ``name``."""
+        contacts = [
+            c
+            for f in FINGERS
+            for c in self.p.getContactPoints(
+                self.robot, self.objects[name], f, -1, physicsClientId=self.client
+            )
+        ]
+        return len({c[3] for c in contacts}) == 2
+
+    def upright(self) -> None:
+        """Drive the arm upright, out of the overhead camera's view."""
+        self.drive(np.array(UPRIGHT))
+
+    def camera(self) -> PinholeCamera:
+        """The overhead camera that sees the table."""
+        centre = self.world_from_table[:2, 3]
+        return PinholeCamera.looking_down(
+            (float(centre[0]), float(centre[1])), CAMERA_HEIGHT_M, 26.0, 320
+        )
+
+    def image_bgr(self, cam: PinholeCamera) -> tuple[np.ndarray, np.ndarray]:
+        """A camera image and the mask of the robot's own pixels (its self-filter)."""
+        p = self.p
+        eye = cam.world_from_camera[:3, 3]
+        view = p.computeViewMatrix(eye.tolist(), [eye[0], eye[1], self.table_z], [0, 1, 0])
+        fov = math.degrees(2 * math.atan(cam.height_px / (2 * cam.fy_px)))
+        proj = p.computeProjectionMatrixFOV(fov, 1.0, 0.1, 3.0)
+        _, _, rgba, _, seg = p.getCameraImage(
+            cam.width_px,
+            cam.height_px,
+            view,
+            proj,
+            renderer=p.ER_TINY_RENDERER,
+            physicsClientId=self.client,
+        )
+        rgb = np.reshape(np.asarray(rgba, dtype=np.uint8), (cam.height_px, cam.width_px, 4))[
+            :, :, :3
+        ]
+        robot = np.reshape(np.asarray(seg), (cam.height_px, cam.width_px)) == self.robot
+        return np.ascontiguousarray(rgb[:, :, ::-1]), robot
+
+
+def top_down(yaw: float) -> tuple[float, float, float, float]:
+    """A top-down gripper orientation of ``yaw`` radians, quaternion ``(x, y, z, w)``."""
+    return quaternion_xyzw(top_down_rotation(yaw))
+
+
+def target_xyz(t: Target) -> np.ndarray:
+    """A target's position, shape ``(3,)``, metres, world frame."""
+    return np.array([t.pose.pose.position.x, t.pose.pose.position.y, t.pose.pose.position.z])
+
+
+def target_quat(t: Target) -> tuple[float, float, float, float]:
+    """A target's orientation, quaternion ``(x, y, z, w)``."""
+    o = t.pose.pose.orientation
+    return (o.x, o.y, o.z, o.w)
