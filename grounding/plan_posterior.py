@@ -29,6 +29,7 @@ import heapq
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -37,6 +38,15 @@ from grounding.instances import SegmentSummary, instance_keys
 from grounding.plans import PlanSet, Step
 
 Signature = tuple[tuple[str, tuple[int, ...]], ...]
+
+
+class InstanceEvidence(Protocol):
+    """Log marginal likelihood of the looks at one instance of a plan symbol."""
+
+    def __call__(self, symbol: str, group: tuple[int, ...]) -> float:
+        """``symbol``: what the steps look at; ``group``: their step indices (``()``: 0)."""
+        ...
+
 
 #: Draws the plan of a one-plan set (any draw gives it; one generator, made once).
 _ANY = np.random.default_rng(0)
@@ -71,8 +81,12 @@ class GroupEvidence:
         self._lognorm = np.log(2 * math.pi * v).tolist()
         self._cache: dict[tuple[int, ...], float] = {(): 0.0}
 
-    def __call__(self, group: tuple[int, ...]) -> float:
-        """Log marginal of the steps in ``group`` (step indices) sharing one instance."""
+    def __call__(self, symbol: str, group: tuple[int, ...]) -> float:
+        """Log marginal of the steps in ``group`` (step indices) sharing one instance.
+
+        ``symbol``: the plan symbol the steps look at (unused here: the instance's
+        position is uniform over the table whatever its name).
+        """
         found = self._cache.get(group)
         if found is not None:
             return found
@@ -178,18 +192,18 @@ def _logaddexp(a: float, b: float) -> float:
     return a + math.log1p(math.exp(b - a))
 
 
-def _groups(steps: Sequence[Step]) -> list[tuple[int, ...]]:
-    """The step indices of each instance of a plan, in order of first look."""
+def _groups(steps: Sequence[Step]) -> list[tuple[str, tuple[int, ...]]]:
+    """The symbol and step indices of each instance of a plan, in order of first look."""
     groups: dict[tuple[str, int], list[int]] = {}
     for j, key in enumerate(instance_keys(steps)):
         groups.setdefault(key, []).append(j)
-    return [tuple(g) for g in groups.values()]
+    return [(key[0], tuple(g)) for key, g in groups.items()]
 
 
 def _single_plan(
     plan_set: PlanSet,
     length: int,
-    group_log_evidence: Callable[[tuple[int, ...]], float],
+    group_log_evidence: InstanceEvidence,
     accept: Callable[[int, Step], bool] | None,
     same_groups_as: Sequence[Step] | None,
 ) -> PlanPosterior:
@@ -199,17 +213,20 @@ def _single_plan(
     if (
         len(plan) != length
         or (accept is not None and not all(accept(j, s) for j, s in enumerate(plan)))
-        or (same_groups_as is not None and sorted(_groups(same_groups_as)) != sorted(groups))
+        or (
+            same_groups_as is not None
+            and sorted(g for _, g in _groups(same_groups_as)) != sorted(g for _, g in groups)
+        )
     ):
         return PlanPosterior(length, 0, -math.inf, [], 0)
-    score = sum(group_log_evidence(g) for g in groups)
+    score = sum(group_log_evidence(symbol, g) for symbol, g in groups)
     return PlanPosterior(length, 1, score, [PlanScore(plan, score, 0.0)], length + 1)
 
 
 def plan_posterior(
     plan_set: PlanSet,
     length: int,
-    group_log_evidence: Callable[[tuple[int, ...]], float],
+    group_log_evidence: InstanceEvidence,
     top_k: int = 5,
     accept: Callable[[int, Step], bool] | None = None,
     same_groups_as: Sequence[Step] | None = None,
@@ -222,8 +239,9 @@ def plan_posterior(
     Args:
         plan_set: the plan graph.
         length: L; only plans of exactly this many steps are scored.
-        group_log_evidence: log marginal of a tuple of step indices sharing one
-            instance (``()`` must give 0).
+        group_log_evidence: log marginal of the steps (a tuple of step indices)
+            that look at one instance of a symbol, ``(symbol, steps) -> float``
+            (no steps must give 0).
         top_k: how many best plans to keep.
         accept: optional filter ``(step index, step) -> bool`` on the steps.
         same_groups_as: keep only plans whose steps share instances exactly as in
@@ -248,7 +266,7 @@ def plan_posterior(
         return _single_plan(plan_set, length, group_log_evidence, accept, same_groups_as)
     wanted: dict[int, tuple[int, ...]] | None = None
     if same_groups_as is not None:
-        wanted = {j: g for g in _groups(same_groups_as) for j in g}
+        wanted = {j: g for _, g in _groups(same_groups_as) for j in g}
     future, order = _future_items(plan_set, length)
     if plan_set.root not in future:
         return PlanPosterior(length, 0, -math.inf, [], 0)
@@ -292,7 +310,9 @@ def plan_posterior(
                 new_group = (*group, j)
                 if wanted is not None and new_group != tuple(x for x in wanted[j] if x <= j):
                     continue
-                delta = group_log_evidence(new_group) - group_log_evidence(group)
+                delta = group_log_evidence(step.item, new_group) - group_log_evidence(
+                    step.item, group
+                )
                 table[step.item] = new_group
                 if step.moves:
                     table.pop(step.object, None)

@@ -56,7 +56,7 @@ def test_plan_posterior_on_graph_equals_listing_every_plan(name: str) -> None:
     post = plan_posterior(graph, length, evidence, top_k=3)
 
     def score(plan: list) -> float:
-        return sum(evidence(tuple(sorted(g))) for g in partition(plan))
+        return sum(evidence("", tuple(sorted(g))) for g in partition(plan))
 
     scores = [score(p) for p in graph.iter_plans()]
     assert post.num_plans == graph.count() == len(scores)
