@@ -139,18 +139,27 @@ def read_labelled_fixations(
         raise InputFileError(f"all {len(rows)} samples are missing (NaN)", path)
     t_valid = t_s[valid]
     steps = np.diff(t_valid)
-    if (steps <= 0).any():
-        i = int(np.argmax(steps <= 0))
-        row_no = int(np.flatnonzero(valid)[i + 1]) + 2
+    rows_valid = np.flatnonzero(valid) + 2  # file row numbers (the header is row 1)
+    if (steps == 0).any():
+        i = int(np.argmax(steps == 0))
         raise InputFileError(
-            f"timestamps not increasing at row {row_no} (t={t_valid[i + 1]:g} after "
-            f"{t_valid[i]:g}); samples are not reordered: sort the file by t",
+            f"duplicate timestamp t={t_valid[i]:g} at rows {rows_valid[i]} and "
+            f"{rows_valid[i + 1]}; each sample needs its own time",
             path,
         )
-    if steps.size and float(np.median(steps)) > 1.0:
+    if (steps < 0).any():
+        i = int(np.argmax(steps < 0))
         raise InputFileError(
-            f"timestamps look like milliseconds (median step {float(np.median(steps)):g}); "
-            "t must be in seconds",
+            f"timestamps not increasing at row {rows_valid[i + 1]} (t={t_valid[i + 1]:g} after "
+            f"{t_valid[i]:g} at row {rows_valid[i]}); samples are not reordered: sort the "
+            "file by t",
+            path,
+        )
+    median_step = float(np.median(steps)) if steps.size else 0.0
+    unit = _time_unit(median_step, float(np.max(np.abs(t_valid))))
+    if unit is not None:
+        raise InputFileError(
+            f"timestamps look like {unit} (median step {median_step:g}); t must be in seconds",
             path,
         )
     on = table.contains(xy) & valid
@@ -181,6 +190,22 @@ def read_labelled_fixations(
     )
     labels = np.asarray(labels_raw, dtype=np.int64)[on] if label_col is not None else None
     return program, labels
+
+
+def _time_unit(median_step: float, largest: float) -> str | None:
+    """The unit timestamps seem to be in, if not seconds (``None``: seconds).
+
+    Trackers sample at 30-1,000 Hz: a median step of 1-50 ms. In milliseconds it
+    reads 1-50; in microseconds 1e3-5e4; in nanoseconds 1e6-5e7 (and nanosecond
+    clocks, such as Neon's, count from 1970: values near 1e18).
+    """
+    if median_step >= 1e5 or largest >= 1e14:
+        return "nanoseconds"
+    if median_step >= 200.0:
+        return "microseconds"
+    if median_step > 1.0:
+        return "milliseconds"
+    return None
 
 
 def _is_number(text: str) -> bool:

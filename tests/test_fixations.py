@@ -49,7 +49,15 @@ def test_rect_table(tmp_path: Path) -> None:
         ("t,x,y\n0,nan,nan\n1,,\n", r"fix\.csv: all 2 samples are missing \(NaN\)"),
         (
             "t,x,y\n0,0.1,0.1\n1,0.1,0.1\n0.5,0.1,0.1\n",
-            r"fix\.csv: timestamps not increasing at row 4 \(t=0\.5 after 1\); samples are not reordered: sort the file by t",
+            r"fix\.csv: timestamps not increasing at row 4 \(t=0\.5 after 1 at row 3\); samples are not reordered: sort the file by t",
+        ),
+        (
+            "t,x,y\n0,0.1,0.1\n0.1,0.1,0.1\n0.1,0.1,0.1\n",
+            r"fix\.csv: duplicate timestamp t=0\.1 at rows 3 and 4; each sample needs its own time",
+        ),
+        (
+            "t,x,y\n1700000000000000000,0.1,0.1\n1700000000005000000,0.1,0.1\n1700000000010000000,0.1,0.1\n",
+            r"fix\.csv: timestamps look like nanoseconds \(median step 5e\+06\); t must be in seconds",
         ),
         ("t,x,y\n0,0.1,0.1\n0.1,abc,0.1\n", r"fix\.csv: row 3: 'abc' is not a number"),
         (
@@ -72,6 +80,8 @@ def test_rect_table(tmp_path: Path) -> None:
         "missing-columns",
         "all-nan",
         "unsorted",
+        "duplicate",
+        "nanoseconds",
         "not-a-number",
         "centimetres",
         "pixels",
