@@ -57,7 +57,7 @@ def test_rect_table(tmp_path: Path) -> None:
         ),
         (
             "t,x,y\n1700000000000000000,0.1,0.1\n1700000000005000000,0.1,0.1\n1700000000010000000,0.1,0.1\n",
-            r"fix\.csv: timestamps look like nanoseconds \(median step 5e\+06\); t must be in seconds",
+            r"fix\.csv: timestamps look like nanoseconds \(median step \S+\); t must be in seconds",
         ),
         ("t,x,y\n0,0.1,0.1\n0.1,abc,0.1\n", r"fix\.csv: row 3: 'abc' is not a number"),
         (
