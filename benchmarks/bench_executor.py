@@ -24,9 +24,10 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from glide_plan.backends import get_backend  # noqa: E402
-from glide_plan.pipeline import ground_fixations, simulate_demo  # noqa: E402
-from glide_plan.planner import load_plan_set  # noqa: E402
-from glide_plan.targets import make_targets, parse_table_pose, read_geometry  # noqa: E402
+from glide_plan.demos import simulate_demo  # noqa: E402
+from glide_plan.grounder import ground  # noqa: E402
+from glide_plan.targets import make_targets, parse_table_pose  # noqa: E402
+from glide_plan.task import load_task  # noqa: E402
 from grounding.demo import read_scene  # noqa: E402
 from grounding.simulate import SimConfig  # noqa: E402
 from perception.table import CircleTable  # noqa: E402
@@ -39,22 +40,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--layouts", type=int, default=20)
     args = parser.parse_args()
-    loaded = load_plan_set(DOMAIN, PROBLEM)
-    sizes = read_geometry(DOMAIN)
+    loaded = load_task(DOMAIN, PROBLEM)
     pybullet = get_backend("pybullet")
     results: dict[str, list[tuple[bool, float, str]]] = {"refined": [], "grounded only": []}
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(args.layouts):
             folder = Path(tmp) / f"demo-{seed}"
-            simulate_demo(DOMAIN, PROBLEM, folder, SimConfig(keep_out_m=0.25), seed, loaded=loaded)
-            job = ground_fixations(
-                folder / "fixations.csv",
-                DOMAIN,
-                PROBLEM,
-                CircleTable(0.6),
-                loaded=loaded,
-            )
-            targets = make_targets(job.model, parse_table_pose(None), sizes)
+            simulate_demo(loaded, folder, SimConfig(keep_out_m=0.25), seed)
+            job = ground(loaded, folder / "fixations.csv", CircleTable(0.6))
+            targets = make_targets(job.model, parse_table_pose(None))
             scene = read_scene(folder / "scene.json")
             for name, refine in (("refined", True), ("grounded only", False)):
                 report = pybullet(targets, scene, {"refine": refine})

@@ -39,9 +39,11 @@ from common import table
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from glide_plan.demos import demo_dirs, task_files  # noqa: E402
+from glide_plan.demos import fit as fit_dir  # noqa: E402
 from glide_plan.gaipat import import_many  # noqa: E402
-from glide_plan.pipeline import demo_dirs, fit_dir, ground_fixations, task_files  # noqa: E402
-from glide_plan.planner import load_plan_set  # noqa: E402
+from glide_plan.grounder import ground  # noqa: E402
+from glide_plan.task import load_task  # noqa: E402
 from grounding.demo import DemoTruth, read_truth  # noqa: E402
 from grounding.params import PAPER, ROBUST, ModelParams, value_at, with_values  # noqa: E402
 from perception.fixations import read_fixations  # noqa: E402
@@ -81,22 +83,11 @@ def pick_points(
                 np.median(xy[inside], axis=0) if inside.any() else np.array([np.nan, np.nan])
             )
         return out, []
-    loaded = load_plan_set(domain, problem)
+    loaded = load_task(domain, problem)
     if method == "is":
-        job = ground_fixations(
-            d / "fixations.csv",
-            domain,
-            problem,
-            table_outline,
-            "is",
-            PAPER,
-            {"n_samples": 10_000},
-            loaded=loaded,
-        )
+        job = ground(loaded, program, method="is", params=PAPER, samples=10_000)
     else:
-        job = ground_fixations(
-            d / "fixations.csv", domain, problem, table_outline, "exact", params, loaded=loaded
-        )
+        job = ground(loaded, program, method="exact", params=params)
     g = job.grounding
     picks = [j for j, s in enumerate(g.plan) if s.looks_at == "object"]
     points = [g.instances[g.step_keys[j]].mean_m for j in picks]
@@ -113,13 +104,12 @@ def grasp_times(truth: DemoTruth) -> list[float | None]:
 
 def plan_check(d: Path, params: ModelParams) -> dict[str, float]:
     """Ground with the full plan set and with the instructed plan alone."""
-    from glide_plan.pipeline import executed_steps
     from grounding.exact import ground_exact
     from grounding.plans import LinearPlan
 
     truth = read_truth(d / "truth.json")
     domain, problem = task_files(truth, d)
-    loaded = load_plan_set(domain, problem)
+    loaded = load_task(domain, problem)
     program = read_fixations(d / "fixations.csv", truth.table.outline())
     full = ground_exact(
         program,
@@ -127,18 +117,13 @@ def plan_check(d: Path, params: ModelParams) -> dict[str, float]:
         params,
         top_k=loaded.graph.count() if loaded.graph.count() <= 50 else 50,
     )
-    instructed = [
-        s.pddl
-        for s in executed_steps(truth.model_copy(update={"plan": truth.instructed_plan}), loaded)
-    ]
+    instructed = [s.pddl for s in loaded.steps_of(list(truth.instructed_plan or []))]
     executed = list(truth.plan)
     ranked = [[s.pddl for s in p.steps] for p in full.top]
     prob = {tuple(r): float(np.exp(p.log_prob)) for r, p in zip(ranked, full.top, strict=True)}
     only = ground_exact(
         program,
-        LinearPlan(
-            executed_steps(truth.model_copy(update={"plan": truth.instructed_plan}), loaded)
-        ),
+        LinearPlan(loaded.steps_of(list(truth.instructed_plan or []))),
         params,
     )
     pts = [

@@ -38,7 +38,7 @@ from common import table
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from glide_plan.planner import load_plan_set  # noqa: E402
+from glide_plan.task import load_task  # noqa: E402
 from grounding.evaluate import partition  # noqa: E402
 from grounding.exact import ground_exact  # noqa: E402
 from grounding.importance_sampling import ground_is  # noqa: E402
@@ -54,7 +54,7 @@ DOMAINS = ROOT / "domains"
 
 
 def graph_of(domain: str, name: str) -> PlanSet:
-    return load_plan_set(
+    return load_task(
         DOMAINS / domain / "domain.pddl", DOMAINS / domain / "problems" / f"{name}.pddl"
     ).graph
 

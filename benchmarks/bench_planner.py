@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from glide_plan.enumerate import build_plan_graph  # noqa: E402
-from glide_plan.planner import load_plan_set  # noqa: E402
+from glide_plan.task import load_task  # noqa: E402
 
 TOWER = ROOT / "domains" / "tower"
 SORT = ROOT / "domains" / "sort"
@@ -45,7 +45,7 @@ def part1(sizes: dict[str, list[int]]) -> None:
     for family, ns in sizes.items():
         for n in ns:
             domain, problem = problem_path(family, n)
-            strips = load_plan_set(domain, problem).strips
+            strips = load_task(domain, problem).strips
 
             def build(strips=strips):  # type: ignore[no-untyped-def]
                 graph = build_plan_graph(strips).graph
@@ -75,7 +75,7 @@ def norm(action: str) -> str:
 
 
 def glide_plans(domain: Path, problem: Path) -> set[tuple[str, ...]]:
-    graph = load_plan_set(domain, problem).graph
+    graph = load_task(domain, problem).graph
     return {tuple(s.pddl for s in plan) for plan in graph.iter_plans()}
 
 

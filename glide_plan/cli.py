@@ -1,53 +1,90 @@
-"""The ``glide`` command line: parse, call one library function, render.
+"""The ``glide`` command line: each command parses its options, calls one API function, writes.
 
 A :class:`~perception.errors.GlideError` becomes one line on stderr and exit code 1;
-anything else is a bug and keeps its traceback.
+anything else is a bug and keeps its traceback (:mod:`glide_plan.cli_support`). The
+work itself lives in the API (:mod:`glide_plan`): :mod:`~glide_plan.task`,
+:mod:`~glide_plan.grounder`, :mod:`~glide_plan.demos`, :mod:`~glide_plan.targets`,
+:mod:`~glide_plan.backends`.
 """
 
 from __future__ import annotations
 
-import functools
+import enum
 import logging
-from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import Annotated
 
 import typer
 
-from glide_plan.enumerate import DEFAULT_MAX_STATES
-from perception.errors import GlideError, OptionError
+from glide_plan import __version__
+from glide_plan.cli_support import (
+    EXIT_ROBOT_FAILED,
+    BeamOpt,
+    DomainOpt,
+    ParamsOpt,
+    ProblemOpt,
+    RolesOpt,
+    SlackOpt,
+    TableRadiusOpt,
+    TableRectOpt,
+    is_stdout,
+    progress_bar,
+    reports_errors,
+    write_document,
+)
+from perception.errors import OptionError
 
 app = typer.Typer(
     name="glide",
     help="GLIDE: ground PDDL plan symbols to table-top instances from eye-tracking demos.",
     no_args_is_help=True,
-    add_completion=False,
     pretty_exceptions_enable=False,
 )
 
-F = TypeVar("F", bound=Callable[..., Any])
-
 #: Plans listed without --limit at most; more must be asked for explicitly.
 MAX_LIST_WITHOUT_LIMIT = 1000
+#: The state bound of the plan-set search (as glide_plan.enumerate.DEFAULT_MAX_STATES,
+#: written here so that --help does not import the planner).
+DEFAULT_MAX_STATES = 2_000_000
 
 
-def reports_errors(func: F) -> F:
-    """Turn a GlideError raised by ``func`` into one line on stderr and exit 1."""
+class Method(enum.StrEnum):
+    """Inference methods."""
 
-    @functools.wraps(func)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        try:
-            return func(*args, **kwargs)
-        except GlideError as err:
-            typer.echo(f"glide: {err}", err=True)
-            raise typer.Exit(1) from None
+    exact = "exact"
+    is_ = "is"
 
-    return wrapper  # type: ignore[return-value]
+
+class Estimate(enum.StrEnum):
+    """Where exact grounding takes instances from."""
+
+    map = "map"
+    posterior = "posterior"
+
+
+class Backend(enum.StrEnum):
+    """Robot backends."""
+
+    dry_run = "dry-run"
+    pybullet = "pybullet"
+
+
+MethodOpt = Annotated[Method, typer.Option("--method", help="Inference method.")]
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"glide {__version__}")
+        raise typer.Exit()
 
 
 @app.callback()
 def main(
     verbose: Annotated[bool, typer.Option("--verbose", "-v", help="Log progress details.")] = False,
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_version, is_eager=True, help="Print the version."),
+    ] = False,
 ) -> None:
     """GLIDE command line."""
     logging.basicConfig(
@@ -56,21 +93,11 @@ def main(
     )
 
 
-DomainArg = Annotated[Path, typer.Argument(help="PDDL domain file.")]
-ProblemArg = Annotated[Path, typer.Argument(help="PDDL problem file.")]
-RolesOpt = Annotated[
-    Path | None, typer.Option("--roles", help="Roles file (default: roles.toml beside DOMAIN).")
-]
-SlackOpt = Annotated[
-    int, typer.Option("--slack", min=0, help="Admit plans up to K steps longer than the shortest.")
-]
-
-
 @app.command()
 @reports_errors
 def plans(
-    domain: DomainArg,
-    problem: ProblemArg,
+    problem: ProblemOpt,
+    domain: DomainOpt = None,
     count: Annotated[bool, typer.Option("--count", help="Print only the number of plans.")] = False,
     limit: Annotated[
         int | None, typer.Option("--limit", min=1, help="List at most N plans.")
@@ -89,11 +116,11 @@ def plans(
     """List the plan set P_T of a task as (action object location) steps."""
     import numpy as np
 
-    from glide_plan.planner import load_plan_set
     from glide_plan.plans_json import PlanListModel, StepModel
+    from glide_plan.task import load_task
 
-    loaded = load_plan_set(domain, problem, roles, slack=slack, max_states=max_states)
-    graph = loaded.graph
+    task = load_task(domain, problem, roles, slack=slack, max_states=max_states)
+    graph = task.graph
     total = graph.count()
     if count:
         typer.echo(f"{total}")
@@ -114,8 +141,8 @@ def plans(
         status = listed.status.value
     if as_json:
         model = PlanListModel(
-            domain=str(domain),
-            problem=str(problem),
+            domain=str(task.files.domain),
+            problem=str(task.files.problem),
             count=total,
             shortest_length=graph.shortest_length,
             slack=slack,
@@ -135,95 +162,34 @@ def plans(
     )
 
 
-def _progress(label: str, enabled: bool = True, counted: bool = True) -> Any:
-    """A rich progress bar on stderr, as a context manager yielding a callback.
+def _params(path: Path | None) -> object:
+    """The ``--params`` file's model, or ``None`` (the task's or the method's default)."""
+    if path is None:
+        return None
+    from grounding.params import ModelParams
+    from perception.files import read_json_model
 
-    The bar appears once the work has been reporting for half a second (quick work
-    shows none); ``counted``: show done/total, else a percentage.
-    """
-    import contextlib
-    import time
-
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TaskProgressColumn,
-        TimeElapsedColumn,
-    )
-
-    @contextlib.contextmanager
-    def bar() -> Any:
-        console = Console(stderr=True)
-        if not enabled or not console.is_terminal:
-            yield None
-            return
-        first_s: float | None = None  # when the work first reported
-        shown: tuple[Progress, Any] | None = None  # made once it has reported for 0.5 s
-
-        def update(done: int, total: int) -> None:
-            nonlocal first_s, shown
-            if shown is None:
-                now = time.monotonic()
-                if first_s is None:
-                    first_s = now
-                if now - first_s <= 0.5:
-                    return
-                count = MofNCompleteColumn() if counted else TaskProgressColumn()
-                prog = Progress(label, BarColumn(), count, TimeElapsedColumn(), console=console)
-                prog.start()
-                shown = (prog, prog.add_task(label, total=None))
-            shown[0].update(shown[1], completed=done, total=total)
-
-        try:
-            yield update
-        finally:
-            if shown is not None:
-                shown[0].stop()
-
-    return bar()
-
-
-TableRadiusOpt = Annotated[
-    float | None, typer.Option("--table-radius", help="Round table of radius R metres.")
-]
-TableRectOpt = Annotated[
-    str | None, typer.Option("--table-rect", help="Rectangular table XMIN,YMIN,XMAX,YMAX (m).")
-]
-MethodOpt = Annotated[str, typer.Option("--method", help="Inference method: exact or is.")]
-BeamOpt = Annotated[
-    int | None,
-    typer.Option(
-        "--beam",
-        min=1,
-        help="exact: keep this many partial plans per plan-graph node (approximate; "
-        "for tasks whose steps share instances in too many ways).",
-    ),
-]
-ParamsOpt = Annotated[
-    Path | None, typer.Option("--params", help="Model parameters (JSON, from glide fit).")
-]
+    return read_json_model(path, ModelParams, "parameter file")
 
 
 @app.command()
 @reports_errors
 def ground(
     fixations: Annotated[Path, typer.Argument(help="Fixation program CSV (t,x,y; s, m).")],
-    domain: Annotated[Path, typer.Option("--domain", help="PDDL domain file.")],
-    problem: Annotated[Path, typer.Option("--problem", help="PDDL problem file.")],
-    out: Annotated[Path, typer.Option("--out", help="Grounded-plan JSON to write.")],
+    problem: ProblemOpt,
+    out: Annotated[Path, typer.Option("--out", help="Grounded-plan JSON to write (- : stdout).")],
+    domain: DomainOpt = None,
     table_radius: TableRadiusOpt = None,
     table_rect: TableRectOpt = None,
-    method: MethodOpt = "exact",
+    method: MethodOpt = Method.exact,
     params: ParamsOpt = None,
     samples: Annotated[
         int, typer.Option("--samples", min=1, help="Importance samples (method is).")
     ] = 10_000,
     seed: Annotated[int, typer.Option("--seed", min=0, help="Seed (method is).")] = 0,
     estimate: Annotated[
-        str, typer.Option("--estimate", help="exact: instances from 'map' or 'posterior'.")
-    ] = "map",
+        Estimate, typer.Option("--estimate", help="exact: instances from the MAP or posterior.")
+    ] = Estimate.map,
     figure: Annotated[
         Path | None, typer.Option("--figure", help="Draw the grounding (PNG, the paper's Fig. 6).")
     ] = None,
@@ -232,34 +198,36 @@ def ground(
     beam: BeamOpt = None,
 ) -> None:
     """Ground a fixation program against a task: bind every plan symbol to an instance."""
-    from glide_plan.pipeline import ground_fixations, read_params, write_grounded
-    from grounding.figures import plot_grounding
+    from glide_plan.grounder import ground as ground_demo
+    from glide_plan.grounder import write_grounded
+    from glide_plan.task import load_task
+    from grounding.params import ModelParams
     from perception.table import parse_table
 
     table = parse_table(table_radius, table_rect)
-    model_params = read_params(params, method) if params is not None else None
-    if model_params is None and method not in ("exact", "is"):
-        raise OptionError(f"unknown method '{method}' (choose from exact, is)")
-    if method == "is":
-        if beam is not None:
-            raise OptionError("--beam applies to --method exact")
-        options: dict[str, Any] = {"n_samples": samples, "seed": seed}
-    else:
-        if estimate not in ("map", "posterior"):
-            raise OptionError(f"--estimate must be 'map' or 'posterior', got '{estimate}'")
-        options = {"estimate": estimate, "beam": beam}
-    with _progress("grounding", counted=method == "is") as progress:
-        job = ground_fixations(
-            fixations, domain, problem, table, method, model_params, options, roles, slack, progress
+    model_params = _params(params)
+    assert model_params is None or isinstance(model_params, ModelParams)
+    if method is Method.is_ and beam is not None:
+        raise OptionError("--beam applies to --method exact")
+    task = load_task(domain, problem, roles, slack=slack)
+    with progress_bar("grounding", counted=method is Method.is_) as progress:
+        result = ground_demo(
+            task,
+            fixations,
+            table,
+            method.value,
+            model_params,
+            estimate=estimate.value,
+            beam=beam,
+            samples=samples,
+            seed=seed,
+            progress=progress,
         )
-    if figure is not None:
-        plot_grounding(
-            job.grounding,
-            figure,
-            title=f"{fixations.parent.name}/{fixations.name} against {problem.stem}: {method}",
-        )
-    write_grounded(out, job.model)
-    post = job.model.posterior
+    title = f"{fixations.parent.name}/{fixations.name} against {problem.stem}: {method.value}"
+    text = write_grounded(out, result, figure=figure, title=title)
+    if is_stdout(out):
+        typer.echo(text, nl=False)
+    post = result.model.posterior
     cls = ""
     if post.map_class_size and post.map_class_size > 1:
         others = post.map_class_size - 1
@@ -268,39 +236,51 @@ def ground(
             f"plan{'s' if others > 1 else ''} gaze cannot tell from it"
         )
     typer.echo(
-        f"grounded {len(job.model.plan.steps)} steps, {len(job.model.instances)} instances "
-        f"from {job.model.fixations.n_used} fixations; the MAP plan (of {post.num_plans:,}) "
+        f"grounded {len(result.model.plan.steps)} steps, {len(result.model.instances)} instances "
+        f"from {result.model.fixations.n_used} fixations; the MAP plan (of {post.num_plans:,}) "
         f"has probability {post.top[0].probability:.3g}{cls}"
         + (f" (approximate: beam of {post.beam:,})" if post.approximate else "")
-        + f" -> {out}",
+        + f" -> {'stdout' if is_stdout(out) else out}",
         err=True,
     )
+
+
+#: The JSON documents GLIDE reads and writes: name -> (module, model class).
+SCHEMAS = {
+    "grounded": ("grounding.grounded_plan", "GroundedPlan"),
+    "targets": ("glide_plan.targets", "TargetPlan"),
+    "truth": ("grounding.demo", "DemoTruth"),
+    "scene": ("grounding.demo", "Scene"),
+    "params": ("grounding.params", "ModelParams"),
+    "plans": ("glide_plan.plans_json", "PlanListModel"),
+}
 
 
 @app.command()
 @reports_errors
 def schema(
+    name: Annotated[
+        str, typer.Argument(help=f"Which document: {', '.join(SCHEMAS)} (grounded).")
+    ] = "grounded",
     out: Annotated[Path | None, typer.Option("--out", help="Write to a file.")] = None,
 ) -> None:
-    """Print the JSON schema of the grounded-plan file."""
+    """Print the JSON schema of a document GLIDE writes (default: the grounded plan)."""
+    import importlib
     import json
 
-    from grounding.grounded_plan import GroundedPlan
-    from perception.files import atomic_write_text
-
-    text = json.dumps(GroundedPlan.model_json_schema(), indent=2)
-    if out is None:
-        typer.echo(text)
-    else:
-        atomic_write_text(out, text + "\n")
+    if name not in SCHEMAS:
+        raise OptionError(f"no schema named '{name}' (choose from {', '.join(SCHEMAS)})")
+    module, cls = SCHEMAS[name]
+    model = getattr(importlib.import_module(module), cls)
+    write_document(out, json.dumps(model.model_json_schema(), indent=2) + "\n")
 
 
-@app.command(name="simulate")
+@app.command()
 @reports_errors
-def simulate_cmd(
-    domain: DomainArg,
-    problem: ProblemArg,
+def simulate(
+    problem: ProblemOpt,
     out: Annotated[Path, typer.Option("--out", help="Demo folder to write.")],
+    domain: DomainOpt = None,
     seed: Annotated[int, typer.Option("--seed", min=0, help="Seed of layout and gaze.")] = 0,
     count: Annotated[
         int, typer.Option("--count", min=1, help="Write N demos (seeds seed..seed+N-1).")
@@ -314,7 +294,8 @@ def simulate_cmd(
     distractors: Annotated[
         int, typer.Option("--distractors", min=0, help="Objects no step uses.")
     ] = 0,
-    table_radius: Annotated[float, typer.Option("--table-radius", help="Table radius (m).")] = 0.6,
+    table_radius: TableRadiusOpt = None,
+    table_rect: TableRectOpt = None,
     rate: Annotated[float, typer.Option("--rate", help="Samples per second.")] = 60.0,
     no_drift: Annotated[
         bool, typer.Option("--no-drift", help="No view-ray drift at the tower.")
@@ -330,25 +311,33 @@ def simulate_cmd(
     roles: RolesOpt = None,
 ) -> None:
     """Simulate a demonstration: fixations.csv, truth.json and scene.json in OUT."""
-    from glide_plan.pipeline import simulate_demo
-    from glide_plan.planner import load_plan_set
-    from grounding.simulate import SimConfig
+    import math
 
-    if table_radius <= 0 or rate <= 0:
-        raise OptionError("--table-radius and --rate must be positive")
+    from glide_plan.demos import simulate_demo
+    from glide_plan.task import load_task
+    from grounding.simulate import SimConfig
+    from perception.table import CircleTable, parse_table
+
+    table = parse_table(
+        0.6 if table_radius is None and table_rect is None else table_radius, table_rect
+    )
+    if not isinstance(table, CircleTable):
+        raise OptionError("glide simulate draws round tables only: give --table-radius R")
+    if not (math.isfinite(rate) and rate > 0):
+        raise OptionError(f"--rate must be a positive number of samples per second, got {rate}")
     config = SimConfig(
         glances=glances,
         distractors=distractors,
-        table_radius_m=table_radius,
+        table_radius_m=table.radius_m,
         rate_hz=rate,
         tower_drift=not no_drift,
         keep_out_m=keep_out,
     )
-    loaded = load_plan_set(domain, problem, roles)
-    with _progress("simulating", enabled=count > 1) as progress:
+    task = load_task(domain, problem, roles)
+    with progress_bar("simulating", enabled=count > 1) as progress:
         for i in range(count):
             folder = out if count == 1 else out / f"demo-{seed + i:04d}"
-            simulate_demo(domain, problem, folder, config, seed + i, plan_index, roles, loaded)
+            simulate_demo(task, folder, config, seed + i, plan_index)
             if progress is not None:
                 progress(i + 1, count)
     typer.echo(f"wrote {count} demo{'s' if count > 1 else ''} to {out}", err=True)
@@ -358,7 +347,7 @@ def simulate_cmd(
 @reports_errors
 def evaluate(
     folder: Annotated[Path, typer.Argument(help="A demo folder, or a folder of demo folders.")],
-    method: MethodOpt = "exact",
+    method: MethodOpt = Method.exact,
     params: ParamsOpt = None,
     samples: Annotated[int, typer.Option("--samples", min=1, help="Samples (method is).")] = 10_000,
     figure: Annotated[
@@ -371,27 +360,34 @@ def evaluate(
     import json
     from dataclasses import asdict
 
-    from glide_plan.pipeline import evaluate_dir, read_params
+    from glide_plan.demos import evaluate as evaluate_demos
     from grounding.evaluate import summarise_scores
-    from grounding.figures import plot_error_histogram
+    from grounding.params import ModelParams
 
-    model_params = read_params(params, method) if params is not None else None
-    if method == "is" and beam is not None:
+    model_params = _params(params)
+    assert model_params is None or isinstance(model_params, ModelParams)
+    if method is Method.is_ and beam is not None:
         raise OptionError("--beam applies to --method exact")
-    options: dict[str, Any] = {"n_samples": samples} if method == "is" else {"beam": beam}
-    with _progress("evaluating") as progress:
-        results = evaluate_dir(folder, method, model_params, options, progress)
-    summary = summarise_scores([s for _, s, _ in results])
+    with progress_bar("evaluating") as progress:
+        results = evaluate_demos(
+            folder,
+            method.value,
+            model_params,
+            beam=beam,
+            samples=samples,
+            progress=progress,
+        )
+    summary = summarise_scores([r.score for r in results])
     if figure is not None:
-        plot_error_histogram(summary.errors_m, figure, title=f"{folder.name}: {method}")
+        from grounding.figures import plot_error_histogram
+
+        plot_error_histogram(summary.errors_m, figure, title=f"{folder.name}: {method.value}")
     if as_json:
         data = asdict(summary)
-        data["demos"] = [
-            {"folder": str(d), **{k: v for k, v in asdict(s).items()}} for d, s, _ in results
-        ]
+        data["demos"] = [{"folder": str(r.folder), **asdict(r.score)} for r in results]
         typer.echo(json.dumps(data, indent=2))
         return
-    typer.echo(f"demos: {summary.n_demos}   objects: {summary.n_objects}   method: {method}")
+    typer.echo(f"demos: {summary.n_demos}   objects: {summary.n_objects}   method: {method.value}")
     typer.echo(f"within 10 cm: {summary.within_10cm:.1%}   within 5 cm: {summary.within_5cm:.1%}")
     typer.echo(f"median error: {summary.median_error_m * 100:.2f} cm")
     typer.echo(
@@ -407,8 +403,8 @@ def fit(
     folder: Annotated[
         Path, typer.Argument(help="Labelled demos (fixations.csv with a label column).")
     ],
-    out: Annotated[Path, typer.Option("--out", help="Parameter JSON to write.")],
-    method: MethodOpt = "exact",
+    out: Annotated[Path, typer.Option("--out", help="Parameter JSON to write (- : stdout).")],
+    method: MethodOpt = Method.exact,
     params: ParamsOpt = None,
     role_prior: Annotated[
         bool, typer.Option("--role-prior", help="Also learn where each role's fixations fall.")
@@ -416,17 +412,21 @@ def fit(
     only: Annotated[
         str | None,
         typer.Option(
-            "--only", help="Keep only these fitted parameters (comma list), the rest from --params."
+            "--only",
+            help="Keep only these fitted parameters (comma list of dotted names such as "
+            "likelihood.lambda_m_m), the rest from --params.",
         ),
     ] = None,
 ) -> None:
     """Learn lambda_m, lambda_s and the robust model's parameters from labelled demos."""
-    from glide_plan.pipeline import fit_dir, read_params
-    from grounding.params import value_at, with_values
-    from perception.files import atomic_write_text
+    from glide_plan.demos import fit as fit_demos
+    from grounding.methods import DEFAULT_PARAMS
+    from grounding.params import ModelParams, value_at, with_values
 
-    base = read_params(params, method)
-    report = fit_dir(folder, base, role_prior=role_prior)
+    loaded = _params(params)
+    assert loaded is None or isinstance(loaded, ModelParams)
+    base = loaded if loaded is not None else DEFAULT_PARAMS[method.value]
+    report = fit_demos(folder, base, role_prior=role_prior)
     p = report.params
     if only is not None:
         names = [n.strip() for n in only.split(",") if n.strip()]
@@ -434,12 +434,14 @@ def fit(
             p = with_values(base, {n: value_at(report.params, n) for n in names})
         except KeyError as err:
             raise OptionError(f"--only: unknown parameter '{err.args[0]}'") from None
-    atomic_write_text(out, p.model_dump_json(indent=2) + "\n")
+    write_document(out, p.model_dump_json(indent=2) + "\n")
     typer.echo(
         f"lambda_m = {p.likelihood.lambda_m_m * 100:.3f} cm, "
         f"lambda_s = {p.likelihood.lambda_s_m * 100:.3f} cm ({p.likelihood.kind} likelihood) "
         f"from {report.n_item_pairs} item and "
-        f"{report.n_transition_pairs} transition steps in {report.n_dwells} dwells -> {out}"
+        f"{report.n_transition_pairs} transition steps in {report.n_dwells} dwells -> "
+        f"{'stdout' if is_stdout(out) else out}",
+        err=True,
     )
 
 
@@ -447,11 +449,13 @@ def fit(
 @reports_errors
 def execute(
     grounded: Annotated[Path, typer.Argument(help="Grounded plan JSON (from glide ground).")],
-    backend: Annotated[str, typer.Option("--backend", help="dry-run or pybullet.")] = "dry-run",
+    backend: Annotated[Backend, typer.Option("--backend", help="Robot backend.")] = Backend.dry_run,
     scene: Annotated[
         Path | None, typer.Option("--scene", help="Objects on the table (scene.json).")
     ] = None,
-    out: Annotated[Path | None, typer.Option("--out", help="Write the targets (JSON).")] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Write the targets (JSON; - : stdout).")
+    ] = None,
     strict: Annotated[
         bool, typer.Option("--strict", help="Refuse steps whose instance is too uncertain.")
     ] = False,
@@ -470,45 +474,59 @@ def execute(
             help="Table frame in the robot's world: X,Y,Z,YAW_DEG (default: 0,0,0,0).",
         ),
     ] = None,
+    frame_id: Annotated[
+        str, typer.Option("--frame-id", help="The world frame's name in the poses.")
+    ] = "world",
     object_size: Annotated[
         float | None,
-        typer.Option("--object-size", help="Object size (m) (default: from geometry.toml)."),
+        typer.Option(
+            "--object-size", help="Object size (m) (default: the sizes the grounded plan records)."
+        ),
     ] = None,
     no_refine: Annotated[
         bool, typer.Option("--no-refine", help="pybullet: act on the grounded positions only.")
     ] = False,
 ) -> None:
-    """Turn a grounded plan into robot pick/place targets and execute them."""
+    """Turn a grounded plan into robot pick/place targets and execute them.
+
+    Exit code 3: the robot failed a step (the input was fine).
+    """
     import json
 
-    from glide_plan.backends import get_backend
-    from glide_plan.targets import make_targets, parse_table_pose, read_geometry, read_grounded
+    from glide_plan.backends import execute as run_targets
+    from glide_plan.grounder import read_grounded
+    from glide_plan.targets import make_targets, parse_table_pose, sizes_of
     from grounding.demo import read_scene
-    from perception.files import atomic_write_text
 
-    run = get_backend(backend)
     plan_file = read_grounded(grounded)
-    sizes = read_geometry(plan_file.domain, object_size)
     targets = make_targets(
-        plan_file, parse_table_pose(table_pose), sizes, max_sigma_m=max_sigma, strict=strict
+        plan_file,
+        parse_table_pose(table_pose),
+        sizes_of(plan_file, object_size),
+        frame_id=frame_id,
+        max_sigma_m=max_sigma,
+        strict=strict,
     )
     scene_model = read_scene(scene) if scene is not None else None
-    options: dict[str, Any] = {"refine": not no_refine} if backend == "pybullet" else {}
-    report = run(targets, scene_model, options)
+    report = run_targets(targets, backend.value, scene_model, refine=not no_refine)
+    text = targets.model_dump_json(indent=2) + "\n"
     if out is not None:
-        atomic_write_text(out, targets.model_dump_json(indent=2) + "\n")
+        write_document(out, text)
     for flagged in targets.uncertain_steps:
         typer.echo(
             f"warning: step {flagged} is uncertain (instance 1-sigma above --max-sigma)", err=True
         )
-    if backend == "dry-run":
-        typer.echo(f"{len(targets.targets)} targets" + (f" -> {out}" if out else ""), err=True)
+    if backend is Backend.dry_run:
+        where = "" if out is None else f" -> {'stdout' if is_stdout(out) else out}"
+        typer.echo(f"{len(targets.targets)} targets{where}", err=True)
         if out is None:
-            typer.echo(targets.model_dump_json(indent=2))
+            typer.echo(text, nl=False)
         return
     for o in report.steps:
         status = "ok  " if o.success else "FAIL"
-        typer.echo(f"step {o.step:2d} {o.kind:5s} {o.object:12s} {status} {o.message}")
+        typer.echo(
+            f"step {o.step:2d} {o.kind:5s} {o.object:12s} {status} {o.message}", err=is_stdout(out)
+        )
     typer.echo(
         json.dumps(
             {
@@ -518,10 +536,42 @@ def execute(
                 "wall_s": round(report.wall_s, 2),
                 "sim_s": round(report.sim_s, 2),
             }
-        )
+        ),
+        err=is_stdout(out),
     )
     if not report.success:
-        raise typer.Exit(2)
+        raise typer.Exit(EXIT_ROBOT_FAILED)
+
+
+@app.command()
+@reports_errors
+def domains(
+    copy_to: Annotated[
+        Path | None,
+        typer.Option("--copy", help="Copy the bundled domains and examples into this folder."),
+    ] = None,
+) -> None:
+    """List the bundled tasks and examples, or copy them out to edit."""
+    import shutil
+
+    from glide_plan.bundled import bundled_domains, bundled_examples, bundled_folder
+
+    if copy_to is not None:
+        if copy_to.exists() and any(copy_to.iterdir()):
+            raise OptionError(f"--copy: {copy_to} exists and is not empty")
+        for name in ("domains", "examples"):
+            shutil.copytree(
+                bundled_folder(name),
+                copy_to / name,
+                ignore=shutil.ignore_patterns("__pycache__"),
+            )
+        typer.echo(f"copied the bundled domains and examples to {copy_to}", err=True)
+        return
+    for name, folder in bundled_domains().items():
+        problems = sorted(p.stem for p in (folder / "problems").glob("*.pddl"))
+        typer.echo(f"{name}: {folder}  ({len(problems)} problems: {', '.join(problems)})")
+    for name, folder in bundled_examples().items():
+        typer.echo(f"example {name}: {folder}")
 
 
 import_app = typer.Typer(help="Import recordings of other formats as GLIDE demonstrations.")
@@ -541,14 +591,16 @@ def import_gaipat(
     ] = 0.6,
     domain: Annotated[
         Path | None,
-        typer.Option("--domain", help="Duplo domain (default: domains/duplo/domain.pddl)."),
+        typer.Option("--domain", help="Duplo domain (default: the bundled duplo domain)."),
     ] = None,
 ) -> None:
     """Import GAIPAT trials: fixations in metres, a Duplo problem, truth and labels."""
+    from glide_plan.bundled import bundled_domains
     from glide_plan.gaipat import import_many
+    from perception.errors import GlideError
 
-    dom = domain or Path(__file__).resolve().parent.parent / "domains" / "duplo" / "domain.pddl"
-    with _progress("importing") as progress:
+    dom = domain or bundled_domains()["duplo"] / "domain.pddl"
+    with progress_bar("importing") as progress:
         done, skipped = import_many(trials, setup, out, dom, min_confidence, progress)
     if not done and len(skipped) == 1:  # one trial, and it failed: its one line
         raise GlideError(skipped[0][1])

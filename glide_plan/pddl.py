@@ -27,7 +27,7 @@ class PDDLError(GlideError):
 
 
 @dataclass(frozen=True)
-class Task:
+class PddlTask:
     """A PDDL task read and checked by unified-planning.
 
     Attributes:
@@ -125,7 +125,7 @@ def _parse(domain_path: Path, problem_path: Path | None) -> object:
         raise PDDLError(first, blamed) from err
 
 
-def read_task(domain_path: str | Path, problem_path: str | Path) -> Task:
+def read_task(domain_path: str | Path, problem_path: str | Path) -> PddlTask:
     """Read and validate a PDDL domain and problem.
 
     Args:
@@ -133,7 +133,7 @@ def read_task(domain_path: str | Path, problem_path: str | Path) -> Task:
         problem_path: a problem file of that domain.
 
     Returns:
-        The validated :class:`Task`.
+        The validated :class:`PddlTask`.
 
     Raises:
         PDDLError: a missing or empty file, a syntax error (with line and column),
@@ -171,4 +171,4 @@ def read_task(domain_path: str | Path, problem_path: str | Path) -> Task:
         _parse(domain_path, None)  # a fault in the domain is reported on the domain file
         raise
     logger.debug("read %s / %s", domain_path, problem_path)
-    return Task(domain_path, problem_path, domain_name, problem_name, up_problem)
+    return PddlTask(domain_path, problem_path, domain_name, problem_name, up_problem)

@@ -11,7 +11,7 @@ import io
 import logging
 from dataclasses import dataclass
 
-from glide_plan.pddl import PDDLError, Task
+from glide_plan.pddl import PDDLError, PddlTask
 from glide_plan.roles import Roles
 from grounding.plans import Step
 
@@ -112,7 +112,7 @@ def _step(name: str, roles: Roles) -> Step:
     )
 
 
-def ground(task: Task, roles: Roles) -> StripsTask:
+def ground(task: PddlTask, roles: Roles) -> StripsTask:
     """Ground ``task`` with pyperplan and attach each operator's plan step.
 
     Args:

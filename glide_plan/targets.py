@@ -11,9 +11,7 @@ retreat motions.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -33,11 +31,7 @@ from glide_plan.poses import (
     transform,
 )
 from grounding.grounded_plan import GroundedPlan
-from perception.errors import GlideError, InputFileError, OptionError
-from perception.files import read_json_model
-
-GEOMETRY_FILENAME = "geometry.toml"
-DEFAULT_OBJECT_SIZE_M = 0.065
+from perception.errors import GlideError, OptionError
 
 
 class ExecutorError(GlideError):
@@ -118,42 +112,23 @@ class WorldState:
         return top
 
 
-def read_geometry(domain: str | Path, override_m: float | None = None) -> dict[str, float]:
-    """Object sizes the task declares in ``geometry.toml`` beside its domain.
+def sizes_of(grounded: GroundedPlan, override_m: float | None = None) -> dict[str, float]:
+    """The object sizes a grounded plan records (metres; ``"*"``: the default).
 
-    The file holds ``default-size-m = 0.065`` and optionally ``[sizes]`` per object;
-    without a file the default is 6.5 cm (the paper's cubes). The returned mapping
-    has the key ``"*"`` for the default.
+    Args:
+        grounded: the grounded plan (its ``geometry``, from the task's ``geometry.toml``).
+        override_m: every object of this size instead (``--object-size``).
+
+    Raises:
+        OptionError: ``override_m`` not a positive number.
     """
-    sizes = {"*": DEFAULT_OBJECT_SIZE_M}
-    path = Path(domain).with_name(GEOMETRY_FILENAME)
-    if path.exists():
-        try:
-            raw = tomllib.loads(path.read_text(encoding="utf-8-sig"))
-        except tomllib.TOMLDecodeError as err:
-            raise InputFileError(f"TOML syntax error: {err}", path) from err
-        except UnicodeDecodeError as err:
-            raise InputFileError("geometry file is not UTF-8 text", path) from err
-        sizes["*"] = float(raw.get("default-size-m", DEFAULT_OBJECT_SIZE_M))
-        sizes.update({k: float(v) for k, v in raw.get("sizes", {}).items()})
     if override_m is not None:
-        if not override_m > 0:  # also NaN
+        if not (math.isfinite(override_m) and override_m > 0):
             raise OptionError(
                 f"--object-size must be a positive number of metres, got {override_m}"
             )
-        sizes = {"*": override_m}
-    if any(v <= 0 for v in sizes.values()):
-        raise InputFileError("object sizes must be positive", path)
-    return sizes
-
-
-def read_grounded(path: str | Path) -> GroundedPlan:
-    """Read a grounded-plan file.
-
-    Raises:
-        InputFileError: missing, not JSON, or not a grounded plan.
-    """
-    return read_json_model(path, GroundedPlan, "grounded plan")
+        return {"*": override_m}
+    return {"*": grounded.geometry.default_size_m, **grounded.geometry.sizes_m}
 
 
 def _grasp_yaw(xy: np.ndarray, others: list[np.ndarray], world_from_table: np.ndarray) -> float:
@@ -179,7 +154,7 @@ def _grasp_yaw(xy: np.ndarray, others: list[np.ndarray], world_from_table: np.nd
 def make_targets(
     grounded: GroundedPlan,
     world_from_table: np.ndarray,
-    sizes: dict[str, float],
+    sizes: dict[str, float] | None = None,
     frame_id: str = "world",
     max_sigma_m: float | None = None,
     strict: bool = False,
@@ -189,7 +164,8 @@ def make_targets(
     Args:
         grounded: the grounded plan.
         world_from_table: 4x4 transform from the table frame to the robot's world.
-        sizes: object sizes (m), ``"*"`` the default.
+        sizes: object sizes (m), ``"*"`` the default (default: the grounded plan's,
+            :func:`sizes_of`).
         frame_id: the world frame's name in the poses.
         max_sigma_m: an instance whose 1-sigma exceeds this is flagged (default:
             half the object's size).
@@ -198,6 +174,8 @@ def make_targets(
     Raises:
         ExecutorError: a step whose instance is missing, or (strict) too uncertain.
     """
+    if sizes is None:
+        sizes = sizes_of(grounded)
     header = Header(frame_id=frame_id)
     rot = world_from_table[:3, :3]
     table_z = float(world_from_table[2, 3])
@@ -234,7 +212,7 @@ def make_targets(
                     f"step {step.index} {text}: instance '{step.instance}' is too uncertain "
                     f"to act on (1-sigma {sigma * 100:.1f} cm > {limit * 100:.1f} cm; --max-sigma)"
                 )
-        if step.item == step.object:  # a pick: the person looked at the object
+        if step.kind == "pick":
             kind: Literal["pick", "place"] = "pick"
             if step.object in state.level and state.level[step.object] > 0:
                 xy = np.asarray(state.xy_m[step.object])  # where the robot put it

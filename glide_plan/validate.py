@@ -11,7 +11,7 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
-from glide_plan.pddl import Task
+from glide_plan.pddl import PddlTask
 from perception.errors import GlideError
 
 
@@ -19,7 +19,7 @@ class ValidatorUnavailable(GlideError):
     """The VAL binary is not installed."""
 
 
-def validate_up(task: Task, plan_pddl: Sequence[str]) -> bool:
+def validate_up(task: PddlTask, plan_pddl: Sequence[str]) -> bool:
     """Whether unified-planning's sequential plan validator accepts the plan.
 
     Args:
@@ -57,7 +57,7 @@ def val_binary() -> Path:
     return path
 
 
-def validate_val(task: Task, plan_pddl: Sequence[str]) -> bool:
+def validate_val(task: PddlTask, plan_pddl: Sequence[str]) -> bool:
     """Whether VAL's ``Validate`` accepts the plan (exit 0 and 'Plan valid')."""
     binary = val_binary()
     with tempfile.TemporaryDirectory() as tmp:

@@ -21,14 +21,18 @@ def _figure_bytes(fig: object) -> bytes:
 
 
 def plot_grounding(grounding: Grounding, path: str | Path, title: str = "") -> None:
-    """Draw fixations coloured by segment and a 1-sigma ellipse per instance (Fig. 6).
+    """Draw a grounding (:func:`grounding_png`) into a PNG file, written atomically."""
+    atomic_write_bytes(path, grounding_png(grounding, title))
+
+
+def grounding_png(grounding: Grounding, title: str = "") -> bytes:
+    """Fixations coloured by segment and a 1-sigma ellipse per instance (Fig. 6), as PNG.
 
     Transition fixations are grey; locations (items looked at while placing) are
-    drawn with a thick dashed ellipse. Written atomically as PNG.
+    drawn with a thick dashed ellipse.
 
     Args:
         grounding: the result to draw.
-        path: the PNG file.
         title: optional title.
     """
     import matplotlib
@@ -86,7 +90,7 @@ def plot_grounding(grounding: Grounding, path: str | Path, title: str = "") -> N
     ax.legend(loc="lower right", fontsize=8)
     data = _figure_bytes(fig)
     plt.close(fig)
-    atomic_write_bytes(path, data)
+    return data
 
 
 def plot_error_histogram(

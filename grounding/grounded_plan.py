@@ -7,7 +7,7 @@ metres and times seconds in the table frame of the fixation program.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -16,7 +16,7 @@ from grounding.instances import key_name
 from grounding.method import Grounding
 from perception.table import CircleTable
 
-SCHEMA_VERSION = "1"
+SCHEMA_VERSION = "2"
 
 
 class GroundedStep(BaseModel):
@@ -28,6 +28,10 @@ class GroundedStep(BaseModel):
     action: str
     object: str
     location: str
+    kind: Literal["pick", "place"] = Field(
+        description="pick: the person looks at the object; place: at the location"
+    )
+    moves: bool = Field(description="the step changes where the object is")
     item: str = Field(description="the symbol looked at during the step")
     instance: str = Field(description="key of the item's instance in `instances`")
     pddl: str
@@ -114,14 +118,39 @@ class FixationsInfo(BaseModel):
     t_end_s: float
 
 
+class TaskRecord(BaseModel):
+    """The files of the task a plan was grounded against.
+
+    Paths are relative to the grounded-plan file's folder where it has one (so the
+    pair can be moved together), absolute otherwise.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    domain: str = Field(min_length=1)
+    problem: str = Field(min_length=1)
+    roles: str = Field(min_length=1)
+    geometry: str | None = Field(None, description="geometry.toml, if the task has one")
+    params: str | None = Field(None, description="the task's shipped params.json, if used")
+
+
+class GeometryRecord(BaseModel):
+    """The object sizes (metres) the grounding used, for the robot that acts on it."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    default_size_m: float = Field(gt=0, allow_inf_nan=False)
+    sizes_m: dict[str, float] = Field(default_factory=dict)
+
+
 class GroundedPlan(BaseModel):
     """A plan whose symbols are bound to instances on the table."""
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     schema_version: str = SCHEMA_VERSION
-    domain: str
-    problem: str
+    task: TaskRecord
+    geometry: GeometryRecord
     table: dict[str, Any] = Field(description="the table outline: radius_m or rect_m, d_max_m")
     method: str
     parameters: dict[str, Any]
@@ -133,8 +162,8 @@ class GroundedPlan(BaseModel):
 
 def to_model(
     grounding: Grounding,
-    domain: str,
-    problem: str,
+    task: TaskRecord,
+    geometry: GeometryRecord,
     original_rows: int,
     n_missing: int,
     n_off_table: int,
@@ -153,6 +182,8 @@ def to_model(
                 action=step.action,
                 object=step.object,
                 location=step.location,
+                kind="pick" if step.looks_at == "object" else "place",
+                moves=step.moves,
                 item=step.item,
                 instance=key_name(grounding.step_keys[j]),
                 pddl=step.pddl,
@@ -190,8 +221,8 @@ def to_model(
         for p in grounding.top
     ]
     return GroundedPlan(
-        domain=domain,
-        problem=problem,
+        task=task,
+        geometry=geometry,
         table=table_info,
         method=grounding.method,
         parameters={

@@ -132,14 +132,53 @@ def read_labelled_fixations(
     if not rows:
         raise InputFileError("fixation file has a header but no samples", path)
     data = np.asarray(rows, dtype=float)
-    t_s, xy = data[:, 0], data[:, 1:3]
+    program, on = _program(data[:, 0], data[:, 1:3], table, str(path), first_row=2)
+    labels = np.asarray(labels_raw, dtype=np.int64)[on] if label_col is not None else None
+    return program, labels
+
+
+def fixations_from_arrays(
+    t_s: np.ndarray, table_xy_m: np.ndarray, table: TableOutline, source: str = "<array>"
+) -> FixationProgram:
+    """A fixation program from arrays, checked as a file is.
+
+    Args:
+        t_s: sample times, shape ``(T,)``, seconds, strictly increasing.
+        table_xy_m: points, shape ``(T, 2)``, metres, table frame (NaN: missing).
+        table: the table outline; samples outside it are removed.
+        source: a name for messages.
+
+    Raises:
+        InputFileError: wrong shapes, no usable sample, timestamps not increasing, or
+            values that look like the wrong unit.
+    """
+    t = np.asarray(t_s, dtype=float)
+    xy = np.asarray(table_xy_m, dtype=float)
+    if t.ndim != 1 or xy.ndim != 2 or xy.shape != (t.shape[0], 2):
+        raise InputFileError(
+            f"expected t of shape (T,) and x,y of shape (T, 2), got {t.shape} and {xy.shape}",
+            source,
+        )
+    if t.shape[0] == 0:
+        raise InputFileError("no samples", source)
+    return _program(t, xy, table, source, first_row=0)[0]
+
+
+def _program(
+    t_s: np.ndarray, xy: np.ndarray, table: TableOutline, source: str, first_row: int
+) -> tuple[FixationProgram, np.ndarray]:
+    """Check samples and keep those on the table; ``first_row``: the number of sample 0.
+
+    Returns the program and the mask of kept samples, shape ``(T,)``.
+    """
+    path = source
     valid = np.isfinite(t_s) & np.isfinite(xy).all(axis=1)
     n_missing = int((~valid).sum())
     if not valid.any():
-        raise InputFileError(f"all {len(rows)} samples are missing (NaN)", path)
+        raise InputFileError(f"all {t_s.shape[0]} samples are missing (NaN)", path)
     t_valid = t_s[valid]
     steps = np.diff(t_valid)
-    rows_valid = np.flatnonzero(valid) + 2  # file row numbers (the header is row 1)
+    rows_valid = np.flatnonzero(valid) + first_row  # row numbers (a file's header is row 1)
     if (steps == 0).any():
         i = int(np.argmax(steps == 0))
         raise InputFileError(
@@ -183,13 +222,12 @@ def read_labelled_fixations(
         table_xy_m=xy[on].copy(),
         table=table,
         source=str(path),
-        n_rows=len(rows),
+        n_rows=int(t_s.shape[0]),
         n_missing=n_missing,
         n_off_table=n_off,
         start_s=float(np.min(t_s[np.isfinite(t_s)])),
     )
-    labels = np.asarray(labels_raw, dtype=np.int64)[on] if label_col is not None else None
-    return program, labels
+    return program, on
 
 
 def _time_unit(median_step: float, largest: float) -> str | None:

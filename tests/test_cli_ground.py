@@ -23,7 +23,7 @@ runner = CliRunner()
 def demo(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("demo") / "d"
     result = runner.invoke(
-        app, ["simulate", str(TOWER), str(TOWER5), "--out", str(out), "--seed", "11"]
+        app, ["simulate", "-d", str(TOWER), "-p", str(TOWER5), "--out", str(out), "--seed", "11"]
     )
     assert result.exit_code == 0, result.output
     return out
@@ -93,7 +93,7 @@ def test_beam_grounds_a_task_too_large_for_the_exact_posterior(tmp_path: Path) -
     sort10 = sort / "problems" / "sort-10.pddl"
     made = runner.invoke(
         app,
-        ["simulate", str(sort / "domain.pddl"), str(sort10), "--out", str(tmp_path), "--seed", "1"],
+        ["simulate", "-d", str(sort / "domain.pddl"), "-p", str(sort10), "--out", str(tmp_path), "--seed", "1"],
     )
     assert made.exit_code == 0, made.output
     args = ["ground", str(tmp_path / "fixations.csv"), "--domain", str(sort / "domain.pddl")]
@@ -121,9 +121,9 @@ def test_beam_grounds_a_task_too_large_for_the_exact_posterior(tmp_path: Path) -
 @pytest.mark.parametrize(
     ("command", "shown"),
     [
-        (["ground"], "(default: roles.toml beside DOMAIN)"),
+        (["ground"], "(default: roles.toml beside the domain)"),
         (["execute"], "(default: half the object size)"),
-        (["import", "gaipat"], "(default: domains/duplo/domain.pddl)"),
+        (["import", "gaipat"], "(default: the bundled duplo domain)"),
     ],
 )
 def test_help_shows_defaults_in_brackets_rich_would_eat(command: list[str], shown: str) -> None:
@@ -135,7 +135,7 @@ def test_help_shows_defaults_in_brackets_rich_would_eat(command: list[str], show
 
 def test_simulate_a_table_too_small_for_the_layout(tmp_path: Path) -> None:
     out = tmp_path / "sim"
-    args = ["simulate", str(TOWER), str(TOWER5), "--out", str(out), "--table-radius", "0.2"]
+    args = ["simulate", "-d", str(TOWER), "-p", str(TOWER5), "--out", str(out), "--table-radius", "0.2"]
     result = runner.invoke(app, args)
     assert result.exit_code == 1
     assert result.output.strip() == (
@@ -159,7 +159,7 @@ def test_evaluate_and_fit(tmp_path: Path) -> None:
     demos = tmp_path / "demos"
     result = runner.invoke(
         app,
-        ["simulate", str(TOWER), str(TOWER5), "--out", str(demos), "--count", "3", "--seed", "5"],
+        ["simulate", "-d", str(TOWER), "-p", str(TOWER5), "--out", str(demos), "--count", "3", "--seed", "5"],
     )
     assert result.exit_code == 0, result.output
     result = runner.invoke(

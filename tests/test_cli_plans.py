@@ -20,7 +20,7 @@ def problem(domain: str, name: str) -> str:
 
 
 def test_tower5_prints_one_plan_of_ten_steps() -> None:
-    result = runner.invoke(app, ["plans", TOWER, problem("tower", "tower-5")])
+    result = runner.invoke(app, ["plans", "-d", TOWER, "-p", problem("tower", "tower-5")])
     assert result.exit_code == 0, result.output
     lines = result.stdout.strip().splitlines()
     assert len(lines) == 1
@@ -29,15 +29,15 @@ def test_tower5_prints_one_plan_of_ten_steps() -> None:
 
 
 def test_count_is_last_line() -> None:
-    result = runner.invoke(app, ["plans", SORT, problem("sort", "sort-8"), "--count"])
+    result = runner.invoke(app, ["plans", "-d", SORT, "-p", problem("sort", "sort-8"), "--count"])
     assert result.exit_code == 0
     assert result.stdout.strip().splitlines()[-1] == "40320"
-    result = runner.invoke(app, ["plans", SORT, problem("sort", "sort-12"), "--count"])
+    result = runner.invoke(app, ["plans", "-d", SORT, "-p", problem("sort", "sort-12"), "--count"])
     assert result.stdout.strip().splitlines()[-1] == "479001600"
 
 
 def test_too_many_plans_refused_with_count_and_option() -> None:
-    result = runner.invoke(app, ["plans", SORT, problem("sort", "sort-8")])
+    result = runner.invoke(app, ["plans", "-d", SORT, "-p", problem("sort", "sort-8")])
     assert result.exit_code == 1
     assert result.stderr.strip() == (
         f"glide: {problem('sort', 'sort-8')}: 40,320 plans: too many to list; "
@@ -47,7 +47,7 @@ def test_too_many_plans_refused_with_count_and_option() -> None:
 
 def test_limit_json_and_sample() -> None:
     result = runner.invoke(
-        app, ["plans", SORT, problem("sort", "sort-4"), "--limit", "3", "--json"]
+        app, ["plans", "-d", SORT, "-p", problem("sort", "sort-4"), "--limit", "3", "--json"]
     )
     assert result.exit_code == 0
     data = json.loads(result.stdout)
@@ -60,17 +60,17 @@ def test_limit_json_and_sample() -> None:
         "pddl": "(pick blue-1 table)",
     }
     a = runner.invoke(
-        app, ["plans", SORT, problem("sort", "sort-6"), "--sample", "4", "--seed", "5"]
+        app, ["plans", "-d", SORT, "-p", problem("sort", "sort-6"), "--sample", "4", "--seed", "5"]
     )
     b = runner.invoke(
-        app, ["plans", SORT, problem("sort", "sort-6"), "--sample", "4", "--seed", "5"]
+        app, ["plans", "-d", SORT, "-p", problem("sort", "sort-6"), "--sample", "4", "--seed", "5"]
     )
     assert a.exit_code == 0 and a.stdout == b.stdout and len(a.stdout.splitlines()) == 4
 
 
 def test_slack_option(tmp_path: Path) -> None:
     shelves = ROOT / "tests" / "data" / "pddl" / "shelves"
-    args = ["plans", str(shelves / "domain.pddl"), str(shelves / "two-cubes.pddl"), "--count"]
+    args = ["plans", "-d", str(shelves / "domain.pddl"), "-p", str(shelves / "two-cubes.pddl"), "--count"]
     base = runner.invoke(app, args)
     more = runner.invoke(app, [*args, "--slack", "2"])
     assert int(base.stdout.split()[-1]) < int(more.stdout.split()[-1])
@@ -114,7 +114,7 @@ def test_bad_input_is_one_line_exit_1_no_traceback(tmp_path: Path) -> None:
         ((TOWER, str(tmp_path / "missing.pddl")), "missing.pddl: problem file not found"),
     ]
     for args, expected in cases:
-        done = _run("plans", *args)
+        done = _run("plans", "-d", str(args[0]), "-p", str(args[1]))
         assert done.returncode == 1, (args, done.stderr)
         lines = done.stderr.strip().splitlines()
         assert len(lines) == 1, done.stderr
@@ -125,7 +125,7 @@ def test_bad_input_is_one_line_exit_1_no_traceback(tmp_path: Path) -> None:
 
 def test_state_limit_is_reported_with_the_option() -> None:
     result = runner.invoke(
-        app, ["plans", SORT, problem("sort", "sort-8"), "--count", "--max-states", "50"]
+        app, ["plans", "-d", SORT, "-p", problem("sort", "sort-8"), "--count", "--max-states", "50"]
     )
     assert result.exit_code == 1
     assert (

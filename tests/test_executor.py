@@ -13,15 +13,10 @@ from typer.testing import CliRunner
 
 from glide_plan.backends import get_backend
 from glide_plan.cli import app
-from glide_plan.pipeline import ground_fixations, simulate_demo
-from glide_plan.planner import load_plan_set
-from glide_plan.targets import (
-    ExecutorError,
-    make_targets,
-    parse_table_pose,
-    read_geometry,
-    read_grounded,
-)
+from glide_plan.demos import simulate_demo
+from glide_plan.grounder import ground, read_grounded
+from glide_plan.targets import ExecutorError, make_targets, parse_table_pose
+from glide_plan.task import load_task
 from grounding.demo import read_scene
 from grounding.grounded_plan import GroundedPlan
 from grounding.simulate import SimConfig
@@ -35,16 +30,16 @@ runner = CliRunner()
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, GroundedPlan]:
     folder = tmp_path_factory.mktemp("exec") / "demo"
-    loaded = load_plan_set(TOWER, TOWER5)
-    simulate_demo(TOWER, TOWER5, folder, SimConfig(keep_out_m=0.25), seed=2, loaded=loaded)
-    job = ground_fixations(folder / "fixations.csv", TOWER, TOWER5, CircleTable(0.6), loaded=loaded)
+    loaded = load_task(TOWER, TOWER5)
+    simulate_demo(loaded, folder, SimConfig(keep_out_m=0.25), seed=2)
+    job = ground(loaded, folder / "fixations.csv", CircleTable(0.6))
     (folder / "grounded.json").write_text(job.model.model_dump_json())
     return folder, job.model
 
 
 def test_targets_track_the_tower(demo: tuple[Path, GroundedPlan]) -> None:
     _, grounded = demo
-    plan = make_targets(grounded, parse_table_pose(None), read_geometry(TOWER))
+    plan = make_targets(grounded, parse_table_pose(None))
     assert [t.kind for t in plan.targets] == ["pick", "place"] * 5
     picks = [t for t in plan.targets if t.kind == "pick"]
     places = [t for t in plan.targets if t.kind == "place"]
@@ -143,7 +138,7 @@ def test_unknown_backend_reach_and_scene_mismatch(demo: tuple[Path, GroundedPlan
 
 def test_pybullet_builds_the_tower_from_the_grounded_plan(demo: tuple[Path, GroundedPlan]) -> None:
     folder, grounded = demo
-    plan = make_targets(grounded, parse_table_pose(None), read_geometry(TOWER))
+    plan = make_targets(grounded, parse_table_pose(None))
     report = get_backend("pybullet")(plan, read_scene(folder / "scene.json"), {"refine": True})
     assert [o.success for o in report.steps] == [True] * 10, [o.message for o in report.steps]
     assert report.stacks["building-area"] == ["blue-1", "red-1", "green-1", "yellow-1", "blue-2"]

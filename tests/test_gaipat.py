@@ -13,7 +13,7 @@ from typer.testing import CliRunner, Result
 
 from glide_plan.cli import app
 from glide_plan.gaipat import import_many, import_trial, supports
-from glide_plan.planner import load_plan_set
+from glide_plan.task import load_task
 from glide_plan.validate import validate_up
 from grounding.demo import read_truth
 from perception.errors import InputFileError
@@ -60,9 +60,9 @@ def test_import_writes_a_demo_that_grounds(tmp_path: Path) -> None:
     truth = read_truth(out / "truth.json")
     assert len(truth.plan) == 14 and truth.instructed_plan is not None
     assert sorted(truth.plan) == sorted(truth.instructed_plan)
-    loaded = load_plan_set(DUPLO, out / "problem.pddl")
-    assert validate_up(loaded.task, truth.plan)
-    assert validate_up(loaded.task, truth.instructed_plan)
+    loaded = load_task(DUPLO, out / "problem.pddl")
+    assert validate_up(loaded.pddl, truth.plan)
+    assert validate_up(loaded.pddl, truth.instructed_plan)
     # cubes stack in order, so P_T holds only the orders the supports allow
     assert 1 < loaded.graph.count() < 5040
     _, labels = read_labelled_fixations(out / "fixations.csv", parse_table(None, "0,0,0.76,0.38"))
@@ -168,7 +168,8 @@ def test_damaged_setup_and_trial_files_are_one_line(tmp_path: Path) -> None:
 
 
 def test_role_prior_is_learnt_and_used(tmp_path: Path) -> None:
-    from glide_plan.pipeline import fit_dir, ground_fixations
+    from glide_plan.demos import fit as fit_dir
+    from glide_plan.grounder import ground
     from grounding.params import ROBUST
 
     out = tmp_path / "demo"
@@ -183,15 +184,10 @@ def test_role_prior_is_learnt_and_used(tmp_path: Path) -> None:
     middle = (cols >= 8) & (cols < 16)
     assert obj[:, middle].sum() / obj.sum() < loc[:, middle].sum() / loc.sum()
     table = parse_table(None, "0,0,0.76,0.38")
-    plain = ground_fixations(
-        out / "fixations.csv", DUPLO, out / "problem.pddl", table, params=ROBUST
-    )
-    with_prior = ground_fixations(
-        out / "fixations.csv",
-        DUPLO,
-        out / "problem.pddl",
-        table,
-        params=ROBUST.model_copy(update={"role_prior": prior}),
+    task = load_task(DUPLO, out / "problem.pddl")
+    plain = ground(task, out / "fixations.csv", table, params=ROBUST)
+    with_prior = ground(
+        task, out / "fixations.csv", table, params=ROBUST.model_copy(update={"role_prior": prior})
     )
     assert not np.array_equal(plain.grounding.step_bounds, with_prior.grounding.step_bounds)
     result = runner.invoke(
@@ -215,7 +211,7 @@ def test_role_prior_is_learnt_and_used(tmp_path: Path) -> None:
 
 
 def test_the_look_around_before_the_first_pick_is_fitted(tmp_path: Path) -> None:
-    from glide_plan.pipeline import fit_dir
+    from glide_plan.demos import fit as fit_dir
     from grounding.params import ROBUST, value_at, with_values
 
     out = tmp_path / "demo"
@@ -238,17 +234,20 @@ def test_the_look_around_before_the_first_pick_is_fitted(tmp_path: Path) -> None
 
 
 def test_the_duplo_task_ships_its_model(tmp_path: Path) -> None:
-    from glide_plan.pipeline import default_params
     from grounding.params import ROBUST
 
-    shipped = default_params(DUPLO, "exact")
+    out = tmp_path / "demo"
+    import_trial(TRIAL, SETUP, out, DUPLO)
+    task = load_task(DUPLO, out / "problem.pddl")
+    shipped = task.params_for("exact")
     assert shipped.role_prior is not None and shipped.segmentation.min_item_s == 0.1
     assert shipped.segmentation.free_ends is not None
     assert 0.5 < shipped.segmentation.free_ends.min_head_s < 2.0
-    assert default_params(DUPLO, "is").role_prior is None
-    assert default_params(DOMAINS / "tower" / "domain.pddl", "exact") == ROBUST
-    out = tmp_path / "demo"
-    import_trial(TRIAL, SETUP, out, DUPLO)
+    assert task.params_for("is").role_prior is None
+    tower = load_task(
+        DOMAINS / "tower" / "domain.pddl", DOMAINS / "tower" / "problems" / "tower-3.pddl"
+    )
+    assert tower.params_for("exact") == ROBUST
     result = ground_demo(out, tmp_path / "g.json")
     assert result.exit_code == 0, result.output
     assert json.loads((tmp_path / "g.json").read_text())["parameters"]["role_prior"] is not None

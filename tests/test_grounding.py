@@ -9,7 +9,7 @@ import pytest
 from conftest import DOMAINS
 
 from glide_plan.plan_set import PlanGraph
-from glide_plan.planner import load_plan_set
+from glide_plan.task import load_task
 from grounding.errors import GroundingError
 from grounding.evaluate import partition
 from grounding.exact import ground_exact
@@ -34,7 +34,7 @@ def program_of(demo_xy: np.ndarray, t_s: np.ndarray) -> FixationProgram:
 
 
 def test_instance_keys_follow_moves() -> None:
-    graph = load_plan_set(*task("tower", "tower-3")).graph
+    graph = load_task(*task("tower", "tower-3")).graph
     [plan] = list(graph.iter_plans())
     assert instance_keys(plan) == [
         ("blue-1", 0),
@@ -48,7 +48,7 @@ def test_instance_keys_follow_moves() -> None:
 
 @pytest.mark.parametrize("name", ["sort:sort-4", "sort:sort-5", "sort:sort-6", "tower:tower-5"])
 def test_plan_posterior_on_graph_equals_listing_every_plan(name: str) -> None:
-    graph = load_plan_set(*task(*name.split(":"))).graph
+    graph = load_task(*task(*name.split(":"))).graph
     length = graph.shortest_length
     rng = np.random.default_rng(0)
     summary = summarise(rng.random((length, 50)), rng.uniform(-0.5, 0.5, (50, 2)))
@@ -67,7 +67,7 @@ def test_plan_posterior_on_graph_equals_listing_every_plan(name: str) -> None:
 
 
 def test_single_plan_posterior_keeps_only_plans_grouped_alike() -> None:
-    graph = load_plan_set(*task("tower", "tower-3")).graph
+    graph = load_task(*task("tower", "tower-3")).graph
     [plan] = list(graph.iter_plans())
     rng = np.random.default_rng(2)
     summary = summarise(rng.random((6, 30)), rng.uniform(-0.5, 0.5, (30, 2)))
@@ -80,7 +80,7 @@ def test_single_plan_posterior_keeps_only_plans_grouped_alike() -> None:
 
 
 def test_plan_posterior_merges_states_on_factorial_sets() -> None:
-    graph = load_plan_set(*task("sort", "sort-8")).graph
+    graph = load_task(*task("sort", "sort-8")).graph
     rng = np.random.default_rng(1)
     summary = summarise(rng.random((16, 40)), rng.uniform(-0.5, 0.5, (40, 2)))
     post = plan_posterior(graph, 16, GroupEvidence(summary, 0.02, TABLE.area_m2))
@@ -89,7 +89,7 @@ def test_plan_posterior_merges_states_on_factorial_sets() -> None:
 
 
 def _demo(name: str, seed: int, **config: Any) -> tuple[PlanGraph, SimulatedDemo]:
-    graph = load_plan_set(*task(*name.split(":"))).graph
+    graph = load_task(*task(*name.split(":"))).graph
     rng = np.random.default_rng(seed)
     plan = graph.sample(rng)
     demo = simulate(plan, SimConfig(**config), rng)
@@ -191,7 +191,7 @@ def test_sort_plan_posterior_identifies_the_executed_plan_up_to_renaming() -> No
 
 
 def test_fewer_fixations_than_segments() -> None:
-    graph = load_plan_set(*task("tower", "tower-5")).graph
+    graph = load_task(*task("tower", "tower-5")).graph
     program = FixationProgram(np.arange(7.0), np.zeros((7, 2)), TABLE, "few.csv", 7, 0, 0)
     with pytest.raises(
         GroundingError, match=r"few\.csv: only 7 usable fixations for 19 segments \(10 plan steps\)"
@@ -282,7 +282,7 @@ def test_beliefs_from_segment_sums_match_the_fixations() -> None:
 def test_posterior_too_large_is_a_clear_error() -> None:
     from grounding.plan_posterior import PosteriorTooLarge
 
-    graph = load_plan_set(*task("sort", "sort-6")).graph
+    graph = load_task(*task("sort", "sort-6")).graph
     rng = np.random.default_rng(0)
     summary = summarise(rng.random((12, 30)), rng.uniform(-0.5, 0.5, (30, 2)))
     with pytest.raises(

@@ -91,12 +91,12 @@ def test_not_a_problem_file(tmp_path: Path) -> None:
 
 
 def test_byte_order_mark_and_crlf_as_windows_editors_write(tmp_path: Path) -> None:
-    from glide_plan.planner import load_plan_set
+    from glide_plan.task import load_task
 
     files = []
     for source in (DOMAINS / "sort" / "domain.pddl", DOMAINS / "sort" / "problems" / "sort-3.pddl"):
         out = tmp_path / source.name
         out.write_bytes(b"\xef\xbb\xbf" + source.read_text().replace("\n", "\r\n").encode())
         files.append(out)
-    loaded = load_plan_set(files[0], files[1], DOMAINS / "sort" / "roles.toml")
+    loaded = load_task(files[0], files[1], DOMAINS / "sort" / "roles.toml")
     assert loaded.graph.count() == 6

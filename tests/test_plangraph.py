@@ -9,9 +9,9 @@ import pytest
 from conftest import DATA, DOMAINS, all_problems
 
 from glide_plan.enumerate import PlanningStatus, build_plan_graph
-from glide_plan.pddl import Task
+from glide_plan.pddl import PddlTask
 from glide_plan.plan_set import ListStatus, PlanSetTooLarge
-from glide_plan.planner import PlanProblem, UnsolvableError, load_plan_set
+from glide_plan.task import Task, UnsolvableError, load_task
 from glide_plan.validate import validate_up, validate_val
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
@@ -27,7 +27,7 @@ def sort(n: int) -> Path:
     return DOMAINS / "sort" / "problems" / f"sort-{n}.pddl"
 
 
-def reference_plans(task: Task, max_len: int) -> set[tuple[str, ...]]:
+def reference_plans(task: PddlTask, max_len: int) -> set[tuple[str, ...]]:
     """Every plan of at most max_len steps that repeats no state, ending at its first
     goal state, found with unified-planning's own simulator (independent of pyperplan)."""
     from unified_planning.shortcuts import SequentialSimulator
@@ -67,7 +67,7 @@ def reference_plans(task: Task, max_len: int) -> set[tuple[str, ...]]:
 
 
 def test_tower5_has_exactly_one_plan_of_ten_steps() -> None:
-    loaded = load_plan_set(TOWER, tower("tower-5"))
+    loaded = load_task(TOWER, tower("tower-5"))
     assert loaded.graph.count() == 1
     [plan] = loaded.graph.list_plans(None).plans
     assert " ".join(map(str, plan)) == (
@@ -81,19 +81,19 @@ def test_tower5_has_exactly_one_plan_of_ten_steps() -> None:
 
 @pytest.mark.parametrize("n", range(2, 13))
 def test_sort_counts_are_factorial(n: int) -> None:
-    graph = load_plan_set(SORT, sort(n)).graph
+    graph = load_task(SORT, sort(n)).graph
     assert graph.count() == math.factorial(n)
     assert graph.shortest_length == 2 * n
 
 
 @pytest.mark.parametrize("n", range(3, 11))
 def test_free_tower_counts_are_factorial(n: int) -> None:
-    assert load_plan_set(TOWER, tower(f"tower-free-{n}")).graph.count() == math.factorial(n)
+    assert load_task(TOWER, tower(f"tower-free-{n}")).graph.count() == math.factorial(n)
 
 
 @pytest.mark.parametrize("n", range(3, 11))
 def test_ordered_towers_have_one_plan(n: int) -> None:
-    graph = load_plan_set(TOWER, tower(f"tower-{n}")).graph
+    graph = load_task(TOWER, tower(f"tower-{n}")).graph
     assert graph.count() == 1
     assert graph.shortest_length == 2 * n
 
@@ -113,19 +113,19 @@ def test_ordered_towers_have_one_plan(n: int) -> None:
     ids=lambda x: x.stem if isinstance(x, Path) else str(x),
 )
 def test_plan_set_equals_independent_search(domain: Path, problem: Path, slack: int) -> None:
-    loaded = load_plan_set(domain, problem, slack=slack)
+    loaded = load_task(domain, problem, slack=slack)
     graph = loaded.graph
     mine = {tuple(s.pddl for s in plan) for plan in graph.iter_plans()}
     listed = list(graph.iter_plans())
     assert len(listed) == len(mine), "enumeration yields a plan twice"
-    reference = reference_plans(loaded.task, graph.shortest_length + slack)
+    reference = reference_plans(loaded.pddl, graph.shortest_length + slack)
     assert mine == reference
     assert graph.count() == len(reference)
 
 
 def test_slack_admits_longer_plans_without_repeated_states() -> None:
     counts = [
-        load_plan_set(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=k).graph.count()
+        load_task(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=k).graph.count()
         for k in range(5)
     ]
     assert counts[0] == 2  # a first or b first
@@ -134,13 +134,13 @@ def test_slack_admits_longer_plans_without_repeated_states() -> None:
 
 
 def test_enumeration_order_is_fixed_and_matches_unranking() -> None:
-    graph = load_plan_set(SORT, sort(4)).graph
+    graph = load_task(SORT, sort(4)).graph
     first = [tuple(map(str, p)) for p in graph.iter_plans()]
     again = [tuple(map(str, p)) for p in graph.iter_plans()]
     assert first == again
     unranked = [tuple(str(s) for s in graph.plan_at(i)) for i in range(graph.count())]
     assert unranked == first
-    walks = load_plan_set(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=4).graph
+    walks = load_task(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=4).graph
     listed = [tuple(map(str, p)) for p in walks.iter_plans()]
     assert [tuple(map(str, walks.plan_at(i))) for i in range(walks.count())] == listed
     with pytest.raises(IndexError, match=r"plan index 6 not in 0\.\.5"):
@@ -148,7 +148,7 @@ def test_enumeration_order_is_fixed_and_matches_unranking() -> None:
 
 
 def test_list_limit_status() -> None:
-    graph = load_plan_set(SORT, sort(4)).graph
+    graph = load_task(SORT, sort(4)).graph
     part = graph.list_plans(5)
     assert len(part.plans) == 5 and part.total == 24 and part.status is ListStatus.TRUNCATED
     whole = graph.list_plans(100)
@@ -156,7 +156,7 @@ def test_list_limit_status() -> None:
 
 
 def test_sampling_is_uniform() -> None:
-    graph = load_plan_set(SORT, sort(3)).graph
+    graph = load_task(SORT, sort(3)).graph
     rng = np.random.default_rng(7)
     draws = Counter(tuple(map(str, graph.sample(rng))) for _ in range(6000))
     assert len(draws) == 6
@@ -166,7 +166,7 @@ def test_sampling_is_uniform() -> None:
 
 
 def test_sampling_with_slack_rejects_repeated_states() -> None:
-    graph = load_plan_set(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=2).graph
+    graph = load_task(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=2).graph
     rng = np.random.default_rng(1)
     plans = {tuple(s.pddl for s in graph.sample(rng)) for _ in range(2000)}
     assert plans == {tuple(s.pddl for s in p) for p in graph.iter_plans()}
@@ -177,9 +177,9 @@ def test_slack_plan_set_for_grounding_walks_only_plans() -> None:
     from grounding.plan_posterior import GroupEvidence, plan_posterior
     from perception.table import CircleTable
 
-    exact = load_plan_set(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=1).graph
+    exact = load_task(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=1).graph
     assert exact.as_plan_set() is exact  # no walk can repeat a state
-    graph = load_plan_set(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=4).graph
+    graph = load_task(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=4).graph
     trie = graph.as_plan_set()
     assert trie is not graph and trie is graph.as_plan_set()  # built once
     plans = {tuple(s.pddl for s in p) for p in graph.iter_plans()}
@@ -202,20 +202,20 @@ def test_slack_plan_set_for_grounding_walks_only_plans() -> None:
         PlanSetTooLarge,
         match=r"with --slack 4 the 6 plans must be listed .* more than 5: use a smaller --slack",
     ):
-        fresh = load_plan_set(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=4).graph
+        fresh = load_task(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=4).graph
         fresh.as_plan_set(max_plans=5)
 
 
 def test_grounding_with_a_large_slack_does_not_hang_on_sampling() -> None:
     # tower-5 with --slack 16: one plan, and a graph of walks that almost never are one
-    graph = load_plan_set(TOWER, tower("tower-5"), slack=16).graph
+    graph = load_task(TOWER, tower("tower-5"), slack=16).graph
     assert graph.count() == 1
     plan = graph.sample(np.random.default_rng(0))
     assert [s.pddl for s in plan] == [s.pddl for s in next(graph.iter_plans())]
 
 
 def test_sampling_large_set_is_deterministic_per_seed() -> None:
-    graph = load_plan_set(SORT, sort(12)).graph
+    graph = load_task(SORT, sort(12)).graph
     a = graph.sample(np.random.default_rng(3))
     b = graph.sample(np.random.default_rng(3))
     assert a == b and len(a) == 24
@@ -232,7 +232,7 @@ def test_unsolvable_is_a_status_and_an_error(tmp_path: Path) -> None:
     with pytest.raises(
         UnsolvableError, match=r"impossible\.pddl: goal unreachable: none of the \d+ states"
     ):
-        load_plan_set(TOWER, bad)
+        load_task(TOWER, bad)
     from glide_plan.pddl import read_task
     from glide_plan.roles import default_roles_path, read_roles
     from glide_plan.strips import ground
@@ -244,15 +244,15 @@ def test_unsolvable_is_a_status_and_an_error(tmp_path: Path) -> None:
     assert result.status is PlanningStatus.UNSOLVABLE and result.graph is None
 
 
-def _validate_all(loaded: PlanProblem, plans: list[list[str]]) -> None:
+def _validate_all(loaded: Task, plans: list[list[str]]) -> None:
     for plan in plans:
-        assert validate_up(loaded.task, plan), plan
-        assert validate_val(loaded.task, plan), plan
+        assert validate_up(loaded.pddl, plan), plan
+        assert validate_val(loaded.pddl, plan), plan
 
 
 @pytest.mark.parametrize(("domain", "problem"), all_problems(), ids=lambda p: p.stem)
 def test_plans_validate_in_unified_planning_and_val(domain: Path, problem: Path) -> None:
-    loaded = load_plan_set(domain, problem)
+    loaded = load_task(domain, problem)
     graph = loaded.graph
     if graph.count() <= 24:
         plans = [[s.pddl for s in p] for p in graph.iter_plans()]
@@ -264,15 +264,15 @@ def test_plans_validate_in_unified_planning_and_val(domain: Path, problem: Path)
 
 
 def test_validators_reject_a_broken_plan() -> None:
-    loaded = load_plan_set(TOWER, tower("tower-3"))
+    loaded = load_task(TOWER, tower("tower-3"))
     [plan] = [[s.pddl for s in p] for p in loaded.graph.iter_plans()]
-    assert not validate_up(loaded.task, plan[:-1])
-    assert not validate_val(loaded.task, plan[:-1])
+    assert not validate_up(loaded.pddl, plan[:-1])
+    assert not validate_val(loaded.pddl, plan[:-1])
     swapped = [plan[1], plan[0], *plan[2:]]
-    assert not validate_up(loaded.task, swapped)
-    assert not validate_val(loaded.task, swapped)
+    assert not validate_up(loaded.pddl, swapped)
+    assert not validate_val(loaded.pddl, swapped)
 
 
 def test_slack_plans_validate() -> None:
-    loaded = load_plan_set(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=3)
+    loaded = load_task(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=3)
     _validate_all(loaded, [[s.pddl for s in p] for p in loaded.graph.iter_plans()])

@@ -72,3 +72,26 @@ def get_backend(name: str) -> Backend:
         raise ExecutorError(
             f"unknown backend '{name}' (choose from {', '.join(BACKENDS)})"
         ) from None
+
+
+def execute(
+    plan: TargetPlan,
+    backend: str = "dry-run",
+    scene: Scene | None = None,
+    *,
+    refine: bool = True,
+) -> ExecutionReport:
+    """Execute a target plan on a robot backend.
+
+    Args:
+        plan: the targets (:func:`~glide_plan.targets.make_targets`).
+        backend: ``"dry-run"`` (writes nothing, moves nothing) or ``"pybullet"`` (a
+            simulated Franka Panda; extra ``sim``).
+        scene: the objects on the table (``scene.json``), needed by ``pybullet``.
+        refine: ``pybullet``: find each object in the camera image before a pick.
+
+    Raises:
+        ExecutorError: an unknown backend, a missing scene, or a plan it cannot run.
+    """
+    options: dict[str, Any] = {"refine": refine} if backend == "pybullet" else {}
+    return get_backend(backend)(plan, scene, options)

@@ -1,16 +1,20 @@
-"""The jobs the CLI runs, wired from the layers below: plan set, fixations, grounding."""
+"""Demonstrations with ground truth: simulate them, evaluate grounding on them, fit the model.
+
+A demo folder holds ``fixations.csv`` (with a ``label`` column), ``truth.json`` and
+``scene.json`` (:mod:`grounding.demo`). ``glide simulate`` writes them;
+``glide import gaipat`` writes them from real recordings.
+"""
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from glide_plan.planner import PlanProblem, load_plan_set
+from glide_plan.grounder import GroundResult, ground
+from glide_plan.task import Task, load_task
 from grounding.demo import (
     DemoTruth,
     Scene,
@@ -24,148 +28,36 @@ from grounding.demo import (
 )
 from grounding.evaluate import DemoScore, score_demo
 from grounding.fit import FitReport, LabelledProgram, fit_params
-from grounding.grounded_plan import GroundedPlan, to_model
-from grounding.method import Grounding
-from grounding.methods import DEFAULT_PARAMS, METHODS, method_name
+from grounding.methods import MethodName
 from grounding.params import ModelParams
-from grounding.plans import Step
 from grounding.simulate import LayoutError, SimConfig, simulate
 from perception.errors import GlideError, InputFileError, OptionError
-from perception.files import atomic_write_text, read_json_model
-from perception.fixations import (
-    TableOutline,
-    read_fixations,
-    read_labelled_fixations,
-    write_fixations_csv,
-)
-
-logger = logging.getLogger(__name__)
+from perception.fixations import read_labelled_fixations, write_fixations_csv
 
 Progress = Callable[[int, int], None]
 
 
-DOMAIN_PARAMS_FILENAME = "params.json"
-
-
-def domain_params_path(domain: str | Path) -> Path:
-    """``params.json`` beside a domain: the model a task ships (e.g. a learnt role prior)."""
-    return Path(domain).with_name(DOMAIN_PARAMS_FILENAME)
-
-
-def default_params(domain: str | Path, method: str) -> ModelParams:
-    """The model for ``method`` on a task: its ``params.json`` for ``exact``, if it has one."""
-    name = method_name(method)
-    path = domain_params_path(domain)
-    if name == "exact" and path.exists():
-        logger.info("model parameters from %s", path)
-        return read_params(path, name)
-    return DEFAULT_PARAMS[name]
-
-
-def read_params(path: str | Path | None, method: str) -> ModelParams:
-    """Model parameters from a JSON file (``glide fit`` writes one), or the method's defaults.
-
-    Raises:
-        InputFileError: unreadable or invalid parameter file.
-        OptionError: unknown method.
-    """
-    name = method_name(method)
-    if path is None:
-        return DEFAULT_PARAMS[name]
-    return read_json_model(path, ModelParams, "parameter file")
-
-
-@dataclass(frozen=True)
-class GroundJob:
-    """A grounding run: its in-memory result and its file model."""
-
-    grounding: Grounding
-    model: GroundedPlan
-    problem: PlanProblem
-
-
-def ground_fixations(
-    fixations: str | Path,
-    domain: str | Path,
-    problem: str | Path,
-    table: TableOutline,
-    method: str = "exact",
-    params: ModelParams | None = None,
-    options: dict[str, Any] | None = None,
-    roles: str | Path | None = None,
-    slack: int = 0,
-    progress: Progress | None = None,
-    loaded: PlanProblem | None = None,
-) -> GroundJob:
-    """Ground a fixation file against a task.
-
-    Args:
-        fixations: the ``t,x,y`` CSV file.
-        domain: the PDDL domain.
-        problem: the PDDL problem.
-        table: the table outline.
-        method: ``"exact"`` or ``"is"``.
-        params: the model (default: the task's ``params.json`` for ``exact``, if
-            any, else the method's defaults).
-        options: method options (``n_samples``, ``seed`` for ``is``; ``estimate``
-            for ``exact``).
-        roles: the roles file (default: beside the domain).
-        slack: plan-set slack.
-        progress: progress callback.
-        loaded: an already loaded plan set of the same task (saves re-planning).
-    """
-    if method not in METHODS:
-        raise OptionError(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
-    params = params or default_params(domain, method)
-    plan_problem = loaded or load_plan_set(domain, problem, roles, slack=slack)
-    program = read_fixations(fixations, table)
-    n_before = len(program)  # before despiking
-    grounding = METHODS[method](
-        program, plan_problem.graph.as_plan_set(), params, progress=progress, **(options or {})
-    )
-    model = to_model(
-        grounding,
-        domain=str(domain),
-        problem=str(problem),
-        original_rows=program.n_rows,
-        n_missing=program.n_missing,
-        n_off_table=program.n_off_table,
-        n_before_despike=n_before,
-        options=options,
-    )
-    return GroundJob(grounding, model, plan_problem)
-
-
-def write_grounded(path: str | Path, model: GroundedPlan) -> None:
-    """Write a grounded plan atomically."""
-    atomic_write_text(path, model.model_dump_json(indent=2) + "\n")
-
-
 def simulate_demo(
-    domain: str | Path,
-    problem: str | Path,
+    task: Task,
     out_dir: str | Path,
     config: SimConfig,
     seed: int,
     plan_index: int | None = None,
-    roles: str | Path | None = None,
-    loaded: PlanProblem | None = None,
 ) -> DemoTruth:
     """Simulate a demonstration and write ``fixations.csv``, ``truth.json``, ``scene.json``.
 
     Args:
-        domain: the PDDL domain.
-        problem: the PDDL problem.
+        task: the task.
         out_dir: the demo folder (created).
         config: the synthetic demonstrator.
         seed: the seed of everything random.
         plan_index: execute the plan of this index in the planner's fixed order
             (default: one drawn uniformly).
-        roles: the roles file.
-        loaded: an already loaded plan set of the same task.
+
+    Raises:
+        OptionError: a plan index out of range, or objects that do not fit the table.
     """
-    plan_problem = loaded or load_plan_set(domain, problem, roles)
-    graph = plan_problem.graph
+    graph = task.graph
     rng = np.random.default_rng(seed)
     if plan_index is None:
         plan = graph.sample(rng)
@@ -186,8 +78,8 @@ def simulate_demo(
     out.mkdir(parents=True, exist_ok=True)
     table = TableModel(radius_m=config.table_radius_m)
     truth = DemoTruth(
-        domain=relative_to(domain, out),
-        problem=relative_to(problem, out),
+        domain=relative_to(task.files.domain, out),
+        problem=relative_to(task.files.problem, out),
         table=table,
         plan=[s.pddl for s in plan],
         steps=[(s.action, s.object, s.location) for s in plan],
@@ -244,15 +136,6 @@ def demo_dirs(folder: str | Path) -> list[Path]:
     return found
 
 
-def executed_steps(truth: DemoTruth, problem: PlanProblem) -> list[Step]:
-    """The executed plan of a truth file as steps of the loaded task."""
-    by_name = {op.name: op.step for op in problem.strips.operators}
-    try:
-        return [by_name[a] for a in truth.plan]
-    except KeyError as err:
-        raise InputFileError(f"executed plan has an action the task lacks: {err.args[0]}") from err
-
-
 def task_files(truth: DemoTruth, folder: Path) -> tuple[Path, Path]:
     """The domain and problem files a demo's ``truth.json`` names, resolved.
 
@@ -273,46 +156,81 @@ def task_files(truth: DemoTruth, folder: Path) -> tuple[Path, Path]:
     return files
 
 
-def evaluate_dir(
+class TaskCache:
+    """Tasks loaded once per (domain, problem) pair, for many demos of few tasks."""
+
+    def __init__(self) -> None:
+        self._tasks: dict[tuple[Path, Path], Task] = {}
+
+    def of(self, truth: DemoTruth, folder: Path) -> Task:
+        """The task a demo's ``truth.json`` names (loaded on first use)."""
+        key = task_files(truth, folder)
+        if key not in self._tasks:
+            self._tasks[key] = load_task(*key)
+        return self._tasks[key]
+
+
+@dataclass(frozen=True)
+class DemoResult:
+    """One evaluated demonstration: its folder, score and grounding."""
+
+    folder: Path
+    score: DemoScore
+    result: GroundResult
+
+
+def evaluate(
     folder: str | Path,
-    method: str = "exact",
+    method: MethodName = "exact",
     params: ModelParams | None = None,
-    options: dict[str, Any] | None = None,
+    *,
+    beam: int | None = None,
+    samples: int = 10_000,
     progress: Progress | None = None,
-) -> list[tuple[Path, DemoScore, GroundJob]]:
-    """Ground every demonstration under ``folder`` and score it against its truth."""
+) -> list[DemoResult]:
+    """Ground every demonstration under ``folder`` and score it against its truth.
+
+    Args:
+        folder: a demo folder, or a folder of them.
+        method: the inference method.
+        params: the model (default: each task's, see :meth:`Task.params_for`).
+        beam: ``exact``: the plan posterior's beam width.
+        samples: ``is``: importance samples.
+        progress: called as ``progress(done, total)`` per demo.
+    """
     dirs = demo_dirs(folder)
-    cache: dict[tuple[Path, Path], PlanProblem] = {}
+    tasks = TaskCache()
     out = []
     for i, d in enumerate(dirs):
         truth = read_truth(d / "truth.json")
-        domain, problem = task_files(truth, d)
-        key = (domain, problem)
-        if key not in cache:
-            cache[key] = load_plan_set(domain, problem)
-        job = ground_fixations(
+        task = tasks.of(truth, d)
+        result = ground(
+            task,
             d / "fixations.csv",
-            domain,
-            problem,
             truth.table.outline(),
             method,
             params,
-            options,
-            loaded=cache[key],
+            beam=beam,
+            samples=samples,
         )
-        score = score_demo(job.grounding, truth, executed_steps(truth, cache[key]))
-        out.append((d, score, job))
+        score = score_demo(result.grounding, truth, task.steps_of(truth.plan))
+        out.append(DemoResult(d, score, result))
         if progress is not None:
             progress(i + 1, len(dirs))
     return out
 
 
-def fit_dir(
-    folder: str | Path | list[Path], base: ModelParams, role_prior: bool = False
-) -> FitReport:
+def fit(folder: str | Path | list[Path], base: ModelParams, role_prior: bool = False) -> FitReport:
     """Fit the model's parameters on every labelled demonstration under ``folder``.
 
-    ``folder`` may also be a list of folders (for a split by participant).
+    Args:
+        folder: a demo folder, a folder of them, or a list of those (a split by
+            participant).
+        base: the model whose switches are kept (its fitted values are replaced).
+        role_prior: also learn where each role's fixations fall.
+
+    Raises:
+        GlideError: no labelled demonstrations, or nothing to fit from.
     """
     folders = folder if isinstance(folder, list) else [Path(folder)]
     programs = []
@@ -326,7 +244,6 @@ def fit_dir(
             "object" if item == step[1] else "location"
             for item, step in zip(truth.items, truth.steps, strict=True)
         ]
-        extent = table.bounds_m
         programs.append(
             LabelledProgram(
                 program.t_s,
@@ -335,7 +252,7 @@ def fit_dir(
                 table.d_max_m,
                 np.asarray(truth.targets_m),
                 roles,
-                extent,
+                table.bounds_m,
                 program.start_s,
             )
         )

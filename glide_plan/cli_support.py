@@ -1,0 +1,142 @@
+"""What every ``glide`` command shares: the error wrapper, exit codes, options, progress, output.
+
+A :class:`~perception.errors.GlideError` becomes one line on stderr and exit code 1;
+anything else is a bug and keeps its traceback. Commands in other modules
+(``glide import``, ``glide learn``) use the same pieces.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Annotated, Any, TypeVar
+
+import typer
+
+from perception.errors import GlideError
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+#: Exit codes: 0 done; 1 the input (a file, an option) is wrong, in one line on stderr;
+#: 2 the command line itself is malformed (click's usage errors); 3 the robot failed
+#: a step (``glide execute``), the input was fine.
+EXIT_INPUT_ERROR = 1
+EXIT_ROBOT_FAILED = 3
+
+Progress = Callable[[int, int], None]
+
+
+def reports_errors(func: F) -> F:
+    """Turn a GlideError raised by ``func`` into one line on stderr and exit 1."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return func(*args, **kwargs)
+        except GlideError as err:
+            typer.echo(f"glide: {err}", err=True)
+            raise typer.Exit(EXIT_INPUT_ERROR) from None
+
+    return wrapper  # type: ignore[return-value]
+
+
+DomainOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--domain",
+        "-d",
+        help="PDDL domain file (default: domain.pddl beside PROBLEM or in its parent folder).",
+    ),
+]
+ProblemOpt = Annotated[Path, typer.Option("--problem", "-p", help="PDDL problem file.")]
+RolesOpt = Annotated[
+    Path | None, typer.Option("--roles", help="Roles file (default: roles.toml beside the domain).")
+]
+SlackOpt = Annotated[
+    int, typer.Option("--slack", min=0, help="Admit plans up to K steps longer than the shortest.")
+]
+TableRadiusOpt = Annotated[
+    float | None, typer.Option("--table-radius", help="Round table of radius R metres.")
+]
+TableRectOpt = Annotated[
+    str | None, typer.Option("--table-rect", help="Rectangular table XMIN,YMIN,XMAX,YMAX (m).")
+]
+ParamsOpt = Annotated[
+    Path | None, typer.Option("--params", help="Model parameters (JSON, from glide fit).")
+]
+BeamOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--beam",
+        min=1,
+        help="exact: keep this many partial plans per plan-graph node (approximate; "
+        "for tasks whose steps share instances in too many ways).",
+    ),
+]
+
+
+def is_stdout(path: Path | None) -> bool:
+    """Whether an ``--out`` value is ``-`` (standard output)."""
+    return path is not None and str(path) == "-"
+
+
+def write_document(out: Path | None, text: str) -> None:
+    """Write one document to ``out`` atomically, or print it (``None`` or ``-``)."""
+    from perception.files import atomic_write_text
+
+    if out is None or is_stdout(out):
+        typer.echo(text, nl=not text.endswith("\n"))
+    else:
+        atomic_write_text(out, text)
+
+
+def progress_bar(label: str, enabled: bool = True, counted: bool = True) -> Any:
+    """A rich progress bar on stderr, as a context manager yielding a callback.
+
+    The bar appears once the work has been reporting for half a second (quick work
+    shows none); ``counted``: show done/total, else a percentage.
+    """
+
+    @contextlib.contextmanager
+    def bar() -> Iterator[Progress | None]:
+        from rich.console import Console
+
+        console = Console(stderr=True)
+        if not enabled or not console.is_terminal:
+            yield None
+            return
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TaskProgressColumn,
+            TimeElapsedColumn,
+        )
+
+        first_s: float | None = None  # when the work first reported
+        shown: tuple[Progress, Any] | None = None  # made once it has reported for 0.5 s
+
+        def update(done: int, total: int) -> None:
+            nonlocal first_s, shown
+            if shown is None:
+                now = time.monotonic()
+                if first_s is None:
+                    first_s = now
+                if now - first_s <= 0.5:
+                    return
+                count = MofNCompleteColumn() if counted else TaskProgressColumn()
+                prog = Progress(label, BarColumn(), count, TimeElapsedColumn(), console=console)
+                prog.start()
+                shown = (prog, prog.add_task(label, total=None))
+            shown[0].update(shown[1], completed=done, total=total)
+
+        try:
+            yield update
+        finally:
+            if shown is not None:
+                shown[0].stop()
+
+    return bar()

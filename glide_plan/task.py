@@ -1,0 +1,287 @@
+"""A task, loaded once: its files, PDDL, roles, geometry, shipped model and plan set.
+
+A task is a domain folder (``domain.pddl``, ``roles.toml``, ``geometry.toml``, an
+optional ``params.json``, ``problems/*.pddl``) and one problem. :func:`load_task`
+reads every file once, resolves their paths, grounds the PDDL and builds the plan
+set P_T; everything downstream (grounding, simulation, evaluation, the executor)
+takes the :class:`Task` value instead of finding the files itself.
+
+Files beside the domain, all optional but the roles:
+
+* ``roles.toml``: which action parameter is the object, the location and the item
+  of interest (:mod:`glide_plan.roles`).
+* ``geometry.toml``: object sizes in metres, ``default-size-m = 0.065`` and an
+  optional ``[sizes]`` table per object. Without it the size is the paper's 6.5 cm
+  cube, and the log says so.
+* ``params.json``: the model the task ships for ``--method exact`` (from ``glide fit``).
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from glide_plan.enumerate import DEFAULT_MAX_STATES, PlanningStatus, build_plan_graph
+from glide_plan.pddl import PddlTask, read_task
+from glide_plan.plan_set import PlanGraph, PlanTrie
+from glide_plan.roles import ROLES_FILENAME, Roles, read_roles
+from glide_plan.strips import StripsTask, ground
+from grounding.methods import DEFAULT_PARAMS, MethodName
+from grounding.params import ModelParams
+from grounding.plans import Step
+from perception.errors import GlideError, InputFileError, OptionError
+from perception.files import read_json_model
+
+logger = logging.getLogger(__name__)
+
+GEOMETRY_FILENAME = "geometry.toml"
+PARAMS_FILENAME = "params.json"
+#: The paper's cubes (metres): the size of an object no geometry file names.
+DEFAULT_OBJECT_SIZE_M = 0.065
+
+
+class UnsolvableError(GlideError):
+    """The goal cannot be reached, or the plan set could not be completed."""
+
+
+class Geometry(BaseModel):
+    """Object sizes of a task (metres): a default and optional sizes per object.
+
+    Attributes:
+        default_size_m: the size of an object not in ``sizes``.
+        sizes_m: sizes of named objects.
+        source: the file they were read from (``None``: the stated default).
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    default_size_m: float = Field(DEFAULT_OBJECT_SIZE_M, gt=0, allow_inf_nan=False)
+    sizes_m: dict[str, float] = Field(default_factory=dict)
+    source: str | None = None
+
+    @field_validator("sizes_m")
+    @classmethod
+    def _positive(cls, sizes: dict[str, float]) -> dict[str, float]:
+        for name, size in sizes.items():
+            if not (math.isfinite(size) and size > 0):
+                raise ValueError(f"the size of '{name}' must be a positive number of metres")
+        return sizes
+
+    def size_of(self, obj: str) -> float:
+        """The size of ``obj`` (metres)."""
+        return self.sizes_m.get(obj, self.default_size_m)
+
+    def with_default(self, size_m: float) -> Geometry:
+        """Every object of size ``size_m`` (the executor's ``--object-size``)."""
+        return Geometry(default_size_m=size_m, source=None)
+
+
+def read_geometry(path: str | Path | None) -> Geometry:
+    """Object sizes from a ``geometry.toml`` file (``None``: the 6.5 cm default).
+
+    Raises:
+        InputFileError: not TOML, not UTF-8, an unknown key, or a size that is not a
+            positive number.
+    """
+    if path is None:
+        return Geometry()
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except tomllib.TOMLDecodeError as err:
+        raise InputFileError(f"TOML syntax error: {err}", path) from err
+    except UnicodeDecodeError as err:
+        raise InputFileError("geometry file is not UTF-8 text", path) from err
+    except OSError as err:
+        raise InputFileError(f"cannot read the geometry file ({err.strerror})", path) from err
+    unknown = sorted(set(raw) - {"default-size-m", "sizes"})
+    if unknown:
+        raise InputFileError(
+            f"unknown key '{unknown[0]}' (a geometry file holds default-size-m and [sizes])", path
+        )
+    try:
+        return Geometry(
+            default_size_m=raw.get("default-size-m", DEFAULT_OBJECT_SIZE_M),
+            sizes_m=raw.get("sizes", {}),
+            source=str(path),
+        )
+    except ValidationError as err:
+        first = err.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        msg = str(first["msg"]).removeprefix("Value error, ")
+        raise InputFileError(f"not a geometry file: {where}: {msg}", path) from err
+
+
+@dataclass(frozen=True)
+class TaskFiles:
+    """The files a task was loaded from, resolved (absolute paths).
+
+    Attributes:
+        domain: the PDDL domain.
+        problem: the PDDL problem.
+        roles: the roles file.
+        geometry: ``geometry.toml`` beside the domain, if there is one.
+        params: ``params.json`` beside the domain, if there is one.
+    """
+
+    domain: Path
+    problem: Path
+    roles: Path
+    geometry: Path | None
+    params: Path | None
+
+
+@dataclass(frozen=True)
+class Task:
+    """One task: its files, PDDL, roles, geometry, shipped model and plan set.
+
+    Attributes:
+        files: where it was read from.
+        pddl: the PDDL task read and checked by unified-planning.
+        roles: the domain's plan-symbol roles.
+        strips: the grounded STRIPS task.
+        graph: the plan graph of P_T (counts, listing, sampling).
+        slack: plans up to this many steps longer than the shortest are in P_T.
+        geometry: object sizes.
+        shipped_params: the model ``params.json`` beside the domain holds, if any.
+    """
+
+    files: TaskFiles
+    pddl: PddlTask
+    roles: Roles
+    strips: StripsTask
+    graph: PlanGraph
+    slack: int
+    geometry: Geometry
+    shipped_params: ModelParams | None
+
+    @functools.cached_property
+    def plan_set(self) -> PlanGraph | PlanTrie:
+        """The view of P_T that grounding walks.
+
+        The graph itself, or with ``slack >= 2`` the prefix tree of its plans, whose
+        walks are exactly the plans (a walk on the graph could repeat a state). Made
+        on first use.
+
+        Raises:
+            PlanSetTooLarge: with ``slack >= 2``, too many plans to list into a tree.
+        """
+        return self.graph.as_plan_set()
+
+    @property
+    def name(self) -> str:
+        """The problem's name (``tower-5``)."""
+        return self.pddl.problem_name
+
+    def params_for(self, method: MethodName) -> ModelParams:
+        """The model ``method`` uses on this task by default.
+
+        ``exact`` uses the shipped ``params.json`` when the task has one; otherwise
+        each method's own defaults.
+        """
+        if method == "exact" and self.shipped_params is not None:
+            return self.shipped_params
+        return DEFAULT_PARAMS[method]
+
+    def steps_of(self, plan_pddl: list[str]) -> list[Step]:
+        """A plan written as grounded PDDL actions, as steps of this task.
+
+        Raises:
+            InputFileError: an action the task does not have.
+        """
+        by_name = {op.name: op.step for op in self.strips.operators}
+        try:
+            return [by_name[a] for a in plan_pddl]
+        except KeyError as err:
+            raise InputFileError(
+                f"the plan has an action the task lacks: {err.args[0]}", self.files.problem
+            ) from err
+
+
+def domain_beside(problem: str | Path) -> Path:
+    """The domain file a problem file's folder implies.
+
+    ``domain.pddl`` in the problem's folder, or in its parent when problems live in
+    ``problems/`` (the layout of ``domains/``).
+
+    Raises:
+        OptionError: neither exists.
+    """
+    folder = Path(problem).resolve().parent
+    for candidate in (folder / "domain.pddl", folder.parent / "domain.pddl"):
+        if candidate.is_file():
+            return candidate
+    raise OptionError(
+        f"no --domain given and no domain.pddl beside {problem} or in its parent folder"
+    )
+
+
+def load_task(
+    domain: str | Path | None,
+    problem: str | Path,
+    roles: str | Path | None = None,
+    slack: int = 0,
+    max_states: int = DEFAULT_MAX_STATES,
+) -> Task:
+    """Read, ground and plan a task.
+
+    Args:
+        domain: the domain file (``None``: the ``domain.pddl`` the problem's folder
+            implies, see :func:`domain_beside`).
+        problem: the problem file.
+        roles: the roles file (default: ``roles.toml`` beside the domain).
+        slack: admit plans up to this many steps longer than the shortest.
+        max_states: give up after this many distinct states.
+
+    Raises:
+        PDDLError, RolesError, InputFileError: bad input files.
+        UnsolvableError: the goal is unreachable, or the state bound was hit.
+    """
+    domain_path = Path(domain) if domain is not None else domain_beside(problem)
+    pddl = read_task(domain_path, problem)
+    folder = pddl.domain_path.resolve().parent
+    roles_path = Path(roles) if roles is not None else folder / ROLES_FILENAME
+    task_roles = read_roles(roles_path, pddl.action_parameters())
+    geometry_path = folder / GEOMETRY_FILENAME
+    if geometry_path.is_file():
+        geometry = read_geometry(geometry_path)
+    else:
+        logger.info(
+            "no %s beside %s: objects are %.3f m (the paper's cubes)",
+            GEOMETRY_FILENAME,
+            pddl.domain_path,
+            DEFAULT_OBJECT_SIZE_M,
+        )
+        geometry = read_geometry(None)
+    params_path = folder / PARAMS_FILENAME
+    shipped = None
+    if params_path.is_file():
+        logger.info("model parameters from %s", params_path)
+        shipped = read_json_model(params_path, ModelParams, "parameter file")
+    strips = ground(pddl, task_roles)
+    result = build_plan_graph(strips, slack=slack, max_states=max_states)
+    if result.status is not PlanningStatus.SOLVED or result.graph is None:
+        raise UnsolvableError(result.message, problem)
+    files = TaskFiles(
+        domain=pddl.domain_path.resolve(),
+        problem=pddl.problem_path.resolve(),
+        roles=roles_path.resolve(),
+        geometry=geometry_path.resolve() if geometry_path.is_file() else None,
+        params=params_path.resolve() if shipped is not None else None,
+    )
+    return Task(
+        files=files,
+        pddl=pddl,
+        roles=task_roles,
+        strips=strips,
+        graph=result.graph,
+        slack=slack,
+        geometry=geometry,
+        shipped_params=shipped,
+    )
