@@ -153,7 +153,7 @@ def _grasp_yaw(xy: np.ndarray, others: list[np.ndarray], world_from_table: np.nd
 
 def make_targets(
     grounded: GroundedPlan,
-    world_from_table: np.ndarray,
+    world_from_table: np.ndarray | None = None,
     sizes: dict[str, float] | None = None,
     frame_id: str = "world",
     max_sigma_m: float | None = None,
@@ -163,7 +163,8 @@ def make_targets(
 
     Args:
         grounded: the grounded plan.
-        world_from_table: 4x4 transform from the table frame to the robot's world.
+        world_from_table: 4x4 transform from the table frame to the robot's world
+            (default: the same frame).
         sizes: object sizes (m), ``"*"`` the default (default: the grounded plan's,
             :func:`sizes_of`).
         frame_id: the world frame's name in the poses.
@@ -174,6 +175,8 @@ def make_targets(
     Raises:
         ExecutorError: a step whose instance is missing, or (strict) too uncertain.
     """
+    if world_from_table is None:
+        world_from_table = transform((0.0, 0.0, 0.0), 0.0)
     if sizes is None:
         sizes = sizes_of(grounded)
     header = Header(frame_id=frame_id)

@@ -1,11 +1,9 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
-from conftest import DOMAINS, ROOT
+from conftest import DOMAINS, ROOT, CliRun, run_glide
 from typer.testing import CliRunner
 
 from glide_plan.cli import app
@@ -70,16 +68,21 @@ def test_limit_json_and_sample() -> None:
 
 def test_slack_option(tmp_path: Path) -> None:
     shelves = ROOT / "tests" / "data" / "pddl" / "shelves"
-    args = ["plans", "-d", str(shelves / "domain.pddl"), "-p", str(shelves / "two-cubes.pddl"), "--count"]
+    args = [
+        "plans",
+        "-d",
+        str(shelves / "domain.pddl"),
+        "-p",
+        str(shelves / "two-cubes.pddl"),
+        "--count",
+    ]
     base = runner.invoke(app, args)
     more = runner.invoke(app, [*args, "--slack", "2"])
     assert int(base.stdout.split()[-1]) < int(more.stdout.split()[-1])
 
 
-def _run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "glide_plan", *args], capture_output=True, text=True, check=False
-    )
+def _run(*args: str) -> CliRun:
+    return run_glide(*args)
 
 
 def test_bad_input_is_one_line_exit_1_no_traceback(tmp_path: Path) -> None:

@@ -2,13 +2,11 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DATA, DOMAINS
+from conftest import DATA, DOMAINS, CliRun, run_glide
 from typer.testing import CliRunner, Result
 
 from glide_plan.cli import app
@@ -110,22 +108,8 @@ def test_cli_import_reports_skips(tmp_path: Path) -> None:
     root = tmp_path / "participants"
     shutil.copytree(TRIAL, root / "245213" / "tb" / "table")
     shutil.copytree(TRIAL, root / "62449968" / "tb" / "table")
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "glide_plan",
-            "import",
-            "gaipat",
-            str(root),
-            "--setup",
-            str(SETUP),
-            "--out",
-            str(tmp_path / "out"),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
+    done = run_glide(
+        "import", "gaipat", str(root), "--setup", str(SETUP), "--out", str(tmp_path / "out")
     )
     assert done.returncode == 0, done.stderr
     assert "skipped" in done.stderr and "marked 'impossible'" in done.stderr
@@ -133,11 +117,9 @@ def test_cli_import_reports_skips(tmp_path: Path) -> None:
     assert (tmp_path / "out" / "245213" / "tb" / "truth.json").exists()
 
 
-def _import_cli(trials: Path, setup: Path, out: Path) -> subprocess.CompletedProcess[str]:
+def _import_cli(trials: Path, setup: Path, out: Path) -> CliRun:
     args = ["import", "gaipat", str(trials), "--setup", str(setup), "--out", str(out)]
-    return subprocess.run(
-        [sys.executable, "-m", "glide_plan", *args], capture_output=True, text=True, check=False
-    )
+    return run_glide(*args)
 
 
 def test_damaged_setup_and_trial_files_are_one_line(tmp_path: Path) -> None:

@@ -1,13 +1,11 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DOMAINS
+from conftest import DOMAINS, ROOT, CliRun, run_glide
 from typer.testing import CliRunner
 
 from glide_plan.cli import app
@@ -73,7 +71,7 @@ def test_ground_writes_a_valid_grounded_plan_and_figure(
 
 
 def test_ground_summary_names_the_plans_gaze_cannot_tell_apart(tmp_path: Path) -> None:
-    example = Path(__file__).resolve().parent.parent / "examples" / "sort-6"
+    example = ROOT / "examples" / "sort-6"
     sort = DOMAINS / "sort"
     args = ["ground", str(example / "fixations.csv"), "--domain", str(sort / "domain.pddl")]
     args += ["--problem", str(sort / "problems" / "sort-6.pddl"), "--table-radius", "0.6"]
@@ -93,7 +91,17 @@ def test_beam_grounds_a_task_too_large_for_the_exact_posterior(tmp_path: Path) -
     sort10 = sort / "problems" / "sort-10.pddl"
     made = runner.invoke(
         app,
-        ["simulate", "-d", str(sort / "domain.pddl"), "-p", str(sort10), "--out", str(tmp_path), "--seed", "1"],
+        [
+            "simulate",
+            "-d",
+            str(sort / "domain.pddl"),
+            "-p",
+            str(sort10),
+            "--out",
+            str(tmp_path),
+            "--seed",
+            "1",
+        ],
     )
     assert made.exit_code == 0, made.output
     args = ["ground", str(tmp_path / "fixations.csv"), "--domain", str(sort / "domain.pddl")]
@@ -135,7 +143,17 @@ def test_help_shows_defaults_in_brackets_rich_would_eat(command: list[str], show
 
 def test_simulate_a_table_too_small_for_the_layout(tmp_path: Path) -> None:
     out = tmp_path / "sim"
-    args = ["simulate", "-d", str(TOWER), "-p", str(TOWER5), "--out", str(out), "--table-radius", "0.2"]
+    args = [
+        "simulate",
+        "-d",
+        str(TOWER),
+        "-p",
+        str(TOWER5),
+        "--out",
+        str(out),
+        "--table-radius",
+        "0.2",
+    ]
     result = runner.invoke(app, args)
     assert result.exit_code == 1
     assert result.output.strip() == (
@@ -159,7 +177,19 @@ def test_evaluate_and_fit(tmp_path: Path) -> None:
     demos = tmp_path / "demos"
     result = runner.invoke(
         app,
-        ["simulate", "-d", str(TOWER), "-p", str(TOWER5), "--out", str(demos), "--count", "3", "--seed", "5"],
+        [
+            "simulate",
+            "-d",
+            str(TOWER),
+            "-p",
+            str(TOWER5),
+            "--out",
+            str(demos),
+            "--count",
+            "3",
+            "--seed",
+            "5",
+        ],
     )
     assert result.exit_code == 0, result.output
     result = runner.invoke(
@@ -198,28 +228,18 @@ def test_evaluate_a_demo_moved_away_from_its_task(tmp_path: Path, demo: Path) ->
     assert refused.exit_code == 1 and "--beam applies to --method exact" in refused.output
 
 
-def _ground(
-    tmp_path: Path, fixations: Path, *extra: str
-) -> tuple[subprocess.CompletedProcess[str], Path]:
+def _ground(tmp_path: Path, fixations: Path, *extra: str) -> tuple[CliRun, Path]:
     out = tmp_path / "out.json"
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "glide_plan",
-            "ground",
-            str(fixations),
-            "--domain",
-            str(TOWER),
-            "--problem",
-            str(TOWER5),
-            "--out",
-            str(out),
-            *extra,
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
+    done = run_glide(
+        "ground",
+        str(fixations),
+        "--domain",
+        str(TOWER),
+        "--problem",
+        str(TOWER5),
+        "--out",
+        str(out),
+        *extra,
     )
     return done, out
 

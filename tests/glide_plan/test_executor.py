@@ -2,13 +2,11 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DOMAINS
+from conftest import DOMAINS, run_glide
 from typer.testing import CliRunner
 
 from glide_plan.backends import get_backend
@@ -158,24 +156,16 @@ def test_cli_end_to_end_and_dry_run(demo: tuple[Path, GroundedPlan], tmp_path: P
     assert len(targets["targets"]) == 10
     assert set(targets["targets"][0]["pose"]) == {"header", "pose"}
     assert set(targets["targets"][0]["pose"]["pose"]["orientation"]) == {"x", "y", "z", "w"}
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "glide_plan",
-            "execute",
-            str(folder / "grounded.json"),
-            "--backend",
-            "dry-run",
-            "--strict",
-            "--max-sigma",
-            "0.0001",
-            "--out",
-            str(tmp_path / "t2.json"),
-        ],
-        capture_output=True,
-        text=True,
-        check=False,
+    done = run_glide(
+        "execute",
+        str(folder / "grounded.json"),
+        "--backend",
+        "dry-run",
+        "--strict",
+        "--max-sigma",
+        "0.0001",
+        "--out",
+        str(tmp_path / "t2.json"),
     )
     assert done.returncode == 1
     assert done.stderr.strip().splitlines() == [done.stderr.strip()]
@@ -183,12 +173,7 @@ def test_cli_end_to_end_and_dry_run(demo: tuple[Path, GroundedPlan], tmp_path: P
     assert not (tmp_path / "t2.json").exists()
     bad = tmp_path / "bad.json"
     bad.write_text('{"plan": 1}')
-    done = subprocess.run(
-        [sys.executable, "-m", "glide_plan", "execute", str(bad)],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
+    done = run_glide("execute", str(bad))
     assert done.returncode == 1 and "bad.json: not a grounded plan" in done.stderr
     grounded = str(folder / "grounded.json")
     zero = runner.invoke(app, ["execute", grounded, "--object-size", "0", "--out", str(out)])
