@@ -14,6 +14,7 @@ import enum
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 from glide_plan.plan_set import PlanGraph
 from glide_plan.strips import StripsTask
@@ -21,6 +22,8 @@ from glide_plan.strips import StripsTask
 logger = logging.getLogger(__name__)
 
 DEFAULT_MAX_STATES = 2_000_000
+#: Dead-end pruning: always, never, or once the search grows large.
+Prune = Literal["auto", "on", "off"]
 #: With ``prune="auto"``, searches that pass this many states restart with pruning.
 AUTO_PRUNE_STATES = 100_000
 
@@ -121,7 +124,7 @@ def build_plan_graph(
     task: StripsTask,
     slack: int = 0,
     max_states: int = DEFAULT_MAX_STATES,
-    prune: str = "auto",
+    prune: Prune = "auto",
 ) -> PlanningResult:
     """Build the plan set P_T of ``task`` as a :class:`PlanGraph`.
 
