@@ -2,13 +2,18 @@
 
 The person stands at ``person_xy_m`` and carries out a plan: for each step they
 dwell on the step's item (the cube to pick, the place to put it), then make a
-sparse transition to the next item. Samples come at ``rate_hz``. The dwell cluster
+sparse transition to the next item. Samples come at ``rate_hz``; every duration
+(dwells, transitions, glances, outlier bursts, the dwell's slow drift) is drawn in
+seconds, so changing the rate changes only how densely the same behaviour is
+sampled. The dwell cluster
 is biased off the object's centre (a grasp point), jitters with a mean step near
 the paper's 0.81 cm, and is projected onto the table along the view ray from the
 eye, so fixations on a growing tower drift away from the person. Options add
 outlier bursts, off-table samples, missing samples, searching glances at other
-objects before a pick, and distractor objects on the table. Everything is drawn
-from one seeded generator.
+cubes before a pick (as people search: before about half of the picks, one or two
+looks of 0.2-0.45 s at cubes still on the table, those picked later included, and at
+distractors), and distractor objects on the table. Everything is drawn from one
+seeded generator.
 """
 
 from __future__ import annotations
@@ -38,14 +43,21 @@ class SimConfig(BaseModel):
     dwell_s: tuple[float, float] = (0.6, 1.4)
     jitter_m: float = Field(0.0045, ge=0, description="per-sample std inside a dwell")
     bias_m: float = Field(0.012, ge=0, description="std of a dwell's offset from the centre")
-    transition_samples: tuple[int, int] = (2, 6)
+    transition_s: tuple[float, float] = Field(
+        (2 / 60, 7 / 60), description="duration of a transition between looks (s)"
+    )
     curved_fraction: float = Field(0.3, ge=0, le=1)
     outlier_burst_prob: float = Field(0.15, ge=0, le=1, description="per dwell")
-    outlier_burst_len: tuple[int, int] = (1, 4)
+    outlier_burst_s: tuple[float, float] = Field(
+        (1 / 60, 5 / 60), description="duration of an outlier burst (s)"
+    )
     off_table_fraction: float = Field(0.02, ge=0, le=1)
     missing_fraction: float = Field(0.02, ge=0, le=1)
-    glances: int = Field(0, ge=0, description="max searching glances before each pick")
-    glance_s: tuple[float, float] = (0.08, 0.25)
+    glances: int = Field(0, ge=0, description="max searching glances before a pick")
+    glance_fraction: float = Field(
+        0.5, ge=0, le=1, description="share of picks preceded by 1..glances glances"
+    )
+    glance_s: tuple[float, float] = Field((0.2, 0.45), description="duration of a glance (s)")
     distractors: int = Field(0, ge=0, description="objects on the table that no step uses")
     keep_out_m: float = Field(
         0.0, ge=0, description="no object closer than this to the table centre (a robot's base)"
@@ -172,21 +184,28 @@ def simulate(
     where = dict(positions)  # current position of each symbol
     level: dict[str, int] = {s: 0 for s in symbols}  # stack level of each object
     height_at: dict[str, int] = {}  # objects placed on each location
+    objects = [s for s in symbols if any(st.object == s for st in plan)]
+    picked: set[str] = set()  # objects picked up so far (no longer on the table)
     dt = 1.0 / config.rate_hz
     xs: list[np.ndarray] = []
     labels: list[int] = []
     targets = []
     segments = []
 
+    def samples(span_s: tuple[float, float], at_least: int) -> int:
+        """Samples covering a duration drawn uniformly from ``span_s`` (seconds)."""
+        return max(at_least, int(rng.uniform(*span_s) * config.rate_hz))
+
     def dwell(centre: np.ndarray, n: int, label: int) -> None:
         offset = rng.normal(0.0, config.bias_m, 2)
-        drift = rng.normal(0.0, config.jitter_m * 0.1, 2)
+        # a slow drift of the look, in metres per second (27 mm/s std at the default jitter)
+        drift_per_s = rng.normal(0.0, config.jitter_m * 6.0, 2)
         for i in range(n):
-            xs.append(centre + offset + drift * i + rng.normal(0.0, config.jitter_m, 2))
+            xs.append(centre + offset + drift_per_s * i * dt + rng.normal(0.0, config.jitter_m, 2))
             labels.append(label)
 
     def transition(a: np.ndarray, b: np.ndarray) -> None:
-        n = int(rng.integers(config.transition_samples[0], config.transition_samples[1] + 1))
+        n = samples(config.transition_s, 1)
         curved = rng.random() < config.curved_fraction
         normal = np.array([-(b - a)[1], (b - a)[0]])
         bend = rng.uniform(-0.4, 0.4) if curved else 0.0
@@ -209,28 +228,32 @@ def simulate(
             look_height = height_at.get(item, 0) * config.cube_size_m
         targets.append(np.asarray(target, dtype=float).copy())
         if step.looks_at == "object" and config.glances > 0:
-            others = [p for s, p in {**where, **distractors}.items() if s != item]
-            for _ in range(int(rng.integers(0, config.glances + 1))):
-                if not others:
-                    break
+            # cubes still on the table (those picked later too) and the distractors
+            others = [where[s] for s in objects if s != item and s not in picked] + list(
+                distractors.values()
+            )
+            n_glances = (
+                int(rng.integers(1, config.glances + 1))
+                if rng.random() < config.glance_fraction
+                else 0
+            )
+            for _ in range(n_glances if others else 0):
                 g = others[int(rng.integers(len(others)))]
                 if last is not None:
                     transition(last, g)
-                dwell(
-                    g,
-                    max(2, int(rng.uniform(*config.glance_s) * config.rate_hz)),
-                    FixationLabel.GLANCE,
-                )
+                dwell(g, samples(config.glance_s, 2), FixationLabel.GLANCE)
                 last = g
+        if step.looks_at == "object":
+            picked.add(item)
         seen = _project(np.asarray(target, dtype=float), look_height, config)
         if last is not None:
             transition(last, seen)
-        n = max(3, int(rng.uniform(*config.dwell_s) * config.rate_hz))
+        n = samples(config.dwell_s, 3)
         start = len(xs)
         dwell(seen, n, j)
         if rng.random() < config.outlier_burst_prob:
             at = start + int(rng.integers(1, n - 1))
-            k = int(rng.integers(config.outlier_burst_len[0], config.outlier_burst_len[1] + 1))
+            k = samples(config.outlier_burst_s, 1)
             far = rng.uniform(-config.table_radius_m, config.table_radius_m, 2)
             for i in range(at, min(at + k, len(xs))):
                 xs[i] = far + rng.normal(0.0, 0.01, 2)
