@@ -20,6 +20,7 @@ from grounding.instances import InstanceBelief, InstanceKey, SegmentSummary
 from grounding.params import ModelParams, Trim
 from grounding.plan_posterior import PlanScore
 from grounding.plans import PlanSet, Step
+from grounding.resample import resample
 from grounding.segmentation import dominant_dwells
 from perception.fixations import FixationProgram
 
@@ -79,7 +80,13 @@ def check_length(program: FixationProgram, length: int) -> None:
 
 
 def prepare(program: FixationProgram, params: ModelParams) -> FixationProgram:
-    """The program inference runs on: with ``params.despike``, outliers removed."""
+    """The program inference runs on: resampled, then despiked.
+
+    With ``params.resample_hz``, binned to that rate (:mod:`grounding.resample`); then,
+    with ``params.despike``, outliers removed.
+    """
+    if params.resample_hz is not None:
+        program = resample(program, params.resample_hz)
     if not params.despike:
         return program
     keep = ~spike_mask(program.table_xy_m)

@@ -140,14 +140,21 @@ class ModelParams(_Params):
     """Parameters of the fixation-program model, in groups.
 
     ``likelihood``: the per-pair likelihood; ``segmentation``: minimum look and the
-    free ends; ``instances``: trimming, tower drift, revisit spread; ``despike``: drop
-    short far bursts before inference; ``role_prior``: where each role's fixations
+    free ends; ``instances``: trimming, tower drift, revisit spread; ``resample_hz``:
+    the rate the per-pair statistics are for (faster programs are binned to it);
+    ``despike``: drop short far bursts before inference; ``role_prior``: where each role's fixations
     fall (learnt). An optional group (``free_ends``, ``trim``) is off when ``null``.
     """
 
     likelihood: LikelihoodParams = LikelihoodParams()
     segmentation: SegmentationParams = SegmentationParams()
     instances: InstanceParams = InstanceParams()
+    resample_hz: float | None = Field(
+        None,
+        gt=0,
+        description="bin the fixations to at most this rate before inference, so that the "
+        "per-pair statistics hold at any tracker rate (Hz; null: as recorded)",
+    )
     despike: bool = Field(
         False, description="drop short far bursts between agreeing fixations before inference"
     )
@@ -163,6 +170,7 @@ ROBUST = ModelParams(
     likelihood=LikelihoodParams(kind="step", outlier_weight=0.005, glance_weight=0.05),
     segmentation=SegmentationParams(min_item_s=0.3, free_ends=FreeEnds()),
     instances=InstanceParams(trim=Trim(), tower_drift=True),
+    resample_hz=60.0,
     despike=True,
 )
 
