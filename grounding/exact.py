@@ -16,8 +16,9 @@ from typing import Literal
 import numpy as np
 
 from grounding.errors import GroundingError, InfeasibleSegmentation
+from grounding.glances import segment_with_glances
 from grounding.instances import beliefs, instance_keys, summarise
-from grounding.likelihood import pair_loglik
+from grounding.likelihood import PairLogLik, pair_loglik
 from grounding.method import (
     Grounding,
     Progress,
@@ -29,7 +30,7 @@ from grounding.method import (
 from grounding.params import ROBUST, ModelParams
 from grounding.plan_posterior import GroupEvidence, PlanScore, PosteriorTooLarge, plan_posterior
 from grounding.plans import PlanSet
-from grounding.segmentation import segment
+from grounding.segmentation import Segmentation, segment
 from perception.fixations import FixationProgram
 
 logger = logging.getLogger(__name__)
@@ -72,6 +73,48 @@ def _role_bonus(
     xy = program.table_xy_m
     by_role = {r: prior.log_density(r, xy) for r in set(roles)}
     return [by_role[r] for r in roles], prior.log_density("transition", xy)
+
+
+def _segment(
+    params: ModelParams,
+    pairs: PairLogLik,
+    length: int,
+    free_ends: bool,
+    t_s: np.ndarray,
+    min_item_s: float,
+    item_bonus: list[np.ndarray] | None,
+    trans_bonus: np.ndarray | None,
+    min_head_s: float,
+    t0_s: float,
+) -> Segmentation:
+    """The segment posterior: the plain chain, or with glances inside transitions."""
+    glances = params.segmentation.glances
+    if glances is None:
+        return segment(
+            pairs,
+            length,
+            free_ends=free_ends,
+            t_s=t_s,
+            min_item_s=min_item_s,
+            item_bonus=item_bonus,
+            trans_bonus=trans_bonus,
+            min_head_s=min_head_s,
+            t0_s=t0_s,
+        )
+    return segment_with_glances(
+        pairs,
+        length,
+        t_s,
+        max_glances=glances.max_per_transition,
+        glance_prob=glances.prob,
+        glance_mean_s=glances.mean_s,
+        free_ends=free_ends,
+        min_item_s=min_item_s,
+        item_bonus=item_bonus,
+        trans_bonus=trans_bonus,
+        min_head_s=min_head_s,
+        t0_s=t0_s,
+    )
 
 
 def _part(progress: Progress | None, i: int, n: int) -> Progress | None:
@@ -133,7 +176,8 @@ def ground_exact(
             continue
         item_bonus, trans_bonus = _role_bonus(program, plan_set, length, params)
         try:
-            seg = segment(
+            seg = _segment(
+                params,
                 pairs,
                 length,
                 free_ends=free_ends is not None,

@@ -104,6 +104,19 @@ class FreeEnds(_Params):
     )
 
 
+class Glances(_Params):
+    """Searching glances inside transitions, each a short item-like dwell of its own.
+
+    See :mod:`grounding.glances`: a transition holds up to ``max_per_transition``
+    glances; each costs ``log(prob)`` once and lasts exponentially long in seconds
+    (mean ``mean_s``).
+    """
+
+    max_per_transition: int = Field(2, ge=0, description="most glances in one transition")
+    prob: float = Field(0.2, gt=0, le=1, description="prior factor of each glance")
+    mean_s: float = Field(0.3, gt=0, description="mean duration of a glance (s)")
+
+
 class SegmentationParams(_Params):
     """Constraints on the item/transition segmentation."""
 
@@ -112,6 +125,9 @@ class SegmentationParams(_Params):
     )
     free_ends: FreeEnds | None = Field(
         None, description="allow looking around before the first and after the last item"
+    )
+    glances: Glances | None = Field(
+        None, description="transitions may hold searching glances (short looks elsewhere)"
     )
 
 

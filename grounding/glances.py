@@ -1,0 +1,296 @@
+"""Searching glances inside transitions: exact inference over a segment graph.
+
+People search before they act: between one step's look and the next they glance at
+other things (cubes to be picked later, distractors) for a few tenths of a second.
+In the plain segment chain (:mod:`grounding.segmentation`) such a glance either sits
+in a transition, where every one of its samples pays the transition density, or is
+taken for an item, and the true item is then merged with its neighbour: the
+segmentation slips by one step. Here a transition may hold up to ``max_glances``
+glances, each an item-like dwell of its own:
+
+    item_j  trans  [glance  trans]  [glance  trans]  item_{j+1}
+
+A glance's pairs are scored by the item density; entering it costs the prior
+``log(glance_prob)``, once per glance whatever its length, and it lasts
+exponentially long in seconds (mean ``glance_mean_s``: each pair pays
+``dt / glance_mean_s``), so a long look is more likely a step's item than a glance,
+at any sample rate. With free ends, the look-around before the first and after the
+last item may hold glances too.
+
+The segments form a small graph (a chain with optional detours), and the posterior
+over its paths is exact by forward-backward over the graph's nodes in order, each
+node a cumulative log-sum-exp over the fixations as in the chain. The prior over
+segmentations is uniform over the chain's boundaries with the glances' prior
+factors, normalised by the same pass with every likelihood set to zero. The result
+is a :class:`~grounding.segmentation.Segmentation` of the usual ``2L - 1``
+segments, each glance counted in the transition that holds it.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from grounding.errors import InfeasibleSegmentation
+from grounding.likelihood import PairLogLik
+from grounding.segmentation import Segmentation
+
+logger = logging.getLogger(__name__)
+
+_NEG = -np.inf
+
+
+@dataclass(frozen=True)
+class _Node:
+    """One segment of the graph.
+
+    Attributes:
+        kind: ``"item"``, ``"trans"`` or ``"glance"``.
+        segment: the index ``0 .. 2L-2`` of the chain segment it belongs to (-1: the
+            look-around before the first item, -2: after the last).
+        preds: nodes it may follow (earlier in the list).
+        initial: may start at the first fixation.
+        final: may end at the last fixation.
+        bonus: index into the item bonuses (items only), else -1.
+    """
+
+    kind: str
+    segment: int
+    preds: tuple[int, ...]
+    initial: bool
+    final: bool
+    bonus: int = -1
+
+
+def _graph(num_steps: int, free_ends: bool, max_glances: int) -> list[_Node]:
+    """The segment graph of a plan of ``num_steps`` steps, in topological order."""
+    nodes: list[_Node] = []
+
+    def look_around(segment: int, after: tuple[int, ...], initial: bool, final: bool) -> list[int]:
+        """A transition with up to ``max_glances`` glances; returns its exits."""
+        nodes.append(_Node("trans", segment, after, initial, final))
+        last = len(nodes) - 1
+        exits = [last]
+        for _ in range(max_glances):
+            nodes.append(_Node("glance", segment, (last,), False, False))
+            nodes.append(_Node("trans", segment, (len(nodes) - 1,), False, final))
+            last = len(nodes) - 1
+            exits.append(last)
+        return exits
+
+    prev = tuple(look_around(-1, (), True, False)) if free_ends else ()
+    for j in range(num_steps):
+        last_step = j == num_steps - 1
+        # the first item may start at the first fixation (with free ends too: an
+        # empty look-around); the last may end at the last one
+        nodes.append(_Node("item", 2 * j, prev, j == 0, last_step, bonus=j))
+        item = len(nodes) - 1
+        if not last_step:
+            prev = tuple(look_around(2 * j + 1, (item,), False, False))
+        elif free_ends:
+            look_around(-2, (item,), False, True)
+    return nodes
+
+
+def segment_with_glances(
+    pairs: PairLogLik,
+    num_steps: int,
+    t_s: np.ndarray,
+    max_glances: int = 2,
+    glance_prob: float = 0.2,
+    glance_mean_s: float = 0.3,
+    free_ends: bool = False,
+    min_item_s: float = 0.0,
+    item_bonus: Sequence[np.ndarray] | None = None,
+    trans_bonus: np.ndarray | None = None,
+    min_head_s: float = 0.0,
+    t0_s: float | None = None,
+) -> Segmentation:
+    """The exact posterior over the 2L-1 segments when transitions may hold glances.
+
+    Args:
+        pairs: per-pair log-likelihoods of a program of T fixations.
+        num_steps: L, the number of plan steps.
+        t_s: sample times, shape ``(T,)``, seconds.
+        max_glances: most glances in one transition.
+        glance_prob: prior factor of each glance (entering one costs its log).
+        glance_mean_s: mean duration of a glance (s): each pair inside one costs
+            ``dt / glance_mean_s``.
+        free_ends: allow a look-around before the first and after the last item.
+        min_item_s: an item segment lasts at least this long (first to last fixation).
+        item_bonus: optional per-fixation log-likelihood added inside each step's
+            item segment, L arrays of shape ``(T,)``.
+        trans_bonus: the same inside transitions and glances, shape ``(T,)``.
+        min_head_s: with ``free_ends``, the first item starts at least this long
+            after ``t0_s``.
+        t0_s: when the recording started, seconds (default: the first fixation).
+
+    Returns:
+        The :class:`~grounding.segmentation.Segmentation` of the ``2L - 1`` chain
+        segments (a glance belongs to the transition that holds it).
+
+    Raises:
+        InfeasibleSegmentation: fewer fixations than segments, or no split meets the
+            minimum durations.
+    """
+    n_pairs = pairs.item.shape[0]
+    t_len = n_pairs + 1
+    k_len = 2 * num_steps - 1
+    if t_len < k_len:
+        raise InfeasibleSegmentation(f"{t_len} fixations cannot fill {k_len} segments")
+    if min_head_s > 0 and not free_ends:
+        raise ValueError("min_head_s needs free_ends")
+    if not 0 < glance_prob <= 1 or glance_mean_s <= 0 or max_glances < 0:
+        raise ValueError("glance_prob must be in (0, 1], glance_mean_s > 0, max_glances >= 0")
+    nodes = _graph(num_steps, free_ends, max_glances)
+    dt = np.diff(t_s)
+    within_of = {
+        "item": pairs.item,
+        "trans": pairs.trans,
+        "glance": pairs.item - dt / glance_mean_s,
+    }
+    enters_of = {
+        "item": pairs.enters_item,
+        "trans": pairs.enters_trans,
+        "glance": pairs.enters_item,
+    }
+    log_glance = math.log(glance_prob)
+
+    def arrays(node: _Node, scored: bool) -> tuple[np.ndarray, np.ndarray, float]:
+        """Cumulative within-score C (T,), entry score N (T-1,), entry prior."""
+        prior = log_glance if node.kind == "glance" else 0.0
+        if not scored:
+            return np.zeros(t_len), np.zeros(n_pairs), prior
+        within, enters = within_of[node.kind], enters_of[node.kind]
+        bonus = (
+            item_bonus[node.bonus]
+            if node.kind == "item" and item_bonus is not None
+            else trans_bonus
+            if node.kind != "item"
+            else None
+        )
+        if bonus is not None:
+            within, enters = within + bonus[1:], enters + bonus[1:]
+        return np.concatenate([[0.0], np.cumsum(within)]), enters, prior
+
+    latest = np.searchsorted(t_s, t_s - min_item_s, side="right") - 1  # item ending at b
+    earliest = np.searchsorted(t_s, t_s + min_item_s, side="left")  # item starting at a
+    head_ok = np.ones(t_len, dtype=bool)
+    if min_head_s > 0:
+        start_s = float(t_s[0]) if t0_s is None else t0_s
+        head_ok = t_s - start_s >= min_head_s
+    first_item = next(i for i, n in enumerate(nodes) if n.kind == "item")
+
+    def forward(
+        scored: bool, viterbi: bool
+    ) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray]]:
+        """Per node: the start score (before its pairs, minus C[a]) and the end score."""
+        reduce_acc = np.maximum.accumulate if viterbi else np.logaddexp.accumulate
+        reduce2 = np.maximum if viterbi else np.logaddexp
+        starts: list[np.ndarray] = []
+        ends: list[np.ndarray] = []
+        cs: list[np.ndarray] = []
+        for i, node in enumerate(nodes):
+            c, enters, prior = arrays(node, scored)
+            here = np.full(t_len, _NEG)
+            if node.initial:
+                here[0] = 0.0
+            for p in node.preds:
+                here[1:] = reduce2(here[1:], ends[p][:-1] + enters + prior)
+            if i == first_item and min_head_s > 0:
+                here[~head_ok] = _NEG
+            here = here - c
+            acc = reduce_acc(here)
+            if node.kind == "item" and min_item_s > 0:
+                end = np.where(latest >= 0, acc[np.maximum(latest, 0)], _NEG)
+            else:
+                end = acc
+            starts.append(here)
+            ends.append(end + c)
+            cs.append(c)
+        return starts, ends, cs
+
+    finals = [i for i, n in enumerate(nodes) if n.final]
+    starts, ends, cs = forward(True, False)
+    log_z = float(np.logaddexp.reduce([ends[i][-1] for i in finals]))
+    if not np.isfinite(log_z):
+        raise InfeasibleSegmentation(
+            f"no way to split {t_len} fixations into {k_len} segments with items of at "
+            f"least {min_item_s:g} s" + (f" after the first {min_head_s:g} s" if min_head_s else "")
+        )
+    _, count_ends, _ = forward(False, False)
+    log_prior = -float(np.logaddexp.reduce([count_ends[i][-1] for i in finals]))
+
+    # MAP path: Viterbi, then back-tracking through the nodes.
+    vstarts, vends, _ = forward(True, True)
+    node = max(finals, key=lambda i: float(vends[i][-1]))
+    end = t_len - 1
+    path: list[tuple[int, int, int]] = []
+    while True:
+        n = nodes[node]
+        limit = int(latest[end]) if n.kind == "item" and min_item_s > 0 else end
+        window = vstarts[node][: limit + 1]
+        # the latest maximum among the admissible starts (as the chain's back-tracking)
+        start = int(np.flatnonzero(window == window.max())[-1])
+        path.append((node, start, end))
+        if start == 0:  # an initial node at the first fixation
+            break
+        _, enters, prior = arrays(n, True)
+        node = max(n.preds, key=lambda p: float(vends[p][start - 1] + enters[start - 1] + prior))
+        end = start - 1
+    path.reverse()
+    bounds = np.zeros((k_len, 2), dtype=np.int64)
+    seen: set[int] = set()
+    for node_i, a, b in path:
+        k = nodes[node_i].segment
+        if k < 0:
+            continue
+        if k not in seen:
+            bounds[k] = (a, b)
+            seen.add(k)
+        else:
+            bounds[k, 1] = b
+
+    def backward() -> tuple[np.ndarray, np.ndarray]:
+        succs: list[list[int]] = [[] for _ in nodes]
+        for i, n in enumerate(nodes):
+            for p in n.preds:
+                succs[p].append(i)
+        bwd_start: list[np.ndarray | None] = [None] * len(nodes)
+        start_prob = np.zeros((k_len, t_len))
+        end_prob = np.zeros(t_len)
+        for i in range(len(nodes) - 1, -1, -1):
+            n = nodes[i]
+            c = cs[i]
+            after = np.full(t_len, _NEG)  # everything after node i when it ends at b
+            if n.final:
+                after[-1] = 0.0
+            for q in succs[i]:
+                _, enters_q, prior_q = arrays(nodes[q], True)
+                bq = bwd_start[q]
+                assert bq is not None
+                after[:-1] = np.logaddexp(after[:-1], enters_q + prior_q - cs[q][1:] + bq[1:])
+            h = (c + after)[::-1]
+            acc = np.logaddexp.accumulate(h)[::-1]  # over ends b >= a
+            if n.kind == "item" and min_item_s > 0:
+                ok = earliest < t_len
+                acc = np.where(ok, acc[np.where(ok, earliest, 0)], _NEG)
+            bwd_start[i] = acc  # plus -C[a] is already in the start score
+            if n.kind == "item" and n.final:
+                end_prob += np.exp(ends[i] + after - log_z)
+        for i, n in enumerate(nodes):
+            k = n.segment
+            first_of_segment = k >= 0 and (
+                n.kind == "item" or all(nodes[p].segment != k for p in n.preds)
+            )
+            if first_of_segment:
+                bs = bwd_start[i]
+                assert bs is not None
+                start_prob[k] += np.exp(starts[i] + bs - log_z)
+        return start_prob, end_prob
+
+    return Segmentation(k_len, log_z + log_prior, bounds, backward)
