@@ -237,8 +237,9 @@ def simulate(
                 if rng.random() < config.glance_fraction
                 else 0
             )
-            for _ in range(n_glances if others else 0):
-                g = others[int(rng.integers(len(others)))]
+            # one or two other cubes: distinct ones
+            chosen = rng.permutation(len(others))[: min(n_glances, len(others))]
+            for g in (others[int(i)] for i in chosen):
                 if last is not None:
                     transition(last, g)
                 dwell(g, samples(config.glance_s, 2), FixationLabel.GLANCE)
