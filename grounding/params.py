@@ -181,10 +181,10 @@ class ModelParams(_Params):
 
 #: The paper's model, as Algorithm 1 uses it.
 PAPER = ModelParams()
-#: GLIDE's robust model: literal step likelihood, outliers, glances, tower drift.
+#: GLIDE's robust model: literal step likelihood, outliers, glances, tower drift, 60 Hz.
 ROBUST = ModelParams(
     likelihood=LikelihoodParams(kind="step", outlier_weight=0.005, glance_weight=0.05),
-    segmentation=SegmentationParams(min_item_s=0.3, free_ends=FreeEnds()),
+    segmentation=SegmentationParams(min_item_s=0.3, free_ends=FreeEnds(), glances=Glances()),
     instances=InstanceParams(trim=Trim(), tower_drift=True),
     resample_hz=60.0,
     despike=True,
