@@ -1,7 +1,8 @@
 """Grounding benchmark on simulated demonstrations: accuracy, speed, robustness.
 
 Run: ``python benchmarks/bench_grounding.py`` (``--demos N`` per setting, default 40;
-``--is-samples 1000,10000,100000``: the sample counts of the ``is`` runs).
+``--is-samples 1000,10000,100000``: the sample counts of the ``is`` runs; ``--only 6,7``:
+some parts only).
 
 Every figure is measured in this run on the same seeded demonstrations (``glide
 simulate``'s demonstrator, 60 Hz, round table of radius 0.6 m):
@@ -20,6 +21,14 @@ simulate``'s demonstrator, 60 Hz, round table of radius 0.6 m):
    that stresses it.
 5. sort-8, sort-10 and sort-12 with the beam-search plan posterior (``--beam 10``;
    sort-10 and sort-12 are beyond the exact pass): accuracy, plan identification, time.
+6. Searching glances (issue 12): the hard simulator (before half of the picks one or
+   two looks of 0.2-0.45 s at cubes still on the table and at three distractors),
+   the model before this work (no resampling, no glance segments) against GLIDE's
+   robust model, at 60 and 200 Hz, on this run's seeds and on fresh ones.
+7. Any sample rate (issue 11): tower-5 within 10 cm at 30, 60, 120, 200 and 250 Hz
+   (the simulator is rate-true: every duration in seconds), paper-like and with
+   hard glances, each rate's difference to the 60 Hz figure; and 60 Hz demos
+   upsampled (linear interpolation) to 120 and 240 Hz.
 """
 
 from __future__ import annotations
@@ -256,6 +265,8 @@ def robustness(n: int) -> None:
         "free_ends": ("glances", glances, {"segmentation.free_ends": None}),
         "trim": ("glances", glances, {"instances.trim": None}),
         "glance_weight": ("glances", glances, {"likelihood.glance_weight": 0.0}),
+        "glances (segments)": ("glances", glances, {"segmentation.glances": None}),
+        "resample_hz": ("200 Hz", SimConfig(rate_hz=200.0), {"resample_hz": None}),
         "likelihood=step": ("paper-like noise", SimConfig(), {"likelihood.kind": "paper"}),
         "tower_drift": ("tower drift", SimConfig(), {"instances.tower_drift": False}),
     }
@@ -275,20 +286,112 @@ def robustness(n: int) -> None:
     print(table(rows, ["switch", "stressed by", "robust model", "switch off"]))
 
 
+#: The robust model as it was before searching glances and resampling (issue 12/11).
+BEFORE = with_values(ROBUST, {"segmentation.glances": None, "resample_hz": None})
+#: The hard simulator: searching glances as people search, three distractors.
+HARD = SimConfig(glances=2, distractors=3)
+
+
+def glances(n: int) -> None:
+    graph = graph_of("tower", "tower-5")
+    rows = []
+    for seeds, seed0 in (("this run's", 1000), ("fresh", 7000)):
+        for rate in (60.0, 200.0):
+            for setting, config in (("paper-like", SimConfig()), ("hard glances", HARD)):
+                cases = demos(graph, config.model_copy(update={"rate_hz": rate}), n, seed0)
+                old = run(exact_with(BEFORE), graph, cases)
+                new = run(exact_with(ROBUST), graph, cases)
+                rows.append(
+                    [
+                        setting,
+                        f"{rate:g}",
+                        f"{seeds} ({seed0}..)",
+                        f"{old['within10']:.1%}",
+                        f"{new['within10']:.1%}",
+                        f"{old['within5']:.1%}",
+                        f"{new['within5']:.1%}",
+                        f"{old['ms']:.1f}",
+                        f"{new['ms']:.1f}",
+                    ]
+                )
+    print(f"\n6. searching glances, tower-5, {n} demos per row: model before -> robust model")
+    header = ["setting", "Hz", "seeds", "<10 before", "<10 now", "<5 before", "<5 now"]
+    print(table(rows, [*header, "ms before", "ms now"]))
+
+
+def upsampled(
+    cases: list[tuple[SimulatedDemo, FixationProgram]], factor: int
+) -> list[tuple[SimulatedDemo, FixationProgram]]:
+    """The same demos with their programs linearly interpolated ``factor`` times denser."""
+    out = []
+    for demo, program in cases:
+        t = program.t_s
+        fine = np.linspace(t[0], t[-1], (len(t) - 1) * factor + 1)
+        xy = np.stack([np.interp(fine, t, program.table_xy_m[:, a]) for a in (0, 1)], axis=1)
+        out.append((demo, FixationProgram(fine, xy, TABLE, "sim", len(fine), 0, 0)))
+    return out
+
+
+def rates(n: int) -> None:
+    graph = graph_of("tower", "tower-5")
+    rows = []
+    for setting, config in (("paper-like", SimConfig()), ("hard glances", HARD)):
+        figures: dict[str, dict[str, float]] = {}
+        for rate in (30.0, 60.0, 120.0, 200.0, 250.0):
+            cases = demos(graph, config.model_copy(update={"rate_hz": rate}), n, 5000)
+            figures[f"{rate:g} Hz"] = {
+                "before": run(exact_with(BEFORE), graph, cases)["within10"],
+                "now": run(exact_with(ROBUST), graph, cases)["within10"],
+            }
+            if rate == 60.0:
+                for factor in (2, 4):
+                    up = upsampled(cases, factor)
+                    figures[f"60 Hz upsampled x{factor}"] = {
+                        "before": run(exact_with(BEFORE), graph, up)["within10"],
+                        "now": run(exact_with(ROBUST), graph, up)["within10"],
+                    }
+        base = figures["60 Hz"]
+        for name, f in figures.items():
+            rows.append(
+                [
+                    setting,
+                    name,
+                    f"{f['before']:.1%}",
+                    f"{(f['before'] - base['before']) * 100:+.1f}",
+                    f"{f['now']:.1%}",
+                    f"{(f['now'] - base['now']) * 100:+.1f}",
+                ]
+            )
+    print(f"\n7. any sample rate, tower-5, {n} demos per row (seeds 5000..): within 10 cm")
+    header = ["setting", "rate", "before", "pts vs 60 Hz", "robust model", "pts vs 60 Hz"]
+    print(table(rows, header))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--demos", type=int, default=40, help="demos per setting")
+    parser.add_argument("--only", default=None, help="run only these parts, comma-separated (1-7)")
     parser.add_argument(
         "--is-samples",
         default="1000,10000,100000",
         help="sample counts of the is runs in part 1, comma-separated",
     )
     args = parser.parse_args()
-    accuracy(args.demos, [int(k) for k in args.is_samples.split(",")])
-    long_program()
-    sort6(max(args.demos // 2, 5))
-    robustness(max(args.demos // 2, 5))
-    beam(max(args.demos // 8, 3))
+    parts = set(args.only.split(",")) if args.only else {str(i) for i in range(1, 8)}
+    if "1" in parts:
+        accuracy(args.demos, [int(k) for k in args.is_samples.split(",")])
+    if "2" in parts:
+        long_program()
+    if "3" in parts:
+        sort6(max(args.demos // 2, 5))
+    if "4" in parts:
+        robustness(max(args.demos // 2, 5))
+    if "5" in parts:
+        beam(max(args.demos // 8, 3))
+    if "6" in parts:
+        glances(args.demos)
+    if "7" in parts:
+        rates(args.demos)
 
 
 if __name__ == "__main__":
