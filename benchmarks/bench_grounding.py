@@ -288,6 +288,8 @@ def robustness(n: int) -> None:
 
 #: The robust model as it was before searching glances and resampling (issue 12/11).
 BEFORE = with_values(ROBUST, {"segmentation.glances": None, "resample_hz": None})
+#: The robust model with lagged-pair terms in dwells (off by default: measured in part 7).
+LAGGED = with_values(ROBUST, {"segmentation.glances.lag_s": 0.1})
 #: The hard simulator: searching glances as people search, three distractors.
 HARD = SimConfig(glances=2, distractors=3)
 
@@ -334,36 +336,33 @@ def upsampled(
 
 def rates(n: int) -> None:
     graph = graph_of("tower", "tower-5")
+    models = {"before": BEFORE, "robust": ROBUST, "robust + lag": LAGGED}
     rows = []
     for setting, config in (("paper-like", SimConfig()), ("hard glances", HARD)):
         figures: dict[str, dict[str, float]] = {}
         for rate in (30.0, 60.0, 120.0, 200.0, 250.0):
             cases = demos(graph, config.model_copy(update={"rate_hz": rate}), n, 5000)
             figures[f"{rate:g} Hz"] = {
-                "before": run(exact_with(BEFORE), graph, cases)["within10"],
-                "now": run(exact_with(ROBUST), graph, cases)["within10"],
+                name: run(exact_with(model), graph, cases)["within10"]
+                for name, model in models.items()
             }
             if rate == 60.0:
                 for factor in (2, 4):
                     up = upsampled(cases, factor)
                     figures[f"60 Hz upsampled x{factor}"] = {
-                        "before": run(exact_with(BEFORE), graph, up)["within10"],
-                        "now": run(exact_with(ROBUST), graph, up)["within10"],
+                        name: run(exact_with(model), graph, up)["within10"]
+                        for name, model in models.items()
                     }
         base = figures["60 Hz"]
         for name, f in figures.items():
-            rows.append(
-                [
-                    setting,
-                    name,
-                    f"{f['before']:.1%}",
-                    f"{(f['before'] - base['before']) * 100:+.1f}",
-                    f"{f['now']:.1%}",
-                    f"{(f['now'] - base['now']) * 100:+.1f}",
-                ]
-            )
+            cells = [setting, name]
+            for m in models:
+                cells += [f"{f[m]:.1%}", f"{(f[m] - base[m]) * 100:+.1f}"]
+            rows.append(cells)
     print(f"\n7. any sample rate, tower-5, {n} demos per row (seeds 5000..): within 10 cm")
-    header = ["setting", "rate", "before", "pts vs 60 Hz", "robust model", "pts vs 60 Hz"]
+    header = ["setting", "rate"]
+    for m in models:
+        header += [m, "pts vs 60 Hz"]
     print(table(rows, header))
 
 

@@ -16,7 +16,7 @@ from typing import Literal
 import numpy as np
 
 from grounding.errors import GroundingError, InfeasibleSegmentation
-from grounding.glances import segment_with_glances
+from grounding.glances import LagTerms, segment_with_glances
 from grounding.instances import beliefs, instance_keys, summarise
 from grounding.likelihood import PairLogLik, pair_loglik
 from grounding.method import (
@@ -86,6 +86,8 @@ def _segment(
     trans_bonus: np.ndarray | None,
     min_head_s: float,
     t0_s: float,
+    table_xy_m: np.ndarray,
+    d_max_m: float,
 ) -> Segmentation:
     """The segment posterior: the plain chain, or with glances inside transitions."""
     glances = params.segmentation.glances
@@ -101,6 +103,15 @@ def _segment(
             min_head_s=min_head_s,
             t0_s=t0_s,
         )
+    lag = None
+    if glances.lag_s is not None:
+        lag = LagTerms(
+            glances.lag_s,
+            glances.same_m,
+            glances.apart_m,
+            params.likelihood.outlier_weight,
+            d_max_m,
+        )
     return segment_with_glances(
         pairs,
         length,
@@ -114,6 +125,8 @@ def _segment(
         trans_bonus=trans_bonus,
         min_head_s=min_head_s,
         t0_s=t0_s,
+        lag=lag,
+        table_xy_m=table_xy_m,
     )
 
 
@@ -187,6 +200,8 @@ def ground_exact(
                 trans_bonus=trans_bonus,
                 min_head_s=free_ends.min_head_s if free_ends is not None else 0.0,
                 t0_s=program.t0_s,
+                table_xy_m=xy,
+                d_max_m=program.table.d_max_m,
             )
         except InfeasibleSegmentation as err:  # no split fits this length: try the others
             unfit.append(f"{length} plan steps: {err.message}")

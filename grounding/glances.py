@@ -96,6 +96,44 @@ def _graph(num_steps: int, free_ends: bool, max_glances: int) -> list[_Node]:
     return nodes
 
 
+@dataclass(frozen=True)
+class LagTerms:
+    """Lagged pairs inside dwells: a look stays at one place, two looks merged do not.
+
+    The consecutive-pair likelihood hardly sees two looks 10 cm apart joined by a
+    saccade smeared over a few samples (each step a few centimetres), nor one that
+    crosses in a single sample at a low rate. Each fixation of a dwell (an item or a
+    glance) is also compared with the first one ``lag_s`` later, by the log ratio of
+    "the same look" (exponential distance of mean ``same_m``, with an outlier share)
+    to "unrelated points" (mean ``apart_m``): a composite-likelihood term counted
+    per fixation.
+
+    Attributes:
+        lag_s: the lag (s); dwells last at least this long.
+        same_m: mean distance between a look's fixations ``lag_s`` apart (m).
+        apart_m: mean distance between unrelated fixations (m).
+        outlier_weight: share of outliers in "the same look".
+        d_max_m: D_max, the table's diameter or diagonal (m).
+    """
+
+    lag_s: float
+    same_m: float
+    apart_m: float
+    outlier_weight: float
+    d_max_m: float
+
+    def log_ratio(self, d_m: np.ndarray) -> np.ndarray:
+        """Log ratio of same-look to unrelated, per distance (metres), shape as ``d_m``."""
+        same = -math.log(self.same_m) - d_m / self.same_m
+        if self.outlier_weight > 0:
+            same = np.logaddexp(
+                math.log1p(-self.outlier_weight) + same,
+                math.log(self.outlier_weight / self.d_max_m),
+            )
+        apart = -math.log(self.apart_m) - d_m / self.apart_m
+        return np.asarray(same - apart)
+
+
 def segment_with_glances(
     pairs: PairLogLik,
     num_steps: int,
@@ -109,6 +147,8 @@ def segment_with_glances(
     trans_bonus: np.ndarray | None = None,
     min_head_s: float = 0.0,
     t0_s: float | None = None,
+    lag: LagTerms | None = None,
+    table_xy_m: np.ndarray | None = None,
 ) -> Segmentation:
     """The exact posterior over the 2L-1 segments when transitions may hold glances.
 
@@ -128,6 +168,9 @@ def segment_with_glances(
         min_head_s: with ``free_ends``, the first item starts at least this long
             after ``t0_s``.
         t0_s: when the recording started, seconds (default: the first fixation).
+        lag: optional lagged-pair terms of dwells (:class:`LagTerms`); items and
+            glances then last at least ``lag.lag_s``.
+        table_xy_m: the fixations, shape ``(T, 2)``, metres (needed with ``lag``).
 
     Returns:
         The :class:`~grounding.segmentation.Segmentation` of the ``2L - 1`` chain
@@ -160,11 +203,31 @@ def segment_with_glances(
     }
     log_glance = math.log(glance_prob)
 
-    def arrays(node: _Node, scored: bool) -> tuple[np.ndarray, np.ndarray, float]:
-        """Cumulative within-score C (T,), entry score N (T-1,), entry prior."""
+    # Lagged pairs: r[i] scores fixation i against the first one lag_s later; a dwell
+    # [a, b] holds the pairs i = a .. last_lagged[b], so its score is separable:
+    # R[last_lagged[b] + 1] - R[a].
+    lag_end = np.zeros(t_len)
+    lag_start = np.zeros(t_len)
+    if lag is not None:
+        if table_xy_m is None:
+            raise ValueError("lag needs table_xy_m")
+        partner = np.searchsorted(t_s, t_s + lag.lag_s, side="left")
+        has = partner < t_len
+        r = np.zeros(t_len)
+        r[has] = lag.log_ratio(np.linalg.norm(table_xy_m[partner[has]] - table_xy_m[has], axis=1))
+        cum_r = np.concatenate([[0.0], np.cumsum(r)])
+        last_lagged = np.searchsorted(partner, np.arange(t_len), side="right") - 1
+        lag_end = cum_r[last_lagged + 1]
+        lag_start = cum_r[:-1]
+    lag_s = lag.lag_s if lag is not None else 0.0
+    min_s = {"item": max(min_item_s, lag_s), "glance": lag_s, "trans": 0.0}
+    zeros = np.zeros(t_len)
+
+    def arrays(node: _Node, scored: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """Within-score of [a, b] as F[b] - G[a]: G, F (T,); entry score (T-1,); prior."""
         prior = log_glance if node.kind == "glance" else 0.0
         if not scored:
-            return np.zeros(t_len), np.zeros(n_pairs), prior
+            return zeros, zeros, np.zeros(n_pairs), prior
         within, enters = within_of[node.kind], enters_of[node.kind]
         bonus = (
             item_bonus[node.bonus]
@@ -175,10 +238,14 @@ def segment_with_glances(
         )
         if bonus is not None:
             within, enters = within + bonus[1:], enters + bonus[1:]
-        return np.concatenate([[0.0], np.cumsum(within)]), enters, prior
+        c = np.concatenate([[0.0], np.cumsum(within)])
+        if node.kind == "trans":
+            return c, c, enters, prior
+        return c + lag_start, c + lag_end, enters, prior
 
-    latest = np.searchsorted(t_s, t_s - min_item_s, side="right") - 1  # item ending at b
-    earliest = np.searchsorted(t_s, t_s + min_item_s, side="left")  # item starting at a
+    # latest start of a node ending at b, earliest end of one starting at a
+    latest = {k: np.searchsorted(t_s, t_s - v, side="right") - 1 for k, v in min_s.items() if v > 0}
+    earliest = {k: np.searchsorted(t_s, t_s + v, side="left") for k, v in min_s.items() if v > 0}
     head_ok = np.ones(t_len, dtype=bool)
     if min_head_s > 0:
         start_s = float(t_s[0]) if t0_s is None else t0_s
@@ -187,15 +254,15 @@ def segment_with_glances(
 
     def forward(
         scored: bool, viterbi: bool
-    ) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray]]:
-        """Per node: the start score (before its pairs, minus C[a]) and the end score."""
+    ) -> tuple[list[np.ndarray], list[np.ndarray], list[tuple[np.ndarray, np.ndarray]]]:
+        """Per node: the start score (before its pairs, minus G[a]), the end score, (G, F)."""
         reduce_acc = np.maximum.accumulate if viterbi else np.logaddexp.accumulate
         reduce2 = np.maximum if viterbi else np.logaddexp
         starts: list[np.ndarray] = []
         ends: list[np.ndarray] = []
-        cs: list[np.ndarray] = []
+        cs: list[tuple[np.ndarray, np.ndarray]] = []
         for i, node in enumerate(nodes):
-            c, enters, prior = arrays(node, scored)
+            g, f, enters, prior = arrays(node, scored)
             here = np.full(t_len, _NEG)
             if node.initial:
                 here[0] = 0.0
@@ -203,15 +270,16 @@ def segment_with_glances(
                 here[1:] = reduce2(here[1:], ends[p][:-1] + enters + prior)
             if i == first_item and min_head_s > 0:
                 here[~head_ok] = _NEG
-            here = here - c
+            here = here - g
             acc = reduce_acc(here)
-            if node.kind == "item" and min_item_s > 0:
-                end = np.where(latest >= 0, acc[np.maximum(latest, 0)], _NEG)
+            if node.kind in latest:
+                lt = latest[node.kind]
+                end = np.where(lt >= 0, acc[np.maximum(lt, 0)], _NEG)
             else:
                 end = acc
             starts.append(here)
-            ends.append(end + c)
-            cs.append(c)
+            ends.append(end + f)
+            cs.append((g, f))
         return starts, ends, cs
 
     finals = [i for i, n in enumerate(nodes) if n.final]
@@ -232,14 +300,14 @@ def segment_with_glances(
     path: list[tuple[int, int, int]] = []
     while True:
         n = nodes[node]
-        limit = int(latest[end]) if n.kind == "item" and min_item_s > 0 else end
+        limit = int(latest[n.kind][end]) if n.kind in latest else end
         window = vstarts[node][: limit + 1]
         # the latest maximum among the admissible starts (as the chain's back-tracking)
         start = int(np.flatnonzero(window == window.max())[-1])
         path.append((node, start, end))
         if start == 0:  # an initial node at the first fixation
             break
-        _, enters, prior = arrays(n, True)
+        _, _, enters, prior = arrays(n, True)
         node = max(n.preds, key=lambda p: float(vends[p][start - 1] + enters[start - 1] + prior))
         end = start - 1
     path.reverse()
@@ -265,20 +333,21 @@ def segment_with_glances(
         end_prob = np.zeros(t_len)
         for i in range(len(nodes) - 1, -1, -1):
             n = nodes[i]
-            c = cs[i]
+            f = cs[i][1]
             after = np.full(t_len, _NEG)  # everything after node i when it ends at b
             if n.final:
                 after[-1] = 0.0
             for q in succs[i]:
-                _, enters_q, prior_q = arrays(nodes[q], True)
+                _, _, enters_q, prior_q = arrays(nodes[q], True)
                 bq = bwd_start[q]
                 assert bq is not None
-                after[:-1] = np.logaddexp(after[:-1], enters_q + prior_q - cs[q][1:] + bq[1:])
-            h = (c + after)[::-1]
+                after[:-1] = np.logaddexp(after[:-1], enters_q + prior_q - cs[q][0][1:] + bq[1:])
+            h = (f + after)[::-1]
             acc = np.logaddexp.accumulate(h)[::-1]  # over ends b >= a
-            if n.kind == "item" and min_item_s > 0:
-                ok = earliest < t_len
-                acc = np.where(ok, acc[np.where(ok, earliest, 0)], _NEG)
+            if n.kind in earliest:
+                ea = earliest[n.kind]
+                ok = ea < t_len
+                acc = np.where(ok, acc[np.where(ok, ea, 0)], _NEG)
             bwd_start[i] = acc  # plus -C[a] is already in the start score
             if n.kind == "item" and n.final:
                 end_prob += np.exp(ends[i] + after - log_z)

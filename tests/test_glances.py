@@ -19,7 +19,7 @@ from conftest import DOMAINS
 from typer.testing import CliRunner
 
 from glide_plan.cli import app
-from grounding.glances import segment_with_glances
+from grounding.glances import LagTerms, segment_with_glances
 from grounding.likelihood import PairLogLik, pair_loglik
 from grounding.params import ROBUST, with_values
 from grounding.resample import bin_medians, resample
@@ -34,11 +34,11 @@ TOWER5 = DOMAINS / "tower" / "problems" / "tower-5.pddl"
 runner = CliRunner()
 
 
-def _program(seed: int, t_len: int) -> tuple[PairLogLik, np.ndarray]:
+def _program(seed: int, t_len: int) -> tuple[PairLogLik, np.ndarray, np.ndarray]:
     rng = np.random.default_rng(seed)
     xy = np.cumsum(rng.normal(0.0, 0.03, (t_len, 2)), axis=0)
     t_s = np.cumsum(rng.uniform(0.01, 0.03, t_len))
-    return pair_loglik(xy, 1.2, ROBUST.likelihood), t_s
+    return pair_loglik(xy, 1.2, ROBUST.likelihood), t_s, xy
 
 
 def _patterns(num_steps: int, max_glances: int, free_ends: bool) -> list[list[tuple[str, int]]]:
@@ -76,8 +76,13 @@ def _brute_force(
     mean_s: float,
     free_ends: bool,
     min_item_s: float,
+    lag: tuple[LagTerms, np.ndarray] | None = None,
 ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-    """Evidence, MAP chain bounds, memberships and last-item end probabilities."""
+    """Evidence, MAP chain bounds, memberships and last-item end probabilities.
+
+    With ``lag`` (the terms and the fixations), every fixation i of an item or glance
+    [a, b] whose first fixation ``lag_s`` later is still inside adds its log ratio.
+    """
     t_len = t_s.shape[0]
     k_len = 2 * num_steps - 1
     dt = np.diff(t_s)
@@ -90,9 +95,19 @@ def _brute_force(
             label = np.full(t_len, -1)
             ok = True
             for (kind, k), a, b in zip(pattern, starts, ends, strict=True):
-                if kind == "item" and t_s[b] - t_s[a] < min_item_s:
+                shortest = min_item_s if kind == "item" else 0.0
+                if lag is not None and kind != "trans":
+                    shortest = max(shortest, lag[0].lag_s)
+                if t_s[b] - t_s[a] < shortest:
                     ok = False
                     break
+                if lag is not None and kind != "trans":
+                    terms, xy = lag
+                    for i in range(a, b + 1):
+                        j = int(np.searchsorted(t_s, t_s[i] + terms.lag_s, side="left"))
+                        if j <= b:
+                            d = np.linalg.norm(xy[j] - xy[i])
+                            score += float(terms.log_ratio(np.array([d]))[0])
                 within = pl.trans if kind == "trans" else pl.item
                 enters = pl.enters_trans if kind == "trans" else pl.enters_item
                 score += within[a:b].sum() + (enters[a - 1] if a > 0 else 0.0)
@@ -128,7 +143,7 @@ def _brute_force(
 @pytest.mark.parametrize("free_ends", [False, True], ids=["fixed-ends", "free-ends"])
 @pytest.mark.parametrize("min_item_s", [0.0, 0.04])
 def test_glance_segmentation_equals_brute_force(free_ends: bool, min_item_s: float) -> None:
-    pl, t_s = _program(3, 9)
+    pl, t_s, _ = _program(3, 9)
     got = segment_with_glances(
         pl, 2, t_s, max_glances=1, glance_prob=0.3, glance_mean_s=0.05,
         free_ends=free_ends, min_item_s=min_item_s,
@@ -149,7 +164,7 @@ def test_glance_segmentation_equals_brute_force(free_ends: bool, min_item_s: flo
 def test_no_glances_is_the_plain_chain(
     free_ends: bool, min_item_s: float, min_head_s: float
 ) -> None:
-    pl, t_s = _program(5, 40)
+    pl, t_s, _ = _program(5, 40)
     chain = segment(pl, 3, free_ends, t_s, min_item_s, min_head_s=min_head_s)
     graph = segment_with_glances(
         pl, 3, t_s, max_glances=0, free_ends=free_ends, min_item_s=min_item_s,
@@ -158,6 +173,23 @@ def test_no_glances_is_the_plain_chain(
     assert graph.log_evidence == pytest.approx(chain.log_evidence, abs=1e-9)
     np.testing.assert_array_equal(graph.map_bounds, chain.map_bounds)
     np.testing.assert_allclose(graph.membership(), chain.membership(), atol=1e-9)
+
+
+@pytest.mark.parametrize("free_ends", [False, True], ids=["fixed-ends", "free-ends"])
+def test_lagged_dwell_terms_equal_brute_force(free_ends: bool) -> None:
+    pl, t_s, xy = _program(7, 9)
+    terms = LagTerms(lag_s=0.03, same_m=0.015, apart_m=0.1, outlier_weight=0.005, d_max_m=1.2)
+    got = segment_with_glances(
+        pl, 2, t_s, max_glances=1, glance_prob=0.3, glance_mean_s=0.05,
+        free_ends=free_ends, min_item_s=0.02, lag=terms, table_xy_m=xy,
+    )  # fmt: skip
+    evidence, bounds, member, end_prob = _brute_force(
+        pl, t_s, 2, 1, 0.3, 0.05, free_ends, 0.02, lag=(terms, xy)
+    )
+    assert got.log_evidence == pytest.approx(evidence, abs=1e-9)
+    np.testing.assert_array_equal(got.map_bounds, bounds)
+    np.testing.assert_allclose(got.membership(), member, atol=1e-9)
+    np.testing.assert_allclose(got.end_prob, end_prob, atol=1e-9)
 
 
 def test_bin_medians_keeps_one_median_point_per_interval() -> None:
