@@ -223,11 +223,9 @@ def segment_with_glances(
     min_s = {"item": max(min_item_s, lag_s), "glance": lag_s, "trans": 0.0}
     zeros = np.zeros(t_len)
 
-    def arrays(node: _Node, scored: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    def arrays(node: _Node) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """Within-score of [a, b] as F[b] - G[a]: G, F (T,); entry score (T-1,); prior."""
         prior = log_glance if node.kind == "glance" else 0.0
-        if not scored:
-            return zeros, zeros, np.zeros(n_pairs), prior
         within, enters = within_of[node.kind], enters_of[node.kind]
         bonus = (
             item_bonus[node.bonus]
@@ -252,49 +250,61 @@ def segment_with_glances(
         head_ok = t_s - start_s >= min_head_s
     first_item = next(i for i, n in enumerate(nodes) if n.kind == "item")
 
-    def forward(
-        scored: bool, viterbi: bool
-    ) -> tuple[list[np.ndarray], list[np.ndarray], list[tuple[np.ndarray, np.ndarray]]]:
-        """Per node: the start score (before its pairs, minus G[a]), the end score, (G, F)."""
-        reduce_acc = np.maximum.accumulate if viterbi else np.logaddexp.accumulate
-        reduce2 = np.maximum if viterbi else np.logaddexp
-        starts: list[np.ndarray] = []
-        ends: list[np.ndarray] = []
-        cs: list[tuple[np.ndarray, np.ndarray]] = []
-        for i, node in enumerate(nodes):
-            g, f, enters, prior = arrays(node, scored)
-            here = np.full(t_len, _NEG)
-            if node.initial:
-                here[0] = 0.0
-            for p in node.preds:
-                here[1:] = reduce2(here[1:], ends[p][:-1] + enters + prior)
-            if i == first_item and min_head_s > 0:
-                here[~head_ok] = _NEG
-            here = here - g
-            acc = reduce_acc(here)
-            if node.kind in latest:
-                lt = latest[node.kind]
-                end = np.where(lt >= 0, acc[np.maximum(lt, 0)], _NEG)
-            else:
-                end = acc
-            starts.append(here)
-            ends.append(end + f)
-            cs.append((g, f))
-        return starts, ends, cs
+    cache: dict[tuple[str, int], tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
+
+    def scored_arrays(node: _Node) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        key = (node.kind, node.bonus if node.kind == "item" and item_bonus is not None else -1)
+        if key not in cache:
+            cache[key] = arrays(node)
+        return cache[key]
+
+    # One pass over the nodes serves three recursions, as rows: 0, the forward sums;
+    # 1, the same with every likelihood zero (counting the segmentations, with the
+    # glances' prior factors); 2, the Viterbi maxima.
+    starts: list[np.ndarray] = []
+    ends: list[np.ndarray] = []
+    cs: list[tuple[np.ndarray, np.ndarray]] = []
+    for i, here_node in enumerate(nodes):
+        g, f, enters, prior = scored_arrays(here_node)
+        g3 = np.stack([g, zeros, g])
+        f3 = np.stack([f, zeros, f])
+        enter3 = np.stack([enters + prior, np.full(n_pairs, prior), enters + prior])
+        here = np.full((3, t_len), _NEG)
+        if here_node.initial:
+            here[:, 0] = 0.0
+        for p in here_node.preds:
+            cand = ends[p][:, :-1] + enter3
+            np.logaddexp(here[:2, 1:], cand[:2], out=here[:2, 1:])
+            np.maximum(here[2, 1:], cand[2], out=here[2, 1:])
+        if i == first_item and min_head_s > 0:
+            here[:, ~head_ok] = _NEG
+        here -= g3
+        acc = np.empty_like(here)
+        np.logaddexp.accumulate(here[:2], axis=1, out=acc[:2])
+        np.maximum.accumulate(here[2], out=acc[2])
+        if here_node.kind in latest:
+            lt = latest[here_node.kind]
+            finish = np.where(lt >= 0, acc[:, np.maximum(lt, 0)], _NEG)
+        else:
+            finish = acc
+        starts.append(here)
+        ends.append(finish + f3)
+        cs.append((g, f))
 
     finals = [i for i, n in enumerate(nodes) if n.final]
-    starts, ends, cs = forward(True, False)
-    log_z = float(np.logaddexp.reduce([ends[i][-1] for i in finals]))
+    log_z = float(np.logaddexp.reduce([ends[i][0, -1] for i in finals]))
     if not np.isfinite(log_z):
         raise InfeasibleSegmentation(
             f"no way to split {t_len} fixations into {k_len} segments with items of at "
             f"least {min_item_s:g} s" + (f" after the first {min_head_s:g} s" if min_head_s else "")
         )
-    _, count_ends, _ = forward(False, False)
-    log_prior = -float(np.logaddexp.reduce([count_ends[i][-1] for i in finals]))
+    log_prior = -float(np.logaddexp.reduce([ends[i][1, -1] for i in finals]))
+    vstarts = [x[2] for x in starts]
+    vends = [x[2] for x in ends]
+    starts = [x[0] for x in starts]
+    ends = [x[0] for x in ends]
 
-    # MAP path: Viterbi, then back-tracking through the nodes.
-    vstarts, vends, _ = forward(True, True)
+    # MAP path: back-tracking the Viterbi maxima through the nodes.
     node = max(finals, key=lambda i: float(vends[i][-1]))
     end = t_len - 1
     path: list[tuple[int, int, int]] = []
@@ -307,7 +317,7 @@ def segment_with_glances(
         path.append((node, start, end))
         if start == 0:  # an initial node at the first fixation
             break
-        _, _, enters, prior = arrays(n, True)
+        _, _, enters, prior = scored_arrays(n)
         node = max(n.preds, key=lambda p: float(vends[p][start - 1] + enters[start - 1] + prior))
         end = start - 1
     path.reverse()
@@ -338,7 +348,7 @@ def segment_with_glances(
             if n.final:
                 after[-1] = 0.0
             for q in succs[i]:
-                _, _, enters_q, prior_q = arrays(nodes[q], True)
+                _, _, enters_q, prior_q = scored_arrays(nodes[q])
                 bq = bwd_start[q]
                 assert bq is not None
                 after[:-1] = np.logaddexp(after[:-1], enters_q + prior_q - cs[q][0][1:] + bq[1:])
