@@ -248,6 +248,10 @@ def segment_with_glances(
     if min_head_s > 0:
         start_s = float(t_s[0]) if t0_s is None else t0_s
         head_ok = t_s - start_s >= min_head_s
+        if not head_ok[: t_len - k_len + 1].any():
+            raise InfeasibleSegmentation(
+                f"no {k_len} segments fit after the first {min_head_s:g} s (min_head_s)"
+            )
     first_item = next(i for i, n in enumerate(nodes) if n.kind == "item")
 
     cache: dict[tuple[str, int], tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
