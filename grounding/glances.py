@@ -256,8 +256,12 @@ def segment_with_glances(
 
     cache: dict[tuple[str, int], tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
 
+    def key_of(node: _Node) -> tuple[str, int]:
+        """Nodes with the same key have the same arrays."""
+        return node.kind, node.bonus if node.kind == "item" and item_bonus is not None else -1
+
     def scored_arrays(node: _Node) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        key = (node.kind, node.bonus if node.kind == "item" and item_bonus is not None else -1)
+        key = key_of(node)
         if key not in cache:
             cache[key] = arrays(node)
         return cache[key]
@@ -268,11 +272,17 @@ def segment_with_glances(
     starts: list[np.ndarray] = []
     ends: list[np.ndarray] = []
     cs: list[tuple[np.ndarray, np.ndarray]] = []
+    stacked: dict[tuple[str, int], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     for i, here_node in enumerate(nodes):
         g, f, enters, prior = scored_arrays(here_node)
-        g3 = np.stack([g, zeros, g])
-        f3 = np.stack([f, zeros, f])
-        enter3 = np.stack([enters + prior, np.full(n_pairs, prior), enters + prior])
+        key = key_of(here_node)
+        if key not in stacked:
+            stacked[key] = (
+                np.stack([g, zeros, g]),
+                np.stack([f, zeros, f]),
+                np.stack([enters + prior, np.full(n_pairs, prior), enters + prior]),
+            )
+        g3, f3, enter3 = stacked[key]
         here = np.full((3, t_len), _NEG)
         if here_node.initial:
             here[:, 0] = 0.0
@@ -282,7 +292,7 @@ def segment_with_glances(
             np.maximum(here[2, 1:], cand[2], out=here[2, 1:])
         if i == first_item and min_head_s > 0:
             here[:, ~head_ok] = _NEG
-        here -= g3
+        here -= g3  # here is a new array: the cached g3 is not changed
         acc = np.empty_like(here)
         np.logaddexp.accumulate(here[:2], axis=1, out=acc[:2])
         np.maximum.accumulate(here[2], out=acc[2])
