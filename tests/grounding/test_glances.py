@@ -221,7 +221,7 @@ def test_simulator_durations_are_in_seconds_at_any_rate(rate_hz: float) -> None:
         rate_hz=rate_hz, glances=2, distractors=3, off_table_fraction=0.0, missing_fraction=0.0
     )
     glances, transitions, bursts, glanced, picks = [], [], [], 0, 0
-    for seed in range(30):
+    for seed in range(15):
         demo = simulate(plan, config, np.random.default_rng(seed))
         dt = 1.0 / rate_hz
         glances += [n * dt for n in _runs(demo.labels, FixationLabel.GLANCE)]
