@@ -610,3 +610,8 @@ def import_gaipat(
     typer.echo(f"imported {len(done)} trial{plural}, skipped {len(skipped)} -> {out}", err=True)
     if not done:
         raise typer.Exit(1)
+
+
+from glide_plan.cli_learn import register as _register_learn  # noqa: E402
+
+_register_learn(app)

@@ -342,6 +342,8 @@ class InstanceLearner:
             (metres above the table): an object's centre rather than its base, so that
             in an oblique camera a crop is centred on the object's image, not on its
             base (which an object in front may hide).
+        min_votes: an object is the instance's in a view only if at least this share
+            of the view's crops show it at their centre (else: no object there).
     """
 
     def __init__(
@@ -356,7 +358,9 @@ class InstanceLearner:
         min_object_m: float = 0.015,
         consensus_tol: float = 30.0,
         fixation_z_m: float = 0.03,
+        min_votes: float = 0.4,
     ) -> None:
+        self.min_votes = min_votes
         self.crop_sigmas = crop_sigmas
         self.min_crop_half_m = min_crop_half_m
         self.max_crop_half_m = max_crop_half_m
@@ -529,11 +533,10 @@ class InstanceLearner:
         d2 = (xx - (centre_uv[0] - x0)) ** 2 + (yy - (centre_uv[1] - y0)) ** 2
         r_central = max(min(h, w) / 5.0, 2.0)
         central = sub[(d2 <= r_central**2) & (sub > 0)]
-        if central.size:
-            vals, counts = np.unique(central, return_counts=True)
-            return int(vals[np.argmax(counts)])
-        inside = sub > 0
-        return int(sub[inside][np.argmin(d2[inside])])
+        if not central.size:
+            return 0
+        vals, counts = np.unique(central, return_counts=True)
+        return int(vals[np.argmax(counts)])
 
     def _learn_one(
         self,
@@ -556,9 +559,11 @@ class InstanceLearner:
         winners: dict[int, int] = {}
         for k in {c[0] for c in crops}:
             mine = [v for (kk, _, _), v in zip(crops, votes, strict=True) if kk == k and v]
+            n_view = sum(c[0] == k for c in crops)
             if mine:
                 vals, counts = np.unique(mine, return_counts=True)
-                winners[k] = int(vals[np.argmax(counts)])
+                if counts.max() >= self.min_votes * n_view:
+                    winners[k] = int(vals[np.argmax(counts)])
         out_crops: list[Crop] = []
         masks: dict[int, np.ndarray] = {}
         for (k, uv, box), v in zip(crops, votes, strict=True):

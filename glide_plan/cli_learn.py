@@ -1,0 +1,69 @@
+"""``glide learn``: learn each grounded instance's appearance from images of the scene."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from perception.errors import OptionError
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``glide learn`` to the ``glide`` app."""
+    from glide_plan.cli import reports_errors
+
+    @app.command()
+    @reports_errors
+    def learn(
+        grounded: Annotated[Path, typer.Argument(help="Grounded plan JSON (from glide ground).")],
+        image: Annotated[
+            list[Path],
+            typer.Option("--image", help="Image of the table before the demo (repeatable)."),
+        ],
+        camera: Annotated[
+            list[Path],
+            typer.Option(
+                "--camera",
+                help="Camera file (TOML/JSON: intrinsics, pose in the table frame): one for "
+                "all images, or one per --image.",
+            ),
+        ],
+        out: Annotated[Path, typer.Option("--out", help="Folder to write.")],
+        fixations: Annotated[
+            Path | None,
+            typer.Option("--fixations", help="Fixation program (default: the plan's)."),
+        ] = None,
+        attributes: Annotated[
+            Path | None,
+            typer.Option(
+                "--attributes",
+                help='Declared colours (TOML: [colour] blue-1 = "blue"); each must be seen.',
+            ),
+        ] = None,
+    ) -> None:
+        """Learn what each grounded instance looks like: colour, size, mean crop, Fig. 8."""
+        from glide_plan.learn import (
+            check_declared_colours,
+            learn_appearances,
+            read_declared_colours,
+            write_learnt,
+        )
+
+        if len(camera) not in (1, len(image)):
+            raise OptionError(
+                f"give one --camera for all images or one per --image "
+                f"({len(image)} images, {len(camera)} cameras)"
+            )
+        pairs = list(zip(image, camera * len(image) if len(camera) == 1 else camera, strict=True))
+        declared = read_declared_colours(attributes) if attributes is not None else {}
+        job = learn_appearances(grounded, pairs, fixations)
+        check_declared_colours(job, declared, attributes or "")
+        write_learnt(out, job)
+        learnt = [i for i in job.model.instances.values() if i.status == "learnt"]
+        typer.echo(
+            f"learnt {len(learnt)} of {len(job.model.instances)} instances from "
+            f"{len(image)} image{'s' if len(image) != 1 else ''} -> {out}",
+            err=True,
+        )

@@ -1,0 +1,360 @@
+"""The instance-learning job: a grounded plan and images of the scene -> appearances.
+
+``glide learn`` (and :func:`learn_appearances`): each grounded instance's fixations
+(those of its segments, from the fixation program the plan was grounded from) are
+handed with the images and their static cameras to
+:class:`perception.instance_learning.InstanceLearner`. The output folder holds:
+
+* ``appearances.json``: :class:`LearntAppearances` (schema beside it in
+  ``appearances.schema.json``): per instance its colour distribution, size in
+  metres, mean colour, and the files below;
+* ``instances/<instance>/mean.png`` (the mean appearance) and ``crop-NNN.png`` (the
+  crops it was learnt from);
+* ``learnt.png``: the paper's Fig. 8: crops per instance (left), mean appearances
+  (middle), and the goal's appearance (right): the final arrangement, each object
+  drawn with its learnt appearance at the place the plan puts it.
+
+The folder is written to a temporary sibling and renamed into place: a failure
+leaves nothing behind. Images are taken before the demonstration (the scene as it
+was at the start): the instances learnt are the objects where they stood (version
+0) and the places looked at.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from glide_plan.targets import make_targets, parse_table_pose, read_geometry, read_grounded
+from grounding.result import GroundedPlan
+from perception.appearance import AppearanceError
+from perception.errors import GlideError, InputFileError
+from perception.fixations import TableOutline, read_fixations
+from perception.instance_learning import (
+    COLOUR_CLASSES,
+    InstanceAppearance,
+    InstanceLearner,
+    View,
+)
+from perception.static_camera import read_camera_file, read_image
+
+logger = logging.getLogger(__name__)
+
+SCHEMA_VERSION = "1"
+APPEARANCES_FILENAME = "appearances.json"
+
+
+class LearnError(GlideError):
+    """Inputs of instance learning that do not fit together."""
+
+
+class ImageInfo(BaseModel):
+    """One image learnt from."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    image: str
+    camera: str
+
+
+class LearntInstance(BaseModel):
+    """What one grounded instance looks like."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    symbol: str
+    version: int
+    status: Literal["learnt", "no-object"] = Field(
+        description="no-object: the crops show only background (an empty place)"
+    )
+    colour: str | None = Field(description="most probable colour class")
+    colour_probabilities: dict[str, float] = Field(
+        description=f"share of its pixels in each class ({', '.join(COLOUR_CLASSES)})"
+    )
+    mean_bgr: tuple[float, float, float] = Field(description="mean colour, 0-255, B G R")
+    size_m: float | None = Field(description="side of the cube its silhouette fits (metres)")
+    size_std_m: float | None = Field(description="spread of the size over the images (metres)")
+    table_xy_m: tuple[float, float] = Field(description="grounded mean position (table frame)")
+    n_fixations: int
+    n_crops: int
+    n_crops_used: int = Field(description="crops that agreed on its object")
+    mean_crop: str | None = Field(description="mean appearance image, relative to this file")
+    crops: list[str] = Field(description="crop images used, relative to this file")
+
+
+class GoalObject(BaseModel):
+    """Where an object ends up in the plan's goal arrangement."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    symbol: str
+    table_xy_m: tuple[float, float]
+    level: int = Field(description="stack level (0: on the table)")
+
+
+class LearntAppearances(BaseModel):
+    """The appearance of every grounded instance (``glide learn``)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    schema_version: str = SCHEMA_VERSION
+    grounded_plan: str
+    fixations: str
+    images: list[ImageInfo]
+    background: list[tuple[float, float, float, float]] = Field(
+        description="background colours: chromaticity r, g and brightness range lo, hi (0-255)"
+    )
+    instances: dict[str, LearntInstance]
+    goal: list[GoalObject]
+    figure: str
+
+
+@dataclass(frozen=True)
+class LearnJob:
+    """A finished learning job, before it is written.
+
+    Attributes:
+        model: the JSON model.
+        appearances: instance key -> its appearance (arrays).
+        views: the images learnt from.
+        grounded: the grounded plan.
+    """
+
+    model: LearntAppearances
+    appearances: dict[str, InstanceAppearance]
+    views: list[View]
+    grounded: GroundedPlan
+
+
+def _table(grounded: GroundedPlan, path: Path) -> TableOutline:
+    t = grounded.table
+    if t.get("radius_m") is not None:
+        return TableOutline("circle", radius_m=float(t["radius_m"]))
+    if t.get("rect_m") is not None:
+        xmin, ymin, xmax, ymax = (float(v) for v in t["rect_m"])
+        return TableOutline("rect", rect_m=(xmin, ymin, xmax, ymax))
+    raise InputFileError("grounded plan has no table outline", path)
+
+
+def instance_fixations(
+    grounded: GroundedPlan, t_s: np.ndarray, table_xy_m: np.ndarray
+) -> dict[str, np.ndarray]:
+    """The fixations of each version-0 instance's segments.
+
+    Args:
+        grounded: the grounded plan.
+        t_s: fixation times, shape ``(T,)``, seconds.
+        table_xy_m: fixation points, shape ``(T, 2)``, metres.
+
+    Returns:
+        Instance key -> its fixations, shape ``(N, 2)``.
+    """
+    out = {}
+    for key, inst in grounded.instances.items():
+        if inst.version != 0:
+            continue
+        keep = np.zeros(len(t_s), bool)
+        for a, b in inst.segments_s:
+            keep |= (t_s >= a) & (t_s <= b)
+        out[key] = table_xy_m[keep]
+    return out
+
+
+def goal_arrangement(grounded: GroundedPlan) -> list[GoalObject]:
+    """Where the plan leaves each object: its last place (and stack level), else its start."""
+    sizes = read_geometry(grounded.domain)
+    targets = make_targets(grounded, parse_table_pose(None), sizes)
+    final: dict[str, GoalObject] = {}
+    for inst in grounded.instances.values():
+        if inst.version == 0:
+            final[inst.symbol] = GoalObject(symbol=inst.symbol, table_xy_m=inst.mean, level=0)
+    moved = set()
+    for t in targets.targets:
+        if t.kind == "place":
+            p = t.pose.pose.position
+            final[t.object] = GoalObject(symbol=t.object, table_xy_m=(p.x, p.y), level=t.level)
+            moved.add(t.object)
+    picked = {t.object for t in targets.targets}
+    # places (bins, areas) are not objects: keep what was picked, or never moved
+    return [g for s, g in final.items() if s in picked or s in moved]
+
+
+def learn_appearances(
+    grounded_path: str | Path,
+    images: list[tuple[Path, Path]],
+    fixations_path: str | Path | None = None,
+    learner: InstanceLearner | None = None,
+) -> LearnJob:
+    """Learn the appearance of every instance of a grounded plan.
+
+    Args:
+        grounded_path: the grounded plan (``glide ground``).
+        images: ``(image, camera file)`` pairs: a static camera's images of the table
+            before the demonstration.
+        fixations_path: the fixation program (default: the one the plan names).
+        learner: hyper-parameters (default: :class:`InstanceLearner` defaults).
+
+    Raises:
+        GlideError: an unreadable file, a bad camera file, or an instance whose
+            crops all fall outside the images.
+    """
+    gpath = Path(grounded_path)
+    grounded = read_grounded(gpath)
+    fpath = Path(fixations_path) if fixations_path is not None else Path(grounded.fixations.source)
+    if not images:
+        raise LearnError("instance learning needs at least one --image with its --camera")
+    program = read_fixations(fpath, _table(grounded, gpath))
+    views = []
+    infos = []
+    for image, camera_file in images:
+        cam = read_camera_file(camera_file)
+        views.append(View(read_image(image, cam), cam.camera, str(image)))
+        infos.append(ImageInfo(image=str(image), camera=str(camera_file)))
+    fixations = instance_fixations(grounded, program.t_s, program.table_xy_m)
+    empty = sorted(k for k, v in fixations.items() if len(v) == 0)
+    if empty:
+        raise InputFileError(
+            f"instance '{empty[0]}': none of its grounded segments' fixations are in the "
+            "fixation program (is it the one the plan was grounded from?)",
+            fpath,
+        )
+    sigma = {
+        k: float(np.sqrt(max(grounded.instances[k].cov[0][0], grounded.instances[k].cov[1][1])))
+        for k in fixations
+    }
+    est = learner or InstanceLearner()
+    try:
+        est.fit(fixations, views, sigma)
+    except AppearanceError as err:
+        raise LearnError(str(err)) from err
+    apps: dict[str, InstanceAppearance] = est.appearances_
+    model = LearntAppearances(
+        grounded_plan=str(gpath),
+        fixations=str(fpath),
+        images=infos,
+        background=[tuple(float(v) for v in row) for row in est.background_],
+        instances={k: _instance_model(k, grounded, a) for k, a in apps.items()},
+        goal=goal_arrangement(grounded),
+        figure="learnt.png",
+    )
+    return LearnJob(model, apps, views, grounded)
+
+
+def _instance_model(key: str, grounded: GroundedPlan, a: InstanceAppearance) -> LearntInstance:
+    inst = grounded.instances[key]
+    learnt = a.status == "learnt"
+    used = [c for c in a.crops if c.used]
+    b, g, r = (float(v) for v in a.mean_bgr)
+    return LearntInstance(
+        symbol=inst.symbol,
+        version=inst.version,
+        status=a.status,
+        colour=a.colour,
+        colour_probabilities={c: round(p, 4) for c, p in a.colour_probs.items() if p > 0},
+        mean_bgr=(b, g, r),
+        size_m=a.size_m if learnt and np.isfinite(a.size_m) else None,
+        size_std_m=a.size_std_m if learnt and np.isfinite(a.size_std_m) else None,
+        table_xy_m=inst.mean,
+        n_fixations=a.n_fixations,
+        n_crops=len(a.crops),
+        n_crops_used=len(used),
+        mean_crop=f"instances/{key}/mean.png" if learnt else None,
+        crops=[f"instances/{key}/crop-{i:03d}.png" for i in range(len(used))],
+    )
+
+
+def read_declared_colours(path: str | Path) -> dict[str, str]:
+    """Read an attributes file's declared colours: ``[colour]`` ``symbol = "red"`` (TOML).
+
+    Raises:
+        InputFileError: missing, not TOML, or a colour that is not a string.
+    """
+    import tomllib
+
+    p = Path(path)
+    if not p.exists():
+        raise InputFileError("attributes file not found", p)
+    try:
+        raw = tomllib.loads(p.read_text(encoding="utf-8-sig"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
+        raise InputFileError(f"attributes file is not valid TOML ({err})", p) from err
+    colours = raw.get("colour", {})
+    if not isinstance(colours, dict) or not all(isinstance(v, str) for v in colours.values()):
+        raise InputFileError('attributes file: [colour] must map symbols to names ("red")', p)
+    return {str(k): str(v) for k, v in colours.items()}
+
+
+def check_declared_colours(job: LearnJob, declared: dict[str, str], source: str | Path) -> None:
+    """Refuse declared colours that no learnt instance shows.
+
+    Args:
+        job: the learning job.
+        declared: symbol -> colour class.
+        source: where the declarations came from (for the message).
+
+    Raises:
+        LearnError: a declared colour is not a colour class, or no instance shows it.
+    """
+    shown = {i.colour for i in job.model.instances.values() if i.status == "learnt"}
+    for symbol, colour in sorted(declared.items()):
+        if colour not in COLOUR_CLASSES:
+            raise LearnError(
+                f"{source}: '{symbol}' is declared '{colour}', not a colour class "
+                f"({', '.join(COLOUR_CLASSES)})"
+            )
+        if colour not in shown:
+            raise LearnError(
+                f"{source}: '{symbol}' is declared '{colour}' but no instance looks "
+                f"{colour} (learnt: {', '.join(sorted(c for c in shown if c)) or 'none'})"
+            )
+
+
+def write_learnt(out: str | Path, job: LearnJob) -> None:
+    """Write the learning job's folder atomically (temporary sibling, then rename).
+
+    Args:
+        out: the folder to write (replaced if it exists).
+        job: the finished job.
+    """
+    import cv2
+
+    from glide_plan.learn_figure import plot_learnt
+
+    target = Path(out)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    try:
+        for key, app in job.appearances.items():
+            folder = tmp / "instances" / key
+            folder.mkdir(parents=True)
+            if app.status == "learnt":
+                cv2.imwrite(str(folder / "mean.png"), app.mean_crop_bgr)
+            used = [c for c in app.crops if c.used]
+            for i, c in enumerate(used):
+                x0, y0, x1, y1 = c.box_xyxy
+                cv2.imwrite(
+                    str(folder / f"crop-{i:03d}.png"), job.views[c.view].image_bgr[y0:y1, x0:x1]
+                )
+        plot_learnt(job, tmp / job.model.figure)
+        (tmp / APPEARANCES_FILENAME).write_text(job.model.model_dump_json(indent=2) + "\n")
+        (tmp / "appearances.schema.json").write_text(
+            json.dumps(LearntAppearances.model_json_schema(), indent=2) + "\n"
+        )
+        old = None
+        if target.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{target.name}.old.", dir=target.parent))
+            target.rename(old / target.name)
+        tmp.rename(target)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
