@@ -38,7 +38,7 @@ that frame. Images are BGR uint8.
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal, Self
 
@@ -318,6 +318,155 @@ def fit_cube(
     return xy, s
 
 
+def _cube_hull_px(
+    camera: PinholeCamera, xy_m: np.ndarray, size_m: float, yaw_rad: float
+) -> np.ndarray:
+    """Image outline (convex hull, pixels) of a cube standing at ``xy_m``, shape ``(k, 2)``."""
+    import cv2
+
+    h = size_m / 2
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    local = np.array([[sx * h, sy * h] for sx in (-1, 1) for sy in (-1, 1)])
+    foot = local @ np.array([[c, s], [-s, c]]) + xy_m
+    corners = np.column_stack([np.vstack([foot, foot]), np.repeat([0.0, size_m], 4)])
+    return np.asarray(cv2.convexHull(camera.project(corners).astype(np.float32))[:, 0, :])
+
+
+def _hull_iou(camera: PinholeCamera, mask: np.ndarray, xy_m: np.ndarray, size_m: float) -> float:
+    """Best IoU over yaw of a cube's outline with a mask."""
+    import cv2
+
+    best = 0.0
+    ys, xs = np.nonzero(mask)
+    x0, y0 = xs.min() - 20, ys.min() - 20
+    roi = mask[max(y0, 0) : ys.max() + 21, max(x0, 0) : xs.max() + 21]
+    off = np.array([max(x0, 0), max(y0, 0)])
+    for yaw in np.radians([0.0, 15.0, 30.0, 45.0, 60.0, 75.0]):
+        canvas = np.zeros(roi.shape, np.uint8)
+        hull = np.round(_cube_hull_px(camera, xy_m, size_m, yaw) - off).astype(np.int32)
+        cv2.fillConvexPoly(canvas, hull, 1)
+        inter = float((roi & (canvas > 0)).sum())
+        union = float((roi | (canvas > 0)).sum())
+        best = max(best, inter / union if union else 0.0)
+    return best
+
+
+@dataclass(frozen=True)
+class CubePlacement:
+    """A cube's outline placed in an image.
+
+    Attributes:
+        fill: share of the outline's pixels inside the mask it was fitted to.
+        size_m: its side (metres).
+        xy_m: shape ``(2,)``, its centre on the table (metres).
+        yaw_rad: its rotation about z.
+    """
+
+    fill: float
+    size_m: float
+    xy_m: np.ndarray
+    yaw_rad: float
+
+    def outline(
+        self, camera: PinholeCamera, shape: tuple[int, int], grow_px: int = 2
+    ) -> np.ndarray:
+        """Its outline as a mask of ``shape``, grown by ``grow_px``."""
+        import cv2
+
+        canvas = np.zeros(shape, np.uint8)
+        hull = np.round(_cube_hull_px(camera, self.xy_m, self.size_m, self.yaw_rad)).astype(
+            np.int32
+        )
+        cv2.fillConvexPoly(canvas, hull, 1)
+        kernel = np.ones((2 * grow_px + 1, 2 * grow_px + 1), np.uint8)
+        return np.asarray((cv2.dilate(canvas, kernel) if grow_px else canvas) > 0)
+
+
+def cube_placements(
+    camera: PinholeCamera,
+    mask: np.ndarray,
+    xy0_m: np.ndarray,
+    size_m: float | None = None,
+    search_m: float = 0.06,
+    min_fill: float = 0.9,
+) -> list[CubePlacement]:
+    """The distinct cubes a mask may hold (several touching objects), best filled first.
+
+    Cube outlines (the convex hull of its eight corners) are tried at positions on
+    a 1 cm grid within ``search_m`` of ``xy0_m`` (those whose centre falls on the
+    mask), at six yaws and (unless ``size_m`` is given) sizes of 3-10 cm. With an
+    unknown size, the largest outline the mask fills to at least ``min_fill`` sets
+    the size. Placements filled nearly as well as the best (within 5%), at least
+    0.6 sizes apart, are returned, each refined on a 2 mm grid.
+
+    Args:
+        camera: the camera (pose in the table frame).
+        mask: shape ``(H, W)``, the (possibly merged) object.
+        xy0_m: shape ``(2,)``, where a cube is thought to be (metres).
+        size_m: its side, if known.
+        search_m: search half-width (metres).
+        min_fill: least share of the outline the mask must fill (unknown size).
+
+    Returns:
+        The placements (at least one).
+    """
+    import cv2
+
+    ys, xs = np.nonzero(mask)
+    pad = 4
+    x0, y0 = max(int(xs.min()) - pad, 0), max(int(ys.min()) - pad, 0)
+    roi = mask[y0 : int(ys.max()) + pad + 1, x0 : int(xs.max()) + pad + 1]
+    off = np.array([x0, y0])
+    canvas = np.zeros(roi.shape, np.uint8)
+
+    def fill(xy: np.ndarray, s: float, yaw: float) -> float:
+        canvas[:] = 0
+        hull = np.round(_cube_hull_px(camera, xy, s, yaw) - off).astype(np.int32)
+        cv2.fillConvexPoly(canvas, hull, 1)
+        n = float(canvas.sum())
+        return float((roi & (canvas > 0)).sum()) / n if n else 0.0
+
+    yaws = np.radians([0.0, 15.0, 30.0, 45.0, 60.0, 75.0])
+    steps = np.arange(-search_m, search_m + 1e-9, 0.01)
+    grid = np.array([[xy0_m[0] + a, xy0_m[1] + b] for a in steps for b in steps])
+    centre_uv = camera.project(np.column_stack([grid, np.full(len(grid), 0.03)]))
+    u = np.round(centre_uv[:, 0] - x0).astype(int)
+    v = np.round(centre_uv[:, 1] - y0).astype(int)
+    inside = (u >= 0) & (v >= 0) & (u < roi.shape[1]) & (v < roi.shape[0])
+    inside[inside] = roi[v[inside], u[inside]]
+    grid = grid[inside] if inside.any() else np.asarray([xy0_m], dtype=float)
+    if size_m is None:
+        best_per_size = []
+        for s in np.arange(0.03, 0.1001, 0.01):
+            best_per_size.append((max(fill(xy, s, y) for xy in grid for y in yaws), float(s)))
+        good = [s for f, s in best_per_size if f >= min_fill]
+        size = max(good) if good else max(best_per_size)[1]
+    else:
+        size = size_m
+    coarse = sorted(((fill(xy, size, y), xy, y) for xy in grid for y in yaws), key=lambda r: -r[0])
+    top = coarse[0][0]
+    chosen: list[tuple[float, np.ndarray, float]] = []
+    for f, xy, y in coarse:
+        if f < 0.95 * top:
+            break
+        if all(np.hypot(*(xy - c[1])) >= 0.6 * size for c in chosen):
+            chosen.append((f, xy, y))
+    fine = np.arange(-0.01, 0.01001, 0.002)
+    out = []
+    for _, xy, y in chosen[:4]:
+        f, best_xy, best_yaw = max(
+            (
+                (fill(xy + np.array([a, b]), size, y + dy), xy + np.array([a, b]), y + dy)
+                for a in fine
+                for b in fine
+                for dy in np.radians([-7.5, 0.0, 7.5])
+            ),
+            key=lambda r: r[0],
+        )
+        out.append(CubePlacement(f, float(size), np.asarray(best_xy), float(best_yaw)))
+    return sorted(out, key=lambda c: -c.fill)
+
+
 class InstanceLearner:
     """Learns each grounded instance's appearance from camera images (paper IV-D).
 
@@ -344,6 +493,9 @@ class InstanceLearner:
             base (which an object in front may hide).
         min_votes: an object is the instance's in a view only if at least this share
             of the view's crops show it at their centre (else: no object there).
+        min_cube_iou: an object whose pixels a single cube's outline fits worse than
+            this (IoU) holds several touching objects: the one nearest the grounded
+            place is separated from it (:func:`single_cube`).
     """
 
     def __init__(
@@ -359,8 +511,10 @@ class InstanceLearner:
         consensus_tol: float = 30.0,
         fixation_z_m: float = 0.03,
         min_votes: float = 0.4,
+        min_cube_iou: float = 0.75,
     ) -> None:
         self.min_votes = min_votes
+        self.min_cube_iou = min_cube_iou
         self.crop_sigmas = crop_sigmas
         self.min_crop_half_m = min_crop_half_m
         self.max_crop_half_m = max_crop_half_m
@@ -462,10 +616,10 @@ class InstanceLearner:
             seen: dict[int, int] = {}
             for k, _, (x0, y0, x1, y1) in crops:
                 patch = codes[k][y0:y1, x0:x1]
-                vals, counts = np.unique(patch, return_counts=True)
-                for c in vals[(counts >= 0.03 * patch.size) & (vals >= 0)]:
-                    seen[int(c)] = seen.get(int(c), 0) + 1
                 ring = np.concatenate([patch[0], patch[-1], patch[1:-1, 0], patch[1:-1, -1]])
+                vals, counts = np.unique(ring, return_counts=True)
+                for c in vals[(counts >= 0.03 * ring.size) & (vals >= 0)]:
+                    seen[int(c)] = seen.get(int(c), 0) + 1
                 n_border += ring.size
                 for c, m in zip(*np.unique(ring[ring >= 0], return_counts=True), strict=True):
                     border_counts[int(c)] = border_counts.get(int(c), 0) + int(m)
@@ -538,6 +692,36 @@ class InstanceLearner:
         vals, counts = np.unique(central, return_counts=True)
         return int(vals[np.argmax(counts)])
 
+    def _one_object(
+        self,
+        camera: PinholeCamera,
+        mask: np.ndarray,
+        xy0_m: np.ndarray,
+        size_m: float | None,
+        prefer: Callable[[np.ndarray], float],
+    ) -> np.ndarray:
+        """The mask if one cube fits it, else the cube in it that ``prefer`` scores highest.
+
+        Args:
+            camera: the view's camera.
+            mask: shape ``(H, W)``, an object (maybe several touching ones).
+            xy0_m: shape ``(2,)``, where the instance is thought to be.
+            size_m: its side, if known.
+            prefer: scores a candidate cube's pixels (a mask of shape ``(H, W)``).
+        """
+        ys, xs = np.nonzero(mask)
+        xy, side = fit_cube(
+            camera, np.array([xs.mean(), ys.mean()]), float(mask.sum()), xy0_m, size_m
+        )
+        if _hull_iou(camera, mask, xy, side) >= self.min_cube_iou:
+            return mask
+        logger.debug("object of %d px is not one cube: separating", int(mask.sum()))
+        parts = [
+            mask & c.outline(camera, mask.shape)
+            for c in cube_placements(camera, mask, xy0_m, size_m)
+        ]
+        return max(parts, key=prefer)
+
     def _learn_one(
         self,
         crops: list[tuple[int, tuple[float, float], tuple[int, int, int, int]]],
@@ -576,7 +760,16 @@ class InstanceLearner:
             )
             out_crops.append(Crop(k, uv, box, used, sub))
         for k, lab in winners.items():
-            masks[k] = objects[k][0] == lab
+            points = np.array([[round(c[1][0]), round(c[1][1])] for c in crops if c[0] == k])
+
+            def votes_for(part: np.ndarray, pts: np.ndarray = points) -> float:
+                h, w = part.shape
+                ok = (pts[:, 0] >= 0) & (pts[:, 1] >= 0) & (pts[:, 0] < w) & (pts[:, 1] < h)
+                return float(part[pts[ok, 1], pts[ok, 0]].sum())
+
+            masks[k] = self._one_object(
+                views[k].camera, objects[k][0] == lab, centre_xy_m, None, votes_for
+            )
         if not masks:
             return InstanceAppearance(
                 "no-object",
@@ -723,8 +916,6 @@ class InstanceLearner:
         Raises:
             AppearanceError: unfitted, an unknown or unlearnt instance, or a bad image.
         """
-        import cv2
-
         self._fitted("background_")
         if name not in self.appearances_:
             raise AppearanceError(f"no learnt instance '{name}'")
@@ -738,15 +929,22 @@ class InstanceLearner:
         px_m = float(np.sqrt(_px_per_m2(cam, near, app.size_m / 2)))
         radius_px = radius_m * px_m
         fg = self.foreground(view.image_bgr)
-        n, labels, stats, centroids = cv2.connectedComponentsWithStats(
-            fg.astype(np.uint8), connectivity=8
-        )
+        labels, n = self._objects(view.image_bgr, fg)
+        areas = np.bincount(labels.ravel(), minlength=n).astype(float)
+        yy, xx = np.indices(labels.shape)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            centroids = np.column_stack(
+                [
+                    np.bincount(labels.ravel(), xx.ravel(), minlength=n) / areas,
+                    np.bincount(labels.ravel(), yy.ravel(), minlength=n) / areas,
+                ]
+            )
         expected = max(_box_silhouette(cam, near, app.size_m)[1], 1.0)
         best, best_score, best_sim = 0, -np.inf, 0.0
         mean_lab = _lab(app.mean_bgr.clip(0, 255).astype(np.uint8)[None, None])[0, 0].astype(float)
         image_lab = _lab(view.image_bgr).astype(float)
         for i in range(1, n):
-            area = float(stats[i, cv2.CC_STAT_AREA])
+            area = float(areas[i])
             if not 0.3 * expected <= area <= 3.0 * expected:
                 continue
             d = float(np.linalg.norm(centroids[i] - guess_uv))
@@ -771,6 +969,22 @@ class InstanceLearner:
             return Detection(
                 "not-found", nan, (float("nan"), float("nan")), 0.0, np.zeros(fg.shape, bool)
             )
-        uv = centroids[best]
-        xy, _ = fit_cube(cam, uv, float(stats[best, cv2.CC_STAT_AREA]), near, app.size_m)
-        return Detection("found", xy, (float(uv[0]), float(uv[1])), best_sim, labels == best)
+        mask = labels == best
+        ys, xs = np.nonzero(mask)
+        first, _ = fit_cube(
+            cam, np.array([xs.mean(), ys.mean()]), float(mask.sum()), near, app.size_m
+        )
+
+        def likeness(part: np.ndarray) -> float:
+            if not part.any():
+                return -np.inf
+            delta_e = float(np.linalg.norm(image_lab[part].mean(axis=0) - mean_lab))
+            ys_, xs_ = np.nonzero(part)
+            d = float(np.linalg.norm(np.array([xs_.mean(), ys_.mean()]) - guess_uv))
+            return -((delta_e / 12.0) ** 2) - (d / (0.5 * radius_px)) ** 2
+
+        mask = self._one_object(cam, mask, near, app.size_m, likeness)
+        ys, xs = np.nonzero(mask)
+        uv = np.array([xs.mean(), ys.mean()])
+        xy, _ = fit_cube(cam, uv, float(mask.sum()), first, app.size_m)
+        return Detection("found", xy, (float(uv[0]), float(uv[1])), best_sim, mask)
