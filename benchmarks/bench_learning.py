@@ -19,7 +19,8 @@ Scores:
   from) and the learnt mask's IoU with the segmentation mask >= 0.5 (the paper:
   71%, by eye);
 * the empty place learnt as ``no-object``;
-* re-detection: every cube moved 2-5 cm in a random direction (and turned), a new
+* re-detection: every cube moved 2-5 cm in a random direction (and turned; no two
+  cubes intersecting), a new
   image rendered; the learnt instance is searched within 10 cm of where it was
   learnt; correct when found within 1 cm of its true new centre.
 
@@ -101,7 +102,10 @@ def layout(rng: np.random.Generator) -> tuple[list[Box], list[str], list[str], t
     def free(xy: np.ndarray, size: float, min_gap: float) -> bool:
         if np.hypot(*xy) > 0.42:
             return False
-        return all(np.hypot(*(xy - b.xy_m)) >= min_gap + (size + b.size_m) / 2 for b in boxes)
+        # circumscribed circles apart: turned cubes never intersect
+        return all(
+            np.hypot(*(xy - b.xy_m)) >= min_gap + (size + b.size_m) / np.sqrt(2) for b in boxes
+        )
 
     for c in classes:
         for _ in range(1000):
@@ -128,7 +132,7 @@ def layout(rng: np.random.Generator) -> tuple[list[Box], list[str], list[str], t
             d = rng.uniform(0.08, 0.10)
             xy = np.asarray(target.xy_m) + d * np.array([np.cos(ang), np.sin(ang)])
             size = float(rng.uniform(0.045, 0.07))
-            if free(xy, size, 0.012):
+            if free(xy, size, 0.005):
                 boxes.append(
                     Box(
                         f"distractor-{i}",
@@ -164,6 +168,26 @@ def fixations(
         for k in rng.choice(len(pts), n_glance, replace=False):
             pts[k] = np.asarray(near) + rng.normal(0, 0.005, 2)
     return np.array(pts)
+
+
+def move_all(boxes: list[Box], rng: np.random.Generator) -> list[Box]:
+    """Every box moved 2-5 cm in a random direction and turned, none intersecting another."""
+    moved: list[Box] = []
+    for b in boxes:
+        for _ in range(200):
+            ang = rng.uniform(0, 2 * np.pi)
+            d = rng.uniform(0.02, 0.05)
+            xy = (b.xy_m[0] + d * np.cos(ang), b.xy_m[1] + d * np.sin(ang))
+            clear = all(
+                np.hypot(xy[0] - o.xy_m[0], xy[1] - o.xy_m[1]) >= (b.size_m + o.size_m) / np.sqrt(2)
+                for o in moved + boxes[len(moved) + 1 :]
+            )
+            if clear:
+                break
+        else:
+            xy = b.xy_m  # boxed in: stays
+        moved.append(Box(b.name, xy, b.size_m, b.rgb, b.yaw_rad + rng.uniform(-0.3, 0.3)))
+    return moved
 
 
 def iou(a: np.ndarray, b: np.ndarray) -> float:
@@ -216,19 +240,7 @@ def main() -> None:
             empty_ok += learner.appearances_["bin"].status == "no-object"
             # moved scene
             move_rng = np.random.default_rng(args.seed * 1000 + k + 700_000)
-            moved = []
-            for b in boxes:
-                ang = move_rng.uniform(0, 2 * np.pi)
-                d = move_rng.uniform(0.02, 0.05)
-                moved.append(
-                    Box(
-                        b.name,
-                        (b.xy_m[0] + d * np.cos(ang), b.xy_m[1] + d * np.sin(ang)),
-                        b.size_m,
-                        b.rgb,
-                        b.yaw_rad + move_rng.uniform(-0.3, 0.3),
-                    )
-                )
+            moved = move_all(boxes, move_rng)
             shot2 = render_boxes(moved, cam, light)
             view2 = View(shot2.image_bgr, cam, "moved")
             for i in task:

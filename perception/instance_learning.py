@@ -396,7 +396,7 @@ def cube_placements(
     a 1 cm grid within ``search_m`` of ``xy0_m`` (those whose centre falls on the
     mask), at six yaws and (unless ``size_m`` is given) sizes of 3-10 cm. With an
     unknown size, the largest outline the mask fills to at least ``min_fill`` sets
-    the size. Placements filled nearly as well as the best (within 5%), at least
+    the size. Placements filled at least 80% as well as the best (an occluded cube), at least
     0.6 sizes apart, are returned, each refined on a 2 mm grid.
 
     Args:
@@ -447,7 +447,7 @@ def cube_placements(
     top = coarse[0][0]
     chosen: list[tuple[float, np.ndarray, float]] = []
     for f, xy, y in coarse:
-        if f < 0.95 * top:
+        if f < 0.8 * top:
             break
         if all(np.hypot(*(xy - c[1])) >= 0.6 * size for c in chosen):
             chosen.append((f, xy, y))
@@ -698,8 +698,8 @@ class InstanceLearner:
         mask: np.ndarray,
         xy0_m: np.ndarray,
         size_m: float | None,
-        prefer: Callable[[np.ndarray], float],
-    ) -> np.ndarray:
+        prefer: Callable[[np.ndarray, np.ndarray], float],
+    ) -> tuple[np.ndarray, CubePlacement | None]:
         """The mask if one cube fits it, else the cube in it that ``prefer`` scores highest.
 
         Args:
@@ -707,20 +707,32 @@ class InstanceLearner:
             mask: shape ``(H, W)``, an object (maybe several touching ones).
             xy0_m: shape ``(2,)``, where the instance is thought to be.
             size_m: its side, if known.
-            prefer: scores a candidate cube's pixels (a mask of shape ``(H, W)``).
+            prefer: scores a candidate cube from its pixels and the pixels only it
+                explains (no other candidate's outline covers them), both ``(H, W)``.
+
+        Returns:
+            The cube's pixels, and its fitted placement when it was separated from
+            touching objects (``None``: the mask is one object).
         """
         ys, xs = np.nonzero(mask)
         xy, side = fit_cube(
             camera, np.array([xs.mean(), ys.mean()]), float(mask.sum()), xy0_m, size_m
         )
         if _hull_iou(camera, mask, xy, side) >= self.min_cube_iou:
-            return mask
+            return mask, None
         logger.debug("object of %d px is not one cube: separating", int(mask.sum()))
-        parts = [
-            mask & c.outline(camera, mask.shape)
-            for c in cube_placements(camera, mask, xy0_m, size_m)
-        ]
-        return max(parts, key=prefer)
+        cands = cube_placements(camera, mask, xy0_m, size_m)
+        outlines = [c.outline(camera, mask.shape) for c in cands]
+        scored = []
+        for i, (c, out) in enumerate(zip(cands, outlines, strict=True)):
+            others = np.zeros(mask.shape, bool)
+            for j, o in enumerate(outlines):
+                if j != i:
+                    others |= o
+            part = mask & out
+            scored.append((prefer(part, part & ~others), i, part, c))
+        _, _, part, chosen = max(scored, key=lambda t: (t[0], -t[1]))
+        return part, chosen
 
     def _learn_one(
         self,
@@ -762,12 +774,13 @@ class InstanceLearner:
         for k, lab in winners.items():
             points = np.array([[round(c[1][0]), round(c[1][1])] for c in crops if c[0] == k])
 
-            def votes_for(part: np.ndarray, pts: np.ndarray = points) -> float:
+            def votes_for(part: np.ndarray, only: np.ndarray, pts: np.ndarray = points) -> float:
                 h, w = part.shape
                 ok = (pts[:, 0] >= 0) & (pts[:, 1] >= 0) & (pts[:, 0] < w) & (pts[:, 1] < h)
-                return float(part[pts[ok, 1], pts[ok, 0]].sum())
+                inside = float(part[pts[ok, 1], pts[ok, 0]].sum())
+                return inside + 0.5 * float(only[pts[ok, 1], pts[ok, 0]].sum())
 
-            masks[k] = self._one_object(
+            masks[k], _ = self._one_object(
                 views[k].camera, objects[k][0] == lab, centre_xy_m, None, votes_for
             )
         if not masks:
@@ -975,16 +988,21 @@ class InstanceLearner:
             cam, np.array([xs.mean(), ys.mean()]), float(mask.sum()), near, app.size_m
         )
 
-        def likeness(part: np.ndarray) -> float:
-            if not part.any():
+        def likeness(part: np.ndarray, only: np.ndarray) -> float:
+            seen = only if only.sum() >= 0.2 * expected else part
+            if not seen.any():
                 return -np.inf
-            delta_e = float(np.linalg.norm(image_lab[part].mean(axis=0) - mean_lab))
+            delta_e = float(np.linalg.norm(image_lab[seen].mean(axis=0) - mean_lab))
             ys_, xs_ = np.nonzero(part)
-            d = float(np.linalg.norm(np.array([xs_.mean(), ys_.mean()]) - guess_uv))
-            return -((delta_e / 12.0) ** 2) - (d / (0.5 * radius_px)) ** 2
+            xy_part = cam.ray_to_plane(np.array([[xs_.mean(), ys_.mean()]]), app.size_m / 2)[0]
+            d_m = float(np.hypot(*(xy_part[:2] - near)))
+            return -((delta_e / 12.0) ** 2) - (d_m / (0.5 * radius_m)) ** 2
 
-        mask = self._one_object(cam, mask, near, app.size_m, likeness)
+        mask, placed = self._one_object(cam, mask, near, app.size_m, likeness)
         ys, xs = np.nonzero(mask)
         uv = np.array([xs.mean(), ys.mean()])
-        xy, _ = fit_cube(cam, uv, float(mask.sum()), first, app.size_m)
+        if placed is not None:  # separated from touching objects: the fitted outline's centre
+            xy = placed.xy_m
+        else:
+            xy, _ = fit_cube(cam, uv, float(mask.sum()), first, app.size_m)
         return Detection("found", xy, (float(uv[0]), float(uv[1])), best_sim, mask)
