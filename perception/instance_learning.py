@@ -953,40 +953,8 @@ class InstanceLearner:
                 ]
             )
         expected = max(_box_silhouette(cam, near, app.size_m)[1], 1.0)
-        best, best_score, best_sim = 0, -np.inf, 0.0
         mean_lab = _lab(app.mean_bgr.clip(0, 255).astype(np.uint8)[None, None])[0, 0].astype(float)
         image_lab = _lab(view.image_bgr).astype(float)
-        for i in range(1, n):
-            area = float(areas[i])
-            if not 0.3 * expected <= area <= 3.0 * expected:
-                continue
-            d = float(np.linalg.norm(centroids[i] - guess_uv))
-            if d > radius_px:
-                continue
-            here = labels == i
-            sim = _bhattacharyya(hs_histogram(view.image_bgr[here]), app.hs_hist)
-            if sim < min_similarity:
-                continue
-            delta_e = float(np.linalg.norm(image_lab[here].mean(axis=0) - mean_lab))
-            size_ratio = np.log(area / expected)
-            score = (
-                sim
-                * float(np.exp(-0.5 * (delta_e / 12.0) ** 2))
-                * float(np.exp(-0.5 * (size_ratio / 0.3) ** 2))
-                * float(np.exp(-0.5 * (d / (0.5 * radius_px)) ** 2))
-            )
-            if score > best_score:
-                best, best_score, best_sim = i, score, sim
-        if best == 0:
-            nan = np.full(2, np.nan)
-            return Detection(
-                "not-found", nan, (float("nan"), float("nan")), 0.0, np.zeros(fg.shape, bool)
-            )
-        mask = labels == best
-        ys, xs = np.nonzero(mask)
-        first, _ = fit_cube(
-            cam, np.array([xs.mean(), ys.mean()]), float(mask.sum()), near, app.size_m
-        )
 
         def likeness(part: np.ndarray, only: np.ndarray) -> float:
             seen = only if only.sum() >= 0.2 * expected else part
@@ -998,11 +966,56 @@ class InstanceLearner:
             d_m = float(np.hypot(*(xy_part[:2] - near)))
             return -((delta_e / 12.0) ** 2) - (d_m / (0.5 * radius_m)) ** 2
 
-        mask, placed = self._one_object(cam, mask, near, app.size_m, likeness)
+        best: tuple[float, float, np.ndarray, CubePlacement | None] | None = None
+        for i in range(1, n):
+            if (
+                not 0.3 * expected <= areas[i]
+                or np.linalg.norm(centroids[i] - guess_uv) > radius_px
+            ):
+                continue
+            here = labels == i
+            sim = _bhattacharyya(hs_histogram(view.image_bgr[here]), app.hs_hist)
+            if sim < min_similarity:
+                continue
+            # touching objects are separated first: the cube of this instance in them
+            part, placed = self._one_object(cam, here, near, app.size_m, likeness)
+            if not part.any():
+                continue
+            ys, xs = np.nonzero(part)
+            d = float(np.linalg.norm(np.array([xs.mean(), ys.mean()]) - guess_uv))
+            delta_e = float(np.linalg.norm(image_lab[part].mean(axis=0) - mean_lab))
+            size_ratio = np.log(part.sum() / expected)
+            score = (
+                sim
+                * float(np.exp(-0.5 * (delta_e / 12.0) ** 2))
+                * float(np.exp(-0.5 * (size_ratio / 0.3) ** 2))
+                * float(np.exp(-0.5 * (d / (0.5 * radius_px)) ** 2))
+            )
+            logger.debug(
+                "%s candidate %d: %d px of %d (expected %.0f), similarity %.2f, dE %.1f, "
+                "%.0f px away: %.3g",
+                name,
+                i,
+                part.sum(),
+                areas[i],
+                expected,
+                sim,
+                delta_e,
+                d,
+                score,
+            )
+            if best is None or score > best[0]:
+                best = (score, sim, part, placed)
+        if best is None:
+            nan = np.full(2, np.nan)
+            return Detection(
+                "not-found", nan, (float("nan"), float("nan")), 0.0, np.zeros(fg.shape, bool)
+            )
+        _, best_sim, mask, placed = best
         ys, xs = np.nonzero(mask)
         uv = np.array([xs.mean(), ys.mean()])
         if placed is not None:  # separated from touching objects: the fitted outline's centre
             xy = placed.xy_m
         else:
-            xy, _ = fit_cube(cam, uv, float(mask.sum()), first, app.size_m)
+            xy, _ = fit_cube(cam, uv, float(mask.sum()), near, app.size_m)
         return Detection("found", xy, (float(uv[0]), float(uv[1])), best_sim, mask)
