@@ -67,10 +67,12 @@ HUE_CLASSES: tuple[tuple[str, float, float], ...] = (
 #: Every colour class, the achromatic ones last.
 COLOUR_CLASSES: tuple[str, ...] = (*(c for c, _, _ in HUE_CLASSES), "white", "grey", "black")
 #: Below this saturation (0-255) a pixel is achromatic; below this value, black.
-MIN_SATURATION, MIN_VALUE = 60, 45
+MIN_SATURATION, MIN_VALUE = 60, 30
 #: Bins per chromaticity axis of the background model.
 CHROMA_BINS = 48
-#: Pixels darker than this (mean of B, G, R) are background: too dark to have a colour.
+#: Pixels darker than this (their largest channel, 0-255) are background: too dark to
+#: have a colour. A saturated object's shaded side is dark in the mean of its channels
+#: but not in its largest.
 MIN_BRIGHTNESS = 30.0
 
 
@@ -195,11 +197,11 @@ def _chroma(image_bgr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return chroma, total / 3.0
 
 
-def _chroma_codes(chroma: np.ndarray, bright: np.ndarray) -> np.ndarray:
+def _chroma_codes(chroma: np.ndarray, value: np.ndarray) -> np.ndarray:
     """Quantised chromaticity of each pixel, -1 for pixels too dark to have one."""
     q = np.minimum((chroma * CHROMA_BINS).astype(np.int64), CHROMA_BINS - 1)
     codes = q[..., 0] * CHROMA_BINS + q[..., 1]
-    return np.asarray(np.where(bright >= MIN_BRIGHTNESS, codes, -1))
+    return np.asarray(np.where(value >= MIN_BRIGHTNESS, codes, -1))
 
 
 def colour_classes(image_bgr: np.ndarray) -> np.ndarray:
@@ -549,7 +551,7 @@ class InstanceLearner:
 
         bg = self._fitted("background_")
         chroma, bright = _chroma(image_bgr)
-        fg = bright >= MIN_BRIGHTNESS
+        fg = image_bgr.max(axis=2) >= MIN_BRIGHTNESS
         for r, g, lo, hi in bg:
             close = (chroma[..., 0] - r) ** 2 + (chroma[..., 1] - g) ** 2 < self.chroma_tol**2
             fg &= ~(close & (bright >= 0.5 * lo) & (bright <= 1.15 * hi))
@@ -888,7 +890,10 @@ class InstanceLearner:
             centres[name] = np.median(finite, axis=0)
             counts[name] = len(finite)
         chromas = [_chroma(v.image_bgr) for v in views]
-        codes = [_chroma_codes(c, b) for c, b in chromas]
+        codes = [
+            _chroma_codes(c, v.image_bgr.max(axis=2))
+            for (c, _), v in zip(chromas, views, strict=True)
+        ]
         self.background_ = self._background(boxes, codes, [b for _, b in chromas])
         objects = []
         for v in views:
