@@ -34,44 +34,55 @@ def plot_learnt(job: LearnJob, path: str | Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
+    import cv2
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle, Rectangle
 
     keys = list(job.appearances)
     n = max(len(keys), 1)
-    fig = plt.figure(figsize=(14, max(4.0, 0.9 * n + 1)))
-    grid = fig.add_gridspec(n, CROPS_SHOWN + 1 + 6, wspace=0.08, hspace=0.15)
+    tile, gap = 64, 6
+    width = CROPS_SHOWN * (tile + 2) + gap + tile
+    montage = np.full((n * (tile + 14), width, 3), 255, np.uint8)
     for row, key in enumerate(keys):
         app = job.appearances[key]
         used = [c for c in app.crops if c.used]
         pick = np.linspace(0, len(used) - 1, min(CROPS_SHOWN, len(used))).round().astype(int)
-        for col in range(CROPS_SHOWN):
-            ax = fig.add_subplot(grid[row, col])
-            ax.set_xticks([])
-            ax.set_yticks([])
-            if col < len(pick):
-                c = used[pick[col]]
-                x0, y0, x1, y1 = c.box_xyxy
-                ax.imshow(job.views[c.view].image_bgr[y0:y1, x0:x1, ::-1])
-            else:
-                ax.set_frame_on(False)
-                if col == 0:
-                    ax.text(0.0, 0.5, "no crop shows an object", fontsize=7, va="center")
-            if col == 0:
-                ax.set_ylabel(key, rotation=0, ha="right", va="center", fontsize=8)
-        ax = fig.add_subplot(grid[row, CROPS_SHOWN])
-        ax.set_xticks([])
-        ax.set_yticks([])
-        inst = job.model.instances[key]
+        top = row * (tile + 14) + 12
+        for col, k in enumerate(pick):
+            c = used[int(k)]
+            x0, y0, x1, y1 = c.box_xyxy
+            patch = cv2.resize(job.views[c.view].image_bgr[y0:y1, x0:x1], (tile, tile))
+            left = col * (tile + 2)
+            montage[top : top + tile, left : left + tile] = patch[:, :, ::-1]
         if app.status == "learnt":
-            ax.imshow(app.mean_crop_bgr[:, :, ::-1])
-            size = f"{inst.size_m * 100:.1f} cm" if inst.size_m is not None else "?"
-            ax.set_title(f"{inst.colour} {size}", fontsize=7, pad=2)
+            left = CROPS_SHOWN * (tile + 2) + gap
+            montage[top : top + tile, left : left + tile] = app.mean_crop_bgr[:, :, ::-1]
+    fig, (ax_crops, ax) = plt.subplots(
+        1, 2, figsize=(14, max(4.5, 0.75 * n + 1.5)), gridspec_kw={"width_ratios": [1.1, 1]}
+    )
+    ax_crops.imshow(montage)
+    ax_crops.set_xticks([])
+    ax_crops.set_yticks([])
+    for side in ax_crops.spines.values():
+        side.set_visible(False)
+    for row, key in enumerate(keys):
+        app = job.appearances[key]
+        inst = job.model.instances[key]
+        top = row * (tile + 14) + 12
+        ax_crops.text(-4, top + tile / 2, key, ha="right", va="center", fontsize=8)
+        n_used = sum(c.used for c in app.crops)
+        note = f"{n_used} of {len(app.crops)} crops agree"
+        if app.status == "learnt":
+            size = f"{inst.size_m * 100:.1f} cm" if inst.size_m is not None else "size ?"
+            note = f"{inst.colour}, {size}; {note}"
         else:
-            ax.text(0.5, 0.5, "no object", ha="center", va="center", fontsize=7)
-        if row == 0:
-            fig.text(0.08, 0.97, "crops (learnt from)", fontsize=10)
-    ax = fig.add_subplot(grid[:, CROPS_SHOWN + 1 :])
+            note = f"no object in any crop ({len(app.crops)} crops)"
+        ax_crops.text(0, top - 2, note, fontsize=7, va="bottom")
+    ax_crops.set_title(
+        f"left: crops around the grounded fixations ({CROPS_SHOWN} shown per instance); "
+        "right column: mean appearance",
+        fontsize=9,
+    )
     table = job.grounded.table
     radius = table.get("radius_m")
     if radius is not None:
@@ -102,6 +113,15 @@ def plot_learnt(job: LearnJob, path: str | Path) -> None:
                 Rectangle((extent[0], extent[2]), s, s, facecolor="0.6", hatch="//", zorder=3)
             )
         ax.text(x, extent[2] - 0.01, g.symbol, ha="center", va="top", fontsize=6, zorder=10)
+    if job.model.goal:  # zoom on the arrangement (the whole table makes it tiny)
+        xy = np.array([g.table_xy_m for g in job.model.goal])
+        stack_m = max(g.level for g in job.model.goal) * max(sizes.values(), default=0.065)
+        lo, hi = xy.min(axis=0) - 0.12, xy.max(axis=0) + 0.12
+        hi[1] += stack_m
+        half = max(hi - lo) / 2
+        mid = (lo + hi) / 2
+        ax.set_xlim(mid[0] - half, mid[0] + half)
+        ax.set_ylim(mid[1] - half, mid[1] + half)
     ax.set_aspect("equal")
     ax.set_title(
         f"goal appearance: {drawn} of {len(job.model.goal)} objects drawn from their learnt "
@@ -114,7 +134,7 @@ def plot_learnt(job: LearnJob, path: str | Path) -> None:
     ax.yaxis.tick_right()
     fig.suptitle(
         f"instance learning: {sum(a.status == 'learnt' for a in job.appearances.values())} of "
-        f"{len(keys)} instances learnt from {len(job.views)} image(s); middle: mean appearances",
+        f"{len(keys)} instances learnt from {len(job.views)} image(s)",
         fontsize=11,
     )
     fig.savefig(str(path), dpi=110, bbox_inches="tight")
