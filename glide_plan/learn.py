@@ -33,11 +33,12 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from glide_plan.targets import make_targets, parse_table_pose, read_geometry, read_grounded
-from grounding.result import GroundedPlan
+from glide_plan.grounder import read_grounded
+from glide_plan.targets import make_targets, sizes_of
+from grounding.grounded_plan import GroundedPlan
 from perception.appearance import AppearanceError
 from perception.errors import GlideError, InputFileError
-from perception.fixations import TableOutline, read_fixations
+from perception.fixations import read_fixations
 from perception.instance_learning import (
     COLOUR_CLASSES,
     InstanceAppearance,
@@ -45,6 +46,7 @@ from perception.instance_learning import (
     View,
 )
 from perception.static_camera import read_camera_file, read_image
+from perception.table import CircleTable, RectTable, TableOutline
 
 logger = logging.getLogger(__name__)
 
@@ -137,10 +139,10 @@ class LearnJob:
 def _table(grounded: GroundedPlan, path: Path) -> TableOutline:
     t = grounded.table
     if t.get("radius_m") is not None:
-        return TableOutline("circle", radius_m=float(t["radius_m"]))
+        return CircleTable(float(t["radius_m"]))
     if t.get("rect_m") is not None:
         xmin, ymin, xmax, ymax = (float(v) for v in t["rect_m"])
-        return TableOutline("rect", rect_m=(xmin, ymin, xmax, ymax))
+        return RectTable((xmin, ymin, xmax, ymax))
     raise InputFileError("grounded plan has no table outline", path)
 
 
@@ -170,8 +172,7 @@ def instance_fixations(
 
 def goal_arrangement(grounded: GroundedPlan) -> list[GoalObject]:
     """Where the plan leaves each object: its last place (and stack level), else its start."""
-    sizes = read_geometry(grounded.domain)
-    targets = make_targets(grounded, parse_table_pose(None), sizes)
+    targets = make_targets(grounded, sizes=sizes_of(grounded))
     final: dict[str, GoalObject] = {}
     for inst in grounded.instances.values():
         if inst.version == 0:

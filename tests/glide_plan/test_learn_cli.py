@@ -7,32 +7,27 @@ from pathlib import Path
 
 import cv2
 import pytest
-from typer.testing import CliRunner, Result
+from conftest import ROOT, CliRun, run_glide
 
-from glide_plan.backends.pybullet_sim import COLOURS
+import glide_plan as glide
+from glide_plan.backends.pybullet_world import COLOURS
 from glide_plan.backends.scene_render import Box, oblique_camera, render_boxes
-from glide_plan.cli import app
 from glide_plan.learn import LearntAppearances
-from glide_plan.pipeline import ground_fixations, write_grounded
 from grounding.demo import read_scene
-from perception.fixations import TableOutline
 from perception.static_camera import camera_file_text
 
-ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "examples" / "tower-5"
-runner = CliRunner()
 
 
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     folder = tmp_path_factory.mktemp("learn")
-    job = ground_fixations(
-        EXAMPLE / "fixations.csv",
+    task = glide.load_task(
         ROOT / "domains" / "tower" / "domain.pddl",
         ROOT / "domains" / "tower" / "problems" / "tower-5.pddl",
-        TableOutline("circle", radius_m=0.6),
     )
-    write_grounded(folder / "grounded.json", job.model)
+    result = glide.ground(task, EXAMPLE / "fixations.csv", glide.CircleTable(0.6))
+    glide.write_grounded(folder / "grounded.json", result)
     scene = read_scene(EXAMPLE / "scene.json")
     boxes = [
         Box(n, o.xy_m, o.size_m, COLOURS[o.colour or "blue"][:3]) for n, o in scene.objects.items()
@@ -61,22 +56,19 @@ def learn(
     *extra: str,
     camera: str = "camera",
     image: Path | None = None,
-) -> Result:
-    return runner.invoke(
-        app,
-        [
-            "learn",
-            str(inputs["grounded"]),
-            "--image",
-            str(image or inputs["image"]),
-            "--camera",
-            str(inputs[camera]),
-            "--fixations",
-            str(inputs["fixations"]),
-            "--out",
-            str(out),
-            *extra,
-        ],
+) -> CliRun:
+    return run_glide(
+        "learn",
+        str(inputs["grounded"]),
+        "--image",
+        str(image or inputs["image"]),
+        "--camera",
+        str(inputs[camera]),
+        "--fixations",
+        str(inputs["fixations"]),
+        "--out",
+        str(out),
+        *extra,
     )
 
 
@@ -85,7 +77,7 @@ def test_learn_writes_appearances_crops_and_the_figure(
 ) -> None:
     out = tmp_path / "learnt"
     result = learn(inputs, out)
-    assert result.exit_code == 0, result.output
+    assert result.returncode == 0, result.stderr
     model = LearntAppearances.model_validate_json((out / "appearances.json").read_text())
     scene = read_scene(EXAMPLE / "scene.json")
     for name, obj in scene.objects.items():
@@ -102,7 +94,7 @@ def test_learn_writes_appearances_crops_and_the_figure(
     assert image is not None and image.shape[1] > 800
     schema = json.loads((out / "appearances.schema.json").read_text())
     assert "instances" in schema["properties"]
-    assert "learnt 5 of 6 instances from 1 image" in result.output
+    assert "learnt 5 of 6 instances from 1 image" in result.stderr
 
 
 def test_declared_colours_must_be_seen(inputs: dict[str, Path], tmp_path: Path) -> None:
@@ -110,9 +102,9 @@ def test_declared_colours_must_be_seen(inputs: dict[str, Path], tmp_path: Path) 
     attrs.write_text('[colour]\nblue-1 = "blue"\nred-1 = "purple"\n')
     out = tmp_path / "learnt"
     result = learn(inputs, out, "--attributes", str(attrs))
-    assert result.exit_code == 1
-    assert "'red-1' is declared 'purple' but no instance looks purple" in result.output
-    assert len(result.output.strip().splitlines()) == 1
+    assert result.returncode == 1
+    assert "'red-1' is declared 'purple' but no instance looks purple" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
     assert not out.exists()
 
 
@@ -152,8 +144,8 @@ def test_bad_input_is_one_line_and_writes_nothing(
         inputs = {**inputs, "bad": bad}
         camera = "bad"
     result = learn(inputs, out, camera=camera, image=image)
-    assert result.exit_code == 1, result.output
-    line = result.output.strip()
+    assert result.returncode == 1, result.stderr
+    line = result.stderr.strip()
     assert line.startswith("glide: ") and len(line.splitlines()) == 1
     assert re.search(message, line), line
     assert not out.exists()
