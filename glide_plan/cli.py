@@ -527,10 +527,18 @@ def execute(
         typer.echo(
             f"step {o.step:2d} {o.kind:5s} {o.object:12s} {status} {o.message}", err=is_stdout(out)
         )
+    tied = plan_file.posterior.map_class_size or 1
+    if tied > 1:  # the robot acted on the grounded instances, not on their names
+        typer.echo(
+            f"note: names ambiguous: gaze cannot tell this plan from {tied - 1} other(s); the "
+            "robot executed the demonstrated sequence of positions, on the objects found there",
+            err=True,
+        )
     typer.echo(
         json.dumps(
             {
                 "success": report.success,
+                "names_ambiguous": tied > 1,
                 "message": report.message,
                 "stacks": report.stacks,
                 "wall_s": round(report.wall_s, 2),

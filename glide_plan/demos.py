@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from glide_plan.grounder import GroundResult, ground
+from glide_plan.palette import assign_colours
 from glide_plan.task import Task, load_task
 from grounding.demo import (
     DemoTruth,
@@ -96,13 +97,14 @@ def simulate_demo(
         seed=seed,
     )
     moved = {s.object for s in plan}
+    colours = assign_colours(s for s in demo.positions_m if s in moved)
     scene = Scene(
         table=table,
         objects={
             s: SceneObject(
                 xy_m=(float(demo.positions_m[s][0]), float(demo.positions_m[s][1])),
-                size_m=config.cube_size_m,
-                colour=s.split("-")[0],
+                size_m=task.geometry.size_of(s),
+                colour=colours[s],
             )
             for s in demo.positions_m
             if s in moved

@@ -53,7 +53,8 @@ def execute(
 
     Raises:
         ExecutorError: no scene, a scene without the plan's objects or with a colour
-            the simulator cannot draw, a target out of reach, or pybullet missing.
+            the simulator cannot draw, a target out of reach, an object wider than
+            the gripper opens, or pybullet missing.
     """
     if scene is None:
         raise ExecutorError("the pybullet backend needs --scene (the objects on the table)")
@@ -71,12 +72,52 @@ def execute(
             f"(it knows {', '.join(COLOURS)}; leave it out for grey)"
         )
     check_reach(plan)
+    check_gripper(plan, scene)
     start_wall = time.perf_counter()
     sim = World(plan, scene, gui=gui)
     try:
         return _run(sim, plan, refine, search_radius_m, start_wall)
     finally:
         sim.close()
+
+
+#: The Panda hand's largest opening between its fingers (m).
+GRIPPER_OPENING_M = 0.08
+
+
+def check_gripper(plan: TargetPlan, scene: Scene) -> None:
+    """Refuse a pick of an object wider than the gripper opens (naming the step).
+
+    The width is the larger of the plan's size for the object and the scene's.
+    """
+    for t in plan.targets:
+        if t.kind != "pick":
+            continue
+        width = max(
+            plan.object_size_m.get(t.object, plan.object_size_m.get("*", 0.0)),
+            scene.objects[t.object].size_m if t.object in scene.objects else 0.0,
+        )
+        if width > GRIPPER_OPENING_M:
+            raise ExecutorError(
+                f"step {t.step} {t.step_text}: '{t.object}' is {width * 100:.1f} cm wide, wider "
+                f"than the gripper's {GRIPPER_OPENING_M * 100:.0f} cm opening"
+            )
+
+
+def _body_near(sim: World, xyz: np.ndarray, exclude: set[str]) -> str | None:
+    """The body whose centre is nearest ``xyz`` on the table plane, within its size."""
+    best, best_d = None, float("inf")
+    for name in sim.objects:
+        if name in exclude:
+            continue
+        d = float(np.hypot(*(sim.position(name)[:2] - xyz[:2])))
+        if d < best_d and d < sim.sizes[name]:
+            best, best_d = name, d
+    return best
+
+
+def _alias(symbol: str, body: str) -> str:
+    return "" if body == symbol else f" (the scene's {body}: the instance at the grounded place)"
 
 
 def _run(
@@ -109,6 +150,10 @@ def _run(
             seen_at[t.object] = blobs[k].centroid_uv
     outcomes: list[StepOutcome] = []
     released_at: dict[str, np.ndarray] = {}  # where the hand let go of each object
+    # plan symbol -> the simulated body grasped for it at its grounded place: the
+    # robot acts on instances, not on names (gaze may not tell same-looking
+    # objects, or the bins they go to, apart)
+    bound: dict[str, str] = {}
     transit = max(0.30, sim.table_z + 0.12 + sum(sim.sizes.values()))
     for t in plan.targets:
         goal = target_xyz(t)
@@ -147,27 +192,42 @@ def _run(
         else:
             sim.transit(above, quat)  # carrying: keep to the transit height
         if t.kind == "pick":
+            # the instance: the body at the grounded place, whatever its name
+            expected = bound.get(t.object) or _body_near(sim, goal, exclude=set(bound.values()))
             sim.grip(0.08, steps=60)
             grasp = goal + np.array([0, 0, GRASP_ABOVE_CENTRE_M])
             sim.line(above, grasp, quat)
             sim.grip(0.0)
             sim.line(grasp, above, quat)
-            ok = sim.holding(t.object)
-            msg = ("grasped" if ok else "grasp failed") + note
+            held = [n for n in sim.objects if sim.holding(n)]
+            ok = len(held) == 1 and (expected is None or held[0] == expected)
+            if ok:
+                bound[t.object] = held[0]
+            if not held:
+                msg = "grasp failed" + note
+            elif not ok:
+                msg = f"grasped {'+'.join(held)}, not the body at the grounded place" + note
+            else:
+                msg = "grasped" + _alias(t.object, held[0]) + note
         else:
+            body = bound.get(t.object, t.object)
             release = goal + np.array([0, 0, GRASP_ABOVE_CENTRE_M + 0.004])
             sim.line(above, release, quat)
-            sim.release(t.object)
+            sim.release(body)
             sim.settle(24)
-            released_at[t.object] = sim.position(t.object)
+            released_at[t.object] = sim.position(body)
             sim.line(release, above, quat)
             sim.settle(60)
-            pos = sim.position(t.object)
-            size = sim.sizes.get(t.object, 0.065)
-            if t.support is not None and t.support in sim.objects:
-                under = sim.position(t.support)
+            pos = sim.position(body)
+            size = sim.sizes.get(body, 0.065)
+            support = None if t.support is None else bound.get(t.support, t.support)
+            if support is not None and support in sim.objects:
+                under = sim.position(support)
                 off = float(np.hypot(*(pos[:2] - under[:2])))
-                ok = off < 0.45 * size and abs(pos[2] - under[2] - size) < 0.01
+                ok = (
+                    off < 0.45 * size
+                    and abs(pos[2] - under[2] - sim.sizes[support] / 2 - size / 2) < 0.01
+                )
                 rise_cm = (pos[2] - under[2]) * 100
                 msg = (
                     f"on {t.support}, {off * 100:.1f} cm off its centre, {rise_cm:.1f} cm above it"
@@ -178,7 +238,7 @@ def _run(
                 msg = f"placed {off * 100:.1f} cm from its target"
             if not ok:
                 msg = "missed: " + msg
-        pos = sim.position(t.object)
+        pos = sim.position(bound.get(t.object, t.object))
         outcomes.append(
             StepOutcome(
                 t.step, t.kind, t.object, ok, msg, (float(pos[0]), float(pos[1]), float(pos[2]))
@@ -189,7 +249,11 @@ def _run(
     for n in sim.objects:
         x, y, z = (float(v) for v in sim.position(n))
         final[n] = (x, y, z)
-    stacks = stacks_of(plan, final, sim.sizes)
+    symbol_of = {body: symbol for symbol, body in bound.items()}
+    stacks = {
+        loc: [symbol_of.get(b, b) for b in column]
+        for loc, column in stacks_of(plan, final, sim.sizes).items()
+    }
     ok_steps = all(o.success for o in outcomes)
     built = stacks_as_planned(plan, stacks)
     success = ok_steps and built

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from glide_plan.palette import PALETTE
 from glide_plan.poses import quaternion_xyzw, top_down_rotation
 from glide_plan.targets import ExecutorError, Target, TargetPlan
 from grounding.demo import Scene
@@ -39,12 +40,8 @@ CUBE_MASS_KG = 0.08
 REST = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785]
 #: The arm upright, out of the overhead camera's view of the table.
 UPRIGHT = [0.0, 0.0, 0.0, -0.1, 0.0, 0.1, 0.785]
-COLOURS = {
-    "blue": (0.1, 0.2, 0.9, 1.0),
-    "red": (0.9, 0.1, 0.1, 1.0),
-    "green": (0.1, 0.7, 0.2, 1.0),
-    "yellow": (0.95, 0.85, 0.1, 1.0),
-}
+#: The colours the simulator draws (named; see :mod:`glide_plan.palette`).
+COLOURS = PALETTE
 
 
 def _import_pybullet() -> Any:

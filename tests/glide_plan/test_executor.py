@@ -129,7 +129,7 @@ def test_unknown_backend_reach_and_scene_mismatch(demo: tuple[Path, GroundedPlan
     with pytest.raises(
         ExecutorError,
         match=r"scene object 'red-1' has colour 'crimson', which the simulator cannot draw "
-        r"\(it knows blue, red, green, yellow; leave it out for grey\)",
+        r"\(it knows blue, red, green, yellow, purple, orange, cyan, magenta; leave it out for grey\)",
     ):
         get_backend("pybullet")(plan, odd, {})
 
