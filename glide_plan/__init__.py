@@ -63,6 +63,8 @@ _API = {
     "simulate_demo": "glide_plan.demos",
     "evaluate": "glide_plan.demos",
     "fit": "glide_plan.demos",
+    "learn_appearances": "glide_plan.learn",
+    "write_learnt": "glide_plan.learn",
     "make_targets": "glide_plan.targets",
     "TargetPlan": "glide_plan.targets",
     "execute": "glide_plan.backends",
@@ -94,12 +96,14 @@ __all__ = [
     "execute",
     "fit",
     "ground",
+    "learn_appearances",
     "load_fixations",
     "load_task",
     "make_targets",
     "read_grounded",
     "simulate_demo",
     "write_grounded",
+    "write_learnt",
 ]
 
 
@@ -123,6 +127,7 @@ if TYPE_CHECKING:
         read_grounded,
         write_grounded,
     )
+    from glide_plan.learn import learn_appearances, write_learnt
     from glide_plan.targets import TargetPlan, make_targets
     from glide_plan.task import Geometry, Task, load_task
     from grounding.grounded_plan import GroundedPlan

@@ -253,6 +253,7 @@ SCHEMAS = {
     "scene": ("grounding.demo", "Scene"),
     "params": ("grounding.params", "ModelParams"),
     "plans": ("glide_plan.plans_json", "PlanListModel"),
+    "appearances": ("glide_plan.learn", "LearntAppearances"),
 }
 
 

@@ -50,7 +50,8 @@ class Target(BaseModel):
     location: str
     instance: str = Field(description="the grounded instance the target comes from")
     pose: PoseStamped = Field(
-        description="grasp (pick) or release (place) pose of the object's centre"
+        description="grasp (pick) or release (place) pose of the object's centre (see "
+        "TargetPlan.pose_point): position in frame_id, orientation the gripper's (z down)"
     )
     approach: GripperTranslation
     retreat: GripperTranslation
@@ -66,7 +67,19 @@ class TargetPlan(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    frame_id: str
+    frame_id: str = Field(description="the world frame the poses are in (--frame-id)")
+    pose_point: Literal["object-centre"] = Field(
+        "object-centre",
+        description="the point each pose positions: the object's geometric centre (for a "
+        "cube standing on the table, half its size above the table top); a robot brings its "
+        "tool centre point (between the finger pads) there, offset by tool_point_offset_m",
+    )
+    tool_point_offset_m: tuple[float, float, float] = Field(
+        (0.0, 0.0, 0.0),
+        description="where the tool centre point goes relative to the pose, in the pose's own "
+        "axes (metres; zero: at the object's centre). A backend may grip elsewhere and says so "
+        "(the pybullet Panda closes 1 cm above the centre)",
+    )
     world_from_table: list[list[float]] = Field(description="4x4 transform, table frame to world")
     table_z_m: float = Field(description="height of the table top in the world frame")
     object_size_m: dict[str, float]
