@@ -3,9 +3,9 @@
 Each name is one of instance learning's colour classes
 (:data:`perception.instance_learning.COLOUR_CLASSES`), its RGBA a saturated colour
 in the middle of the class's hue range, so that the simulator's camera (and the
-learner) tells every two of them apart. An object whose name starts with a colour
-(``red-1``) is drawn in it; others (``plate-1``) get the palette's colours in turn,
-skipping the ones the named objects already show.
+learner) tells every two of them apart (:mod:`perception.colour_names`). An object
+whose name starts with a colour (``red-1``) is drawn in it; others (``plate-1``) get
+the palette's colours in turn, skipping the ones the named objects already show.
 """
 
 from __future__ import annotations
@@ -13,25 +13,14 @@ from __future__ import annotations
 import logging
 from collections.abc import Iterable
 
+from perception.colour_names import NAMED_RGBA, colour_in_name
+
+__all__ = ["PALETTE", "assign_colours", "colour_in_name"]
+
 logger = logging.getLogger(__name__)
 
 #: Colour name -> RGBA (0-1), in the order unnamed objects get them.
-PALETTE: dict[str, tuple[float, float, float, float]] = {
-    "blue": (0.1, 0.2, 0.9, 1.0),
-    "red": (0.9, 0.1, 0.1, 1.0),
-    "green": (0.1, 0.7, 0.2, 1.0),
-    "yellow": (0.95, 0.85, 0.1, 1.0),
-    "purple": (0.55, 0.15, 0.9, 1.0),
-    "orange": (0.95, 0.5, 0.1, 1.0),
-    "cyan": (0.1, 0.8, 0.85, 1.0),
-    "magenta": (0.9, 0.1, 0.65, 1.0),
-}
-
-
-def colour_in_name(name: str) -> str | None:
-    """The palette colour a symbol's name starts with (``red-1`` -> ``red``), if any."""
-    head = name.split("-")[0].split("_")[0].lower()
-    return head if head in PALETTE else None
+PALETTE = NAMED_RGBA
 
 
 def assign_colours(names: Iterable[str]) -> dict[str, str]:
