@@ -6,7 +6,6 @@ from pathlib import Path
 
 import cv2
 import matplotlib
-import numpy as np
 
 from grounding.figures import plot_error_histogram, symbol_colours
 from perception.colour_names import NAMED_RGBA
@@ -23,6 +22,6 @@ def test_symbols_take_their_declared_or_named_colour() -> None:
 
 def test_error_histogram_is_written(tmp_path: Path) -> None:
     path = tmp_path / "errors.png"
-    plot_error_histogram(np.array([0.01, 0.04, 0.06, 0.2]), path, title="four")
+    plot_error_histogram([0.01, 0.04, 0.06, 0.2], path, title="four")
     image = cv2.imread(str(path))
     assert image is not None and image.shape[0] > 200
