@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
 
 from grounding.errors import GroundingError, InfeasibleSegmentation
 from grounding.glances import LagTerms, segment_with_glances
-from grounding.instances import beliefs, instance_keys, summarise
+from grounding.instances import SegmentSummary, beliefs, instance_keys, summarise
 from grounding.likelihood import PairLogLik, pair_loglik
 from grounding.method import (
     Grounding,
@@ -28,7 +29,13 @@ from grounding.method import (
     prepare,
 )
 from grounding.params import ROBUST, ModelParams
-from grounding.plan_posterior import GroupEvidence, PlanScore, PosteriorTooLarge, plan_posterior
+from grounding.plan_posterior import (
+    GroupEvidence,
+    InstanceEvidence,
+    PlanScore,
+    PosteriorTooLarge,
+    plan_posterior,
+)
 from grounding.plans import PlanSet
 from grounding.segmentation import Segmentation, segment
 from perception.fixations import FixationProgram
@@ -150,6 +157,7 @@ def ground_exact(
     top_k: int = 5,
     progress: Progress | None = None,
     beam: int | None = None,
+    evidence_with: Callable[[InstanceEvidence, SegmentSummary], InstanceEvidence] | None = None,
 ) -> Grounding:
     """Ground with exact segment inference and the plan posterior on the graph.
 
@@ -166,6 +174,9 @@ def ground_exact(
             posterior (approximate, for plan sets whose steps share instances in too
             many ways; :func:`~grounding.plan_posterior.plan_posterior`). ``None``:
             exact.
+        evidence_with: adds evidence of its own to each segmentation's instance
+            evidence (``(evidence, segment summary) -> evidence``), such as what was
+            seen at each step (:class:`~grounding.attributes.AppearanceEvidence`).
 
     Raises:
         GroundingError: fewer usable fixations than segments, no split of them
@@ -211,7 +222,11 @@ def ground_exact(
         else:
             weights = seg.membership()[0::2]
         summary = summarise(weights, xy)
-        evidence = GroupEvidence(summary, params.instances.revisit_sigma_m, program.table.area_m2)
+        evidence: InstanceEvidence = GroupEvidence(
+            summary, params.instances.revisit_sigma_m, program.table.area_m2
+        )
+        if evidence_with is not None:
+            evidence = evidence_with(evidence, summary)
         try:
             post = plan_posterior(
                 plan_set,
@@ -246,6 +261,8 @@ def ground_exact(
     same = next(post for s, _, post in per_length if s is seg)
     if same.num_plans > 1:
         evidence = GroupEvidence(summary, params.instances.revisit_sigma_m, program.table.area_m2)
+        if evidence_with is not None:
+            evidence = evidence_with(evidence, summary)
         same = plan_posterior(
             plan_set, len(plan), evidence, top_k=1, same_groups_as=plan, beam=beam
         )
