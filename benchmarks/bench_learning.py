@@ -195,12 +195,58 @@ def iou(a: np.ndarray, b: np.ndarray) -> float:
     return float((a & b).sum()) / union if union else 0.0
 
 
+def goal_figure(out: Path) -> Path:
+    """Run the learning job on the bundled sort-6 (grounded, a rendered image): its Fig. 8."""
+    import tempfile
+
+    import cv2
+
+    import glide_plan as glide
+    from glide_plan.backends.pybullet_world import COLOURS
+    from glide_plan.learn import learn_appearances, write_learnt
+    from grounding.demo import read_scene
+    from perception.static_camera import camera_file_text
+
+    example = ROOT / "examples" / "sort-6"
+    task = glide.load_task(
+        ROOT / "domains" / "sort" / "domain.pddl",
+        ROOT / "domains" / "sort" / "problems" / "sort-6.pddl",
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        grounded = Path(tmp) / "grounded.json"
+        glide.write_grounded(
+            grounded, glide.ground(task, example / "fixations.csv", glide.CircleTable(0.6))
+        )
+        scene = read_scene(example / "scene.json")
+        cam = oblique_camera(1.6, 65, -90)
+        boxes = [
+            Box(n, o.xy_m, o.size_m, COLOURS[o.colour or "blue"][:3])
+            for n, o in scene.objects.items()
+        ]
+        cv2.imwrite(str(Path(tmp) / "scene.png"), render_boxes(boxes, cam).image_bgr)
+        (Path(tmp) / "camera.toml").write_text(camera_file_text(cam))
+        job = learn_appearances(
+            grounded,
+            [(Path(tmp) / "scene.png", Path(tmp) / "camera.toml")],
+            example / "fixations.csv",
+        )
+        write_learnt(out, job)
+    return out / job.model.figure
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--layouts", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--verbose", action="store_true")
+    parser.add_argument(
+        "--figure-dir",
+        type=Path,
+        default=ROOT / "out" / "bench_learning",
+        help="where glide learn's folder for the bundled sort-6 (with its Fig. 8) is written",
+    )
     args = parser.parse_args()
+    print(f"goal appearance: {goal_figure(args.figure_dir)}")
 
     rows = []
     learnt_ok = learnt_n = empty_ok = empty_n = 0
