@@ -7,13 +7,17 @@ import shutil
 from pathlib import Path
 
 import pytest
-from conftest import DATA, DOMAINS, ROOT, run_glide
+from conftest import DATA, DOMAINS, ROOT, CliRun, run_glide
 
 from glide_plan.demos import simulate_demo
 from glide_plan.palette import PALETTE, assign_colours
 from glide_plan.task import load_task
 from grounding.demo import read_scene
 from grounding.simulate import SimConfig
+
+
+def glide(*args: object) -> CliRun:
+    return run_glide(*(str(a) for a in args))
 
 
 def test_palette_colours_names_without_one() -> None:
@@ -37,7 +41,7 @@ def test_simulate_reads_geometry_and_colours_plain_names(tmp_path: Path) -> None
 def test_an_object_wider_than_the_gripper_is_refused(tmp_path: Path) -> None:
     example = ROOT / "examples" / "tower-5"
     grounded = tmp_path / "grounded.json"
-    r = run_glide(
+    r = glide(
         "ground",
         example / "fixations.csv",
         "--domain",
@@ -50,7 +54,7 @@ def test_an_object_wider_than_the_gripper_is_refused(tmp_path: Path) -> None:
         grounded,
     )
     assert r.returncode == 0, r.stderr
-    r = run_glide(
+    r = glide(
         "execute",
         grounded,
         "--backend",
@@ -73,7 +77,7 @@ def test_every_bundled_example_executes_in_pybullet(example: str, tmp_path: Path
     folder = ROOT / "examples" / example
     truth = json.loads((folder / "truth.json").read_text())
     grounded = tmp_path / "grounded.json"
-    r = run_glide(
+    r = glide(
         "ground",
         folder / "fixations.csv",
         "--domain",
@@ -86,7 +90,7 @@ def test_every_bundled_example_executes_in_pybullet(example: str, tmp_path: Path
         grounded,
     )
     assert r.returncode == 0, r.stderr
-    r = run_glide("execute", grounded, "--backend", "pybullet", "--scene", folder / "scene.json")
+    r = glide("execute", grounded, "--backend", "pybullet", "--scene", folder / "scene.json")
     assert r.returncode == 0, r.stdout + r.stderr
     steps = [line for line in r.stdout.splitlines() if line.startswith("step")]
     assert steps and all(" ok " in line for line in steps), steps
