@@ -4,31 +4,37 @@ Arrays in, arrays out. For each instance the caller gives its grounded fixations
 in the table frame (metres) and the learner is given images with their cameras
 (:class:`View`). Then, as in the paper:
 
-1. every fixation is projected into every image and a square crop is cut around
-   it, its half-size proportional to the instance's spread (``crop_sigmas`` times
-   its 1-sigma, at least ``min_crop_half_m``);
-2. the background is what the crops share: a quantised colour is background if it
-   appears in the crops of at least half of the instances, or fills a large share of
-   the crops' borders (the table around the objects). The paper's "difference
-   between every two crops" is read this way: a colour common to crops of
-   different instances cannot be any one instance's. Pixels of a background
-   colour's chromaticity but darker (its shadows) are background too;
-3. each crop keeps its foreground component nearest its centre (most pixels in a
-   central disc, then largest), and the crops of one instance vote: a crop whose
-   component's colour is far from the instance's median colour picks the
-   component of that colour instead, or is dropped (a neighbour looked at by a
-   noisy fixation);
-4. the kept components give a distribution over named colour classes (the share of
-   the instance's pixels in each class), a hue/saturation histogram, the size in
-   metres (side of the square with the component's area, at the table plane) with
-   its spread over the crops, and the mean appearance crop (crops centred on the
-   component, resized to ``MEAN_CROP_PX``, averaged).
+1. every fixation is projected into every image (at ``fixation_z_m`` above the
+   table, an object's centre) and a square crop is cut around it, its half-size
+   proportional to the instance's spread (``crop_sigmas`` times its 1-sigma, at
+   least ``min_crop_half_m``);
+2. the background is what the crops share: a quantised chromaticity
+   (``r, g / (r + g + b)``) is background if it lies on the borders of the crops of
+   at least half of the instances, or fills a large share of all the crops' borders
+   (the table around the objects). The paper's "difference between every two
+   crops" is read this way: a colour common to the surroundings of different
+   instances is no one instance's. A pixel of a background chromaticity is
+   background over a range of brightness (its shading and shadows); pixels too dark
+   to have a colour are background too;
+3. the foreground is split into objects (connected pixels of one colour class), and
+   each crop votes for the object covering most of a disc at its centre; the object
+   with most votes in a view is the instance's there (none if fewer than
+   ``min_votes`` of the crops agree: an empty place). An object that one cube's
+   outline does not fit (touching or overlapping neighbours) is separated by
+   fitting cube outlines to it (:func:`cube_placements`), keeping the cube the
+   crops' centres fall in;
+4. the object gives a distribution over named colour classes (the share of its
+   pixels in each class), a hue/saturation histogram, the mean colour, the size in
+   metres (the side of the cube whose silhouette has its area and centroid,
+   :func:`fit_cube`) with its spread over the views, and the mean appearance crop
+   (the agreeing crops, re-centred on the object, resized to ``MEAN_CROP_PX``,
+   averaged).
 
 A learnt instance is found again in a new image with :meth:`InstanceLearner.detect`:
-the foreground component of about its size, within a search radius of a guess, whose
-colour histogram matches best (weighted by distance to the guess); its table
-position is that of a box of the learnt size whose silhouette has the component's
-centroid.
+among the objects within a search radius of a guess, each separated from touching
+ones first, the one whose colour histogram, mean colour, size and distance match
+best; its table position is the centre of the cube of the learnt size whose
+silhouette fits it.
 
 Frames: the table frame is z up with z = 0 on the table top; each
 :class:`~perception.camera.PinholeCamera`'s ``world_from_camera`` is its pose in
