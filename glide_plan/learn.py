@@ -188,6 +188,19 @@ def goal_arrangement(grounded: GroundedPlan) -> list[GoalObject]:
     return [g for s, g in final.items() if s in picked or s in moved]
 
 
+def _plan_fixations(grounded: GroundedPlan, gpath: Path) -> Path:
+    """The fixation program a plan was grounded from: as recorded, or beside the plan."""
+    recorded = Path(grounded.fixations.source)
+    for candidate in (recorded, gpath.parent / recorded):
+        if candidate.exists():
+            return candidate
+    raise InputFileError(
+        f"the fixation program the plan was grounded from ({recorded}) is not found from "
+        "here nor beside the plan: give --fixations",
+        gpath,
+    )
+
+
 def learn_appearances(
     grounded_path: str | Path,
     images: list[tuple[Path, Path]],
@@ -209,7 +222,7 @@ def learn_appearances(
     """
     gpath = Path(grounded_path)
     grounded = read_grounded(gpath)
-    fpath = Path(fixations_path) if fixations_path is not None else Path(grounded.fixations.source)
+    fpath = Path(fixations_path) if fixations_path is not None else _plan_fixations(grounded, gpath)
     if not images:
         raise LearnError("instance learning needs at least one --image with its --camera")
     program = read_fixations(fpath, _table(grounded, gpath))

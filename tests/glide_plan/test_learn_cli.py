@@ -150,3 +150,29 @@ def test_bad_input_is_one_line_and_writes_nothing(
     assert re.search(message, line), line
     assert not out.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".learnt")]
+
+
+def test_the_plans_fixations_are_found_or_asked_for(
+    inputs: dict[str, Path], tmp_path: Path
+) -> None:
+    data = json.loads(inputs["grounded"].read_text())
+    data["fixations"]["source"] = "nowhere/fixations.csv"
+    moved = tmp_path / "grounded.json"
+    moved.write_text(json.dumps(data))
+    out = tmp_path / "learnt"
+    r = run_glide(
+        "learn",
+        str(moved),
+        "--image",
+        str(inputs["image"]),
+        "--camera",
+        str(inputs["camera"]),
+        "--out",
+        str(out),
+    )
+    assert r.returncode == 1
+    assert r.stderr.strip() == (
+        f"glide: {moved}: the fixation program the plan was grounded from "
+        "(nowhere/fixations.csv) is not found from here nor beside the plan: give --fixations"
+    )
+    assert not out.exists()
