@@ -101,9 +101,11 @@ def _parse(domain_path: Path, problem_path: Path | None) -> object:
     from unified_planning.exceptions import UPException
     from unified_planning.io import PDDLReader
 
+    from glide_plan.up_environment import reader_environment
+
     blamed = domain_path if problem_path is None else problem_path
     try:
-        reader = PDDLReader()
+        reader = PDDLReader(reader_environment())
         if problem_path is None:
             return reader.parse_problem(str(domain_path))
         return reader.parse_problem(str(domain_path), str(problem_path))
