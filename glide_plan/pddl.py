@@ -1,16 +1,21 @@
-"""Read a PDDL domain and problem into a validated task (through unified-planning).
+"""Read a PDDL domain and problem into a validated task.
 
-Every problem a user can put in the files ends in :class:`PDDLError` with one line
-naming the file and, for syntax errors, the line and column.
+pyperplan's reader with GLIDE's own checks reads them first (fast,
+:mod:`glide_plan.pddl_fast`); whenever it declines, unified-planning reads them and its
+messages name the fault. Every problem a user can put in the files ends in
+:class:`PDDLError` with one line naming the file and, for syntax errors, the line and
+column.
 """
 
 from __future__ import annotations
 
+import functools
 import logging
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
+from glide_plan.pddl_fast import FastParse, NotFast, parse_fast
 from perception.errors import GlideError
 
 logger = logging.getLogger(__name__)
@@ -28,14 +33,16 @@ class PDDLError(GlideError):
 
 @dataclass(frozen=True)
 class PddlTask:
-    """A PDDL task read and checked by unified-planning.
+    """A PDDL task read and checked (by pyperplan's reader, or unified-planning's).
 
     Attributes:
         domain_path: the domain file.
         problem_path: the problem file.
         domain_name: the name after ``(define (domain ...``.
         problem_name: the name after ``(define (problem ...``.
-        up_problem: the ``unified_planning.model.Problem``.
+        parameters: each action's parameter names (without ``?``) in declaration order.
+        fast: pyperplan's parse of the files, when its reader and checks accepted them
+            (:mod:`glide_plan.pddl_fast`); ``None`` when unified-planning read them.
 
     """
 
@@ -43,15 +50,17 @@ class PddlTask:
     problem_path: Path
     domain_name: str
     problem_name: str
-    up_problem: object
+    parameters: dict[str, list[str]] = field(hash=False)
+    fast: FastParse | None = field(default=None, hash=False, compare=False)
+
+    @functools.cached_property
+    def up_problem(self) -> object:
+        """The ``unified_planning.model.Problem``, read on first use (a validator's)."""
+        return _parse(self.domain_path, self.problem_path)
 
     def action_parameters(self) -> dict[str, list[str]]:
         """Each action's parameter names (without ``?``) in declaration order."""
-        problem = self.up_problem
-        return {
-            action.name: [p.name for p in action.parameters]
-            for action in problem.actions  # type: ignore[attr-defined]
-        }
+        return {name: list(params) for name, params in self.parameters.items()}
 
 
 def _read_text(path: Path, what: str) -> str:
@@ -168,9 +177,24 @@ def read_task(domain_path: str | Path, problem_path: str | Path) -> PddlTask:
             problem_path,
         )
     try:
+        fast = parse_fast(domain_text, problem_text)
+    except NotFast as why:
+        logger.debug("pyperplan's reader declined (%s): reading with unified-planning", why)
+    else:
+        logger.debug("read %s / %s with pyperplan", domain_path, problem_path)
+        return PddlTask(
+            domain_path, problem_path, domain_name, problem_name, fast.action_parameters, fast
+        )
+    try:
         up_problem = _parse(domain_path, problem_path)
     except PDDLError:
         _parse(domain_path, None)  # a fault in the domain is reported on the domain file
         raise
     logger.debug("read %s / %s", domain_path, problem_path)
-    return PddlTask(domain_path, problem_path, domain_name, problem_name, up_problem)
+    parameters = {
+        action.name: [p.name for p in action.parameters]
+        for action in up_problem.actions  # type: ignore[attr-defined]
+    }
+    task = PddlTask(domain_path, problem_path, domain_name, problem_name, parameters)
+    object.__setattr__(task, "up_problem", up_problem)  # the cached property's value
+    return task

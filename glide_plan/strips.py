@@ -136,8 +136,11 @@ def ground(task: PddlTask, roles: Roles) -> StripsTask:
     # files already, so anything raised here is reported as a grounding failure.
     try:
         with contextlib.redirect_stdout(io.StringIO()):
-            domain = parser.parse_domain(read_from_file=False)
-            problem = parser.parse_problem(domain, read_from_file=False)
+            if task.fast is not None:  # read by pyperplan already
+                domain, problem = task.fast.domain, task.fast.problem
+            else:
+                domain = parser.parse_domain(read_from_file=False)
+                problem = parser.parse_problem(domain, read_from_file=False)
             pp_task = pp_grounding.ground(
                 problem, remove_statics_from_initial_state=True, remove_irrelevant_operators=False
             )

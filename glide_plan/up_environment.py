@@ -23,7 +23,7 @@ logger = logging.getLogger(__name__)
 def _lazy_environment_class() -> type:
     from unified_planning.environment import Environment
 
-    class LazyFactoryEnvironment(Environment):  # type: ignore[misc]
+    class LazyFactoryEnvironment(Environment):
         """``Environment`` with the engine factory built on first use."""
 
         def __init__(self) -> None:
