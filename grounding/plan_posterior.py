@@ -37,7 +37,8 @@ from grounding.errors import GroundingError
 from grounding.instances import SegmentSummary, instance_keys
 from grounding.plans import PlanSet, Step
 
-Signature = tuple[tuple[str, tuple[int, ...]], ...]
+#: For each symbol still looked at, the steps at its current instance (a set of pairs).
+Signature = frozenset[tuple[str, tuple[int, ...]]]
 
 
 class InstanceEvidence(Protocol):
@@ -139,11 +140,69 @@ class PlanPosterior:
     pruned: bool = False
 
 
+#: Marks a (signature, step) pair whose effect is not computed yet.
+_UNSEEN: tuple[int, float] = (-1, 0.0)
+
+#: A partial plan's steps as parent pointers: ``(last step, the steps before)``.
+Path = tuple[Step, "Path"] | None
+
+
 @dataclass
 class _Entry:
     log_sum: float
     count: int
-    best: list[tuple[float, int, tuple[Step, ...]]] = field(default_factory=list)
+    best: list[tuple[float, int, Path]] = field(default_factory=list)
+
+
+def _spelled(path: Path) -> tuple[Step, ...]:
+    """The steps of a parent-pointer path, first step first."""
+    steps = []
+    while path is not None:
+        step, path = path
+        steps.append(step)
+    return tuple(reversed(steps))
+
+
+def _too_large(num_plans: int, max_states: int) -> str:
+    return (
+        f"the posterior over {num_plans:,} plans needs more than "
+        f"{max_states:,} partial-plan states (steps share instances in too many "
+        "ways); ground with --beam N (approximate, e.g. 10), --method is, or a task with "
+        "fewer shared locations"
+    )
+
+
+def _move(
+    sig: Signature,
+    item: str,
+    j: int,
+    drop: frozenset[str],
+    wanted: dict[int, tuple[int, ...]] | None,
+    evidence: InstanceEvidence,
+    sig_of: list[Signature],
+    sig_ids: dict[Signature, int],
+) -> tuple[int, float] | None:
+    """Step ``j`` looking at ``item`` applied to a signature: new signature id, delta.
+
+    ``drop``: the symbols the new signature loses (no later step looks at them, or
+    the step moves them). ``None``: the step breaks ``same_groups_as`` (``wanted``).
+    New signatures are interned in ``sig_of`` / ``sig_ids``.
+    """
+    table = dict(sig)
+    group = table.get(item, ())
+    new_group = (*group, j)
+    if wanted is not None and new_group != tuple(x for x in wanted[j] if x <= j):
+        return None
+    delta = evidence(item, new_group) - evidence(item, group)
+    table[item] = new_group
+    for symbol in drop:
+        table.pop(symbol, None)
+    new_sig: Signature = frozenset(table.items())
+    new_id = sig_ids.get(new_sig)
+    if new_id is None:
+        new_id = sig_ids[new_sig] = len(sig_of)
+        sig_of.append(new_sig)
+    return new_id, delta
 
 
 def _future_items(plan_set: PlanSet, length: int) -> tuple[dict[int, frozenset[str]], list[int]]:
@@ -270,14 +329,24 @@ def plan_posterior(
     future, order = _future_items(plan_set, length)
     if plan_set.root not in future:
         return PlanPosterior(length, 0, -math.inf, [], 0)
-    layers: dict[int, dict[Signature, _Entry]] = {
-        plan_set.root: {(): _Entry(0.0, 1, [(0.0, 0, ())])}
-    }
+    # Merged states are keyed by an interned signature id; a step's effect on a
+    # signature (the new signature and the evidence delta) depends only on the
+    # signature and the step's (depth, item, moved object, live symbols), so it is
+    # computed once per pair and looked up after. Best partial plans keep their steps
+    # as parent pointers ``(step, parent)``, spelled out at the end.
+    sig_of: list[Signature] = [frozenset()]
+    sig_ids: dict[Signature, int] = {frozenset(): 0}
+    moves: dict[tuple[int, int], tuple[int, float] | None] = {}
+    edge_ids: dict[tuple[int, str, frozenset[str]], int] = {}
+    layers: dict[int, dict[int, _Entry]] = {plan_set.root: {0: _Entry(0.0, 1, [(0.0, 0, None)])}}
     finals: list[_Entry] = []
     tie = 0
     num_states = 0
+    created = 1  # states made (the root's); without a beam, all are visited
     pruned = False
     every = max(len(order) // 100, 1)
+    log1p, exp, inf = math.log1p, math.exp, -math.inf
+    heappush, heapreplace = heapq.heappush, heapq.heapreplace
     for done, node in enumerate(order):
         if progress is not None and done % every == 0:
             progress(done, len(order))
@@ -289,52 +358,66 @@ def plan_posterior(
             entries, pruned = dict(kept), True
         num_states += len(entries)
         if beam is None and num_states > max_states:
-            raise PosteriorTooLarge(
-                f"the posterior over {plan_set.count():,} plans needs more than "
-                f"{max_states:,} partial-plan states (steps share instances in too many "
-                "ways); ground with --beam N (approximate, e.g. 10), --method is, or a task with "
-                "fewer shared locations"
-            )
+            raise PosteriorTooLarge(_too_large(plan_set.count(), max_states))
         if plan_set.is_final(node):
             finals.extend(entries.values())
             continue
         j = plan_set.depth(node)
+        here = future[node]
+        sources = [
+            (sid, e, max(b[0] for b in e.best) if e.best else inf, e.best)
+            for sid, e in entries.items()
+        ]
         for step, child in plan_set.successors(node):
             if child not in future or (accept is not None and not accept(j, step)):
                 continue
-            live = future[child]
+            item = step.item
+            drop = (here | {item}) - future[child]
+            if step.moves:
+                drop |= {step.object}
+            edge_key = (j, item, drop)
+            edge = edge_ids.get(edge_key)
+            if edge is None:
+                edge = edge_ids[edge_key] = len(edge_ids)
             target = layers.setdefault(child, {})
-            for sig, entry in entries.items():
-                table = dict(sig)
-                group = table.get(step.item, ())
-                new_group = (*group, j)
-                if wanted is not None and new_group != tuple(x for x in wanted[j] if x <= j):
+            for sid, entry, entry_top, entry_best in sources:
+                move = moves.get((sid, edge), _UNSEEN)
+                if move is _UNSEEN:
+                    move = moves[(sid, edge)] = _move(
+                        sig_of[sid], item, j, drop, wanted, group_log_evidence, sig_of, sig_ids
+                    )
+                if move is None:
                     continue
-                delta = group_log_evidence(step.item, new_group) - group_log_evidence(
-                    step.item, group
-                )
-                table[step.item] = new_group
-                if step.moves:
-                    table.pop(step.object, None)
-                new_sig: Signature = tuple(sorted((s, g) for s, g in table.items() if s in live))
-                out = target.get(new_sig)
+                new_sid, delta = move
+                out = target.get(new_sid)
                 if out is None:
-                    out = _Entry(-math.inf, 0)
-                    target[new_sig] = out
-                out.log_sum = _logaddexp(out.log_sum, entry.log_sum + delta)
+                    out = target[new_sid] = _Entry(inf, 0)
+                    created += 1
+                    if created > max_states and beam is None:
+                        # without a beam every state made is visited: say so now
+                        raise PosteriorTooLarge(_too_large(plan_set.count(), max_states))
+                # log(exp(a) + exp(b)), as _logaddexp, inline
+                a, b = out.log_sum, entry.log_sum + delta
+                if a < b:
+                    a, b = b, a
+                out.log_sum = a if b == inf else a + log1p(exp(b - a))
                 out.count += entry.count
-                for score, _, path in entry.best:
+                best = out.best
+                if len(best) >= top_k and entry_top + delta <= best[0][0]:
+                    tie += len(entry_best)  # none of them would enter the heap
+                    continue
+                for score, _, path in entry_best:
                     tie += 1
-                    item = (score + delta, tie, (*path, step))
-                    if len(out.best) < top_k:
-                        heapq.heappush(out.best, item)
-                    elif item[0] > out.best[0][0]:
-                        heapq.heapreplace(out.best, item)
+                    cand = (score + delta, tie, (step, path))
+                    if len(best) < top_k:
+                        heappush(best, cand)
+                    elif cand[0] > best[0][0]:
+                        heapreplace(best, cand)
     if progress is not None:
         progress(len(order), len(order))
     if not finals:
         return PlanPosterior(length, 0, -math.inf, [], num_states, pruned)
     log_z = float(np.logaddexp.reduce([e.log_sum for e in finals]))
     best = heapq.nlargest(top_k, (b for e in finals for b in e.best))
-    top = [PlanScore(path, score, score - log_z) for score, _, path in best]
+    top = [PlanScore(_spelled(path), score, score - log_z) for score, _, path in best]
     return PlanPosterior(length, sum(e.count for e in finals), log_z, top, num_states, pruned)
