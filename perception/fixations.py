@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import csv
 import math
+import re
+import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -97,7 +100,9 @@ def read_labelled_fixations(
         text = path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError as err:
         raise InputFileError("fixation file is not UTF-8 text", path) from err
-    lines = [ln for ln in text.splitlines() if ln.strip()]
+    first, _, body = text.partition("\n")
+    bulk_ok = first.strip() != "" and "\r" not in body and "\n\n" not in body.rstrip("\n")
+    lines = [first] if bulk_ok else [ln for ln in text.splitlines() if ln.strip()]
     if not lines:
         raise InputFileError("fixation file is empty", path)
     reader = csv.reader(lines)
@@ -111,29 +116,19 @@ def read_labelled_fixations(
         )
     cols = [header.index(c) for c in REQUIRED_COLUMNS]
     label_col = header.index(label_column) if label_column in header else None
-    labels_raw: list[int] = []
-    rows: list[tuple[float, float, float]] = []
-    for row_no, row in enumerate(reader, start=2):
-        try:
-            values = tuple(_parse_float(row[c]) if c < len(row) else math.nan for c in cols)
-        except ValueError:
-            bad = next(row[c] for c in cols if c < len(row) and not _is_number(row[c]))
-            raise InputFileError(f"row {row_no}: '{bad}' is not a number", path) from None
-        rows.append(values)  # type: ignore[arg-type]
-        if label_col is not None:
-            try:
-                labels_raw.append(int(float(row[label_col])))
-            except (ValueError, IndexError):
-                raise InputFileError(
-                    f"row {row_no}: label '{row[label_col] if label_col < len(row) else ''}' "
-                    "is not an integer",
-                    path,
-                ) from None
-    if not rows:
+    bulk = _parse_bulk(body.rstrip("\n"), len(header), cols, label_col) if bulk_ok else None
+    if bulk is None and bulk_ok:  # the rows one by one after all
+        lines = [ln for ln in text.splitlines() if ln.strip()]
+        reader = csv.reader(lines)
+        next(reader)
+    # row by row when the bulk parse declines: blank cells, quotes, bad values (named
+    # by their row), ragged rows
+    data, labels_all = bulk if bulk is not None else _parse_rows(reader, cols, label_col, path)
+    n_rows = data.shape[0]
+    if n_rows == 0:
         raise InputFileError("fixation file has a header but no samples", path)
-    data = np.asarray(rows, dtype=float)
     program, on = _program(data[:, 0], data[:, 1:3], table, str(path), first_row=2)
-    labels = np.asarray(labels_raw, dtype=np.int64)[on] if label_col is not None else None
+    labels = labels_all[on] if labels_all is not None else None
     return program, labels
 
 
@@ -244,6 +239,71 @@ def _time_unit(median_step: float, largest: float) -> str | None:
     if median_step > 1.0:
         return "milliseconds"
     return None
+
+
+#: A character the bulk parser does not read (it reads digits, signs, exponents, nan).
+_NOT_BULK = re.compile(r"[^0-9.eE+\-, \tnaN\n]")
+
+
+def _parse_bulk(
+    body: str, n_cols: int, cols: list[int], label_col: int | None
+) -> tuple[np.ndarray, np.ndarray | None] | None:
+    """All rows at once in numpy's C number parser, or ``None`` if the file needs care.
+
+    ``body``: the file after its header line, one row per line. Only files
+    whose every row has ``n_cols`` plain numeric cells are read here (the values are
+    those ``float`` gives cell by cell); anything else (a blank cell, a quote, a word,
+    a ragged row, a label that is not a whole number) returns ``None`` and the
+    row-by-row reader reads the file and names the faulty row.
+    """
+    if not body or _NOT_BULK.search(body):
+        return None
+    n_rows = body.count("\n") + 1
+    flat_text = body.replace("\n", ",")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)  # a partial read: refuse
+        try:
+            flat = np.fromstring(flat_text, dtype=float, sep=",")
+        except (ValueError, DeprecationWarning):
+            return None
+    if flat.size != n_rows * n_cols:
+        return None
+    table = flat.reshape(n_rows, n_cols)
+    data = np.ascontiguousarray(table[:, cols])
+    labels = None
+    if label_col is not None:
+        raw = table[:, label_col]
+        if not np.isfinite(raw).all():
+            return None
+        labels = np.trunc(raw).astype(np.int64)  # as int(float(cell))
+    return data, labels
+
+
+def _parse_rows(
+    reader: Iterator[list[str]], cols: list[int], label_col: int | None, path: Path
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Rows one by one with the csv module; a bad cell is an error naming its row."""
+    labels_raw: list[int] = []
+    rows: list[tuple[float, ...]] = []
+    for row_no, row in enumerate(reader, start=2):
+        try:
+            values = tuple(_parse_float(row[c]) if c < len(row) else math.nan for c in cols)
+        except ValueError:
+            bad = next(row[c] for c in cols if c < len(row) and not _is_number(row[c]))
+            raise InputFileError(f"row {row_no}: '{bad}' is not a number", path) from None
+        rows.append(values)
+        if label_col is not None:
+            try:
+                labels_raw.append(int(float(row[label_col])))
+            except (ValueError, IndexError):
+                raise InputFileError(
+                    f"row {row_no}: label '{row[label_col] if label_col < len(row) else ''}' "
+                    "is not an integer",
+                    path,
+                ) from None
+    data = np.asarray(rows, dtype=float).reshape(len(rows), len(cols))
+    labels = np.asarray(labels_raw, dtype=np.int64) if label_col is not None else None
+    return data, labels
 
 
 def _is_number(text: str) -> bool:
