@@ -82,8 +82,10 @@ def _check_domain(domain: Any) -> None:
     for t in domain.types:
         if t != "object":
             claim(t, "type")
-    for p in domain.predicates:
+    for p, predicate in domain.predicates.items():
         claim(p, "predicate")
+        if not all(_NAME.match(name[1:]) for name, _ in predicate.signature):
+            raise NotFast(f"predicate {p}: a parameter is not a PDDL name")
     for a in domain.actions:
         claim(a, "action")
     for c in domain.constants:

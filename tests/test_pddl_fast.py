@@ -67,9 +67,13 @@ def slow_verdict(domain: Path, problem: Path, monkeypatch: pytest.MonkeyPatch) -
 
 
 def _agree(seed: int, n: int, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Compared: accepted, or refused and which file is blamed. (The wording comes from
+    # unified-planning on both paths; it can differ between a file's first and second
+    # reading in one process, as unified-planning's environment keeps expressions.)
     disagree = []
     for domain, problem in mutants(seed, n, tmp_path):
-        fast, slow = verdict(domain, problem), slow_verdict(domain, problem, monkeypatch)
+        fast = verdict(domain, problem).split(": ")[0]
+        slow = slow_verdict(domain, problem, monkeypatch).split(": ")[0]
         if fast != slow:
             disagree.append((domain, problem, fast, slow))
     assert not disagree, disagree[:3]
