@@ -356,37 +356,82 @@ def evaluate(
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
     beam: BeamOpt = None,
+    dask: Annotated[
+        bool, typer.Option("--dask", help="Run the demos as tasks on a local Dask cluster.")
+    ] = False,
+    scheduler: Annotated[
+        str | None,
+        typer.Option("--scheduler", help="Run them on this Dask scheduler (tcp://HOST:PORT)."),
+    ] = None,
+    workers: Annotated[
+        int | None, typer.Option("--workers", min=1, help="--dask: worker processes (cores).")
+    ] = None,
+    grounded_dir: Annotated[
+        Path | None,
+        typer.Option("--grounded-dir", help="Write each demo's grounded.json under this folder."),
+    ] = None,
 ) -> None:
     """Ground every demonstration in FOLDER and score it against its ground truth."""
     import json
     from dataclasses import asdict
 
     from glide_plan.demos import evaluate as evaluate_demos
-    from grounding.evaluate import summarise_scores
+    from grounding.evaluate import DemoScore, summarise_scores
     from grounding.params import ModelParams
 
     model_params = _params(params)
     assert model_params is None or isinstance(model_params, ModelParams)
     if method is Method.is_ and beam is not None:
         raise OptionError("--beam applies to --method exact")
-    with progress_bar("evaluating") as progress:
-        results = evaluate_demos(
-            folder,
-            method.value,
-            model_params,
-            beam=beam,
-            samples=samples,
-            progress=progress,
-        )
-    summary = summarise_scores([r.score for r in results])
+    scored: list[tuple[Path, DemoScore]] = []
+    n_failed = 0
+    if dask or scheduler is not None or grounded_dir is not None:
+        from glide_plan.corpus import LOCAL, SERIAL, evaluate_corpus, write_grounded_dir
+
+        where = scheduler or (LOCAL if dask else SERIAL)
+        with progress_bar("evaluating") as progress:
+            outcomes = evaluate_corpus(
+                folder,
+                method.value,
+                model_params,
+                beam=beam,
+                samples=samples,
+                scheduler=where,
+                workers=workers,
+                progress=progress,
+            )
+        for o in outcomes:
+            if o.error is not None:
+                n_failed += 1
+                typer.echo(f"glide: {o.error}", err=True)
+        scored = [(o.folder, o.score) for o in outcomes if o.score is not None]
+        if grounded_dir is not None:
+            n = write_grounded_dir(grounded_dir, folder, outcomes)
+            typer.echo(f"wrote {n} grounded plans -> {grounded_dir}", err=True)
+        if not scored:
+            raise typer.Exit(1)
+    else:
+        with progress_bar("evaluating") as progress:
+            results = evaluate_demos(
+                folder,
+                method.value,
+                model_params,
+                beam=beam,
+                samples=samples,
+                progress=progress,
+            )
+        scored = [(r.folder, r.score) for r in results]
+    summary = summarise_scores([s for _, s in scored])
     if figure is not None:
         from grounding.figures import plot_error_histogram
 
         plot_error_histogram(summary.errors_m, figure, title=f"{folder.name}: {method.value}")
     if as_json:
         data = asdict(summary)
-        data["demos"] = [{"folder": str(r.folder), **asdict(r.score)} for r in results]
+        data["demos"] = [{"folder": str(d), **asdict(sc)} for d, sc in scored]
         typer.echo(json.dumps(data, indent=2))
+        if n_failed:
+            raise typer.Exit(1)
         return
     typer.echo(f"demos: {summary.n_demos}   objects: {summary.n_objects}   method: {method.value}")
     typer.echo(f"within 10 cm: {summary.within_10cm:.1%}   within 5 cm: {summary.within_5cm:.1%}")
@@ -396,6 +441,9 @@ def evaluate(
         f"{summary.plan_equivalent_rate:.1%} up to gaze-indistinguishable renamings"
     )
     typer.echo(f"median boundary error: {summary.median_boundary_error_s:.3f} s")
+    if n_failed:
+        typer.echo(f"glide: {n_failed} demo{'s' if n_failed > 1 else ''} failed", err=True)
+        raise typer.Exit(1)
 
 
 @app.command()
