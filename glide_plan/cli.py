@@ -12,7 +12,7 @@ from __future__ import annotations
 import enum
 import logging
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -135,6 +135,9 @@ def plans(
                 f"{total:,} plans: too many to list; use --limit N, --sample N or --count",
                 problem,
             )
+        if not as_json:  # text: operator indices to cached step texts, one write
+            _echo_plans(graph, limit, total)
+            return
         listed = graph.list_plans(limit)
         chosen = listed.plans
         selection = "all" if listed.status.value == "complete" else "first"
@@ -159,6 +162,27 @@ def plans(
     typer.echo(
         f"# {len(chosen)} of {total:,} plans ({what}); shortest plan {graph.shortest_length} steps",
         err=True,
+    )
+
+
+def _echo_plans(graph: Any, limit: int | None, total: int) -> None:
+    """Print up to ``limit`` plans of a plan graph, one per line, and the summary line.
+
+    Each operator's step text is formatted once and the plans are written in one go
+    (formatting every step of every plan was most of the listing's time).
+    """
+    texts = [str(op.step) for op in graph.task.operators]
+    lines = []
+    for ops in graph.iter_plan_ops():
+        if limit is not None and len(lines) >= limit:
+            break
+        lines.append(" ".join([texts[i] for i in ops]))
+    if lines:
+        typer.echo("\n".join(lines))
+    status = "complete" if len(lines) == total else "truncated"
+    shortest = graph.shortest_length
+    typer.echo(
+        f"# {len(lines)} of {total:,} plans ({status}); shortest plan {shortest} steps", err=True
     )
 
 
