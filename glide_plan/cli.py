@@ -172,7 +172,7 @@ def _echo_plans(graph: Any, limit: int | None, total: int) -> None:
     (formatting every step of every plan was most of the listing's time).
     """
     texts = [str(op.step) for op in graph.task.operators]
-    lines = []
+    lines: list[str] = []
     for ops in graph.iter_plan_ops():
         if limit is not None and len(lines) >= limit:
             break
