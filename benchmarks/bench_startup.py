@@ -125,8 +125,9 @@ def norm(action: str) -> str:
 def part2(repeat: int, sizes: dict[str, list[int]], timeout: int) -> None:
     kstar = (
         "import json, sys\n"
+        "from pathlib import Path\n"
         "from kstar_planner import planners\n"
-        "out = planners.plan_topq(sys.argv[1], sys.argv[2], quality_bound=1.0, "
+        "out = planners.plan_topq(Path(sys.argv[1]), Path(sys.argv[2]), quality_bound=1.0, "
         f"number_of_plans_bound=None, timeout={timeout})\n"
         "print(json.dumps(None if out.get('timeout_triggered') else "
         "[p['actions'] for p in out['plans']]))\n"
@@ -138,11 +139,10 @@ def part2(repeat: int, sizes: dict[str, list[int]], timeout: int) -> None:
             problem = folder / "problems" / f"{family}-{n}.pddl"
             domain = folder / "domain.pddl"
             cmd = [*GLIDE, "plans", "-p", str(problem), "--limit", "100000000"]
-            t_glide, _, listed = cpu(cmd, repeat)
-            mine = {
-                tuple(norm(s) for s in line.replace(") (", ")|(").split("|"))
-                for line in listed.splitlines()
-            }
+            t_glide, _, _ = cpu(cmd, repeat)
+            # the set from the JSON listing (its steps carry the grounded PDDL action)
+            _, _, as_json = cpu([*cmd, "--json"], 1)
+            mine = {tuple(norm(s["pddl"]) for s in p) for p in json.loads(as_json)["plans"]}
             try:
                 t_kstar, _, theirs_text = cpu([PY, "-c", kstar, str(domain), str(problem)], repeat)
             except SystemExit as err:
