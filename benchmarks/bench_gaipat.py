@@ -49,7 +49,15 @@ from grounding.params import PAPER, ROBUST, ModelParams, value_at, with_values  
 from perception.fixations import read_fixations  # noqa: E402
 
 DOMAIN = ROOT / "domains" / "duplo" / "domain.pddl"
-SHARED = ROOT.parent / "shared" / "data" / "gaipat"
+# ``shared/data/gaipat`` beside the repository (or beside a folder above it: a worktree)
+SHARED = next(
+    (
+        p / "shared" / "data" / "gaipat"
+        for p in ROOT.parents
+        if (p / "shared" / "data" / "gaipat" / "participants").is_dir()
+    ),
+    ROOT.parent / "shared" / "data" / "gaipat",
+)
 
 
 def pick_points(

@@ -33,6 +33,7 @@ from grounding.demo import (
     relative_to,
     write_model,
 )
+from grounding.known_places import PLACES_FILENAME, KnownPlace, KnownPlaces
 from perception.errors import GlideError, InputFileError
 from perception.files import atomic_write_text
 from perception.fixations import write_fixations_csv
@@ -50,6 +51,10 @@ logger = logging.getLogger(__name__)
 
 PLATE = TableModel(rect_m=(0.0, 0.0, 0.76, 0.38))
 MIN_OVERLAP_M2 = 1e-5
+#: Standard deviation of a known assembly slot's place (m): where gaze puts a slot
+#: drawn on the slides (calibration offsets of a few cm, the stack's height seen at
+#: an angle), not the slide's own precision.
+SLOT_SIGMA_M = 0.03
 
 
 @dataclass(frozen=True)
@@ -130,6 +135,20 @@ def problem_pddl(name: str, steps: list[Step]) -> tuple[str, list[str]]:
     return text, plan
 
 
+def slot_places(steps: list[Step], sigma_m: float = SLOT_SIGMA_M) -> KnownPlaces:
+    """The known places of a figure's assembly slots ``d1..dn`` (from the instructions).
+
+    ``d0``, filled by the experimenter, is left out: no step looks at it.
+    """
+    return KnownPlaces(
+        places={
+            f"d{s.index}": KnownPlace(xy_m=s.destination.centre_m, sigma_m=sigma_m)
+            for s in steps
+            if s.index > 0
+        }
+    )
+
+
 def _labels(
     trial: Trial, steps: list[Step], valid: np.ndarray, window_s: float
 ) -> tuple[np.ndarray, list[TruthSegment], list[str]]:
@@ -167,6 +186,7 @@ def import_trial(
     domain: str | Path,
     min_confidence: float = 0.6,
     window_s: float = 0.8,
+    place_sigma_m: float = SLOT_SIGMA_M,
 ) -> ImportedTrial:
     """Import one trial folder as a demonstration folder.
 
@@ -177,6 +197,8 @@ def import_trial(
         domain: ``domains/duplo/domain.pddl`` (referenced from the truth file).
         min_confidence: samples whose better eye has a lower confidence are dropped.
         window_s: the labelled item window before a grasp or release (seconds).
+        place_sigma_m: the standard deviation of the assembly slots' known places
+            written to ``places.toml`` (m).
 
     Raises:
         InputFileError: a missing file, a figure without instructions, a participant
@@ -253,6 +275,7 @@ def import_trial(
         locations={f"d{s.index}": s.destination.centre_m for s in steps},
     )
     atomic_write_text(out / "problem.pddl", problem_text)
+    atomic_write_text(out / PLACES_FILENAME, slot_places(steps, place_sigma_m).to_toml(name))
     write_fixations_csv(out / "fixations.csv", trial.t_s[order], xy[order], labels[order])
     write_model(out / "scene.json", scene)
     write_model(out / "truth.json", truth)

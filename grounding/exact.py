@@ -12,7 +12,7 @@ from __future__ import annotations
 import logging
 import math
 from collections.abc import Callable
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -30,7 +30,6 @@ from grounding.method import (
 )
 from grounding.params import ROBUST, ModelParams
 from grounding.plan_posterior import (
-    GroupEvidence,
     InstanceEvidence,
     PlanScore,
     PosteriorTooLarge,
@@ -40,7 +39,13 @@ from grounding.plans import PlanSet
 from grounding.segmentation import Segmentation, segment
 from perception.fixations import FixationProgram
 
+if TYPE_CHECKING:
+    from grounding.known_places import KnownPlaces
+
 logger = logging.getLogger(__name__)
+
+#: Per-step, per-fixation log bonuses inside item segments, from the fixations (T, 2).
+LookPrior = Callable[[np.ndarray], list[np.ndarray]]
 
 #: How instances are estimated: from the MAP segmentation, or posterior memberships.
 Estimate = Literal["map", "posterior"]
@@ -158,6 +163,8 @@ def ground_exact(
     progress: Progress | None = None,
     beam: int | None = None,
     evidence_with: Callable[[InstanceEvidence, SegmentSummary], InstanceEvidence] | None = None,
+    places: KnownPlaces | None = None,
+    look_prior: LookPrior | None = None,
 ) -> Grounding:
     """Ground with exact segment inference and the plan posterior on the graph.
 
@@ -177,6 +184,11 @@ def ground_exact(
         evidence_with: adds evidence of its own to each segmentation's instance
             evidence (``(evidence, segment summary) -> evidence``), such as what was
             seen at each step (:class:`~grounding.attributes.AppearanceEvidence`).
+        places: known places of some symbols (:mod:`grounding.known_places`): a
+            Gaussian prior on their instances in the plan posterior.
+        look_prior: per-step log bonuses added inside each step's item segment,
+            computed from the (despiked) fixations, shape ``(T, 2)`` -> L arrays of
+            shape ``(T,)`` (e.g. looks at places other demonstrations found).
 
     Raises:
         GroundingError: fewer usable fixations than segments, no split of them
@@ -185,6 +197,8 @@ def ground_exact(
     """
     if estimate not in ("map", "posterior"):
         raise ValueError("estimate must be 'map' or 'posterior'")
+    from grounding.known_places import instance_evidence
+
     check_length(program, min(plan_set.plan_lengths()))
     program = prepare(program, params)
     xy = program.table_xy_m
@@ -199,6 +213,10 @@ def ground_exact(
         if t_len < 2 * length - 1:
             continue
         item_bonus, trans_bonus = _role_bonus(program, plan_set, length, params)
+        if look_prior is not None:
+            extra = look_prior(xy)
+            base = item_bonus or [np.zeros(t_len)] * length
+            item_bonus = [b + e for b, e in zip(base, extra, strict=True)]
         try:
             seg = _segment(
                 params,
@@ -222,8 +240,9 @@ def ground_exact(
         else:
             weights = seg.membership()[0::2]
         summary = summarise(weights, xy)
-        evidence: InstanceEvidence = GroupEvidence(
-            summary, params.instances.revisit_sigma_m, program.table.area_m2
+        area = program.table.area_m2
+        evidence: InstanceEvidence = instance_evidence(
+            summary, params.instances.revisit_sigma_m, area, places
         )
         if evidence_with is not None:
             evidence = evidence_with(evidence, summary)
@@ -260,7 +279,8 @@ def ground_exact(
     # The MAP plan's class: the plans that group steps into instances as it does.
     same = next(post for s, _, post in per_length if s is seg)
     if same.num_plans > 1:
-        evidence = GroupEvidence(summary, params.instances.revisit_sigma_m, program.table.area_m2)
+        area = program.table.area_m2
+        evidence = instance_evidence(summary, params.instances.revisit_sigma_m, area, places)
         if evidence_with is not None:
             evidence = evidence_with(evidence, summary)
         same = plan_posterior(
@@ -287,5 +307,8 @@ def ground_exact(
             "map_class_probability": float(math.exp(min(class_log_prob, 0.0))),
             "beam": beam,
             "pruned": any(post.pruned for _, _, post in per_length) or same.pruned,
+            "known_places": None
+            if places is None
+            else {k: v.model_dump(exclude_none=True) for k, v in places.places.items()},
         },
     )
