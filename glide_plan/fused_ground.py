@@ -1,0 +1,156 @@
+"""``glide ground`` on several demonstrations of one task in one scene: files in and out.
+
+Reads every fixation file, grounds them jointly (:func:`grounding.fusion.ground_demos`)
+and writes a folder (to a temporary sibling, renamed into place: a reader never sees
+half of it) holding one grounded plan per demonstration, ``demo-<i>.json`` in the
+order given, and ``fused.json``: the instances fused over all of them
+(:class:`FusedInstancesFile`).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from glide_plan.pipeline import default_params, problem_places, write_grounded
+from glide_plan.planner import load_plan_set
+from grounding.fusion import FusedGrounding, ground_demos
+from grounding.grounded_plan import GroundedPlan, to_model
+from grounding.instances import key_name
+from grounding.params import ModelParams
+from perception.errors import OptionError
+from perception.files import atomic_write_text
+from perception.fixations import TableOutline, read_fixations
+
+logger = logging.getLogger(__name__)
+
+FUSED_FILENAME = "fused.json"
+
+
+class FusedInstance(BaseModel):
+    """One instance as the demonstrations together place it (table frame, metres)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    mean_m: tuple[float, float]
+    sigma_m: float = Field(description="standard deviation per axis (m)")
+
+
+class FusedInstancesFile(BaseModel):
+    """``fused.json``: which demonstrations were fused and the instances they share."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    domain: str
+    problem: str
+    demos: list[str] = Field(description="the fixation files, in order (demo-<i>.json)")
+    rounds: int = Field(description="joint rounds after the separate groundings")
+    instances: dict[str, FusedInstance] = Field(
+        description="start-of-task instances: coordinate-wise median over the demonstrations"
+    )
+
+
+def ground_several(
+    fixations: list[Path],
+    domain: Path,
+    problem: Path,
+    table: TableOutline,
+    out_dir: Path,
+    params: ModelParams | None = None,
+    places: Path | None = None,
+    use_places: bool = True,
+    roles: Path | None = None,
+    slack: int = 0,
+    beam: int | None = None,
+    rounds: int = 1,
+) -> tuple[FusedGrounding, list[GroundedPlan]]:
+    """Ground several demonstrations of one task in one scene and write the folder.
+
+    Args:
+        fixations: the ``t,x,y`` CSV files, one per demonstration (at least two).
+        domain: the PDDL domain.
+        problem: the PDDL problem (the same scene for all).
+        table: the table outline.
+        out_dir: the folder to write (replaced if it exists).
+        params: the model (default: the task's ``params.json``, else GLIDE's robust one).
+        places: a known-places file (default: the problem's, if any).
+        use_places: ``False``: ignore known places.
+        roles: the roles file (default: beside the domain).
+        slack: plan-set slack.
+        beam: as ``glide ground --beam``.
+        rounds: joint rounds after the separate groundings.
+
+    Raises:
+        OptionError: fewer than two files, the same file twice, or ``out_dir`` is a file.
+        GlideError: a file that cannot be read or grounded (one line naming it).
+    """
+    if len(fixations) < 2:
+        raise OptionError("grounding demonstrations jointly needs at least two fixation files")
+    if len({f.resolve() for f in fixations}) != len(fixations):
+        raise OptionError("a fixation file is given twice")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OptionError(f"--out {out_dir}: with several demonstrations --out is a folder")
+    model_params = params or default_params(domain, "exact")
+    loaded = load_plan_set(domain, problem, roles, slack=slack)
+    plan_set = loaded.graph.as_plan_set()
+    known = problem_places(problem, plan_set, places, "exact") if use_places else None
+    programs = [read_fixations(f, table) for f in fixations]
+    fused = ground_demos(programs, [plan_set], model_params, known, rounds=rounds, beam=beam)
+    models = [
+        to_model(
+            g,
+            domain=str(domain),
+            problem=str(problem),
+            original_rows=p.n_rows,
+            n_missing=p.n_missing,
+            n_off_table=p.n_off_table,
+            n_before_despike=len(p),
+            options={"fused_with": [str(f) for f in fixations if f != src], "beam": beam},
+        )
+        for g, p, src in zip(fused.groundings, programs, fixations, strict=True)
+    ]
+    summary = FusedInstancesFile(
+        domain=str(domain),
+        problem=str(problem),
+        demos=[str(f) for f in fixations],
+        rounds=fused.rounds,
+        instances={
+            key_name(k): FusedInstance(mean_m=v.xy_m, sigma_m=v.sigma_m or 0.0)
+            for k, v in sorted(fused.instances.items())
+        },
+    )
+    _write_folder(out_dir, models, summary)
+    return fused, models
+
+
+def _write_folder(out_dir: Path, models: list[GroundedPlan], summary: FusedInstancesFile) -> None:
+    """Write the folder beside its place, then rename it into place."""
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        for i, model in enumerate(models):
+            write_grounded(tmp / f"demo-{i}.json", model)
+        atomic_write_text(tmp / FUSED_FILENAME, summary.model_dump_json(indent=2) + "\n")
+        os.chmod(tmp, 0o777 & ~_umask())
+        if out_dir.exists():
+            old = out_dir.with_name(f".{out_dir.name}.old")
+            shutil.rmtree(old, ignore_errors=True)
+            out_dir.rename(old)
+            tmp.rename(out_dir)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            tmp.rename(out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
