@@ -31,7 +31,10 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
+import time
+from multiprocessing import Pool
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from common import table
@@ -45,10 +48,17 @@ from glide_plan.gaipat import import_many  # noqa: E402
 from glide_plan.grounder import ground  # noqa: E402
 from glide_plan.task import load_task  # noqa: E402
 from grounding.demo import DemoTruth, read_truth  # noqa: E402
+from grounding.fusion import fuse_instances, ground_with_others, refine  # noqa: E402
+from grounding.known_places import PLACES_FILENAME, read_places  # noqa: E402
+from grounding.method import Grounding  # noqa: E402
 from grounding.params import PAPER, ROBUST, ModelParams, value_at, with_values  # noqa: E402
 from perception.fixations import read_fixations  # noqa: E402
 
 DOMAIN = ROOT / "domains" / "duplo" / "domain.pddl"
+ROLES = "exact + role prior (fitted, other participants)"
+PLACES = ROLES + " + known places"
+OFFSET = PLACES + " + gaze offset"
+FUSION_KS = (1, 2, 3, 5)
 # ``shared/data/gaipat`` beside the repository (or beside a folder above it: a worktree)
 SHARED = next(
     (
@@ -61,8 +71,14 @@ SHARED = next(
 
 
 def pick_points(
-    method: str, d: Path, params: ModelParams | None
+    method: str, d: Path, params: ModelParams | None, info: dict[str, Any] | None = None
 ) -> tuple[list[np.ndarray], list[float]]:
+    """The inferred pick locations in the order picked, and the boundary errors (s).
+
+    ``info`` (methods with known places): receives ``by_symbol`` (each picked block's
+    inferred location, by the block's name), ``ties`` (listed plans scoring as the MAP
+    plan), ``map_is_executed`` and ``map_probability``.
+    """
     truth = read_truth(d / "truth.json")
     table_outline = truth.table.outline()
     domain, problem = task_files(truth, d)
@@ -93,10 +109,37 @@ def pick_points(
         return out, []
     loaded = load_task(domain, problem)
     if method == "is":
-        job = ground(loaded, program, method="is", params=PAPER, samples=10_000)
+        job = ground(
+            loaded, program, method="is", params=PAPER, samples=10_000, use_places=False
+        )
+    elif method in ("places", "places+offset"):
+        assert params is not None
+        g = refine(
+            program,
+            loaded.plan_set,
+            params,
+            read_places(d / PLACES_FILENAME),
+            calibrate=method == "places+offset",
+        )
+        if info is not None:
+            info["by_symbol"] = {
+                s.object: g.instances[g.step_keys[j]].mean_m
+                for j, s in enumerate(g.plan)
+                if s.looks_at == "object"
+            }
+            info["map_is_executed"] = [s.pddl for s in g.plan] == truth.plan
+            info["map_probability"] = float(np.exp(g.top[0].log_prob))
     else:
-        job = ground(loaded, program, method="exact", params=params)
-    g = job.grounding
+        job = ground(loaded, program, method="exact", params=params, use_places=False)
+    if method not in ("places", "places+offset"):
+        g = job.grounding
+        if info is not None:
+            info["by_symbol"] = {
+                s.object: g.instances[g.step_keys[j]].mean_m
+                for j, s in enumerate(g.plan)
+                if s.looks_at == "object"
+            }
+            info["map_class_size"] = g.details["map_class_size"]
     picks = [j for j, s in enumerate(g.plan) if s.looks_at == "object"]
     points = [g.instances[g.step_keys[j]].mean_m for j in picks]
     ends = [float(g.program.t_s[int(g.step_bounds[j][1])]) for j in picks]
@@ -225,6 +268,14 @@ def main() -> None:
         help="more participant folders (or folders of them), scored with the development ones",
     )
     parser.add_argument("--setup", type=Path, default=None, help="GAIPAT's setup folder")
+    parser.add_argument("--jobs", type=int, default=2, help="processes for the fusion part")
+    parser.add_argument("--no-fusion", action="store_true", help="skip the fusion part")
+    parser.add_argument(
+        "--calibrate-fusion", action="store_true", help="fusion with gaze offsets removed"
+    )
+    parser.add_argument(
+        "--no-plan-check", action="store_true", help="skip the per-trial plan-posterior check"
+    )
     args = parser.parse_args()
     by_name = {p.name: p for p in participant_folders(SHARED / "participants")}
     given = [p for folder in args.participants for p in participant_folders(folder)]
@@ -268,14 +319,28 @@ def main() -> None:
             )
         methods = [
             "exact",
-            "exact + role prior (fitted, other participants)",
+            ROLES,
+            PLACES,
+            OFFSET,
             "exact (all fitted, other participants)",
             "is",
             "equal split",
             "oracle (labels)",
         ]
         results: dict[str, dict[str, list]] = {
-            m: {"err": [], "ident": [], "bnd": [], "bnd_who": [], "who": [], "gaze": []}
+            m: {
+                "err": [],
+                "ident": [],
+                "bnd": [],
+                "bnd_who": [],
+                "who": [],
+                "gaze": [],
+                "sym": [],
+                "s": [],
+                "ties": [],
+                "exec": [],
+                "class": [],
+            }
             for m in methods
         }
         for p in participants:
@@ -289,14 +354,24 @@ def main() -> None:
                         "is": "is",
                         "equal split": "equal",
                         "oracle (labels)": "oracle",
+                        PLACES: "places",
+                        OFFSET: "places+offset",
                     }.get(m, "exact")
                     params = ROBUST
                     if m.startswith("exact (all fitted"):
                         params = fitted.get(p, ROBUST)
                     elif m.startswith("exact + role prior"):
                         params = roles.get(p, ROBUST)
-                    points, boundary = pick_points(key, d, params)
+                    info: dict[str, Any] = {}
+                    start = time.perf_counter()
+                    points, boundary = pick_points(key, d, params, info)
+                    results[m]["s"].append(time.perf_counter() - start)
                     errs, ident = score(d, points)
+                    if "by_symbol" in info:
+                        results[m]["sym"] += symbol_errors(d, info["by_symbol"])
+                        results[m]["exec"].append(info.get("map_is_executed"))
+                        results[m]["class"].append(info.get("map_class_size"))
+                        results[m]["ties"].append(info.get("map_probability"))
                     results[m]["err"] += errs
                     results[m]["ident"] += ident
                     results[m]["bnd"] += boundary
@@ -309,6 +384,19 @@ def main() -> None:
         if given_names:
             print(f"\n=== the given participants only: {', '.join(given_names)}")
             accuracy_tables(results, methods, set(given_names))
+        known_places_report(results, methods)
+        print("\ntime per trial (median s; exact: plan set loaded per trial, included)")
+        print(
+            table(
+                [[m, f"{np.median(results[m]['s']):.2f}"] for m in methods],
+                ["method", "s per trial"],
+            )
+        )
+        if not args.no_fusion:
+            fusion_report(out, participants, roles, args.jobs, args.calibrate_fusion)
+        if args.no_plan_check:
+            print_participants(results, methods, participants)
+            return
         print("\nplan posterior (exact + role prior), per trial")
         checks = []
         inst_err: list[float] = []
@@ -333,17 +421,197 @@ def main() -> None:
             f"   grounded with the instructed plan alone (trials done in that order): "
             f"{np.mean(e < 0.05):.2f} within 5 cm, {np.mean(e < 0.10):.2f} within 10 cm"
         )
-        print("\nper participant, all picks: within 5 cm / within 10 cm")
-        prow = []
-        for p in participants:
-            row = [p]
-            for m in methods:
-                e = np.asarray(
-                    [x for x, w in zip(results[m]["err"], results[m]["who"], strict=True) if w == p]
-                )
-                row.append(f"{np.mean(e < 0.05):.2f} / {np.mean(e < 0.10):.2f}")
-            prow.append(row)
-        print(table(prow, ["participant", *methods]))
+        print_participants(results, methods, participants)
+
+
+def print_participants(
+    results: dict[str, dict[str, list]], methods: list[str], participants: list[str]
+) -> None:
+    """Per participant, all picks (in the order picked): within 5 cm / within 10 cm."""
+    print("\nper participant, all picks: within 5 cm / within 10 cm")
+    short = {ROLES: "role prior", PLACES: "+ places", OFFSET: "+ places + offset"}
+    prow = []
+    for p in participants:
+        row = [p]
+        for m in methods:
+            e = np.asarray(
+                [x for x, w in zip(results[m]["err"], results[m]["who"], strict=True) if w == p]
+            )
+            row.append(f"{np.mean(e < 0.05):.2f} / {np.mean(e < 0.10):.2f}")
+        prow.append(row)
+    print(table(prow, ["participant", *(short.get(m, m) for m in methods)]))
+
+
+def symbol_errors(d: Path, by_symbol: dict[str, np.ndarray]) -> list[float]:
+    """Per graded pick: distance from where the grounding binds the picked block's
+    NAME to the block's true origin (inf if no pick step binds it)."""
+    truth = read_truth(d / "truth.json")
+    graded = grasp_times(truth)
+    out = []
+    for k, j in enumerate(range(0, len(truth.plan), 2)):
+        if graded[k] is None:
+            continue
+        block = truth.steps[j][1]
+        true = np.asarray(truth.positions_m[block])
+        p = by_symbol.get(block)
+        out.append(float(np.linalg.norm(p - true)) if p is not None else float("inf"))
+    return out
+
+
+def known_places_report(results: dict[str, dict[str, list]], methods: list[str]) -> None:
+    """Picks scored by the block's name (symbol bound within 5 / 10 cm), with and
+    without the assembly slots' known places, and how far the plans still tie."""
+    print("\nknown places (assembly slots from the instructions): picks scored by SYMBOL")
+    rows = []
+    for m in (ROLES, PLACES, OFFSET):
+        e = np.asarray(results[m]["sym"])
+        ex = [x for x in results[m]["exec"] if x is not None]
+        cls = [c for c in results[m]["class"] if c is not None]
+        prob = [x for x in results[m]["ties"] if x is not None]
+        rows.append(
+            [
+                m,
+                str(len(e)),
+                f"{np.mean(e < 0.05):.3f}",
+                f"{np.mean(e < 0.10):.3f}",
+                f"{np.median(cls):.0f}" if cls else "1 (no ties)",
+                f"{np.median(prob):.3f}" if prob else "-",
+                f"{np.mean(ex):.2f}" if ex else "-",
+            ]
+        )
+    print(
+        table(
+            rows,
+            [
+                "method",
+                "picks",
+                "symbol <5 cm",
+                "symbol <10 cm",
+                "MAP class (median)",
+                "MAP plan prob (median)",
+                "MAP = executed order",
+            ],
+        )
+    )
+    print(
+        "   MAP class: plans that share instances as the MAP plan does (gaze alone cannot tell "
+        "them apart); with known places no two listed plans score the same (ties within 1e-6 "
+        "among the 50 best: 1 in every trial), so the class is the MAP plan alone"
+    )
+
+
+def _own_by_symbol(g: Grounding) -> dict[str, np.ndarray]:
+    return {
+        s.object: g.instances[g.step_keys[j]].mean_m
+        for j, s in enumerate(g.plan)
+        if s.looks_at == "object"
+    }
+
+
+def _fusion_job(
+    job: tuple[str, str, list[str], str, bool, tuple[int, ...]],
+) -> tuple[str, str, dict[int, tuple[list[float], list[float]]], float, float]:
+    """One participant's trial of one figure fused with the next participants' trials.
+
+    All trials of the group are grounded with the scored participant's model (fitted
+    without them). Returns, per k, the symbol errors of the participant's own grounding
+    given the k - 1 others, and of the instances fused over the k; and the seconds per
+    separate grounding and per joint one.
+    """
+    p, root, group, params_json, calibrate, ks = job
+    params = ModelParams.model_validate_json(params_json)
+    demos = [Path(root) / g for g in group]  # <participant>/<participant>/<figure>
+    loaded = []
+    for d in demos:
+        truth = read_truth(d / "truth.json")
+        domain, problem = task_files(truth, d)
+        loaded.append(
+            (
+                truth,
+                load_task(domain, problem).plan_set,
+                read_fixations(d / "fixations.csv", truth.table.outline()),
+            )
+        )
+    places = read_places(demos[0] / PLACES_FILENAME)
+    start = time.perf_counter()
+    alone = [refine(prog, ps, params, places, calibrate=calibrate) for _, ps, prog in loaded]
+    t_alone = (time.perf_counter() - start) / len(alone)
+    _, plan_set, program = loaded[0]
+    own0 = symbol_errors(demos[0], _own_by_symbol(alone[0]))
+    out = {1: (own0, own0)}
+    t_joint = []
+    for k in ks:
+        if k < 2 or len(group) < k:
+            continue
+        start = time.perf_counter()
+        g = ground_with_others(program, plan_set, alone[1:k], params, places, calibrate=calibrate)
+        t_joint.append(time.perf_counter() - start)
+        fused = {key[0]: np.asarray(v.xy_m) for key, v in fuse_instances([g, *alone[1:k]]).items()}
+        out[k] = (symbol_errors(demos[0], _own_by_symbol(g)), symbol_errors(demos[0], fused))
+    return p, demos[0].name, out, t_alone, float(np.median(t_joint)) if t_joint else 0.0
+
+
+def fusion_report(
+    out: Path, participants: list[str], roles: dict[str, ModelParams], jobs: int, calibrate: bool
+) -> None:
+    """k participants' trials of one figure fused (same storage layout): accuracy by
+    symbol for k = 1, 2, 3, 5, each participant's picks scored with the next k - 1
+    participants (in id order, cyclically, among those who built the figure)."""
+    ks = FUSION_KS
+    tasks = []
+    figures = sorted({d.name for p in participants for d in demo_dirs(out / p)})
+    for fig in figures:
+        have = [q for q in participants if (out / q / q / fig / "truth.json").exists()]
+        for i, p in enumerate(have):
+            size = min(max(ks), len(have))
+            group = [
+                f"{have[(i + j) % len(have)]}/{have[(i + j) % len(have)]}/{fig}"
+                for j in range(size)
+            ]
+            tasks.append((p, str(out), group, roles[p].model_dump_json(), calibrate, ks))
+    start = time.perf_counter()
+    with Pool(jobs) as pool:
+        results = pool.map(_fusion_job, tasks, chunksize=1)
+    wall = time.perf_counter() - start
+    print(
+        f"\nseveral demonstrations fused ({len(tasks)} participant-figure trials; each "
+        "participant's picks by SYMBOL, with the next k-1 participants' trials of the figure; "
+        f"models fitted without the scored participant{'; gaze offsets removed' if calibrate else ''})"
+    )
+    rows = []
+    for k in ks:
+        own = np.concatenate([r[2][k][0] for r in results if k in r[2]])
+        fused = np.concatenate([r[2][k][1] for r in results if k in r[2]])
+        rows.append(
+            [
+                str(k),
+                str(len(own)),
+                f"{np.mean(own < 0.05):.3f}",
+                f"{np.mean(own < 0.10):.3f}",
+                f"{np.mean(fused < 0.05):.3f}",
+                f"{np.mean(fused < 0.10):.3f}",
+            ]
+        )
+    print(
+        table(
+            rows,
+            ["k", "picks", "own <5 cm", "own <10 cm", "fused <5 cm", "fused <10 cm"],
+        )
+    )
+    prow = []
+    for p in participants:
+        row = [p]
+        for k in ks:
+            e = [x for r in results if r[0] == p and k in r[2] for x in r[2][k][1]]
+            row.append(f"{np.mean(np.asarray(e) < 0.10):.2f}" if e else "-")
+        prow.append(row)
+    print("per participant, fused, within 10 cm by symbol")
+    print(table(prow, ["participant", *(f"k={k}" for k in ks)]))
+    print(
+        f"   time: {np.median([r[3] for r in results]):.2f} s per separate grounding, "
+        f"{np.median([r[4] for r in results]):.2f} s per joint one (median); "
+        f"{wall:.0f} s wall on {jobs} processes"
+    )
 
 
 if __name__ == "__main__":
