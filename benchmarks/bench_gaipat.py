@@ -109,9 +109,7 @@ def pick_points(
         return out, []
     loaded = load_task(domain, problem)
     if method == "is":
-        job = ground(
-            loaded, program, method="is", params=PAPER, samples=10_000, use_places=False
-        )
+        job = ground(loaded, program, method="is", params=PAPER, samples=10_000, use_places=False)
     elif method in ("places", "places+offset"):
         assert params is not None
         g = refine(

@@ -175,7 +175,13 @@ def _params(path: Path | None) -> object:
 @app.command()
 @reports_errors
 def ground(
-    fixations: Annotated[Path, typer.Argument(help="Fixation program CSV (t,x,y; s, m).")],
+    fixations: Annotated[
+        list[Path],
+        typer.Argument(
+            help="Fixation program CSV (t,x,y; s, m); several: demonstrations of one scene, "
+            "grounded jointly (--out is then a folder)."
+        ),
+    ],
     problem: ProblemOpt,
     out: Annotated[Path, typer.Option("--out", help="Grounded-plan JSON to write (- : stdout).")],
     domain: DomainOpt = None,
@@ -196,6 +202,11 @@ def ground(
     roles: RolesOpt = None,
     slack: SlackOpt = 0,
     beam: BeamOpt = None,
+    places: Annotated[
+        Path | None,
+        typer.Option("--places", help="Known places (TOML; default: places.toml beside PROBLEM)."),
+    ] = None,
+    no_places: Annotated[bool, typer.Option("--no-places", help="Ignore known places.")] = False,
 ) -> None:
     """Ground a fixation program against a task: bind every plan symbol to an instance."""
     from glide_plan.grounder import ground as ground_demo
@@ -210,10 +221,24 @@ def ground(
     if method is Method.is_ and beam is not None:
         raise OptionError("--beam applies to --method exact")
     task = load_task(domain, problem, roles, slack=slack)
+    if len(fixations) > 1:
+        from glide_plan.fused_ground import ground_several
+
+        if method is not Method.exact or figure is not None or is_stdout(out):
+            raise OptionError("several demonstrations: --method exact, no --figure, --out a folder")
+        fused, _ = ground_several(
+            task, fixations, table, out, model_params, places, not no_places, beam
+        )
+        typer.echo(
+            f"grounded {len(fixations)} demonstrations jointly, {len(fused.instances)} "
+            f"fused instances -> {out}/",
+            err=True,
+        )
+        return
     with progress_bar("grounding", counted=method is Method.is_) as progress:
         result = ground_demo(
             task,
-            fixations,
+            fixations[0],
             table,
             method.value,
             model_params,
@@ -222,8 +247,10 @@ def ground(
             samples=samples,
             seed=seed,
             progress=progress,
+            places=places,
+            use_places=not no_places,
         )
-    title = f"{fixations.parent.name}/{fixations.name} against {problem.stem}: {method.value}"
+    title = f"{fixations[0].parent.name}/{fixations[0].name} against {problem.stem}: {method.value}"
     text = write_grounded(out, result, figure=figure, title=title)
     if is_stdout(out):
         typer.echo(text, nl=False)

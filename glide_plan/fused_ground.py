@@ -17,15 +17,16 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from glide_plan.pipeline import default_params, problem_places, write_grounded
-from glide_plan.planner import load_plan_set
+from glide_plan.grounder import GroundResult, load_fixations, task_record, write_grounded
+from glide_plan.task import Task
 from grounding.fusion import FusedGrounding, ground_demos
-from grounding.grounded_plan import GroundedPlan, to_model
+from grounding.grounded_plan import GeometryRecord, to_model
 from grounding.instances import key_name
+from grounding.known_places import places_for
 from grounding.params import ModelParams
 from perception.errors import OptionError
 from perception.files import atomic_write_text
-from perception.fixations import TableOutline, read_fixations
+from perception.table import TableOutline
 
 logger = logging.getLogger(__name__)
 
@@ -46,7 +47,6 @@ class FusedInstancesFile(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    domain: str
     problem: str
     demos: list[str] = Field(description="the fixation files, in order (demo-<i>.json)")
     rounds: int = Field(description="joint rounds after the separate groundings")
@@ -56,32 +56,26 @@ class FusedInstancesFile(BaseModel):
 
 
 def ground_several(
+    task: Task,
     fixations: list[Path],
-    domain: Path,
-    problem: Path,
-    table: TableOutline,
+    table: TableOutline | None,
     out_dir: Path,
     params: ModelParams | None = None,
     places: Path | None = None,
     use_places: bool = True,
-    roles: Path | None = None,
-    slack: int = 0,
     beam: int | None = None,
     rounds: int = 1,
-) -> tuple[FusedGrounding, list[GroundedPlan]]:
+) -> tuple[FusedGrounding, list[GroundResult]]:
     """Ground several demonstrations of one task in one scene and write the folder.
 
     Args:
+        task: the task (one problem: the same scene for all).
         fixations: the ``t,x,y`` CSV files, one per demonstration (at least two).
-        domain: the PDDL domain.
-        problem: the PDDL problem (the same scene for all).
         table: the table outline.
         out_dir: the folder to write (replaced if it exists).
         params: the model (default: the task's ``params.json``, else GLIDE's robust one).
         places: a known-places file (default: the problem's, if any).
         use_places: ``False``: ignore known places.
-        roles: the roles file (default: beside the domain).
-        slack: plan-set slack.
         beam: as ``glide ground --beam``.
         rounds: joint rounds after the separate groundings.
 
@@ -91,32 +85,38 @@ def ground_several(
     """
     if len(fixations) < 2:
         raise OptionError("grounding demonstrations jointly needs at least two fixation files")
-    if len({f.resolve() for f in fixations}) != len(fixations):
+    if len({Path(f).resolve() for f in fixations}) != len(fixations):
         raise OptionError("a fixation file is given twice")
     if out_dir.exists() and not out_dir.is_dir():
         raise OptionError(f"--out {out_dir}: with several demonstrations --out is a folder")
-    model_params = params or default_params(domain, "exact")
-    loaded = load_plan_set(domain, problem, roles, slack=slack)
-    plan_set = loaded.graph.as_plan_set()
-    known = problem_places(problem, plan_set, places, "exact") if use_places else None
-    programs = [read_fixations(f, table) for f in fixations]
-    fused = ground_demos(programs, [plan_set], model_params, known, rounds=rounds, beam=beam)
-    models = [
-        to_model(
+    if places is not None and not use_places:
+        raise OptionError("--places and --no-places contradict each other")
+    model_params = params if params is not None else task.params_for("exact")
+    known = places_for(task.files.problem, task.plan_set, places) if use_places else None
+    programs = [load_fixations(f, table) for f in fixations]
+    fused = ground_demos(programs, [task.plan_set], model_params, known, rounds=rounds, beam=beam)
+    geometry = GeometryRecord(
+        default_size_m=task.geometry.default_size_m, sizes_m=task.geometry.sizes_m
+    )
+    results = [
+        GroundResult(
             g,
-            domain=str(domain),
-            problem=str(problem),
-            original_rows=p.n_rows,
-            n_missing=p.n_missing,
-            n_off_table=p.n_off_table,
-            n_before_despike=len(p),
-            options={"fused_with": [str(f) for f in fixations if f != src], "beam": beam},
+            to_model(
+                g,
+                task=task_record(task, used_params=params is None),
+                geometry=geometry,
+                original_rows=p.n_rows,
+                n_missing=p.n_missing,
+                n_off_table=p.n_off_table,
+                n_before_despike=len(p),
+                options={"fused_with": [str(f) for f in fixations if f != src], "beam": beam},
+            ),
+            task,
         )
         for g, p, src in zip(fused.groundings, programs, fixations, strict=True)
     ]
     summary = FusedInstancesFile(
-        domain=str(domain),
-        problem=str(problem),
+        problem=str(task.files.problem),
         demos=[str(f) for f in fixations],
         rounds=fused.rounds,
         instances={
@@ -124,17 +124,19 @@ def ground_several(
             for k, v in sorted(fused.instances.items())
         },
     )
-    _write_folder(out_dir, models, summary)
-    return fused, models
+    _write_folder(out_dir, results, summary)
+    return fused, results
 
 
-def _write_folder(out_dir: Path, models: list[GroundedPlan], summary: FusedInstancesFile) -> None:
+def _write_folder(out_dir: Path, results: list[GroundResult], summary: FusedInstancesFile) -> None:
     """Write the folder beside its place, then rename it into place."""
+    out_dir = out_dir.resolve()
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
     try:
-        for i, model in enumerate(models):
-            write_grounded(tmp / f"demo-{i}.json", model)
+        for i, result in enumerate(results):
+            # task paths relative to the final folder (the same depth as the temporary one)
+            write_grounded(tmp / f"demo-{i}.json", result)
         atomic_write_text(tmp / FUSED_FILENAME, summary.model_dump_json(indent=2) + "\n")
         os.chmod(tmp, 0o777 & ~_umask())
         if out_dir.exists():

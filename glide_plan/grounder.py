@@ -21,6 +21,7 @@ from glide_plan.task import Task
 from grounding.demo import relative_to, resolve
 from grounding.exact import Estimate
 from grounding.grounded_plan import GeometryRecord, GroundedPlan, TaskRecord, to_model
+from grounding.known_places import places_for
 from grounding.method import Grounding
 from grounding.methods import METHODS, MethodName
 from grounding.params import ModelParams
@@ -109,6 +110,8 @@ def ground(
     samples: int = 10_000,
     seed: int = 0,
     progress: Progress | None = None,
+    places: str | Path | None = None,
+    use_places: bool = True,
 ) -> GroundResult:
     """Ground a demonstration: bind every plan symbol of ``task`` to an instance.
 
@@ -126,6 +129,9 @@ def ground(
         samples: ``is``: the number of importance samples.
         seed: ``is``: the sampler's seed.
         progress: called as ``progress(done, total)`` while the method runs.
+        places: ``exact``: a known-places file (default: the problem's own, if it
+            has one; :mod:`grounding.known_places`).
+        use_places: ``False``: ignore known places.
 
     Raises:
         GlideError: bad fixations, options that do not fit the method, or a
@@ -144,7 +150,11 @@ def ground(
         options = {"estimate": estimate, "beam": beam}
     model_params = params if params is not None else task.params_for(method)
     program = load_fixations(fixations, table)
-    grounding = METHODS[method](program, task.plan_set, model_params, progress=progress, **options)
+    if places is not None and not use_places:
+        raise OptionError("--places and --no-places contradict each other")
+    known = places_for(task.files.problem, task.plan_set, places, method) if use_places else None
+    run = {**options, **({"places": known} if known is not None else {})}
+    grounding = METHODS[method](program, task.plan_set, model_params, progress=progress, **run)
     geometry = task.geometry
     model = to_model(
         grounding,

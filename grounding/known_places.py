@@ -35,7 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from grounding.instances import SegmentSummary
 from grounding.plan_posterior import GroupEvidence
 from grounding.plans import PlanSet
-from perception.errors import InputFileError
+from perception.errors import InputFileError, OptionError
 
 logger = logging.getLogger(__name__)
 
@@ -205,6 +205,39 @@ def check_places(places: KnownPlaces, plan_set: PlanSet, path: str | Path | None
                 f"{', '.join(sorted(looked))})",
                 path,
             )
+
+
+def places_for(
+    problem: str | Path,
+    plan_set: PlanSet,
+    places: str | Path | None = None,
+    method: str = "exact",
+) -> KnownPlaces | None:
+    """The known places a grounding of ``problem`` uses: ``places``, else the problem's own.
+
+    Args:
+        problem: the PDDL problem file (its known-places file is beside it, see
+            :func:`places_path`).
+        plan_set: its P_T (the places are checked against it).
+        places: a known-places file to use instead.
+        method: the inference method (only ``exact`` uses known places).
+
+    Raises:
+        InputFileError: a bad known-places file (one line naming it).
+        OptionError: ``places`` given with a method other than ``exact``.
+    """
+    path = Path(places) if places is not None else places_path(problem)
+    if path is None:
+        return None
+    if method != "exact":
+        if places is not None:
+            raise OptionError("--places applies to --method exact")
+        logger.warning("%s: known places are used by the exact method only", path)
+        return None
+    known = read_places(path)
+    check_places(known, plan_set, path)
+    logger.info("known places of %d symbols from %s", len(known), path)
+    return known
 
 
 def log_gaussian2(x: np.ndarray, mean: np.ndarray, cov: np.ndarray) -> float:

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from conftest import DOMAINS
 
-from glide_plan.pipeline import ground_fixations, simulate_demo
-from glide_plan.planner import load_plan_set
+from glide_plan.demos import simulate_demo
+from glide_plan.grounder import ground
+from glide_plan.task import load_task
 from grounding.demo import read_truth
 from grounding.instances import summarise
 from grounding.known_places import (
@@ -101,7 +102,7 @@ def test_places_file_beside_the_problem(tmp_path: Path) -> None:
 
 
 def test_places_the_plans_cannot_use_are_refused(tmp_path: Path) -> None:
-    plan_set = load_plan_set(SORT, SORT3).graph.as_plan_set()
+    plan_set = load_task(SORT, SORT3).plan_set
     ok = KnownPlaces(places={"red-bin": KnownPlace(xy_m=(0.1, 0.1), sigma_m=0.02)})
     check_places(ok, plan_set, tmp_path / "places.toml")
     moved = KnownPlaces(places={"red-1": KnownPlace(xy_m=(0.1, 0.1), sigma_m=0.02)})
@@ -159,18 +160,16 @@ def test_known_bins_make_the_sorted_cubes_identifiable(tmp_path: Path) -> None:
     """sort-3: each cube into its own bin, 6 orders. By gaze alone every order ties
     (each look is at a different place, whatever the names); with the bins' places
     known, the order the demonstrator used wins, so each cube's name is right."""
-    loaded = load_plan_set(SORT, SORT3)
+    task = load_task(SORT, SORT3)
     demo = tmp_path / "demo"
-    truth = simulate_demo(SORT, SORT3, demo, SimConfig(), seed=5, loaded=loaded)
+    truth = simulate_demo(task, demo, SimConfig(), seed=5)
     table = read_truth(demo / "truth.json").table.outline()
-    alone = ground_fixations(demo / "fixations.csv", SORT, SORT3, table, loaded=loaded)
+    alone = ground(task, demo / "fixations.csv", table)
     assert alone.grounding.details["map_class_size"] == 6
     bins = {s: xy for s, xy in truth.positions_m.items() if s.endswith("-bin")}
     places = KnownPlaces(places={s: KnownPlace(xy_m=xy, sigma_m=0.03) for s, xy in bins.items()})
     write(tmp_path / "places.toml", places.to_toml())
-    known = ground_fixations(
-        demo / "fixations.csv", SORT, SORT3, table, loaded=loaded, places=tmp_path / "places.toml"
-    )
+    known = ground(task, demo / "fixations.csv", table, places=tmp_path / "places.toml")
     g = known.grounding
     assert [s.pddl for s in g.plan] == truth.plan
     assert math.exp(g.top[0].log_prob) > 0.9
