@@ -269,7 +269,9 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=2, help="processes for the fusion part")
     parser.add_argument("--no-fusion", action="store_true", help="skip the fusion part")
     parser.add_argument(
-        "--calibrate-fusion", action="store_true", help="fusion with gaze offsets removed"
+        "--no-fusion-offset",
+        action="store_true",
+        help="fusion without removing each demo's gaze offset (against the known slots)",
     )
     parser.add_argument(
         "--no-plan-check", action="store_true", help="skip the per-trial plan-posterior check"
@@ -391,7 +393,7 @@ def main() -> None:
             )
         )
         if not args.no_fusion:
-            fusion_report(out, participants, roles, args.jobs, args.calibrate_fusion)
+            fusion_report(out, participants, roles, args.jobs, not args.no_fusion_offset)
         if args.no_plan_check:
             print_participants(results, methods, participants)
             return
@@ -544,7 +546,8 @@ def _fusion_job(
         start = time.perf_counter()
         g = ground_with_others(program, plan_set, alone[1:k], params, places, calibrate=calibrate)
         t_joint.append(time.perf_counter() - start)
-        fused = {key[0]: np.asarray(v.xy_m) for key, v in fuse_instances([g, *alone[1:k]]).items()}
+        # fused over the k separate groundings (as ground_demos: each demo's own evidence once)
+        fused = {key[0]: np.asarray(v.xy_m) for key, v in fuse_instances(alone[:k]).items()}
         out[k] = (symbol_errors(demos[0], _own_by_symbol(g)), symbol_errors(demos[0], fused))
     return p, demos[0].name, out, t_alone, float(np.median(t_joint)) if t_joint else 0.0
 

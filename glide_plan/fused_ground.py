@@ -49,9 +49,9 @@ class FusedInstancesFile(BaseModel):
 
     problem: str
     demos: list[str] = Field(description="the fixation files, in order (demo-<i>.json)")
-    rounds: int = Field(description="joint rounds after the separate groundings")
+    rounds: int = Field(description="1: each demo grounded again given the others")
     instances: dict[str, FusedInstance] = Field(
-        description="start-of-task instances: coordinate-wise median over the demonstrations"
+        description="start-of-task instances: the densest agreement of the demonstrations"
     )
 
 
@@ -64,7 +64,6 @@ def ground_several(
     places: Path | None = None,
     use_places: bool = True,
     beam: int | None = None,
-    rounds: int = 1,
 ) -> tuple[FusedGrounding, list[GroundResult]]:
     """Ground several demonstrations of one task in one scene and write the folder.
 
@@ -77,7 +76,6 @@ def ground_several(
         places: a known-places file (default: the problem's, if any).
         use_places: ``False``: ignore known places.
         beam: as ``glide ground --beam``.
-        rounds: joint rounds after the separate groundings.
 
     Raises:
         OptionError: fewer than two files, the same file twice, or ``out_dir`` is a file.
@@ -94,7 +92,11 @@ def ground_several(
     model_params = params if params is not None else task.params_for("exact")
     known = places_for(task.files.problem, task.plan_set, places) if use_places else None
     programs = [load_fixations(f, table) for f in fixations]
-    fused = ground_demos(programs, [task.plan_set], model_params, known, rounds=rounds, beam=beam)
+    # with known places, each demo's gaze offset against them is removed (it aligns
+    # the demos' frames: bench_gaipat, fusion with and without it)
+    fused = ground_demos(
+        programs, [task.plan_set], model_params, known, beam=beam, calibrate=known is not None
+    )
     geometry = GeometryRecord(
         default_size_m=task.geometry.default_size_m, sizes_m=task.geometry.sizes_m
     )

@@ -2,23 +2,24 @@
 
 Every demonstration has its own order (its own plan and segmentation), but the scene
 is shared: where a block waits before it is picked, where a slot is, is the same in
-each. The joint grounding alternates:
+each. The joint grounding:
 
 1. each demonstration is grounded alone (:func:`~grounding.exact.ground_exact`, with
    the task's known places if it has any), then refined given its MAP plan
    (:func:`refine`): its looks are re-segmented with a per-step bonus for fixations
    near where the step's instance is believed to be;
-2. the instances every demonstration found are fused (:func:`fuse_instances`): for
-   each instance that stays where it was at the start (``(symbol, 0)``), a robust
-   combination of the demonstrations' estimates;
-3. each demonstration is grounded again with the *other* demonstrations' fused
-   instances as known places (symbols no plan moves, in the plan posterior) and as
-   look priors (every start-of-task instance, in the refined segmentation), so a
-   look that one demonstration cannot place is placed by the others. A
-   demonstration never receives its own estimates back as a prior.
+2. the instances the demonstrations found alone are fused (:func:`fuse_instances`):
+   for each instance where it was at the start (``(symbol, 0)``), the densest
+   agreement among the demonstrations' estimates;
+3. each demonstration is grounded again (:func:`ground_with_others`) with the
+   *other* demonstrations' fused instances as known places (symbols no plan moves,
+   in the plan posterior), as a re-ranking of its listed plans (where moved objects
+   start) and as look priors (in the refined segmentation). A demonstration never
+   receives its own estimate back as a prior.
 
-Step 3 can be repeated; the output is one grounding per demonstration plus the
-instances fused over all of them.
+The output is one grounding per demonstration (step 3) and the instances fused over
+the separate groundings (step 2 over all of them: each demonstration's own evidence
+counted once; on GAIPAT, fusing the step-3 groundings instead was no better).
 """
 
 from __future__ import annotations
@@ -53,6 +54,8 @@ LOOK_SIGMA_M = 0.03
 LOOK_WEIGHT = 0.5
 #: Plans the first pass lists for re-ranking with priors on moved objects' starts.
 RERANK_TOP_K = 50
+#: Two demonstrations' estimates of one instance agree within this distance (m).
+FUSE_RADIUS_M = 0.05
 #: Floor on a fused instance's standard deviation (m): demonstrations that agree
 #: closely still see the place through gaze with a few cm of calibration error.
 FUSED_SIGMA_FLOOR_M = 0.015
@@ -176,38 +179,28 @@ def rerank(
     return replace(grounding, plan=top[0].steps, step_keys=instance_keys(top[0].steps), top=top)
 
 
-def weighted_median(values: np.ndarray, weights: np.ndarray) -> float:
-    """The weighted median of ``values`` (shape ``(n,)``; ``weights`` > 0, same shape).
-
-    The smallest value whose cumulative weight reaches half the total; with two
-    values of equal weight, their mean.
-    """
-    order = np.argsort(values, kind="stable")
-    v, w = values[order], weights[order]
-    cum = np.cumsum(w)
-    half = 0.5 * cum[-1]
-    i = int(np.searchsorted(cum, half - 1e-12 * cum[-1]))
-    if abs(cum[i] - half) <= 1e-12 * cum[-1] and i + 1 < len(v):
-        return float(0.5 * (v[i] + v[i + 1]))
-    return float(v[i])
-
-
 def fuse_instances(
-    groundings: Sequence[Grounding], floor_m: float = FUSED_SIGMA_FLOOR_M
+    groundings: Sequence[Grounding],
+    floor_m: float = FUSED_SIGMA_FLOOR_M,
+    radius_m: float = FUSE_RADIUS_M,
 ) -> dict[InstanceKey, KnownPlace]:
     """The start-of-task instances of several groundings of one scene, fused.
 
-    For every instance ``(symbol, 0)`` found by at least one grounding: the
-    coordinate-wise median of the groundings' means weighted by how many fixations
-    support each (robust to a demonstration that bound the symbol to the wrong
-    look; a look one demonstration barely saw yields to one another saw well), with
-    a standard deviation from the estimates' spread about it (scaled weighted
-    median absolute deviation over the square root of their number), floored at
-    ``floor_m``; one estimate alone gets ``max(floor_m, its own spread)``.
+    For every instance ``(symbol, 0)`` found by at least one grounding, the densest
+    agreement among the groundings' estimates: each estimate weighs the square root
+    of the fixations supporting it; the estimate with the most weight within
+    ``radius_m`` of it (itself included) is the mode, and the fused place is the
+    weighted mean of the estimates within ``radius_m`` of the mode. A demonstration
+    that bound the symbol to a wrong look (a neighbouring block, a slip) is outvoted
+    by those that agree; of two that disagree, the better supported wins. Its
+    standard deviation is the weighted RMS distance of those estimates from the place
+    over the square root of their number, floored at ``floor_m`` (one estimate alone:
+    ``max(floor_m, its own spread)``).
 
     Args:
         groundings: groundings of demonstrations in one scene.
         floor_m: the smallest standard deviation of a fused instance (m).
+        radius_m: how close two estimates must be to agree (m).
 
     Returns:
         ``{(symbol, 0): KnownPlace}``.
@@ -218,18 +211,22 @@ def fuse_instances(
             if key[1] != 0:
                 continue
             spread = float(np.sqrt(np.trace(belief.cov_m2) / 2))
-            weight = max(float(belief.n_fixations), 1e-3)
+            weight = float(np.sqrt(max(float(belief.n_fixations), 1e-3)))
             found.setdefault(key, []).append((belief.mean_m, spread, weight))
     out = {}
     for key, estimates in found.items():
         means = np.asarray([m for m, _, _ in estimates])
         weights = np.asarray([w for _, _, w in estimates])
-        centre = np.array([weighted_median(means[:, a], weights) for a in (0, 1)])
+        close = np.linalg.norm(means[:, None] - means[None], axis=2) < radius_m
+        mode = int(np.argmax(close @ weights + 1e-9 * weights))
+        near = close[mode]
+        centre = (weights[near, None] * means[near]).sum(axis=0) / weights[near].sum()
         if len(estimates) == 1:
             sigma = max(floor_m, estimates[0][1])
         else:
-            mad = weighted_median(np.linalg.norm(means - centre, axis=1), weights)
-            sigma = max(floor_m, 1.4826 * mad / np.sqrt(len(estimates)))
+            d2 = ((means[near] - centre) ** 2).sum(axis=1)
+            rms = float(np.sqrt((weights[near] * d2).sum() / weights[near].sum()))
+            sigma = max(floor_m, rms / np.sqrt(int(near.sum())))
         out[key] = KnownPlace(xy_m=(float(centre[0]), float(centre[1])), sigma_m=sigma)
     return out
 
@@ -284,7 +281,7 @@ class FusedGrounding:
     Attributes:
         groundings: one per demonstration, in the order given.
         instances: the start-of-task instances fused over all demonstrations.
-        rounds: how many joint rounds ran after the separate groundings.
+        rounds: 1 if the demonstrations were grounded again given the others, else 0.
     """
 
     groundings: list[Grounding]
@@ -297,7 +294,7 @@ def ground_demos(
     plan_sets: Sequence[PlanSet],
     params: ModelParams = ROBUST,
     places: KnownPlaces | None = None,
-    rounds: int = 1,
+    joint: bool = True,
     look_sigma_m: float = LOOK_SIGMA_M,
     look_weight: float = LOOK_WEIGHT,
     beam: int | None = None,
@@ -311,8 +308,8 @@ def ground_demos(
             given for all, or one per demonstration).
         params: the model.
         places: the task's known places.
-        rounds: joint rounds after the separate groundings (each: fuse the others,
-            ground again).
+        joint: ground each demonstration again given the others (``False``: the
+            separate groundings, fused).
         look_sigma_m: spread of a look's fixations about its place (m).
         look_weight: share of a look's fixations near its place.
         beam: as :func:`~grounding.exact.ground_exact`.
@@ -328,17 +325,18 @@ def ground_demos(
     if len(plan_sets) not in (1, len(programs)):
         raise ValueError("give one plan set, or one per demonstration")
     sets = list(plan_sets) * len(programs) if len(plan_sets) == 1 else list(plan_sets)
-    groundings = [
+    alone = [
         refine(p, s, params, places, None, look_sigma_m, look_weight, beam, calibrate)
         for p, s in zip(programs, sets, strict=True)
     ]
+    groundings = alone
     done = 0
-    for _ in range(rounds if len(programs) > 1 else 0):
+    if joint and len(programs) > 1:
         groundings = [
             ground_with_others(
                 program,
                 plan_set,
-                [g for j, g in enumerate(groundings) if j != i],
+                [g for j, g in enumerate(alone) if j != i],
                 params,
                 places,
                 look_sigma_m,
@@ -349,4 +347,4 @@ def ground_demos(
             for i, (program, plan_set) in enumerate(zip(programs, sets, strict=True))
         ]
         done += 1
-    return FusedGrounding(groundings, fuse_instances(groundings), done)
+    return FusedGrounding(groundings, fuse_instances(alone), done)

@@ -7,7 +7,7 @@ from conftest import DOMAINS
 
 from glide_plan.task import load_task
 from grounding.exact import ground_exact
-from grounding.fusion import fuse_instances, ground_demos, weighted_median
+from grounding.fusion import fuse_instances, ground_demos
 from grounding.known_places import KnownPlace, KnownPlaces
 from grounding.method import Grounding
 from grounding.simulate import SimConfig, SimulatedDemo, random_layout, simulate
@@ -35,10 +35,29 @@ def pick_of(g: Grounding, symbol: str) -> np.ndarray:
     return g.instances[g.step_keys[j]].mean_m
 
 
-def test_weighted_median() -> None:
-    assert weighted_median(np.array([1.0, 2.0]), np.array([1.0, 1.0])) == 1.5
-    assert weighted_median(np.array([1.0, 2.0, 10.0]), np.ones(3)) == 2.0
-    assert weighted_median(np.array([1.0, 2.0]), np.array([1.0, 3.0])) == 2.0
+def test_fused_place_is_the_densest_agreement() -> None:
+    """Three demos agree within 2 cm, two put the symbol elsewhere (apart): the fused
+    place is the agreeing three's, not the median pulled towards the others."""
+    from dataclasses import dataclass
+
+    @dataclass
+    class Belief:
+        mean_m: np.ndarray
+        cov_m2: np.ndarray
+        n_fixations: float
+
+    @dataclass
+    class G:
+        instances: dict
+
+    means = [(0.30, 0.10), (0.31, 0.11), (0.305, 0.095), (0.40, 0.10), (0.30, 0.25)]
+    gs = [G({("b1", 0): Belief(np.array(m), np.eye(2) * 1e-4, 16.0)}) for m in means]
+    fused = fuse_instances(gs)  # type: ignore[arg-type]
+    np.testing.assert_allclose(fused[("b1", 0)].xy_m, (0.915 / 3, 0.305 / 3), atol=1e-12)
+    # two that disagree: the better supported one wins
+    two = [G({("b1", 0): Belief(np.array(m), np.eye(2) * 1e-4, n)}) for m, n in
+           (((0.1, 0.1), 4.0), ((0.3, 0.3), 40.0))]  # fmt: skip
+    assert fuse_instances(two)[("b1", 0)].xy_m == (0.3, 0.3)  # type: ignore[arg-type]
 
 
 def test_a_look_one_demo_cannot_place_is_placed_by_the_other() -> None:
