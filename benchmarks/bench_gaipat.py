@@ -127,6 +127,8 @@ def pick_points(
             }
             info["map_is_executed"] = [s.pddl for s in g.plan] == truth.plan
             info["map_probability"] = float(np.exp(g.top[0].log_prob))
+            # listed plans (the 5 best) scoring as the MAP plan does: exact ties
+            info["ties"] = sum(1 for q in g.top if q.log_prob >= g.top[0].log_prob - 1e-6)
     else:
         job = ground(loaded, program, method="exact", params=params, use_places=False)
     if method not in ("places", "places+offset"):
@@ -137,7 +139,7 @@ def pick_points(
                 for j, s in enumerate(g.plan)
                 if s.looks_at == "object"
             }
-            info["map_class_size"] = g.details["map_class_size"]
+            info["map_class_size"] = g.details.get("map_class_size")
     picks = [j for j, s in enumerate(g.plan) if s.looks_at == "object"]
     points = [g.instances[g.step_keys[j]].mean_m for j in picks]
     ends = [float(g.program.t_s[int(g.step_bounds[j][1])]) for j in picks]
@@ -338,6 +340,7 @@ def main() -> None:
                 "sym": [],
                 "s": [],
                 "ties": [],
+                "prob": [],
                 "exec": [],
                 "class": [],
             }
@@ -371,7 +374,8 @@ def main() -> None:
                         results[m]["sym"] += symbol_errors(d, info["by_symbol"])
                         results[m]["exec"].append(info.get("map_is_executed"))
                         results[m]["class"].append(info.get("map_class_size"))
-                        results[m]["ties"].append(info.get("map_probability"))
+                        results[m]["prob"].append(info.get("map_probability"))
+                        results[m]["ties"].append(info.get("ties"))
                     results[m]["err"] += errs
                     results[m]["ident"] += ident
                     results[m]["bnd"] += boundary
@@ -467,14 +471,16 @@ def known_places_report(results: dict[str, dict[str, list]], methods: list[str])
         e = np.asarray(results[m]["sym"])
         ex = [x for x in results[m]["exec"] if x is not None]
         cls = [c for c in results[m]["class"] if c is not None]
-        prob = [x for x in results[m]["ties"] if x is not None]
+        prob = [x for x in results[m]["prob"] if x is not None]
+        ties = [x for x in results[m]["ties"] if x is not None]
         rows.append(
             [
                 m,
                 str(len(e)),
                 f"{np.mean(e < 0.05):.3f}",
                 f"{np.mean(e < 0.10):.3f}",
-                f"{np.median(cls):.0f}" if cls else "1 (no ties)",
+                f"{np.median(cls):.0f}" if cls else "-",
+                f"{max(ties)}" if ties else "-",
                 f"{np.median(prob):.3f}" if prob else "-",
                 f"{np.mean(ex):.2f}" if ex else "-",
             ]
@@ -488,6 +494,7 @@ def known_places_report(results: dict[str, dict[str, list]], methods: list[str])
                 "symbol <5 cm",
                 "symbol <10 cm",
                 "MAP class (median)",
+                "tied with MAP (max, of 5 listed)",
                 "MAP plan prob (median)",
                 "MAP = executed order",
             ],
@@ -495,8 +502,8 @@ def known_places_report(results: dict[str, dict[str, list]], methods: list[str])
     )
     print(
         "   MAP class: plans that share instances as the MAP plan does (gaze alone cannot tell "
-        "them apart); with known places no two listed plans score the same (ties within 1e-6 "
-        "among the 50 best: 1 in every trial), so the class is the MAP plan alone"
+        "them apart: without known places, all of P_T on GAIPAT); with known places, plans "
+        "tied with the MAP plan: listed plans within 1e-6 of its log probability (1: none)"
     )
 
 
@@ -581,6 +588,8 @@ def fusion_report(
     )
     rows = []
     for k in ks:
+        if not any(k in r[2] for r in results):
+            continue
         own = np.concatenate([r[2][k][0] for r in results if k in r[2]])
         fused = np.concatenate([r[2][k][1] for r in results if k in r[2]])
         rows.append(
