@@ -24,6 +24,7 @@ import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
@@ -32,11 +33,13 @@ from glide_plan.pddl import PddlTask, read_task
 from glide_plan.plan_set import PlanGraph, PlanTrie
 from glide_plan.roles import ROLES_FILENAME, Roles, read_roles
 from glide_plan.strips import StripsTask, ground
-from grounding.methods import DEFAULT_PARAMS, MethodName
 from grounding.params import ModelParams
 from grounding.plans import Step
 from perception.errors import GlideError, InputFileError, OptionError
 from perception.files import read_json_model
+
+if TYPE_CHECKING:
+    from grounding.methods import MethodName
 
 logger = logging.getLogger(__name__)
 
@@ -187,6 +190,8 @@ class Task:
         """
         if method == "exact" and self.shipped_params is not None:
             return self.shipped_params
+        from grounding.methods import DEFAULT_PARAMS  # the methods load only to ground
+
         return DEFAULT_PARAMS[method]
 
     def steps_of(self, plan_pddl: list[str]) -> list[Step]:
