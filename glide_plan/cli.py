@@ -576,6 +576,9 @@ def domains(
 
 import_app = typer.Typer(help="Import recordings of other formats as GLIDE demonstrations.")
 app.add_typer(import_app, name="import")
+from glide_plan.cli_import import register as _register_vendor_imports  # noqa: E402
+
+_register_vendor_imports(import_app)
 
 
 @import_app.command("gaipat")

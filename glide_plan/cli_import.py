@@ -1,0 +1,172 @@
+"""``glide import <format>``: eye-tracker recordings in, demo folders out.
+
+Each command parses its options, reads the recording with its vendor's reader and
+calls :func:`perception.demo_import.import_recording`, which detects fixations
+(``--fixations idt|ivt|vendor|none``) and writes the demo folder ``--out DEMO_DIR``
+(``fixations.csv`` on the table for surface exports, ``gaze_camera.csv`` in the scene
+camera otherwise, and ``recording.json``).
+
+Commands:
+
+- ``pupil-surface``: Pupil Player Surface Tracker export (gaze on a surface).
+- ``neon-surface``: Neon / Invisible Marker Mapper enrichment (gaze on a surface).
+- ``neon``: Neon / Invisible Pupil Cloud timeseries export (scene camera).
+- ``neon-native``: Neon native recording folder from the Companion app (scene camera).
+- ``pupil-player``: Pupil Player raw data export (scene camera).
+- ``tobii``: Tobii Pro Glasses 3 or 2 recording (scene camera).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+SrcArg = Annotated[Path, typer.Argument(help="The export or recording folder (or file).")]
+OutOpt = Annotated[Path, typer.Option("--out", help="Demo folder to write (replaced as a unit).")]
+FixationsOpt = Annotated[
+    str,
+    typer.Option(
+        "--fixations",
+        help="Fixation detector: idt (Pupil Player's I-DT), ivt (Tobii's I-VT), vendor "
+        "(the export's own fixations) or none (every sample).",
+    ),
+]
+SizeOpt = Annotated[
+    str, typer.Option("--surface-size", help="Surface width,height in metres (W,H).")
+]
+OriginOpt = Annotated[
+    str,
+    typer.Option(
+        "--surface-origin",
+        help="Table-frame X,Y (metres) of the surface's bottom-left corner.",
+    ),
+]
+AngleOpt = Annotated[
+    float,
+    typer.Option("--surface-angle", help="Surface x axis from table x axis, degrees CCW."),
+]
+ViewingOpt = Annotated[
+    float,
+    typer.Option(
+        "--viewing-distance",
+        help="Eye-to-surface distance (m) used to turn surface distances into angles.",
+    ),
+]
+ConfidenceOpt = Annotated[
+    float, typer.Option("--min-confidence", help="Drop samples below this confidence (0..1).")
+]
+
+
+def _report(result: object) -> None:
+    from perception.demo_import import ImportResult
+
+    assert isinstance(result, ImportResult)
+    dropped = ", ".join(f"{n} {why}" for why, n in result.dropped.items() if n) or "none"
+    fix = "" if result.n_fixations is None else f", {result.n_fixations} fixations"
+    typer.echo(
+        f"imported {result.n_samples} samples{fix} (dropped: {dropped}) -> {result.out_dir} "
+        f"({', '.join(result.files)})",
+        err=True,
+    )
+
+
+def register(import_app: typer.Typer) -> None:
+    """Add the vendor import commands to the ``glide import`` sub-app."""
+    from glide_plan.cli import reports_errors
+
+    @import_app.command("pupil-surface")
+    @reports_errors
+    def pupil_surface(
+        src: SrcArg,
+        out: OutOpt,
+        surface_size: SizeOpt,
+        surface_origin: OriginOpt = "0,0",
+        surface_angle: AngleOpt = 0.0,
+        surface: Annotated[
+            str | None, typer.Option("--surface", help="Surface name, if the export has several.")
+        ] = None,
+        min_confidence: ConfidenceOpt = 0.6,
+        viewing_distance: ViewingOpt = 0.6,
+        fixations: FixationsOpt = "idt",
+    ) -> None:
+        """Pupil Player Surface Tracker export (gaze_positions_on_surface_<name>.csv)."""
+        from perception.demo_import import import_recording
+        from perception.pupil_core import read_surface_export
+        from perception.recording import parse_surface_placement
+
+        placement = parse_surface_placement(surface_size, surface_origin, surface_angle)
+        rec = read_surface_export(src, placement, surface, min_confidence)
+        _report(import_recording(rec, out, fixations, placement, viewing_distance))
+
+    @import_app.command("neon-surface")
+    @reports_errors
+    def neon_surface(
+        src: SrcArg,
+        out: OutOpt,
+        surface_size: SizeOpt,
+        surface_origin: OriginOpt = "0,0",
+        surface_angle: AngleOpt = 0.0,
+        viewing_distance: ViewingOpt = 0.6,
+        fixations: FixationsOpt = "idt",
+    ) -> None:
+        """Neon / Invisible Marker Mapper enrichment export (gaze.csv on a surface)."""
+        from perception.demo_import import import_recording
+        from perception.neon import read_marker_mapper
+        from perception.recording import parse_surface_placement
+
+        placement = parse_surface_placement(surface_size, surface_origin, surface_angle)
+        rec = read_marker_mapper(src, placement)
+        _report(import_recording(rec, out, fixations, placement, viewing_distance))
+
+    @import_app.command("neon")
+    @reports_errors
+    def neon_cloud(src: SrcArg, out: OutOpt, fixations: FixationsOpt = "idt") -> None:
+        """Neon / Invisible Pupil Cloud timeseries export (gaze in scene pixels)."""
+        from perception.demo_import import import_recording
+        from perception.neon import read_cloud_timeseries
+
+        _report(import_recording(read_cloud_timeseries(src), out, fixations))
+
+    @import_app.command("neon-native")
+    @reports_errors
+    def neon_native(src: SrcArg, out: OutOpt, fixations: FixationsOpt = "idt") -> None:
+        """Neon native recording folder, as the Companion app writes it."""
+        from perception.demo_import import import_recording
+        from perception.neon import read_neon_native
+
+        _report(import_recording(read_neon_native(src), out, fixations))
+
+    @import_app.command("pupil-player")
+    @reports_errors
+    def pupil_player(
+        src: SrcArg,
+        out: OutOpt,
+        intrinsics: Annotated[
+            Path | None,
+            typer.Option("--intrinsics", help="world.intrinsics (default: found beside SRC)."),
+        ] = None,
+        min_confidence: ConfidenceOpt = 0.6,
+        fixations: FixationsOpt = "idt",
+    ) -> None:
+        """Pupil Player raw data export (gaze_positions.csv, in the scene camera)."""
+        from perception.demo_import import import_recording
+        from perception.pupil_core import read_player_export
+
+        rec = read_player_export(src, intrinsics, min_confidence)
+        _report(import_recording(rec, out, fixations))
+
+    @import_app.command("tobii")
+    @reports_errors
+    def tobii(src: SrcArg, out: OutOpt, fixations: FixationsOpt = "ivt") -> None:
+        """Tobii Pro Glasses 3 (gazedata.gz) or Glasses 2 (livedata.json.gz) recording."""
+        from perception.demo_import import import_recording
+        from perception.tobii import read_tobii
+
+        _report(import_recording(read_tobii(src), out, fixations))
+
+
+#: A stand-alone sub-app holding only these commands (``glide import`` registers them too).
+import_app = typer.Typer(help="Import eye-tracker recordings as GLIDE demo folders.")
+register(import_app)
