@@ -225,7 +225,8 @@ def check_timestamps(t_s: np.ndarray, path: Path, first_row: int = 2) -> None:
         i = int(np.argmax(steps <= 0))
         what = "duplicated" if steps[i] == 0 else "not increasing"
         raise InputFileError(
-            f"timestamps {what} at row {i + 1 + first_row} ({t_s[i + 1]!r} after {t_s[i]!r}); "
+            f"timestamps {what} at row {i + 1 + first_row} ({t_s[i + 1].item()!r} after "
+            f"{t_s[i].item()!r}); "
             "samples are not reordered",
             path,
         )
@@ -303,6 +304,15 @@ def _rows(header: str, columns: list[np.ndarray], fmt: list[str]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _ideal_pixels(camera: CameraModel | None, rays: np.ndarray) -> np.ndarray:
+    """Undistorted pixels (the camera's matrix, no lens distortion) of rays; NaN without one."""
+    if camera is None:
+        return np.full((rays.shape[0], 2), np.nan)
+    uvw = rays @ camera.camera_matrix.T
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.asarray(uvw[:, :2] / uvw[:, 2:3])
+
+
 def demo_files(
     recording: Recording,
     events: FixationEvents | None,
@@ -342,11 +352,7 @@ def demo_files(
     if recording.camera is not None or recording.rays is not None:
         rays = recording.gaze_rays()
         cam = recording.camera
-        px = (
-            np.asarray(cam.rays_to_pixels(rays))
-            if cam is not None
-            else np.full((len(recording), 2), np.nan)
-        )
+        px = _ideal_pixels(cam, rays)
         files["gaze_camera.csv"] = _rows(
             "t,x_px,y_px,ray_x,ray_y,ray_z,confidence",
             [
@@ -362,11 +368,7 @@ def demo_files(
         )
         if events is not None:
             mean = events.mean_ray
-            mpx = (
-                np.asarray(cam.rays_to_pixels(mean)).reshape(-1, 2)
-                if cam is not None and len(mean)
-                else np.full((len(mean), 2), np.nan)
-            )
+            mpx = _ideal_pixels(cam, mean)
             files["fixations_camera.csv"] = _rows(
                 "t_start,t_end,x_px,y_px,ray_x,ray_y,ray_z",
                 [

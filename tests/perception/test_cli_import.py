@@ -1,0 +1,140 @@
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from glide_plan.cli import app
+
+REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
+
+#: command, fixture, extra options, files written
+GOOD = [
+    (
+        "pupil-surface",
+        "pupil-surface",
+        ["--surface-size", "0.5,0.5"],
+        ["fixations.csv", "recording.json"],
+    ),
+    (
+        "neon-surface",
+        "neon-surface",
+        ["--surface-size", "0.6,0.4", "--fixations", "vendor"],
+        ["fixations.csv", "recording.json"],
+    ),
+    (
+        "neon",
+        "invisible-cloud",
+        ["--fixations", "ivt"],
+        ["fixations_camera.csv", "gaze_camera.csv", "recording.json"],
+    ),
+    (
+        "neon-native",
+        "neon-native",
+        [],
+        ["fixations_camera.csv", "gaze_camera.csv", "recording.json"],
+    ),
+    (
+        "pupil-player",
+        "pupil-player",
+        [],
+        ["fixations_camera.csv", "gaze_camera.csv", "recording.json"],
+    ),
+    ("tobii", "tobii-glasses2", ["--fixations", "none"], ["gaze_camera.csv", "recording.json"]),
+]
+
+
+@pytest.mark.parametrize(("command", "fixture", "options", "files"), GOOD, ids=[g[0] for g in GOOD])
+def test_import_command_writes_the_demo_folder(
+    tmp_path: Path, command: str, fixture: str, options: list[str], files: list[str]
+) -> None:
+    out = tmp_path / "demo"
+    result = CliRunner().invoke(
+        app, ["import", command, str(REC / fixture), "--out", str(out), *options]
+    )
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in out.iterdir()) == files
+    assert f"-> {out}" in result.output
+
+
+#: command, fixture, extra options, the error line's text
+BAD = [
+    (
+        "pupil-surface",
+        "pupil-player",
+        ["--surface-size", "0.5,0.5"],
+        "expected a Pupil Player surface export",
+    ),
+    (
+        "pupil-surface",
+        "pupil-surface",
+        ["--surface-size", "0.5"],
+        "--surface-size W,H must be two numbers",
+    ),
+    (
+        "neon-surface",
+        "invisible-cloud",
+        ["--surface-size", "0.6,0.4"],
+        "found a Neon/Invisible Cloud timeseries export",
+    ),
+    ("neon", "neon-surface", [], "expected a Cloud timeseries export"),
+    ("neon-native", "tobii-glasses2", [], "info.json: missing: expected a Neon native recording"),
+    (
+        "pupil-player",
+        "neon-native",
+        [],
+        "gaze_positions.csv: missing: expected a Pupil Player raw data export",
+    ),
+    ("tobii", "pupil-player", [], "found a Pupil Player raw export"),
+    (
+        "tobii",
+        "tobii-glasses2",
+        ["--fixations", "vendor"],
+        "--fixations vendor: this tobii export holds no fixations",
+    ),
+    (
+        "neon",
+        "invisible-cloud",
+        ["--fixations", "best"],
+        "--fixations must be one of idt, ivt, vendor, none",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    ("command", "fixture", "options", "message"),
+    BAD,
+    ids=[f"{b[0]}-{i}" for i, b in enumerate(BAD)],
+)
+def test_import_error_is_one_line_and_writes_nothing(
+    tmp_path: Path, command: str, fixture: str, options: list[str], message: str
+) -> None:
+    out = tmp_path / "demo"
+    result = CliRunner().invoke(
+        app, ["import", command, str(REC / fixture), "--out", str(out), *options]
+    )
+    assert result.exit_code == 1
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("glide: ") and message in lines[0], result.output
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_failed_import_leaves_the_old_folder(tmp_path: Path) -> None:
+    out = tmp_path / "demo"
+    runner = CliRunner()
+    assert (
+        runner.invoke(
+            app, ["import", "neon-native", str(REC / "neon-native"), "--out", str(out)]
+        ).exit_code
+        == 0
+    )
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    broken = tmp_path / "broken"
+    shutil.copytree(REC / "neon-native", broken)
+    (broken / "calibration.bin").write_bytes(b"\x01" * 10)
+    result = runner.invoke(app, ["import", "neon-native", str(broken), "--out", str(out)])
+    assert result.exit_code == 1 and "calibration.bin: 10 bytes, expected 803" in result.output
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
