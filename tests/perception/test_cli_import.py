@@ -138,3 +138,42 @@ def test_failed_import_leaves_the_old_folder(tmp_path: Path) -> None:
     result = runner.invoke(app, ["import", "neon-native", str(broken), "--out", str(out)])
     assert result.exit_code == 1 and "calibration.bin: 10 bytes, expected 803" in result.output
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_marker_mapper_export_grounds_end_to_end(tmp_path: Path) -> None:
+    runner = CliRunner()
+    demo = tmp_path / "demo"
+    imported = runner.invoke(
+        app,
+        [
+            "import",
+            "neon-surface",
+            str(REC / "neon-surface"),
+            "--surface-size",
+            "0.6,0.4",
+            "--surface-origin",
+            "-0.3,-0.2",
+            "--out",
+            str(demo),
+        ],
+    )
+    assert imported.exit_code == 0, imported.output
+    root = Path(__file__).resolve().parent.parent.parent / "domains" / "tower"
+    out = tmp_path / "g.json"
+    grounded = runner.invoke(
+        app,
+        [
+            "ground",
+            str(demo / "fixations.csv"),
+            "--domain",
+            str(root / "domain.pddl"),
+            "--problem",
+            str(root / "problems" / "tower-3.pddl"),
+            "--table-rect",
+            "-0.3,-0.2,0.3,0.2",
+            "--out",
+            str(out),
+        ],
+    )
+    assert grounded.exit_code == 0, grounded.output
+    assert "grounded 6 steps, 4 instances from 44 fixations" in grounded.output and out.is_file()
