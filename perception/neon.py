@@ -361,15 +361,22 @@ def read_neon_calibration(path: str | Path) -> CameraModel:
     )
 
 
-def _first_existing(root: Path, names: list[str]) -> Path | None:
-    return next((root / n for n in names if (root / n).is_file()), None)
+def _parts(root: Path, stem: str, suffix: str) -> list[Path]:
+    """The parts ``<stem> ps1<suffix>``, ``<stem> ps2<suffix>``, ... in part order."""
+    found = []
+    for p in root.glob(f"{stem} ps*{suffix}"):
+        number = p.name[len(stem) + 3 : -len(suffix)]
+        if number.isdigit():
+            found.append((int(number), p))
+    return [p for _, p in sorted(found)]
 
 
 def read_neon_native(folder: str | Path) -> Recording:
     """Read a Neon native recording folder (as the Companion app writes it).
 
-    Uses the 200 Hz gaze (``gaze_200hz.raw``) when present, else the real-time
-    ``gaze ps1.raw``; drops samples not worn, inside blinks or outside the image.
+    Uses the 200 Hz gaze (``gaze_200hz.raw``) when present, else the real-time parts
+    ``gaze ps1.raw``, ``gaze ps2.raw``, ... (a recording the app split) in order; drops
+    samples not worn, inside blinks or outside the image.
 
     Args:
         folder: the recording folder.
@@ -389,34 +396,43 @@ def read_neon_native(folder: str | Path) -> Recording:
     if not kind.startswith("a Neon native"):
         raise InputFileError(f"expected {expected}, found {kind}", root)
     info = _read_info(root / "info.json")
-    gaze_raw = _first_existing(root, ["gaze_200hz.raw", "gaze ps1.raw"])
-    assert gaze_raw is not None  # describe_folder saw a gaze*.raw
-    time_path = root / ("gaze_200hz.time" if gaze_raw.name == "gaze_200hz.raw" else "gaze ps1.time")
-    require_file(time_path, expected)
+    hz200 = (root / "gaze_200hz.raw").is_file()
+    gaze_files = [root / "gaze_200hz.raw"] if hz200 else _parts(root, "gaze", ".raw")
+    if not gaze_files:
+        raise InputFileError(f"no gaze_200hz.raw or 'gaze ps1.raw': expected {expected}", root)
+    gaze_raw = gaze_files[0]
+    time_files = (
+        [root / "gaze_200hz.time"] if hz200 else [p.with_suffix(".time") for p in gaze_files]
+    )
+    for path in time_files:
+        require_file(path, expected)
     require_file(root / "calibration.bin", expected)
     camera = read_neon_calibration(root / "calibration.bin")
-    t_ns = _time_file(time_path)
-    check_timestamps(t_ns, time_path, first_row=1)
-    gaze = _records(gaze_raw, np.dtype([("x", "<f4"), ("y", "<f4")]), len(t_ns))
+    times = [_time_file(p) for p in time_files]
+    t_ns = np.concatenate(times)
+    check_timestamps(t_ns, time_files[0], first_row=1)
+    xy = np.dtype([("x", "<f4"), ("y", "<f4")])
+    gaze = np.concatenate([_records(g, xy, len(t)) for g, t in zip(gaze_files, times, strict=True)])
     px = np.column_stack([gaze["x"], gaze["y"]]).astype(np.float64)
     reasons: dict[str, np.ndarray] = {"missing": np.asarray(np.isfinite(px).all(axis=1))}
-    worn_path = _first_existing(
-        root, ["worn_200hz.raw" if gaze_raw.name == "gaze_200hz.raw" else "worn ps1.raw"]
-    )
-    if worn_path is not None:
-        worn = _records(worn_path, np.dtype([("worn", "u1")]), len(t_ns))["worn"]
+    worn_files = [root / "worn_200hz.raw"] if hz200 else _parts(root, "worn", ".raw")
+    if all(p.is_file() for p in worn_files) and len(worn_files) == len(times):
+        one = np.dtype([("worn", "u1")])
+        worn = np.concatenate(
+            [_records(w, one, len(t))["worn"] for w, t in zip(worn_files, times, strict=True)]
+        )
         reasons["not worn"] = worn != 0
-    blinks_path = root / "blinks ps1.raw"
-    if blinks_path.is_file():
-        b = _records(blinks_path, BLINK_EVENT_DTYPE)
+    blink_files = _parts(root, "blinks", ".raw")
+    if blink_files:
+        b = np.concatenate([_records(p, BLINK_EVENT_DTYPE) for p in blink_files])
         reasons["blink"] = ~_in_intervals(t_ns, b["start_timestamp_ns"], b["end_timestamp_ns"])
     reasons["outside image"] = _pixels_in_image(px, camera, gaze_raw)
     keep, dropped = keep_samples(reasons, len(t_ns), gaze_raw)
     start_ns = int(info.get("start_time", t_ns[0]))
     fix = None
-    fix_path = root / "fixations ps1.raw"
-    if fix_path.is_file():
-        ev = _records(fix_path, FIXATION_EVENT_DTYPE)
+    fix_files = _parts(root, "fixations", ".raw")
+    if fix_files:
+        ev = np.concatenate([_records(p, FIXATION_EVENT_DTYPE) for p in fix_files])
         ev = ev[ev["event_type"] == 1]  # 1: fixation, 0: saccade
         fix = VendorFixations(
             (ev["start_timestamp_ns"] - start_ns) / 1e9,

@@ -46,6 +46,16 @@ def test_native_recording_reads_200hz_gaze_blinks_and_fixations() -> None:
     np.testing.assert_allclose(np.linalg.norm(rays, axis=1), 1.0)
 
 
+def test_native_recording_in_parts_is_read_in_part_order() -> None:
+    d = REC / "neon-native-multipart"
+    rec = read_neon_native(d)
+    sizes = [(d / f"gaze ps{i}.time").stat().st_size // 8 for i in (1, 2, 3)]
+    assert rec.n_read == sum(sizes) == 4200
+    assert rec.dropped["not worn"] == 242 and len(rec) == 4200 - 242
+    assert (np.diff(rec.t_s) > 0).all()
+    assert rec.vendor_fixations is not None and len(rec.vendor_fixations.start_t_s) == 61
+
+
 def test_cloud_timeseries_reads_invisible_export() -> None:
     rec = read_cloud_timeseries(CLOUD)
     assert rec.device == "Pupil Invisible"
