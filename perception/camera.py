@@ -182,24 +182,34 @@ class CameraModel:
         That happens at the far corners of a strongly distorted lens.
         """
         xy = xy.copy()
+        err = np.linalg.norm(self._project_xy(xy) - target_px, axis=1)
+        todo = np.flatnonzero(~(err < 1e-6))
         eps = 1e-7
+        du, dv = np.array([eps, 0.0]), np.array([0.0, eps])
         for _ in range(8):
-            err = self._project_xy(xy) - target_px
-            bad = np.linalg.norm(err, axis=1) > 1e-6
-            bad &= np.all(np.isfinite(err), axis=1)
-            if not np.any(bad):
+            if todo.size == 0:
                 break
-            p = xy[bad]
-            du, dv = np.array([eps, 0.0]), np.array([0.0, eps])
+            p = xy[todo]
+            res = self._project_xy(p) - target_px[todo]
+            fine = np.linalg.norm(res, axis=1) < 1e-6
             ju = (self._project_xy(p + du) - self._project_xy(p - du)) / (2 * eps)
             jv = (self._project_xy(p + dv) - self._project_xy(p - dv)) / (2 * eps)
             jac = np.stack([ju, jv], axis=2)  # (M, 2 outputs, 2 inputs)
-            step = np.linalg.solve(jac, err[bad][:, :, None])[:, :, 0]
-            xy[bad] = p - step
+            usable = (
+                ~fine & np.all(np.isfinite(res), axis=1) & np.all(np.isfinite(jac), axis=(1, 2))
+            )
+            usable &= np.abs(np.linalg.det(np.where(np.isfinite(jac), jac, 1.0))) > 1e-12
+            step = np.zeros_like(p)
+            if np.any(usable):
+                step[usable] = np.linalg.solve(jac[usable], res[usable][:, :, None])[:, :, 0]
+            xy[todo] = p - step
+            todo = todo[usable]
         # beyond the radius where the calibrated polynomial folds back (the far corners
         # of Neon's image) no ray maps to the pixel: those stay NaN
-        err = np.linalg.norm(self._project_xy(xy) - target_px, axis=1)
-        xy[~(err < 1e-3)] = np.nan
+        if todo.size or np.any(~(err < 1e-6)):
+            bad = np.flatnonzero(~(err < 1e-6))
+            final = np.linalg.norm(self._project_xy(xy[bad]) - target_px[bad], axis=1)
+            xy[bad[~(final < 1e-3)]] = np.nan
         return xy
 
     def _project_xy(self, xy: np.ndarray) -> np.ndarray:

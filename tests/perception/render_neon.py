@@ -1,0 +1,452 @@
+"""Rendered Neon recordings of a table with AprilTags, with the true gaze on the table.
+
+A textured table top (z = 0) with tags at known poses is rendered by casting every
+pixel's ray (through Neon's real distorted lens, ``tests/data/neon/scene_camera.json``,
+scaled to the video size) onto the plane and sampling the texture with ``cv2.remap``,
+at 2x2 supersampling. The head is a seated person's: it sways a little, follows the gaze
+with a lag (fast head turns when the gaze jumps far), and twice looks away from the table
+so that no tag is in view. Gaze is a sequence of fixations on the table at 200 Hz; its
+pixels are the true table points projected into the camera at the true head pose, with
+Gaussian angular noise (per axis) added to the ray.
+
+The export is written in the Pupil Cloud "Timeseries Data + Scene Video" layout:
+``gaze.csv``, ``world_timestamps.csv``, ``scene_camera.json``, ``info.json``,
+``events.csv`` and the ``.mp4``. The truth is returned (and can be saved beside it).
+
+Used by ``tests/perception/test_gaze3d.py`` (a small export) and
+``benchmarks/bench_gaze3d.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from perception.camera import CameraModel, read_neon_scene_camera
+from perception.markers import MarkersFile, TagLayout, layout_from_model
+
+NEON_JSON = Path(__file__).resolve().parent.parent / "data" / "neon" / "scene_camera.json"
+
+TABLE_W_M, TABLE_H_M = 1.2, 0.8
+TEXTURE_M_PER_PX = 0.0005
+
+#: The tags of the rendered table: id -> (x_m, y_m, yaw_deg).
+TAGS: dict[int, tuple[float, float, float]] = {
+    0: (0.06, 0.06, 0.0),
+    1: (0.60, 0.05, 0.0),
+    2: (1.14, 0.06, 90.0),
+    3: (1.14, 0.40, 0.0),
+    4: (1.14, 0.74, 180.0),
+    5: (0.60, 0.75, 0.0),
+    6: (0.06, 0.74, -90.0),
+    7: (0.06, 0.40, 0.0),
+    8: (0.35, 0.40, 45.0),
+    9: (0.85, 0.40, 0.0),
+}
+TAG_SIZE_M = 0.06
+#: Where the wearer looks when looking away (someone standing at the left), metres.
+LOOK_AWAY_XYZ_M = (-1.2, 0.3, 1.1)
+
+
+def markers_toml(
+    tags: dict[int, tuple[float, float, float]] = TAGS, size_m: float = TAG_SIZE_M
+) -> str:
+    """The markers file of the rendered table (only the three required keys)."""
+    lines = ['family = "tag36h11"', f"size_m = {size_m}", "[tags]"]
+    lines += [f"{i} = [{x}, {y}, {yaw}]" for i, (x, y, yaw) in tags.items()]
+    return "\n".join(lines) + "\n"
+
+
+def layout() -> TagLayout:
+    """The rendered table's tags as a layout."""
+    return layout_from_model(MarkersFile(family="tag36h11", size_m=TAG_SIZE_M, tags=TAGS))
+
+
+def table_texture(rng: np.random.Generator, tags: TagLayout) -> np.ndarray:
+    """Grey texture of the table top, ``TEXTURE_M_PER_PX`` per pixel; row 0 at y = 0."""
+    w, h = round(TABLE_W_M / TEXTURE_M_PER_PX), round(TABLE_H_M / TEXTURE_M_PER_PX)
+    noise = rng.normal(0, 1, (h // 40 + 2, w // 40 + 2)).astype(np.float32)
+    wood = cv2.resize(noise, (w, h), interpolation=cv2.INTER_CUBIC)
+    tex = np.clip(170 + 18 * wood, 110, 215).astype(np.float32)
+    fine = cv2.GaussianBlur(rng.normal(0, 6, (h, w)).astype(np.float32), (0, 0), 3)
+    tex = np.clip(tex + fine, 0, 255)
+    dictionary = cv2.aruco.getPredefinedDictionary(tags.dictionary)
+    side_px = round(tags.size_m / TEXTURE_M_PER_PX)
+    for tag_id in tags.ids:
+        img = cv2.aruco.generateImageMarker(dictionary, int(tag_id), side_px, borderBits=1)
+        corners = tags.corners_of(int(tag_id))[:, :2] / TEXTURE_M_PER_PX
+        # white paper around the tag (one cell wide), then the tag itself
+        centre = corners.mean(axis=0)
+        paper = centre + (corners - centre) * 1.25
+        cv2.fillConvexPoly(tex, np.round(paper * 16).astype(np.int32), 245.0, cv2.LINE_AA, 4)
+        src = np.array([[0, 0], [side_px, 0], [side_px, side_px], [0, side_px]], np.float32)
+        warp = cv2.getPerspectiveTransform(src, corners.astype(np.float32))
+        mask = cv2.warpPerspective(np.full_like(img, 255), warp, (w, h), flags=cv2.INTER_LINEAR)
+        tag = cv2.warpPerspective(img, warp, (w, h), flags=cv2.INTER_LINEAR)
+        alpha = mask.astype(np.float32) / 255.0
+        tex = tex * (1 - alpha) + tag.astype(np.float32) * alpha
+    return tex.astype(np.float32)
+
+
+def look_at(eye: np.ndarray, target: np.ndarray, roll_rad: float = 0.0) -> np.ndarray:
+    """``table_from_camera`` of a camera at ``eye`` looking at ``target`` (z up world)."""
+    z = target - eye
+    z = z / np.linalg.norm(z)
+    x = np.cross(z, np.array([0.0, 0.0, 1.0]))
+    x = x / np.linalg.norm(x)
+    y = np.cross(z, x)
+    rot = np.column_stack([x, y, z]) @ Rotation.from_rotvec([0.0, 0.0, roll_rad]).as_matrix()
+    out = np.eye(4)
+    out[:3, :3] = rot
+    out[:3, 3] = eye
+    return out
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A head and gaze trajectory.
+
+    Attributes:
+        gaze_t_s: shape ``(N,)``, seconds from the start.
+        gaze_xyz_m: true gaze point, shape ``(N, 3)`` (z = 0 on the table plane).
+        on_table: the true point is on the table top, shape ``(N,)``.
+        pose_fn: time (s, array) -> ``table_from_camera`` (M, 4, 4).
+    """
+
+    gaze_t_s: np.ndarray
+    gaze_xyz_m: np.ndarray
+    on_table: np.ndarray
+    pose_fn: Callable[[np.ndarray], np.ndarray]
+
+
+def seated_scenario(
+    duration_s: float,
+    rng: np.random.Generator,
+    rate_hz: float = 200.0,
+    away_at_s: tuple[float, ...] = (),
+) -> Scenario:
+    """Fixations on the table, a lagging head with fast turns, and look-aways."""
+    t = np.arange(0.0, duration_s, 1.0 / rate_hz)
+    # fixation targets: 0.2-0.6 s each, anywhere on the table (away from the edge)
+    starts, points = [0.0], [rng.uniform([0.15, 0.12], [1.05, 0.68])]
+    while starts[-1] < duration_s:
+        starts.append(starts[-1] + rng.uniform(0.2, 0.6))
+        jump = rng.random() < 0.25
+        nxt = (
+            rng.uniform([0.15, 0.12], [1.05, 0.68]) if jump else points[-1] + rng.normal(0, 0.08, 2)
+        )
+        points.append(np.clip(nxt, [0.08, 0.08], [1.12, 0.72]))
+    idx = np.searchsorted(np.array(starts), t, side="right") - 1
+    fix = np.array(points)[idx]
+    away = np.zeros(t.shape[0], dtype=bool)
+    for a in away_at_s:
+        away |= (t >= a) & (t < a + 0.8)
+    # 20 ms saccades between fixations (linear), so gaze is continuous
+    gaze = fix.copy()
+    sacc = 0.02
+    for s in starts[1:]:
+        m = (t >= s) & (t < s + sacc)
+        k = int(np.searchsorted(t, s))
+        if 0 < k < t.shape[0] and np.any(m):
+            w = ((t[m] - s) / sacc)[:, None]
+            gaze[m] = fix[k - 1] * (1 - w) + fix[m] * w
+    gaze3 = np.column_stack([gaze, np.zeros(t.shape[0])])
+    # looking away: at someone standing to the left, above the table (no tag in view)
+    gaze3[away] = LOOK_AWAY_XYZ_M
+    on_table = np.all((gaze >= 0) & (gaze <= [TABLE_W_M, TABLE_H_M]), axis=1) & ~away
+    # the head aims at a low-passed gaze point (time constant 0.12 s): fast turns on jumps
+    alpha = 1 - math.exp(-(1.0 / rate_hz) / 0.12)
+    aim = np.empty_like(gaze3)
+    aim[0] = gaze3[0]
+    for i in range(1, t.shape[0]):
+        aim[i] = aim[i - 1] + alpha * (gaze3[i] - aim[i - 1])
+    phase = rng.uniform(0, 2 * math.pi, 6)
+
+    def pose_fn(ts: np.ndarray) -> np.ndarray:
+        ts = np.atleast_1d(np.asarray(ts, dtype=float))
+        ax = np.interp(ts, t, aim[:, 0])
+        ay = np.interp(ts, t, aim[:, 1])
+        az = np.interp(ts, t, aim[:, 2])
+        eye = np.column_stack(
+            [
+                0.60 + 0.04 * np.sin(0.7 * ts + phase[0]),
+                -0.30 + 0.03 * np.sin(0.5 * ts + phase[1]),
+                0.45 + 0.02 * np.sin(0.9 * ts + phase[2]),
+            ]
+        )
+        # the camera points slightly above the gaze (the scene camera sits above the eye
+        # and gaze lands below the image centre, as on a real headset)
+        out = np.empty((ts.shape[0], 4, 4))
+        for i in range(ts.shape[0]):
+            target = np.array([ax[i], ay[i] + 0.06, az[i]])
+            roll = 0.06 * math.sin(1.1 * ts[i] + phase[3])
+            out[i] = look_at(eye[i], target, roll)
+        return out
+
+    return Scenario(t, gaze3, on_table, pose_fn)
+
+
+@dataclass(frozen=True)
+class RenderedExport:
+    """What was written and the truth per gaze sample.
+
+    Attributes:
+        folder: the export folder.
+        camera: the scene camera at the video's size.
+        gaze_t_s: gaze sample times, seconds from the recording's start.
+        true_xy_m: true gaze point, shape ``(N, 2)``.
+        on_table: the true point is on the table.
+        in_view: the sample's nearest frame shows at least one whole tag.
+        gaze_px: written pixels (noisy), shape ``(N, 2)``; NaN: outside the image (not written).
+        floor_xy_m: the noisy pixel's ray cast under the TRUE head pose, shape ``(N, 2)``.
+        frame_t_s: frame times, seconds from the start.
+        start_ns: the recording's start (UTC ns).
+    """
+
+    folder: Path
+    camera: CameraModel
+    gaze_t_s: np.ndarray
+    true_xy_m: np.ndarray
+    on_table: np.ndarray
+    in_view: np.ndarray
+    gaze_px: np.ndarray
+    floor_xy_m: np.ndarray
+    frame_t_s: np.ndarray
+    start_ns: int
+
+    def save_truth(self, path: Path) -> None:
+        """The truth arrays as ``.npz``."""
+        np.savez(
+            path,
+            gaze_t_s=self.gaze_t_s,
+            true_xy_m=self.true_xy_m,
+            on_table=self.on_table,
+            in_view=self.in_view,
+            floor_xy_m=self.floor_xy_m,
+        )
+
+
+def _cast(rays_cam: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    d = np.einsum("nij,nj->ni", poses[:, :3, :3], rays_cam)
+    o = poses[:, :3, 3]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = -o[:, 2] / d[:, 2]
+    s = np.where(s > 0, s, np.nan)
+    return np.asarray((o + d * s[:, None])[:, :2])
+
+
+def _noisy(rays: np.ndarray, noise_deg: float, rng: np.random.Generator) -> np.ndarray:
+    """Rays turned by Gaussian angles (per axis, degrees) about two axes normal to them."""
+    if noise_deg <= 0:
+        return rays
+    ref = np.where(np.abs(rays[:, 0:1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+    u = np.cross(rays, ref)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    v = np.cross(rays, u)
+    a = np.radians(rng.normal(0, noise_deg, (rays.shape[0], 2)))
+    out = rays + np.tan(a[:, 0:1]) * u + np.tan(a[:, 1:2]) * v
+    return np.asarray(out / np.linalg.norm(out, axis=1, keepdims=True))
+
+
+def render_export(
+    folder: Path,
+    duration_s: float = 12.0,
+    size_px: tuple[int, int] = (640, 480),
+    noise_deg: float = 0.0,
+    seed: int = 0,
+    away_at_s: tuple[float, ...] = (4.0, 8.5),
+    fps: float = 30.0,
+    tags: TagLayout | None = None,
+    scenario: Scenario | None = None,
+) -> RenderedExport:
+    """Render a Neon Cloud export of the table and return the truth.
+
+    Args:
+        folder: the export folder to create.
+        duration_s: recording length, seconds.
+        size_px: video ``(width, height)``; Neon's lens scaled from 1600x1200.
+        noise_deg: angular gaze noise, standard deviation per axis, degrees.
+        seed: random seed (texture, fixations, noise).
+        away_at_s: times when the head turns away from the table for 0.7 s.
+        fps: scene video rate (Neon: 30 Hz).
+        tags: the tags (default: :data:`TAGS`).
+        scenario: head and gaze (default: :func:`seated_scenario`).
+    """
+    rng = np.random.default_rng(seed)
+    layout_ = tags or layout()
+    full = read_neon_scene_camera(NEON_JSON)
+    cam = full.scaled(size_px[0] / full.width_px)
+    assert (cam.width_px, cam.height_px) == size_px
+    sc = scenario or seated_scenario(duration_s, rng, away_at_s=away_at_s)
+    texture = table_texture(rng, layout_)
+    folder.mkdir(parents=True, exist_ok=True)
+    start_ns = 1_700_000_000_000_000_000 + int(rng.integers(0, 10**12))
+    # frames: 30 Hz with a little jitter
+    n_frames = int(duration_s * fps)
+    frame_t = np.arange(n_frames) / fps + rng.uniform(-0.002, 0.002, n_frames)
+    frame_t[0] = 0.0
+    # supersampled pixel rays (fixed in the camera frame)
+    ss = cam.scaled(2.0)
+    grid = np.mgrid[0 : ss.height_px, 0 : ss.width_px].astype(np.float64)
+    px = np.column_stack([grid[1].ravel(), grid[0].ravel()])
+    rays = ss.pixels_to_rays(px)
+    section = str(uuid.UUID(int=int(rng.integers(0, 2**63))))
+    recording = str(uuid.UUID(int=int(rng.integers(0, 2**63))))
+    end_ns = start_ns + int(duration_s * 1e9)
+    video = folder / f"{section[:8]}_{start_ns}-{end_ns}.mp4"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter.fourcc(*"mp4v"), fps, size_px)
+    if not writer.isOpened():
+        raise RuntimeError("OpenCV cannot write mp4v video here")
+    poses = sc.pose_fn(frame_t)
+    in_view_frame = np.zeros(n_frames, dtype=bool)
+    all_corners = layout_.corners_table_m.reshape(-1, 3)
+    rx, ry, rz = (np.ascontiguousarray(rays[:, j], dtype=np.float32) for j in range(3))
+    shape = (ss.height_px, ss.width_px)
+    for i in range(n_frames):
+        pose = poses[i].astype(np.float32)
+        rot, o = pose[:3, :3], pose[:3, 3]
+        dx = rot[0, 0] * rx + rot[0, 1] * ry + rot[0, 2] * rz
+        dy = rot[1, 0] * rx + rot[1, 1] * ry + rot[1, 2] * rz
+        dz = rot[2, 0] * rx + rot[2, 1] * ry + rot[2, 2] * rz
+        with np.errstate(invalid="ignore", divide="ignore"):
+            s = -o[2] / dz
+        s[~(s > 0)] = np.nan  # rays above the horizon (and NaN rays) miss the plane
+        mx = (o[0] + dx * s) / TEXTURE_M_PER_PX - 0.5
+        my = (o[1] + dy * s) / TEXTURE_M_PER_PX - 0.5
+        np.nan_to_num(mx, copy=False, nan=-10.0)
+        np.nan_to_num(my, copy=False, nan=-10.0)
+        img = cv2.remap(
+            texture,
+            mx.reshape(shape),
+            my.reshape(shape),
+            cv2.INTER_LINEAR,
+            borderMode=cv2.BORDER_CONSTANT,
+            borderValue=60.0,
+        )
+        small = cv2.resize(img, size_px, interpolation=cv2.INTER_AREA)
+        bgr = cv2.cvtColor(np.clip(small, 0, 255).astype(np.uint8), cv2.COLOR_GRAY2BGR)
+        writer.write(bgr)
+        # a tag is in view when all its corners project into the image
+        cam_from_table = np.linalg.inv(pose)
+        pc = np.einsum("ij,nj->ni", cam_from_table[:3, :3], all_corners) + cam_from_table[:3, 3]
+        uv = cam.rays_to_pixels(pc).reshape(-1, 4, 2)
+        inside = np.all(
+            np.isfinite(uv) & (uv >= 0) & (uv <= [cam.width_px - 1, cam.height_px - 1]), axis=(1, 2)
+        )
+        in_view_frame[i] = bool(np.any(inside))
+    writer.release()
+    # gaze: true point -> camera ray at the true pose -> noise -> pixel
+    gt = sc.gaze_t_s
+    gposes = sc.pose_fn(gt)
+    p3 = sc.gaze_xyz_m
+    inv = np.linalg.inv(gposes)
+    rc = np.einsum("nij,nj->ni", inv[:, :3, :3], p3) + inv[:, :3, 3]
+    rc /= np.linalg.norm(rc, axis=1, keepdims=True)
+    noisy = _noisy(rc, noise_deg, rng)
+    gpx = cam.rays_to_pixels(noisy)
+    inside_img = np.all(
+        np.isfinite(gpx) & (gpx >= 0) & (gpx <= [cam.width_px - 1, cam.height_px - 1]), axis=1
+    )
+    gpx = np.round(np.where(inside_img[:, None], gpx, np.nan), 3)
+    # the floor: the written pixel's ray under the true pose
+    floor_xy = _cast(cam.pixels_to_rays(gpx), gposes)
+    near = np.clip(np.searchsorted(frame_t, gt), 0, n_frames - 1)
+    prev = np.clip(near - 1, 0, n_frames - 1)
+    near = np.where(np.abs(frame_t[prev] - gt) < np.abs(frame_t[near] - gt), prev, near)
+    _write_files(folder, cam, gt, gpx, frame_t, start_ns, end_ns, section, recording, duration_s)
+    return RenderedExport(
+        folder,
+        cam,
+        gt,
+        np.where(sc.on_table[:, None], sc.gaze_xyz_m[:, :2], np.nan),
+        sc.on_table,
+        in_view_frame[near],
+        gpx,
+        floor_xy,
+        frame_t,
+        start_ns,
+    )
+
+
+def _write_files(
+    folder: Path,
+    cam: CameraModel,
+    gaze_t_s: np.ndarray,
+    gaze_px: np.ndarray,
+    frame_t_s: np.ndarray,
+    start_ns: int,
+    end_ns: int,
+    section: str,
+    recording: str,
+    duration_s: float,
+) -> None:
+    k = cam.camera_matrix
+    (folder / "scene_camera.json").write_text(
+        json.dumps(
+            {
+                "camera_matrix": k.tolist(),
+                "distortion_coefficients": [cam.dist_coefs.tolist()],
+                "serial_number": "578846",
+                "version": 1,
+            }
+        )
+    )
+    info = {
+        "android_device_id": "e5ebe313d6c572a2",
+        "android_device_model": "rtwo_ge",
+        "android_device_name": "Neon Companion",
+        "app_version": "2.9.19",
+        "calib_version": 1,
+        "data_format_version": "2.5",
+        "duration": int(duration_s * 1e9),
+        "firmware_version": [24, 8],
+        "frame_id": "12",
+        "frame_name": "I can see clearly now",
+        "gaze_offset": [0.0, 0.0],
+        "module_serial_number": "578846",
+        "os_version": "15",
+        "pipeline_version": "2.8.0",
+        "recording_id": recording,
+        "start_time": start_ns,
+        "template_data": {
+            "id": str(uuid.UUID(int=7)),
+            "version": "1",
+            "recording_name": "render",
+            "data": {},
+        },
+        "wearer_id": str(uuid.UUID(int=9)),
+        "gaze_mode": "binocular",
+        "gaze_frequency": 200,
+        "wearer_name": "rendered",
+        "workspace_id": str(uuid.UUID(int=11)),
+    }
+    (folder / "info.json").write_text(json.dumps(info))
+    lines = ["section id,recording id,timestamp [ns]"]
+    lines += [f"{section},{recording},{start_ns + round(t * 1e9)}" for t in frame_t_s]
+    (folder / "world_timestamps.csv").write_text("\n".join(lines) + "\n")
+    cols = "section id,recording id,timestamp [ns],gaze x [px],gaze y [px],worn,fixation id,blink id,azimuth [deg],elevation [deg]"
+    rows = [cols]
+    rays = cam.pixels_to_rays(np.nan_to_num(gaze_px, nan=cam.width_px / 2))
+    az = np.degrees(np.arctan2(rays[:, 0], rays[:, 2]))
+    el = np.degrees(np.arctan2(-rays[:, 1], np.hypot(rays[:, 0], rays[:, 2])))
+    for t, (x, y), a, e in zip(gaze_t_s, gaze_px, az, el, strict=True):
+        if not np.isfinite(x):
+            continue  # outside the scene camera: a real export has no such sample
+        rows.append(
+            f"{section},{recording},{start_ns + round(t * 1e9)},{x:.3f},{y:.3f},1.0,,,{a:.6f},{e:.6f}"
+        )
+    (folder / "gaze.csv").write_text("\n".join(rows) + "\n")
+    events = ["recording id,timestamp [ns],name,type"]
+    events += [
+        f"{recording},{start_ns},recording.begin,recording",
+        f"{recording},{end_ns},recording.end,recording",
+    ]
+    (folder / "events.csv").write_text("\n".join(events) + "\n")
