@@ -74,6 +74,10 @@ def main() -> None:
         ("invisible-cloud (Pupil Cloud)", lambda: read_cloud_timeseries(REC / "invisible-cloud")),
         ("neon-native (Neon Companion)", lambda: read_neon_native(REC / "neon-native")),
         (
+            "neon-native-multipart (Neon Companion)",
+            lambda: read_neon_native(REC / "neon-native-multipart"),
+        ),
+        (
             "neon-surface (Pupil Cloud, derived)",
             lambda: read_marker_mapper(REC / "neon-surface", SurfacePlacement(0.3, 0.3)),
         ),
