@@ -57,6 +57,34 @@ ViewingOpt = Annotated[
 ConfidenceOpt = Annotated[
     float, typer.Option("--min-confidence", help="Drop samples below this confidence (0..1).")
 ]
+# --markers and its companions: scene-camera gaze mapped onto the table (issue 16)
+MarkersOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--markers",
+        help="AprilTags on the table (TOML: family, size_m, [tags] id = [x_m, y_m, yaw_deg]): "
+        "map gaze onto the table through the scene video; fixations.csv in table metres.",
+    ),
+]
+MaxGapOpt = Annotated[
+    int,
+    typer.Option("--max-gap-frames", help="Bridge at most this many frames without a tag pose."),
+]
+MaxReprojOpt = Annotated[
+    float,
+    typer.Option("--max-reproj-px", help="Refuse a frame's tag pose above this RMS error (px)."),
+]
+PosesOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--poses",
+        help="SLAM trajectory of the scene camera (TUM or EuRoC), aligned by the tags and "
+        "used where no tag is in view.",
+    ),
+]
+FigureOpt = Annotated[
+    bool, typer.Option("--figure/--no-figure", help="With --markers: write gaze_table.png.")
+]
 
 
 def _report(result: object) -> None:
@@ -68,6 +96,37 @@ def _report(result: object) -> None:
     typer.echo(
         f"imported {result.n_samples} samples{fix} (dropped: {dropped}) -> {result.out_dir} "
         f"({', '.join(result.files)})",
+        err=True,
+    )
+
+
+def _on_table(
+    rec: object,
+    src: Path,
+    out: Path,
+    markers: Path,
+    fixations: str,
+    max_gap_frames: int,
+    max_reproj_px: float,
+    poses: Path | None,
+    figure: bool,
+) -> None:
+    """``--markers``: map the recording onto the table, write the folder, report."""
+    from glide_plan.cli import _progress
+    from perception.gaze_on_table import GazeOnTableOptions
+    from perception.recording import Recording
+    from perception.table_gaze_import import import_on_table
+
+    assert isinstance(rec, Recording)
+    opts = GazeOnTableOptions(max_gap_frames=max_gap_frames, max_reproj_px=max_reproj_px)
+    with _progress("decoding the scene video") as progress:
+        res = import_on_table(rec, src, out, markers, fixations, opts, poses, figure, progress)
+    fix = "" if res.n_fixations is None else f", {res.n_fixations} fixations"
+    c = res.counts
+    typer.echo(
+        f"placed {res.n_placed} of {res.n_samples} samples on the table{fix}; head pose in "
+        f"{c['frames with a pose']} of {c['frames']} frames, {c['samples bridged']} samples "
+        f"bridged -> {res.out_dir} ({', '.join(res.files)})",
         err=True,
     )
 
@@ -122,12 +181,25 @@ def register(import_app: typer.Typer) -> None:
 
     @import_app.command("neon")
     @reports_errors
-    def neon_cloud(src: SrcArg, out: OutOpt, fixations: FixationsOpt = "idt") -> None:
+    def neon_cloud(
+        src: SrcArg,
+        out: OutOpt,
+        fixations: FixationsOpt = "idt",
+        markers: MarkersOpt = None,
+        max_gap_frames: MaxGapOpt = 3,
+        max_reproj_px: MaxReprojOpt = 2.0,
+        poses: PosesOpt = None,
+        figure: FigureOpt = True,
+    ) -> None:
         """Neon / Invisible Pupil Cloud timeseries export (gaze in scene pixels)."""
         from perception.demo_import import import_recording
         from perception.neon import read_cloud_timeseries
 
-        _report(import_recording(read_cloud_timeseries(src), out, fixations))
+        rec = read_cloud_timeseries(src)
+        if markers is not None:
+            args = (max_gap_frames, max_reproj_px, poses, figure)
+            return _on_table(rec, src, out, markers, fixations, *args)
+        _report(import_recording(rec, out, fixations))
 
     @import_app.command("neon-native")
     @reports_errors
@@ -149,22 +221,43 @@ def register(import_app: typer.Typer) -> None:
         ] = None,
         min_confidence: ConfidenceOpt = 0.6,
         fixations: FixationsOpt = "idt",
+        markers: MarkersOpt = None,
+        max_gap_frames: MaxGapOpt = 3,
+        max_reproj_px: MaxReprojOpt = 2.0,
+        poses: PosesOpt = None,
+        figure: FigureOpt = True,
     ) -> None:
         """Pupil Player raw data export (gaze_positions.csv, in the scene camera)."""
         from perception.demo_import import import_recording
         from perception.pupil_core import read_player_export
 
         rec = read_player_export(src, intrinsics, min_confidence)
+        if markers is not None:
+            args = (max_gap_frames, max_reproj_px, poses, figure)
+            return _on_table(rec, src, out, markers, fixations, *args)
         _report(import_recording(rec, out, fixations))
 
     @import_app.command("tobii")
     @reports_errors
-    def tobii(src: SrcArg, out: OutOpt, fixations: FixationsOpt = "ivt") -> None:
+    def tobii(
+        src: SrcArg,
+        out: OutOpt,
+        fixations: FixationsOpt = "ivt",
+        markers: MarkersOpt = None,
+        max_gap_frames: MaxGapOpt = 3,
+        max_reproj_px: MaxReprojOpt = 2.0,
+        poses: PosesOpt = None,
+        figure: FigureOpt = True,
+    ) -> None:
         """Tobii Pro Glasses 3 (gazedata.gz) or Glasses 2 (livedata.json.gz) recording."""
         from perception.demo_import import import_recording
         from perception.tobii import read_tobii
 
-        _report(import_recording(read_tobii(src), out, fixations))
+        rec = read_tobii(src)
+        if markers is not None:
+            args = (max_gap_frames, max_reproj_px, poses, figure)
+            return _on_table(rec, src, out, markers, fixations, *args)
+        _report(import_recording(rec, out, fixations))
 
 
 #: A stand-alone sub-app holding only these commands (``glide import`` registers them too).

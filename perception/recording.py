@@ -37,6 +37,7 @@ import logging
 import math
 import os
 import shutil
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
@@ -45,7 +46,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from perception.errors import InputFileError, OptionError
-from perception.files import atomic_write_text
+from perception.files import atomic_write_bytes, atomic_write_text
 
 if TYPE_CHECKING:
     from perception.camera import CameraModel
@@ -54,7 +55,15 @@ if TYPE_CHECKING:
 logger = logging.getLogger(__name__)
 
 #: The files a demo folder may hold (an existing folder is replaced only if it has no others).
-DEMO_FILES = ("recording.json", "fixations.csv", "gaze_camera.csv", "fixations_camera.csv")
+DEMO_FILES = (
+    "recording.json",
+    "fixations.csv",
+    "gaze_camera.csv",
+    "fixations_camera.csv",
+    # imports onto the table with --markers (perception.table_gaze_import)
+    "gaze_table_diagnostics.csv",
+    "gaze_table.png",
+)
 
 
 @dataclass(frozen=True)
@@ -428,7 +437,7 @@ def _exchange(a: Path, b: Path) -> bool:
     return bool(res == 0)
 
 
-def write_folder(out_dir: str | Path, files: dict[str, str]) -> None:
+def write_folder(out_dir: str | Path, files: Mapping[str, str | bytes]) -> None:
     """Write ``files`` as the folder ``out_dir``, as a unit.
 
     The files go to a temporary sibling folder which is then renamed into place; an
@@ -456,7 +465,10 @@ def write_folder(out_dir: str | Path, files: dict[str, str]) -> None:
     tmp.mkdir()
     try:
         for name, text in files.items():
-            atomic_write_text(tmp / name, text)
+            if isinstance(text, bytes):
+                atomic_write_bytes(tmp / name, text)
+            else:
+                atomic_write_text(tmp / name, text)
         if out.is_dir():
             if _exchange(tmp, out):
                 shutil.rmtree(tmp)

@@ -150,3 +150,41 @@ def read_neon_world_timestamps(path: str | Path) -> np.ndarray:
         i = int(np.argmax(steps <= 0))
         raise InputFileError(f"timestamps not increasing at row {i + 3}", path)
     return ts
+
+
+def video_frame_times_s(path: str | Path) -> np.ndarray:
+    """Presentation time of every frame, from the video itself (one decoding pass).
+
+    For recordings whose frames have no timestamps file (Tobii Glasses 3: the gaze clock
+    starts with ``scenevideo.mp4``).
+
+    Args:
+        path: the video.
+
+    Returns:
+        shape ``(F,)``, seconds from the video's start, increasing.
+
+    Raises:
+        InputFileError: the video cannot be opened or has no frame.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputFileError("scene video not found", path)
+    cap = cv2.VideoCapture(str(path))
+    times: list[float] = []
+    try:
+        if not cap.isOpened():
+            raise InputFileError("cannot open the scene video (not a video OpenCV reads)", path)
+        while cap.grab():
+            times.append(cap.get(cv2.CAP_PROP_POS_MSEC) / 1000.0)
+    finally:
+        cap.release()
+    if not times:
+        raise InputFileError("the scene video has no frame", path)
+    t = np.asarray(times, dtype=np.float64)
+    if np.any(np.diff(t) <= 0):
+        # a container without usable timestamps: fall back on the nominal rate
+        fps = cv2.VideoCapture(str(path)).get(cv2.CAP_PROP_FPS) or 25.0
+        logger.warning("%s: frame times not increasing; using %.3f fps", path, fps)
+        t = np.arange(t.shape[0]) / fps
+    return t
