@@ -10,7 +10,9 @@ samples: event F1 (one-to-one matches at interval IoU >= 0.5) and sample-level
 Cohen's kappa (in a fixation or not). Baseline, measured in the same run: a bare
 per-sample velocity threshold (30 deg/s between consecutive samples, no window, gap
 fill, merging or minimum duration). Target: F1 >= 0.9 and kappa >= 0.8 per fixture.
-Times are medians of ``--repeat`` runs of the detector alone.
+Times are medians of ``--repeat`` runs of the detector alone. The two surface
+fixtures are derived (see ``tests/data/recordings/README.md``): a 500 px square of the
+scene image mapped to a 0.3 m square, angles from the 0.6 m viewing distance.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from perception.neon import (  # noqa: E402
     read_marker_mapper,
     read_neon_native,
 )
-from perception.pupil_core import read_player_export  # noqa: E402
+from perception.pupil_core import read_player_export, read_surface_export  # noqa: E402
 from perception.recording import Recording, SurfacePlacement  # noqa: E402
 from perception.tobii import read_tobii  # noqa: E402
 
@@ -80,6 +82,10 @@ def main() -> None:
         (
             "neon-surface (Pupil Cloud, derived)",
             lambda: read_marker_mapper(REC / "neon-surface", SurfacePlacement(0.3, 0.3)),
+        ),
+        (
+            "pupil-surface (Pupil Player I-DT, derived)",
+            lambda: read_surface_export(REC / "pupil-surface", SurfacePlacement(0.3, 0.3)),
         ),
         ("tobii-glasses2 (none exported)", lambda: read_tobii(REC / "tobii-glasses2")),
     ]

@@ -122,7 +122,8 @@ def read_surface_export(
         min_confidence: samples below it are dropped (``"low confidence"``).
 
     Returns:
-        A table-frame recording; samples off the surface dropped (``"off surface"``).
+        A table-frame recording; samples off the surface dropped (``"off surface"``);
+        ``fixations_on_surface_<name>.csv`` beside it, if there, as vendor fixations.
 
     Raises:
         InputFileError: wrong kind of folder, a missing file, a header of another
@@ -164,8 +165,33 @@ def read_surface_export(
         n_read=len(t),
         dropped=dropped,
         table_xy_m=surface.to_table(np.column_stack([xn[keep], yn[keep]])),
+        vendor_fixations=_surface_fixations(csv_path, t0),
         start_unix_ns=start_ns,
         clock=clock,
+    )
+
+
+def _surface_fixations(gaze_csv: Path, t0: float) -> VendorFixations | None:
+    """Pupil Player's fixations on the surface (``fixations_on_surface_<name>.csv``).
+
+    The file has one row per fixation and scene frame; a fixation counts if it is on
+    the surface in any of its frames.
+    """
+    name = gaze_csv.name.removeprefix(SURFACE_PREFIX)
+    path = gaze_csv.parent / f"fixations_on_surface_{name}"
+    if not path.is_file():
+        return None
+    cols = read_csv_table(path, ["fixation_id", "start_timestamp", "duration", "on_surf"], PLAYER)
+    start = float_column(cols["start_timestamp"], "start_timestamp", path)
+    dur_ms = float_column(cols["duration"], "duration", path)
+    on = bool_column(cols["on_surf"], "on_surf", path)
+    seen: dict[str, tuple[float, float]] = {}
+    for i, fid in enumerate(cols["fixation_id"]):
+        if on[i] and fid not in seen:
+            seen[fid] = (float(start[i]), float(start[i] + dur_ms[i] / 1000.0))
+    spans = sorted(seen.values())
+    return VendorFixations(
+        np.array([a for a, _ in spans]) - t0, np.array([b for _, b in spans]) - t0, PLAYER
     )
 
 

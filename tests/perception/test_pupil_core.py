@@ -77,6 +77,16 @@ def test_surface_export_places_the_surface_on_the_table() -> None:
     np.testing.assert_allclose(rec.table_xy_m[0], [0.1 - y, 0.2 + x], atol=1e-9)
 
 
+def test_surface_export_reads_player_fixations_on_the_surface() -> None:
+    rec = read_surface_export(SURF, SURFACE)
+    player = read_player_export(PLAYER).vendor_fixations
+    assert rec.vendor_fixations is not None and player is not None
+    assert rec.vendor_fixations.detector == "Pupil Player"
+    # same fixations, counted from the first sample instead of the first scene frame
+    shift = 65.305218199 - 65.300018
+    np.testing.assert_allclose(rec.vendor_fixations.start_t_s, player.start_t_s - shift, atol=1e-9)
+
+
 def test_surface_export_by_file_and_by_name(tmp_path: Path) -> None:
     assert len(read_surface_export(SURF_CSV, SURFACE)) == len(
         read_surface_export(SURF, SURFACE, "Table")

@@ -209,6 +209,53 @@ def surface_tracker() -> None:
             )
 
 
+def surface_tracker_fixations() -> None:
+    """Pupil Player's real fixations of the export, one row per fixation and frame."""
+    src = ROOT / "pupil-player"
+    fix = list(csv.DictReader((src / "fixations.csv").open()))
+    frames = [
+        float(r["# timestamps [seconds]"])
+        for r in csv.DictReader((src / "world_timestamps.csv").open())
+    ]
+    out = ROOT / "pupil-surface" / "surfaces" / "fixations_on_surface_Table.csv"
+    with out.open("w", newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(
+            [
+                "world_timestamp",
+                "world_index",
+                "fixation_id",
+                "start_timestamp",
+                "duration",
+                "dispersion",
+                "norm_pos_x",
+                "norm_pos_y",
+                "x_scaled",
+                "y_scaled",
+                "on_surf",
+            ]
+        )
+        for f in fix:
+            for wi in range(int(f["start_frame_index"]), int(f["end_frame_index"]) + 1):
+                wt = frames[min(max(wi - 1910, 0), len(frames) - 1)]
+                w.writerow(
+                    [
+                        f"{wt:.6f}",
+                        wi,
+                        f["id"],
+                        f["start_timestamp"],
+                        f["duration"],
+                        f["dispersion"],
+                        "",
+                        "",
+                        "",
+                        "",
+                        "True",
+                    ]
+                )
+
+
 if __name__ == "__main__":
     marker_mapper()
     surface_tracker()
+    surface_tracker_fixations()
