@@ -167,6 +167,10 @@ def register(import_app: typer.Typer) -> None:
         surface_size: SizeOpt,
         surface_origin: OriginOpt = "0,0",
         surface_angle: AngleOpt = 0.0,
+        section: Annotated[
+            str | None,
+            typer.Option("--section", help="Section id, if the enrichment has several."),
+        ] = None,
         viewing_distance: ViewingOpt = 0.6,
         fixations: FixationsOpt = "idt",
     ) -> None:
@@ -176,7 +180,7 @@ def register(import_app: typer.Typer) -> None:
         from perception.recording import parse_surface_placement
 
         placement = parse_surface_placement(surface_size, surface_origin, surface_angle)
-        rec = read_marker_mapper(src, placement)
+        rec = read_marker_mapper(src, placement, section)
         _report(import_recording(rec, out, fixations, placement, viewing_distance))
 
     @import_app.command("neon")

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from perception.camera import CameraModel, read_neon_scene_camera
-from perception.errors import InputFileError
+from perception.errors import InputFileError, OptionError
 from perception.recording import (
     Recording,
     SurfacePlacement,
@@ -150,21 +150,29 @@ def _pixels_in_image(gaze_px: np.ndarray, camera: CameraModel, path: Path) -> np
     return inside
 
 
-def read_marker_mapper(folder: str | Path, surface: SurfacePlacement) -> Recording:
+def read_marker_mapper(
+    folder: str | Path, surface: SurfacePlacement, section: str | None = None
+) -> Recording:
     """Read a Neon / Invisible Marker Mapper enrichment export onto the table.
+
+    An enrichment export holds every section (recording) it was run on; with more than
+    one, ``section`` chooses which.
 
     Args:
         folder: the enrichment folder (``gaze.csv``, optionally ``fixations.csv``,
             ``surface_positions.csv``, ``sections.csv``).
         surface: where the surface lies on the table.
+        section: the ``section id`` to read (needed if the export has several).
 
     Returns:
-        A table-frame recording: gaze off the surface dropped (``"off surface"``), the
+        A table-frame recording: gaze off the surface dropped (``"off surface"``, or
+        ``"surface not detected"`` where the surface was not localised), the
         enrichment's on-surface fixations as vendor fixations.
 
     Raises:
         InputFileError: wrong kind of folder, a missing file, a header of another
             version, timestamps not increasing, or a surface never detected.
+        OptionError: several sections and none (or an unknown one) chosen.
     """
     root = Path(folder)
     expected = "a Marker Mapper export (gaze.csv with 'gaze detected on surface')"
@@ -175,8 +183,10 @@ def read_marker_mapper(folder: str | Path, surface: SurfacePlacement) -> Recordi
     if not kind.startswith("a Marker Mapper"):
         raise InputFileError(f"expected {expected}, found {kind}", root)
     cols = read_csv_table(gaze_path, MAPPER_GAZE_COLUMNS, "the Marker Mapper export")
+    rows = _section_rows(cols, section, gaze_path)
+    cols = {k: [v[i] for i in rows] for k, v in cols.items()}
     t_ns = int_column(cols["timestamp [ns]"], "timestamp [ns]", gaze_path)
-    check_timestamps(t_ns, gaze_path)
+    check_timestamps(t_ns, gaze_path, row_numbers=rows + 2)
     on = bool_column(cols["gaze detected on surface"], "gaze detected on surface", gaze_path)
     xn = float_column(cols[MAPPER_GAZE_COLUMNS[2]], MAPPER_GAZE_COLUMNS[2], gaze_path)
     yn = float_column(cols[MAPPER_GAZE_COLUMNS[3]], MAPPER_GAZE_COLUMNS[3], gaze_path)
@@ -196,14 +206,15 @@ def read_marker_mapper(folder: str | Path, surface: SurfacePlacement) -> Recordi
     keep, dropped = keep_samples(
         {"surface not detected": located, "off surface": on}, len(t_ns), gaze_path
     )
-    start_ns = _section_start(root) or int(t_ns[0])
+    chosen = cols["section id"][0] if "section id" in cols else None
+    start_ns = _section_start(root, chosen) or int(t_ns[0])
     # Marker Mapper's origin is the surface's top-left corner, y down; ours bottom-left, y up
     norm = np.column_stack([xn[keep], 1.0 - yn[keep]])
-    fix = _mapper_fixations(root / "fixations.csv", start_ns)
+    fix = _mapper_fixations(root / "fixations.csv", start_ns, chosen)
     return Recording(
         t_s=(t_ns[keep] - start_ns) / 1e9,
         confidence=np.ones(int(keep.sum())),
-        source=str(root),
+        source=str(root) if chosen is None else f"{root} (section {chosen})",
         source_format="neon-surface",
         device="Neon/Invisible",
         nominal_rate_hz=None,
@@ -212,25 +223,60 @@ def read_marker_mapper(folder: str | Path, surface: SurfacePlacement) -> Recordi
         table_xy_m=surface.to_table(norm),
         vendor_fixations=fix,
         start_unix_ns=start_ns,
-        clock="UTC ns - start",
+        clock="UTC ns - section start" if start_ns != int(t_ns[0]) else "UTC ns - first sample",
     )
 
 
-def _section_start(root: Path) -> int | None:
+def _section_rows(cols: dict[str, list[str]], section: str | None, path: Path) -> np.ndarray:
+    """Indices of the rows of the chosen section (all rows if the file has one).
+
+    Raises:
+        OptionError: several sections and none chosen, or an unknown one.
+    """
+    n = len(next(iter(cols.values())))
+    ids = cols.get("section id")
+    if ids is None:
+        if section is not None:
+            raise OptionError(f"--section {section}: {path} has no 'section id' column")
+        return np.arange(n)
+    unique = list(dict.fromkeys(ids))
+    if section is None:
+        if len(unique) > 1:
+            raise OptionError(
+                f"{path} holds {len(unique)} sections ({', '.join(unique[:4])}"
+                f"{', ...' if len(unique) > 4 else ''}): choose one with --section ID"
+            )
+        return np.arange(n)
+    if section not in unique:
+        raise OptionError(
+            f"--section {section} is not in {path} (sections: {', '.join(unique[:4])}"
+            f"{', ...' if len(unique) > 4 else ''})"
+        )
+    return np.array([i for i, v in enumerate(ids) if v == section], dtype=np.int64)
+
+
+def _section_start(root: Path, section: str | None) -> int | None:
     path = root / "sections.csv"
     if not path.is_file():
         return None
     cols = read_csv_table(path, ["section start time [ns]"], "the Marker Mapper export")
-    return int(int_column(cols["section start time [ns]"], "section start time [ns]", path)[0])
+    starts = int_column(cols["section start time [ns]"], "section start time [ns]", path)
+    ids = cols.get("section id")
+    if section is not None and ids is not None:
+        hits = [i for i, v in enumerate(ids) if v == section]
+        return int(starts[hits[0]]) if hits else None
+    return int(starts[0])
 
 
-def _mapper_fixations(path: Path, start_ns: int) -> VendorFixations | None:
+def _mapper_fixations(path: Path, start_ns: int, section: str | None) -> VendorFixations | None:
     if not path.is_file():
         return None
     cols = read_csv_table(path, MAPPER_FIXATION_COLUMNS, "the Marker Mapper export")
     a = int_column(cols["start timestamp [ns]"], "start timestamp [ns]", path)
     b = int_column(cols["end timestamp [ns]"], "end timestamp [ns]", path)
     on = bool_column(cols["fixation detected on surface"], "fixation detected on surface", path)
+    if section is not None and "section id" in cols:
+        on &= np.array([v == section for v in cols["section id"]])
     return VendorFixations((a[on] - start_ns) / 1e9, (b[on] - start_ns) / 1e9, "Pupil Cloud")
 
 
@@ -273,8 +319,8 @@ def read_cloud_timeseries(folder: str | Path) -> Recording:
     )
     reasons: dict[str, np.ndarray] = {"missing": np.asarray(np.isfinite(px).all(axis=1))}
     if "worn" in cols:
-        worn = float_column(cols["worn"], "worn", gaze_path)
-        reasons["not worn"] = ~(worn == 0)
+        worn = [c.lower() not in ("0", "0.0", "false") for c in cols["worn"]]
+        reasons["not worn"] = np.array(worn, dtype=bool)
     if "blink id" in cols:
         reasons["blink"] = np.array([c == "" for c in cols["blink id"]])
     reasons["outside image"] = _pixels_in_image(px, camera, gaze_path)

@@ -215,26 +215,31 @@ class Recording:
         raise ValueError("a Recording needs gaze_px with a camera, rays or table_xy_m")
 
 
-def check_timestamps(t_s: np.ndarray, path: Path, first_row: int = 2) -> None:
+def check_timestamps(
+    t_s: np.ndarray, path: Path, first_row: int = 2, row_numbers: np.ndarray | None = None
+) -> None:
     """Refuse timestamps that are not finite or not strictly increasing.
 
     Args:
         t_s: timestamps in file order, shape ``(N,)`` (any unit).
         path: the file, for the message.
         first_row: the file's row number of ``t_s[0]`` (2 below a one-line header).
+        row_numbers: the file's row number of each timestamp, shape ``(N,)``, when they
+            are not consecutive (a selection of rows); overrides ``first_row``.
 
     Raises:
         InputFileError: a missing timestamp, or one not after the one before, naming the row.
     """
+    rows = np.arange(len(t_s)) + first_row if row_numbers is None else row_numbers
     bad = ~np.isfinite(t_s)
     if bad.any():
-        raise InputFileError(f"row {int(np.argmax(bad)) + first_row}: timestamp is missing", path)
+        raise InputFileError(f"row {int(rows[int(np.argmax(bad))])}: timestamp is missing", path)
     steps = np.diff(t_s)
     if (steps <= 0).any():
         i = int(np.argmax(steps <= 0))
         what = "duplicated" if steps[i] == 0 else "not increasing"
         raise InputFileError(
-            f"timestamps {what} at row {i + 1 + first_row} ({t_s[i + 1].item()!r} after "
+            f"timestamps {what} at row {int(rows[i + 1])} ({t_s[i + 1].item()!r} after "
             f"{t_s[i].item()!r}); "
             "samples are not reordered",
             path,
