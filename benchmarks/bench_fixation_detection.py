@@ -33,10 +33,13 @@ from perception.demo_import import IDT_PARAMETERS, IVT_PARAMETERS  # noqa: E402
 from perception.fixation_agreement import agreement  # noqa: E402
 from perception.fixation_detection import (  # noqa: E402
     FixationEvents,
+    _dispersion_deg,
     _events,
     angle_deg,
+    angular_velocity_deg_s,
     detect_idt,
     detect_ivt,
+    events_from_intervals,
 )
 from perception.neon import (  # noqa: E402
     read_cloud_timeseries,
@@ -95,11 +98,21 @@ def main() -> None:
         ("baseline", lambda r, rays: _bare_velocity(r.t_s, rays)),
     ]
     rows: list[list[str]] = []
+    rows_why: list[list[str]] = []
     met: list[str] = []
     for name, read in fixtures:
         rec = read()
         rays = rec.gaze_rays()
         vendor = rec.vendor_fixations
+        if vendor is not None:
+            ev = events_from_intervals(rec.t_s, rays, vendor.start_t_s, vendor.end_t_s)
+            wide = slow = 0
+            vel = angular_velocity_deg_s(rec.t_s, rays, IVT_PARAMETERS["window_s"])
+            for i, j in zip(ev.start_index.tolist(), ev.end_index.tolist(), strict=True):
+                wide += _dispersion_deg(rays[i : j + 1]) > 1.5
+                slow += float(np.median(vel[i : j + 1])) > 30.0
+            k = max(len(ev), 1)
+            rows_why.append([name, f"{len(ev)}", f"{wide / k:.0%}", f"{slow / k:.0%}"])
         for det_name, detect in detectors:
             events, secs = timed(functools.partial(detect, rec, rays), args.repeat)
             if vendor is None:
@@ -114,6 +127,11 @@ def main() -> None:
                 met.append(f"{name}: {det_name}")
             rows.append([name, det_name, f"{len(rec)}", f"{a.n_detected}", f"{a.n_reference}",
                          f"{a.n_matched}", f"{a.f1:.3f}", f"{a.kappa:.3f}", f"{secs * 1e3:.1f}"])  # fmt: skip
+    print(table(rows_why, ["fixture", "vendor fixations", "dispersion > 1.5 deg",
+                           "median velocity (20 ms) > 30 deg/s"]))  # fmt: skip
+    print("(share of the vendor's fixations that I-DT, resp. I-VT, cannot return as one "
+          "fixation with the vendors' parameters: the limit of any agreement)")  # fmt: skip
+    print()
     header = ["fixture (vendor detector)", "detector", "samples", "detected", "vendor", "matched",
               "F1@0.5", "kappa", "ms (median)"]  # fmt: skip
     print(table(rows, header))

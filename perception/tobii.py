@@ -5,7 +5,11 @@
   {...}}}``; ``timestamp`` in seconds from the recording's start, ``gaze2d`` normalised
   scene-video coordinates (origin top-left, y down), ``gaze3d`` in mm; a sample without
   gaze has ``"data": {}``. The scene camera is in ``recording.g3``
-  (``scenecamera.camera-calibration``) beside it.
+  (``scenecamera.camera-calibration``) beside it; rays then come from the camera model
+  through the ``gaze2d`` pixels. Without ``recording.g3`` they come from ``gaze3d``,
+  read in the Glasses 2 convention (x to the wearer's left, y up); that convention is
+  assumed for Glasses 3 (it only matters for ``gaze_camera.csv``'s ray signs, not for
+  the detectors' angles).
 - **Glasses 2**: ``segments/<n>/livedata.json.gz``, gzip'd JSON lines, one value per
   line keyed by a gaze index ``gidx`` and a timestamp ``ts`` in microseconds:
   ``gp`` (normalised scene-video position), ``gp3`` (3D gaze point, mm, in the scene
