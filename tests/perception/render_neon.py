@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 import uuid
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -267,7 +268,7 @@ def render_export(
     tags: TagLayout | None = None,
     scenario: Scenario | None = None,
 ) -> RenderedExport:
-    """Render a Neon Cloud export of the table and return the truth.
+    """Render one Neon Cloud export of the table and return the truth.
 
     Args:
         folder: the export folder to create.
@@ -275,12 +276,34 @@ def render_export(
         size_px: video ``(width, height)``; Neon's lens scaled from 1600x1200.
         noise_deg: angular gaze noise, standard deviation per axis, degrees.
         seed: random seed (texture, fixations, noise).
-        away_at_s: times when the head turns away from the table for 0.7 s.
+        away_at_s: times when the head turns away from the table for 0.8 s.
         fps: scene video rate (Neon: 30 Hz).
         tags: the tags (default: :data:`TAGS`).
         scenario: head and gaze (default: :func:`seated_scenario`).
     """
+    (one,) = render_exports(
+        [folder], [noise_deg], duration_s, size_px, seed, away_at_s, fps, tags, scenario
+    )
+    return one
+
+
+def render_exports(
+    folders: list[Path],
+    noise_deg: list[float],
+    duration_s: float = 12.0,
+    size_px: tuple[int, int] = (640, 480),
+    seed: int = 0,
+    away_at_s: tuple[float, ...] = (4.0, 8.5),
+    fps: float = 30.0,
+    tags: TagLayout | None = None,
+    scenario: Scenario | None = None,
+) -> list[RenderedExport]:
+    """Render the video once and write one export per gaze noise level (same head, video).
+
+    See :func:`render_export` for the arguments; ``folders[i]`` gets ``noise_deg[i]``.
+    """
     rng = np.random.default_rng(seed)
+    folder = folders[0]
     layout_ = tags or layout()
     full = read_neon_scene_camera(NEON_JSON)
     cam = full.scaled(size_px[0] / full.width_px)
@@ -337,11 +360,16 @@ def render_export(
         # a tag is in view when all its corners project into the image
         cam_from_table = np.linalg.inv(pose)
         pc = np.einsum("ij,nj->ni", cam_from_table[:3, :3], all_corners) + cam_from_table[:3, 3]
-        uv = cam.rays_to_pixels(pc).reshape(-1, 4, 2)
-        inside = np.all(
-            np.isfinite(uv) & (uv >= 0) & (uv <= [cam.width_px - 1, cam.height_px - 1]), axis=(1, 2)
+        uv = cam.rays_to_pixels(pc)
+        # a direction past the lens model's valid angle folds back into the image: only
+        # pixels whose ray returns the same direction are really seen
+        back = cam.pixels_to_rays(uv)
+        unit = pc / np.linalg.norm(pc, axis=1, keepdims=True)
+        seen = np.nan_to_num(np.sum(back * unit, axis=1)) > 1 - 1e-6
+        seen &= np.all(
+            np.isfinite(uv) & (uv >= 0) & (uv <= [cam.width_px - 1, cam.height_px - 1]), axis=1
         )
-        in_view_frame[i] = bool(np.any(inside))
+        in_view_frame[i] = bool(np.any(np.all(seen.reshape(-1, 4), axis=1)))
     writer.release()
     # gaze: true point -> camera ray at the true pose -> noise -> pixel
     gt = sc.gaze_t_s
@@ -350,30 +378,41 @@ def render_export(
     inv = np.linalg.inv(gposes)
     rc = np.einsum("nij,nj->ni", inv[:, :3, :3], p3) + inv[:, :3, 3]
     rc /= np.linalg.norm(rc, axis=1, keepdims=True)
-    noisy = _noisy(rc, noise_deg, rng)
-    gpx = cam.rays_to_pixels(noisy)
-    inside_img = np.all(
-        np.isfinite(gpx) & (gpx >= 0) & (gpx <= [cam.width_px - 1, cam.height_px - 1]), axis=1
-    )
-    gpx = np.round(np.where(inside_img[:, None], gpx, np.nan), 3)
-    # the floor: the written pixel's ray under the true pose
-    floor_xy = _cast(cam.pixels_to_rays(gpx), gposes)
     near = np.clip(np.searchsorted(frame_t, gt), 0, n_frames - 1)
     prev = np.clip(near - 1, 0, n_frames - 1)
     near = np.where(np.abs(frame_t[prev] - gt) < np.abs(frame_t[near] - gt), prev, near)
-    _write_files(folder, cam, gt, gpx, frame_t, start_ns, end_ns, section, recording, duration_s)
-    return RenderedExport(
-        folder,
-        cam,
-        gt,
-        np.where(sc.on_table[:, None], sc.gaze_xyz_m[:, :2], np.nan),
-        sc.on_table,
-        in_view_frame[near],
-        gpx,
-        floor_xy,
-        frame_t,
-        start_ns,
-    )
+    true_xy = np.where(sc.on_table[:, None], sc.gaze_xyz_m[:, :2], np.nan)
+    out: list[RenderedExport] = []
+    for k, (dest, noise) in enumerate(zip(folders, noise_deg, strict=True)):
+        if dest != folder:
+            dest.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(video, dest / video.name)
+        noisy = _noisy(rc, noise, np.random.default_rng([seed, k]))
+        gpx = cam.rays_to_pixels(noisy)
+        inside_img = np.all(
+            np.isfinite(gpx) & (gpx >= 0) & (gpx <= [cam.width_px - 1, cam.height_px - 1]),
+            axis=1,
+        )
+        inside_img &= np.nan_to_num(np.sum(cam.pixels_to_rays(gpx) * noisy, axis=1)) > 1 - 1e-6
+        gpx = np.round(np.where(inside_img[:, None], gpx, np.nan), 3)
+        # the floor: the written pixel's ray under the true pose
+        floor_xy = _cast(cam.pixels_to_rays(gpx), gposes)
+        _write_files(dest, cam, gt, gpx, frame_t, start_ns, end_ns, section, recording, duration_s)
+        out.append(
+            RenderedExport(
+                dest,
+                cam,
+                gt,
+                true_xy,
+                sc.on_table,
+                in_view_frame[near],
+                gpx,
+                floor_xy,
+                frame_t,
+                start_ns,
+            )
+        )
+    return out
 
 
 def _write_files(
