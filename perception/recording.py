@@ -146,7 +146,8 @@ def parse_surface_placement(
 class Recording:
     """Gaze samples of one recording, whatever the tracker.
 
-    Exactly one of ``gaze_px`` (with ``camera``) and ``table_xy_m`` is set.
+    ``gaze_px`` (scene-camera gaze), ``table_xy_m`` (gaze on the table), or both (scene
+    gaze mapped onto the table: the table points make the fixation program).
 
     Attributes:
         t_s: sample times, shape ``(N,)``, seconds from the recording's start, strictly
@@ -186,6 +187,15 @@ class Recording:
     start_unix_ns: int | None = None
     clock: str = ""
     viewing_distance_m: float | None = None
+
+    def __post_init__(self) -> None:
+        n = self.t_s.shape[0]
+        if self.gaze_px is None and self.table_xy_m is None:
+            raise ValueError("a Recording needs gaze_px or table_xy_m")
+        for name in ("confidence", "gaze_px", "table_xy_m", "rays"):
+            value = getattr(self, name)
+            if value is not None and value.shape[0] != n:
+                raise ValueError(f"Recording.{name} has {value.shape[0]} rows for {n} samples")
 
     def __len__(self) -> int:
         return int(self.t_s.shape[0])
