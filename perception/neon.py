@@ -23,7 +23,6 @@ Timestamps are UTC nanoseconds; ``t_s`` counts from the recording's start
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 from typing import Any
@@ -45,6 +44,7 @@ from perception.vendor_files import (
     float_column,
     int_column,
     read_csv_table,
+    read_json_object,
     require_file,
     require_folder,
 )
@@ -101,18 +101,6 @@ FIXATION_EVENT_DTYPE = np.dtype(
 BLINK_EVENT_DTYPE = np.dtype(
     [("event_type", "<i4"), ("start_timestamp_ns", "<i8"), ("end_timestamp_ns", "<i8")]
 )
-
-
-def _read_info(path: Path) -> dict[str, Any]:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputFileError(f"cannot read ({err})", path) from err
-    except json.JSONDecodeError as err:
-        raise InputFileError(f"not valid JSON ({err.msg}, line {err.lineno})", path) from err
-    if not isinstance(data, dict):
-        raise InputFileError("expected a JSON object", path)
-    return data
 
 
 def _device(info: dict[str, Any]) -> str:
@@ -303,7 +291,7 @@ def read_cloud_timeseries(folder: str | Path) -> Recording:
     kind = describe_folder(root)
     if not kind.startswith("a Neon/Invisible Cloud"):
         raise InputFileError(f"expected {expected}, found {kind}", root)
-    info = _read_info(root / "info.json")
+    info = read_json_object(root / "info.json")
     device = _device(info)
     size = NEON_SCENE_SIZE_PX if device == "Neon" else INVISIBLE_SCENE_SIZE_PX
     camera = read_neon_scene_camera(root / "scene_camera.json", size)
@@ -441,7 +429,7 @@ def read_neon_native(folder: str | Path) -> Recording:
     kind = describe_folder(root)
     if not kind.startswith("a Neon native"):
         raise InputFileError(f"expected {expected}, found {kind}", root)
-    info = _read_info(root / "info.json")
+    info = read_json_object(root / "info.json")
     hz200 = (root / "gaze_200hz.raw").is_file()
     gaze_files = [root / "gaze_200hz.raw"] if hz200 else _parts(root, "gaze", ".raw")
     if not gaze_files:

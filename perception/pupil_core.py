@@ -21,7 +21,6 @@ first scene frame (``world_timestamps.csv``), else the first sample.
 
 from __future__ import annotations
 
-import json
 import logging
 from pathlib import Path
 
@@ -41,6 +40,7 @@ from perception.vendor_files import (
     describe_folder,
     float_column,
     read_csv_table,
+    read_json_object,
     require_file,
     require_folder,
 )
@@ -84,11 +84,8 @@ def _info_start(folders: list[Path]) -> tuple[float | None, int | None]:
         path = folder / "info.player.json"
         if not path.is_file():
             continue
-        try:
-            info = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-            raise InputFileError(f"not a readable JSON file ({err})", path) from err
-        synced = info.get("start_time_synced_s") if isinstance(info, dict) else None
+        info = read_json_object(path)
+        synced = info.get("start_time_synced_s")
         if synced is None:
             raise InputFileError("no 'start_time_synced_s' (the Pupil time offset)", path)
         system = info.get("start_time_system_s")
