@@ -224,3 +224,10 @@ def test_marker_mapper_with_several_sections(tmp_path: Path) -> None:
     assert other.vendor_fixations is not None and len(other.vendor_fixations.start_t_s) == 0
     with pytest.raises(OptionError, match=r"--section nope is not in"):
         read_marker_mapper(d, SURFACE, "nope")
+
+
+def test_info_json_that_is_not_json(tmp_path: Path) -> None:
+    d = _copy(NATIVE, tmp_path)
+    (d / "info.json").write_text("{not json", encoding="utf-8")
+    with pytest.raises(InputFileError, match=r"info.json: not valid JSON"):
+        read_neon_native(d)

@@ -156,3 +156,13 @@ def test_missing_gaze_file(tmp_path: Path) -> None:
         match=r"gaze_positions.csv: missing: expected a Pupil Player raw data export .* found an empty folder",
     ):
         read_player_export(tmp_path)
+
+
+def test_surface_export_duplicated_timestamp(tmp_path: Path) -> None:
+    d = _copy(SURF, tmp_path)
+    path = d / "surfaces" / SURF_CSV.name
+    lines = path.read_text(encoding="utf-8").splitlines()
+    lines.insert(6, lines[5])
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    with pytest.raises(InputFileError, match=r"timestamps duplicated at row 7"):
+        read_surface_export(d, SURFACE)

@@ -91,3 +91,19 @@ def test_glasses2_several_segments(tmp_path: Path) -> None:
     shutil.copytree(d / "segments" / "1", d / "segments" / "2")
     with pytest.raises(InputFileError, match=r"2 segments \(1, 2\): give one segment folder"):
         read_glasses2(d)
+
+
+def test_glasses2_file_without_gaze(tmp_path: Path) -> None:
+    with gzip.open(tmp_path / "livedata.json.gz", "wt") as fh:
+        fh.write('{"ts": 1, "s": 0, "ac": [0, 0, 0]}\n')
+    with pytest.raises(
+        InputFileError, match=r"livedata.json.gz: no gaze samples .*not a Glasses 2 livedata file"
+    ):
+        read_tobii(tmp_path)
+
+
+def test_glasses2_line_that_is_not_json(tmp_path: Path) -> None:
+    with gzip.open(tmp_path / "livedata.json.gz", "wt") as fh:
+        fh.write('{"ts": 1, "s": 0, "gidx": 1, "gp": [0.5, 0.5]}\n{"ts": 2,\n')
+    with pytest.raises(InputFileError, match=r"livedata.json.gz: line 2 is not JSON"):
+        read_tobii(tmp_path)
