@@ -236,7 +236,8 @@ def detect_ivt(
 ) -> FixationEvents:
     """Velocity-threshold fixations (I-VT), with the steps and defaults of Tobii's I-VT filter.
 
-    In order: gaps (NaN rays) of at most ``max_gap_fill_s`` are interpolated; the
+    In order: gaps of at most ``max_gap_fill_s`` (NaN rays, or samples missing from
+    the arrays) are interpolated, longer ones end a fixation; the
     angular velocity of each sample is taken over ``window_s``; samples slower than
     ``velocity_threshold_deg_s`` are fixation samples, consecutive ones form a
     fixation; neighbouring fixations less than ``merge_max_gap_s`` apart whose mean
@@ -260,6 +261,11 @@ def detect_ivt(
     filled = _fill_gaps(t_s, rays, max_gap_fill_s)
     vel = angular_velocity_deg_s(t_s, filled, window_s)
     slow = np.isfinite(vel) & (vel < velocity_threshold_deg_s)
+    # samples a reader dropped leave a longer step instead of NaN rows: a step longer than
+    # the gap fill (plus one sample period) is a gap that is not filled, and ends a fixation
+    steps = np.diff(t_s)
+    period = float(np.median(steps)) if steps.size else 0.0
+    unfilled = np.concatenate([steps > max_gap_fill_s + period, [True]])
     spans: list[tuple[int, int]] = []
     i, n = 0, len(t_s)
     while i < n:
@@ -267,7 +273,7 @@ def detect_ivt(
             i += 1
             continue
         j = i
-        while j + 1 < n and slow[j + 1]:
+        while j + 1 < n and slow[j + 1] and not unfilled[j]:
             j += 1
         spans.append((i, j))
         i = j + 1

@@ -50,6 +50,11 @@ def test_ivt_fills_short_gaps_and_discards_short_fixations() -> None:
     assert len(ev) == 3 and ev.start_t_s[0] == 0.0
     # without gap filling the first fixation is split in two
     assert len(detect_ivt(t, rays, max_gap_fill_s=0.0, merge_max_gap_s=0.0)) == 4
+    # samples missing from the arrays: a 50 ms hole is filled, a 100 ms hole is not
+    for hole_s, n_fix in ((0.05, 3), (0.10, 4)):
+        t0, r0 = _scanpath(200.0)
+        keep = ~((t0 > 0.1) & (t0 < 0.1 + hole_s))
+        assert len(detect_ivt(t0[keep], r0[keep])) == n_fix
     # a 50 ms fixation is discarded by min_duration_s (60 ms)
     short = (t >= 0.4) & (t <= 0.45)
     t2, r2 = t[short], rays[short]
