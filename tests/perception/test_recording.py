@@ -10,9 +10,10 @@ import pytest
 import perception.recording as recording_mod
 from perception.demo_import import import_recording
 from perception.errors import InputFileError, OptionError
-from perception.fixations import read_fixations, table_outline
+from perception.fixations import read_fixations
 from perception.neon import read_marker_mapper, read_neon_native
 from perception.recording import RecordingInfo, SurfacePlacement, parse_surface_placement
+from perception.table import parse_table
 
 REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
 SURFACE = SurfacePlacement(0.6, 0.4, (-0.3, -0.2))
@@ -24,7 +25,7 @@ def test_surface_import_writes_a_fixation_program_glide_ground_reads(tmp_path: P
         read_marker_mapper(REC / "neon-surface", SURFACE), out, "ivt", SURFACE
     )
     assert result.files == ["fixations.csv", "recording.json"]
-    program = read_fixations(out / "fixations.csv", table_outline(None, "-0.3,-0.2,0.3,0.2"))
+    program = read_fixations(out / "fixations.csv", parse_table(None, "-0.3,-0.2,0.3,0.2"))
     assert len(program) == result.n_fixations and program.n_off_table == 0
     info = RecordingInfo.model_validate_json((out / "recording.json").read_text(encoding="utf-8"))
     assert info.gaze_frame == "table" and info.fixation_detector.name == "ivt"
