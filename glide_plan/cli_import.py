@@ -112,14 +112,14 @@ def _on_table(
     figure: bool,
 ) -> None:
     """``--markers``: map the recording onto the table, write the folder, report."""
-    from glide_plan.cli import _progress
+    from glide_plan.cli_support import progress_bar
     from perception.gaze_on_table import GazeOnTableOptions
     from perception.recording import Recording
     from perception.table_gaze_import import import_on_table
 
     assert isinstance(rec, Recording)
     opts = GazeOnTableOptions(max_gap_frames=max_gap_frames, max_reproj_px=max_reproj_px)
-    with _progress("decoding the scene video") as progress:
+    with progress_bar("decoding the scene video") as progress:
         res = import_on_table(rec, src, out, markers, fixations, opts, poses, figure, progress)
     fix = "" if res.n_fixations is None else f", {res.n_fixations} fixations"
     c = res.counts
@@ -133,7 +133,7 @@ def _on_table(
 
 def register(import_app: typer.Typer) -> None:
     """Add the vendor import commands to the ``glide import`` sub-app."""
-    from glide_plan.cli import reports_errors
+    from glide_plan.cli_support import reports_errors
 
     @import_app.command("pupil-surface")
     @reports_errors
