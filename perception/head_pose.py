@@ -7,8 +7,8 @@ Stages, each on arrays:
 2. :func:`estimate_pose`: the detected corners of every known tag are undistorted with the
    camera model and go into one ``solvePnP`` (IPPE, the planar solver, for one tag or
    many: all corners lie on z = 0), refined with Levenberg-Marquardt. A pose whose RMS
-   reprojection error exceeds a gate is refused; with several tags, the worst tag is
-   dropped and the fit repeated first (a misread or occluded tag). With one tag IPPE's
+   reprojection error exceeds a gate is refused; with several tags, each tag is first
+   left out in turn and the best subset kept (a misread or occluded tag). With one tag IPPE's
    two mirror solutions can be close; the one nearer the previous frame's rotation wins.
 3. :func:`poses_at`: the pose at each gaze timestamp, translation linear and rotation
    SLERP between the two frames around it; frames without a pose are bridged only when
@@ -241,21 +241,27 @@ def estimate_pose(
     k = camera.camera_matrix
     und = camera.undistort_px(tags.corners_px.reshape(-1, 2)).reshape(-1, 4, 2)
     keep = [i for i in range(tags.ids.shape[0]) if np.all(np.isfinite(und[i]))]
+
+    def fit(subset: list[int]) -> tuple[np.ndarray, float] | None:
+        obj = np.concatenate([layout.corners_of(int(tags.ids[i])) for i in subset])
+        img = np.concatenate([und[i] for i in subset])
+        return _fit(obj, img, k, previous)
+
+    best = fit(keep) if keep else None
     while keep:
-        obj = np.concatenate([layout.corners_of(int(tags.ids[i])) for i in keep])
-        img = np.concatenate([und[i] for i in keep])
-        fit = _fit(obj, img, k, previous)
-        if fit is not None and fit[1] <= max_reproj_px:
-            return PoseEstimate(fit[0], fit[1], len(keep))
-        if fit is None or len(keep) < 2:
+        if best is not None and best[1] <= max_reproj_px:
+            return PoseEstimate(best[0], best[1], len(keep))
+        if len(keep) < 2:
             return None
-        # drop the tag that fits worst and try again
-        pose = fit[0]
-        cam_from_table = np.linalg.inv(pose)
-        rvec, _ = cv2.Rodrigues(cam_from_table[:3, :3])
-        tvec = cam_from_table[:3, 3]
-        errs = [_rms(layout.corners_of(int(tags.ids[i])), und[i], k, rvec, tvec) for i in keep]
-        keep.pop(int(np.argmax(errs)))
+        # a misread or occluded tag: leave each tag out in turn, keep the best subset
+        trials = []
+        for drop in range(len(keep)):
+            subset = keep[:drop] + keep[drop + 1 :]
+            trials.append((fit(subset), subset))
+        usable = [(f, sub) for f, sub in trials if f is not None]
+        if not usable:
+            return None
+        best, keep = min(usable, key=lambda fs: fs[0][1])
     return None
 
 

@@ -210,6 +210,7 @@ class RenderedExport:
         floor_xy_m: the noisy pixel's ray cast under the TRUE head pose, shape ``(N, 2)``.
         frame_t_s: frame times, seconds from the start.
         start_ns: the recording's start (UTC ns).
+        frame_table_from_camera: the true head pose of each frame, shape ``(F, 4, 4)``.
     """
 
     folder: Path
@@ -222,6 +223,7 @@ class RenderedExport:
     floor_xy_m: np.ndarray
     frame_t_s: np.ndarray
     start_ns: int
+    frame_table_from_camera: np.ndarray
 
     def save_truth(self, path: Path) -> None:
         """The truth arrays as ``.npz``."""
@@ -267,6 +269,7 @@ def render_export(
     fps: float = 30.0,
     tags: TagLayout | None = None,
     scenario: Scenario | None = None,
+    supersample: int = 2,
 ) -> RenderedExport:
     """Render one Neon Cloud export of the table and return the truth.
 
@@ -280,9 +283,19 @@ def render_export(
         fps: scene video rate (Neon: 30 Hz).
         tags: the tags (default: :data:`TAGS`).
         scenario: head and gaze (default: :func:`seated_scenario`).
+        supersample: pixels rendered per output pixel along each axis (1: fast, aliased).
     """
     (one,) = render_exports(
-        [folder], [noise_deg], duration_s, size_px, seed, away_at_s, fps, tags, scenario
+        [folder],
+        [noise_deg],
+        duration_s,
+        size_px,
+        seed,
+        away_at_s,
+        fps,
+        tags,
+        scenario,
+        supersample,
     )
     return one
 
@@ -297,6 +310,7 @@ def render_exports(
     fps: float = 30.0,
     tags: TagLayout | None = None,
     scenario: Scenario | None = None,
+    supersample: int = 2,
 ) -> list[RenderedExport]:
     """Render the video once and write one export per gaze noise level (same head, video).
 
@@ -317,7 +331,7 @@ def render_exports(
     frame_t = np.arange(n_frames) / fps + rng.uniform(-0.002, 0.002, n_frames)
     frame_t[0] = 0.0
     # supersampled pixel rays (fixed in the camera frame)
-    ss = cam.scaled(2.0)
+    ss = cam.scaled(float(supersample))
     grid = np.mgrid[0 : ss.height_px, 0 : ss.width_px].astype(np.float64)
     px = np.column_stack([grid[1].ravel(), grid[0].ravel()])
     rays = ss.pixels_to_rays(px)
@@ -410,6 +424,7 @@ def render_exports(
                 floor_xy,
                 frame_t,
                 start_ns,
+                poses,
             )
         )
     return out
