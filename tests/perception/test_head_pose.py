@@ -161,7 +161,7 @@ def test_slam_trajectory_aligned_by_tags_fills_a_long_gap(tmp_path: Path) -> Non
             for ti, p, qi in zip(t, world, q, strict=True)
         )
     )
-    samples = np.array([1.0, 3.0, 3.25, 5.0])
+    samples = np.array([1.0, 3.0, 3.3, 5.0])  # on frames 10, 30, 33, 50
     for path in (tum, euroc):
         slam = read_pose_file(path)
         assert slam.file_format == ("tum" if path == tum else "euroc")
@@ -169,10 +169,9 @@ def test_slam_trajectory_aligned_by_tags_fills_a_long_gap(tmp_path: Path) -> Non
         assert tags_only.valid.tolist() == [True, False, False, True]
         filled = fill_from_slam(samples, tags_only, frames, slam)
         assert filled.valid.all() and filled.source.tolist() == ["tags", "slam", "slam", "tags"]
-        for i in (1, 2):
-            k = int(round(samples[i] / 0.1))
-            if abs(samples[i] - t[k]) < 1e-9:
-                np.testing.assert_allclose(filled.table_from_camera[i], true[k], atol=1e-6)
+        for i, k in ((1, 30), (2, 33)):
+            assert abs(samples[i] - t[k]) < 1e-9
+            np.testing.assert_allclose(filled.table_from_camera[i], true[k], atol=1e-6)
         assert not tags_only.valid[1]  # the input is not changed
 
 
