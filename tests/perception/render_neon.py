@@ -89,11 +89,18 @@ def table_texture(rng: np.random.Generator, tags: TagLayout) -> np.ndarray:
         paper = centre + (corners - centre) * 1.25
         cv2.fillConvexPoly(tex, np.round(paper * 16).astype(np.int32), 245.0, cv2.LINE_AA, 4)
         src = np.array([[0, 0], [side_px, 0], [side_px, side_px], [0, side_px]], np.float32)
-        warp = cv2.getPerspectiveTransform(src, corners.astype(np.float32))
-        mask = cv2.warpPerspective(np.full_like(img, 255), warp, (w, h), flags=cv2.INTER_LINEAR)
-        tag = cv2.warpPerspective(img, warp, (w, h), flags=cv2.INTER_LINEAR)
+        # warp the tag into its bounding box only
+        x0, y0 = np.floor(corners.min(axis=0)).astype(int) - 2
+        x1, y1 = np.ceil(corners.max(axis=0)).astype(int) + 2
+        x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w), min(y1, h)
+        local = (corners - [x0, y0]).astype(np.float32)
+        warp = cv2.getPerspectiveTransform(src, local)
+        size = (int(x1 - x0), int(y1 - y0))
+        mask = cv2.warpPerspective(np.full_like(img, 255), warp, size, flags=cv2.INTER_LINEAR)
+        tag = cv2.warpPerspective(img, warp, size, flags=cv2.INTER_LINEAR)
         alpha = mask.astype(np.float32) / 255.0
-        tex = tex * (1 - alpha) + tag.astype(np.float32) * alpha
+        roi = tex[y0:y1, x0:x1]
+        tex[y0:y1, x0:x1] = roi * (1 - alpha) + tag.astype(np.float32) * alpha
     return tex.astype(np.float32)
 
 

@@ -1,0 +1,199 @@
+"""A small rendered Neon export through ``glide import neon --markers``, and its bad inputs."""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from glide_plan.cli import app
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import render_neon
+
+
+@pytest.fixture(scope="module")
+def export(tmp_path_factory: pytest.TempPathFactory) -> render_neon.RenderedExport:
+    return render_neon.render_export(
+        tmp_path_factory.mktemp("render") / "export",
+        duration_s=2.0,
+        size_px=(480, 360),
+        seed=2,
+        away_at_s=(0.9,),
+        supersample=1,
+    )
+
+
+@pytest.fixture()
+def markers(tmp_path: Path) -> Path:
+    path = tmp_path / "markers.toml"
+    path.write_text(render_neon.markers_toml())
+    return path
+
+
+def _import(src: Path, out: Path, markers: Path, *extra: str) -> tuple[int, str]:
+    args = ["import", "neon", str(src), "--markers", str(markers), "--out", str(out), *extra]
+    result = CliRunner().invoke(app, args)
+    return result.exit_code, result.output
+
+
+def test_rendered_export_lands_on_the_table(
+    export: render_neon.RenderedExport, markers: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "demo"
+    code, output = _import(export.folder, out, markers, "--fixations", "none", "--no-figure")
+    assert code == 0, output
+    assert sorted(p.name for p in out.iterdir()) == [
+        "fixations.csv",
+        "gaze_camera.csv",
+        "gaze_table_diagnostics.csv",
+        "recording.json",
+    ]
+    with (out / "gaze_table_diagnostics.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    written = np.all(np.isfinite(export.gaze_px), axis=1)
+    assert len(rows) == int(written.sum())
+    placed = np.array([r["status"] == "placed" for r in rows])
+    xy = np.array([[float(r["x"] or "nan"), float(r["y"] or "nan")] for r in rows])
+    truth = export.true_xy_m[written]
+    counted = export.on_table[written] & export.in_view[written]
+    assert placed[counted].mean() >= 0.95
+    err = np.linalg.norm(xy[placed & counted] - truth[placed & counted], axis=1)
+    assert np.median(err) < 0.004
+    # looking away: no sample placed, and the frames without a tag are counted
+    assert not np.any(placed & ~export.on_table[written])
+    statuses = {r["status"] for r in rows}
+    assert "no head pose" in statuses or "ray misses the table" in statuses
+    info = json.loads((out / "recording.json").read_text())
+    assert info["gaze_frame"] == "table" and "gaze_table_diagnostics.csv" in info["files"]
+    assert info["n_samples_kept"] == int(placed.sum())
+    fix = np.loadtxt(out / "fixations.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(fix[:, 1:3], xy[placed], atol=1e-5)
+    assert "placed" in output and "head pose in" in output
+
+
+@pytest.mark.slow  # matplotlib's import alone takes seconds
+def test_figure_of_the_gaze_on_the_table(
+    export: render_neon.RenderedExport, markers: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "demo"
+    code, output = _import(export.folder, out, markers, "--fixations", "none")
+    assert code == 0, output
+    png = (out / "gaze_table.png").read_bytes()
+    assert png.startswith(b"\x89PNG") and len(png) > 10_000
+    assert "gaze_table.png" in json.loads((out / "recording.json").read_text())["files"]
+
+
+def test_fixations_are_detected_on_the_table(
+    export: render_neon.RenderedExport, markers: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "demo"
+    code, output = _import(export.folder, out, markers, "--no-figure")
+    assert code == 0, output
+    fix = np.loadtxt(out / "fixations.csv", delimiter=",", skiprows=1, ndmin=2)
+    assert fix.shape[0] >= 2 and np.all(fix[:, 3] > 0.05)
+    assert np.all((fix[:, 1] > 0) & (fix[:, 1] < 1.2) & (fix[:, 2] > 0) & (fix[:, 2] < 0.8))
+    assert not (out / "gaze_table.png").exists()
+
+
+def _copy(export: render_neon.RenderedExport, tmp_path: Path) -> Path:
+    dest = tmp_path / "broken"
+    shutil.copytree(export.folder, dest)
+    return dest
+
+
+def _video(folder: Path) -> Path:
+    return next(folder.glob("*.mp4"))
+
+
+def _bad_video(folder: Path) -> str:
+    _video(folder).write_bytes(b"\x00" * 2000)
+    return "cannot open the scene video"
+
+
+def _short_timestamps(folder: Path) -> str:
+    path = folder / "world_timestamps.csv"
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join(lines[:-1]) + "\n")
+    return r"the video has 60 frames but .*world_timestamps\.csv lists 59 timestamps"
+
+
+def _bad_camera(folder: Path) -> str:
+    path = folder / "scene_camera.json"
+    data = json.loads(path.read_text())
+    data["camera_matrix"] = [[1.0, 0.0], [0.0, 1.0]]
+    path.write_text(json.dumps(data))
+    return r"scene_camera\.json: camera matrix must be 3x3"
+
+
+BROKEN = {"video": _bad_video, "frame count": _short_timestamps, "camera": _bad_camera}
+
+
+@pytest.mark.parametrize("what", list(BROKEN))
+def test_broken_exports_fail_with_one_line(
+    export: render_neon.RenderedExport, markers: Path, tmp_path: Path, what: str
+) -> None:
+    src = _copy(export, tmp_path)
+    message = BROKEN[what](src)
+    out = tmp_path / "demo"
+    code, output = _import(src, out, markers)
+    assert code == 1
+    assert output.startswith("glide: ") and output.count("\n") == 1, output
+    assert pytest.importorskip("re").search(message, output), output
+    assert not out.exists()
+
+
+MARKERS = {
+    "duplicate": (render_neon.markers_toml() + "3 = [0.1, 0.1, 0.0]\n", "duplicate tag id 3"),
+    "size": (
+        render_neon.markers_toml().replace("size_m = 0.06", "size_m = -1"),
+        "size_m must be a positive",
+    ),
+    "family": (
+        render_neon.markers_toml().replace("tag36h11", "aruco4x4"),
+        "unknown tag family 'aruco4x4'",
+    ),
+    "no tag seen": (
+        'family = "tag36h11"\nsize_m = 0.06\n[tags]\n20 = [0.5, 0.5, 0.0]\n21 = [0.7, 0.5, 0.0]\n',
+        r"\.mp4: no tag of the markers file \(tag36h11 ids 20, 21\) is seen in any of the 60 frames",
+    ),
+}
+
+
+@pytest.mark.parametrize("what", list(MARKERS))
+def test_bad_markers_fail_with_one_line(
+    export: render_neon.RenderedExport, tmp_path: Path, what: str
+) -> None:
+    text, message = MARKERS[what]
+    path = tmp_path / "markers.toml"
+    path.write_text(text)
+    out = tmp_path / "demo"
+    code, output = _import(export.folder, out, path)
+    assert code == 1 and output.startswith("glide: ") and output.count("\n") == 1, output
+    assert pytest.importorskip("re").search(message, output), output
+    assert not out.exists()
+
+
+def test_pose_file_in_neither_format(
+    export: render_neon.RenderedExport, markers: Path, tmp_path: Path
+) -> None:
+    poses = tmp_path / "trajectory.txt"
+    poses.write_text("frame,x,y\n1,2,3\n")
+    out = tmp_path / "demo"
+    code, output = _import(export.folder, out, markers, "--poses", str(poses))
+    assert code == 1 and output.count("\n") == 1, output
+    assert "trajectory.txt: neither a TUM trajectory" in output
+    assert not out.exists()
+
+
+def test_negative_gap_is_refused(
+    export: render_neon.RenderedExport, markers: Path, tmp_path: Path
+) -> None:
+    code, output = _import(export.folder, tmp_path / "demo", markers, "--max-gap-frames", "-1")
+    assert code == 1 and "--max-gap-frames must be 0 or more" in output
