@@ -71,9 +71,20 @@ def layout() -> TagLayout:
     return layout_from_model(MarkersFile(family="tag36h11", size_m=TAG_SIZE_M, tags=TAGS))
 
 
-def table_texture(rng: np.random.Generator, tags: TagLayout) -> np.ndarray:
-    """Grey texture of the table top, ``TEXTURE_M_PER_PX`` per pixel; row 0 at y = 0."""
-    w, h = round(TABLE_W_M / TEXTURE_M_PER_PX), round(TABLE_H_M / TEXTURE_M_PER_PX)
+def table_texture(
+    rng: np.random.Generator,
+    tags: TagLayout,
+    origin_m: tuple[float, float] = (0.0, 0.0),
+    size_m: tuple[float, float] = (TABLE_W_M, TABLE_H_M),
+    radius_m: float | None = None,
+) -> np.ndarray:
+    """Grey texture of the table top, ``TEXTURE_M_PER_PX`` per pixel.
+
+    Pixel ``(row, col)`` shows table point ``origin_m + (col, row) * TEXTURE_M_PER_PX``
+    (pixel centres); a round table (``radius_m``, centred in the texture) has floor
+    around it.
+    """
+    w, h = round(size_m[0] / TEXTURE_M_PER_PX), round(size_m[1] / TEXTURE_M_PER_PX)
     noise = rng.normal(0, 1, (h // 40 + 2, w // 40 + 2)).astype(np.float32)
     wood = cv2.resize(noise, (w, h), interpolation=cv2.INTER_CUBIC)
     tex = np.clip(170 + 18 * wood, 110, 215).astype(np.float32)
@@ -83,7 +94,7 @@ def table_texture(rng: np.random.Generator, tags: TagLayout) -> np.ndarray:
     side_px = round(tags.size_m / TEXTURE_M_PER_PX)
     for tag_id in tags.ids:
         img = cv2.aruco.generateImageMarker(dictionary, int(tag_id), side_px, borderBits=1)
-        corners = tags.corners_of(int(tag_id))[:, :2] / TEXTURE_M_PER_PX
+        corners = (tags.corners_of(int(tag_id))[:, :2] - origin_m) / TEXTURE_M_PER_PX
         # white paper around the tag (one cell wide), then the tag itself
         centre = corners.mean(axis=0)
         paper = centre + (corners - centre) * 1.25
@@ -101,6 +112,11 @@ def table_texture(rng: np.random.Generator, tags: TagLayout) -> np.ndarray:
         alpha = mask.astype(np.float32) / 255.0
         roi = tex[y0:y1, x0:x1]
         tex[y0:y1, x0:x1] = roi * (1 - alpha) + tag.astype(np.float32) * alpha
+    if radius_m is not None:
+        yy, xx = np.mgrid[0:h, 0:w]
+        r_px = radius_m / TEXTURE_M_PER_PX
+        outside = (xx + 0.5 - w / 2) ** 2 + (yy + 0.5 - h / 2) ** 2 > r_px**2
+        tex[outside] = 60.0
     return tex.astype(np.float32)
 
 
@@ -170,36 +186,58 @@ def seated_scenario(
     # looking away: at someone standing to the left, above the table (no tag in view)
     gaze3[away] = LOOK_AWAY_XYZ_M
     on_table = np.all((gaze >= 0) & (gaze <= [TABLE_W_M, TABLE_H_M]), axis=1) & ~away
-    # the head aims at a low-passed gaze point (time constant 0.12 s): fast turns on jumps
-    alpha = 1 - math.exp(-(1.0 / rate_hz) / 0.12)
-    aim = np.empty_like(gaze3)
-    aim[0] = gaze3[0]
-    for i in range(1, t.shape[0]):
-        aim[i] = aim[i - 1] + alpha * (gaze3[i] - aim[i - 1])
+    pose_fn = following_head(t, gaze3, (0.60, -0.30, 0.45), rng)
+    return Scenario(t, gaze3, on_table, pose_fn)
+
+
+def following_head(
+    t_s: np.ndarray,
+    gaze_xyz_m: np.ndarray,
+    eye_xyz_m: tuple[float, float, float],
+    rng: np.random.Generator,
+    aim_offset_y_m: float = 0.06,
+) -> Callable[[np.ndarray], np.ndarray]:
+    """A head that sways around ``eye_xyz_m`` and aims at a low-passed gaze point.
+
+    Time constant 0.12 s: fast head turns when the gaze jumps far. The camera points a
+    little beyond the gaze (``aim_offset_y_m`` along +y; the scene camera sits above the
+    eye, so gaze lands below the image centre, as on a real headset). NaN gaze rows hold
+    the last aim.
+
+    Returns:
+        time (s, array) -> ``table_from_camera`` (M, 4, 4).
+    """
+    rate = 1.0 / float(np.median(np.diff(t_s)))
+    alpha = 1 - math.exp(-(1.0 / rate) / 0.12)
+    aim = np.empty_like(gaze_xyz_m)
+    first = int(np.argmax(np.all(np.isfinite(gaze_xyz_m), axis=1)))
+    aim[0] = gaze_xyz_m[first]
+    for i in range(1, t_s.shape[0]):
+        g = gaze_xyz_m[i]
+        aim[i] = aim[i - 1] + alpha * (g - aim[i - 1]) if np.all(np.isfinite(g)) else aim[i - 1]
     phase = rng.uniform(0, 2 * math.pi, 6)
+    ex, ey, ez = eye_xyz_m
 
     def pose_fn(ts: np.ndarray) -> np.ndarray:
         ts = np.atleast_1d(np.asarray(ts, dtype=float))
-        ax = np.interp(ts, t, aim[:, 0])
-        ay = np.interp(ts, t, aim[:, 1])
-        az = np.interp(ts, t, aim[:, 2])
+        ax = np.interp(ts, t_s, aim[:, 0])
+        ay = np.interp(ts, t_s, aim[:, 1])
+        az = np.interp(ts, t_s, aim[:, 2])
         eye = np.column_stack(
             [
-                0.60 + 0.04 * np.sin(0.7 * ts + phase[0]),
-                -0.30 + 0.03 * np.sin(0.5 * ts + phase[1]),
-                0.45 + 0.02 * np.sin(0.9 * ts + phase[2]),
+                ex + 0.04 * np.sin(0.7 * ts + phase[0]),
+                ey + 0.03 * np.sin(0.5 * ts + phase[1]),
+                ez + 0.02 * np.sin(0.9 * ts + phase[2]),
             ]
         )
-        # the camera points slightly above the gaze (the scene camera sits above the eye
-        # and gaze lands below the image centre, as on a real headset)
         out = np.empty((ts.shape[0], 4, 4))
         for i in range(ts.shape[0]):
-            target = np.array([ax[i], ay[i] + 0.06, az[i]])
+            target = np.array([ax[i], ay[i] + aim_offset_y_m, az[i]])
             roll = 0.06 * math.sin(1.1 * ts[i] + phase[3])
             out[i] = look_at(eye[i], target, roll)
         return out
 
-    return Scenario(t, gaze3, on_table, pose_fn)
+    return pose_fn
 
 
 @dataclass(frozen=True)
@@ -318,10 +356,15 @@ def render_exports(
     tags: TagLayout | None = None,
     scenario: Scenario | None = None,
     supersample: int = 2,
+    table_origin_m: tuple[float, float] = (0.0, 0.0),
+    table_size_m: tuple[float, float] = (TABLE_W_M, TABLE_H_M),
+    table_radius_m: float | None = None,
 ) -> list[RenderedExport]:
     """Render the video once and write one export per gaze noise level (same head, video).
 
     See :func:`render_export` for the arguments; ``folders[i]`` gets ``noise_deg[i]``.
+    The table top spans ``table_origin_m`` to ``table_origin_m + table_size_m`` (a disc
+    of ``table_radius_m`` inside that square when given).
     """
     rng = np.random.default_rng(seed)
     folder = folders[0]
@@ -330,7 +373,7 @@ def render_exports(
     cam = full.scaled(size_px[0] / full.width_px)
     assert (cam.width_px, cam.height_px) == size_px
     sc = scenario or seated_scenario(duration_s, rng, away_at_s=away_at_s)
-    texture = table_texture(rng, layout_)
+    texture = table_texture(rng, layout_, table_origin_m, table_size_m, table_radius_m)
     folder.mkdir(parents=True, exist_ok=True)
     start_ns = 1_700_000_000_000_000_000 + int(rng.integers(0, 10**12))
     # frames: 30 Hz with a little jitter
@@ -363,8 +406,8 @@ def render_exports(
         with np.errstate(invalid="ignore", divide="ignore"):
             s = -o[2] / dz
         s[~(s > 0)] = np.nan  # rays above the horizon (and NaN rays) miss the plane
-        mx = (o[0] + dx * s) / TEXTURE_M_PER_PX - 0.5
-        my = (o[1] + dy * s) / TEXTURE_M_PER_PX - 0.5
+        mx = (o[0] + dx * s - table_origin_m[0]) / TEXTURE_M_PER_PX - 0.5
+        my = (o[1] + dy * s - table_origin_m[1]) / TEXTURE_M_PER_PX - 0.5
         np.nan_to_num(mx, copy=False, nan=-10.0)
         np.nan_to_num(my, copy=False, nan=-10.0)
         img = cv2.remap(
