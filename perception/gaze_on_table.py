@@ -102,7 +102,9 @@ class TableGaze:
         return "\n".join(lines) + "\n"
 
 
-def camera_for_video(camera: CameraModel, width_px: int, height_px: int) -> CameraModel:
+def camera_for_video(
+    camera: CameraModel, width_px: int, height_px: int, video: str | Path | None = None
+) -> CameraModel:
     """The camera model at the video's resolution.
 
     A file that states no image size (Neon's ``scene_camera.json``) gets the video's; a
@@ -122,7 +124,8 @@ def camera_for_video(camera: CameraModel, width_px: int, height_px: int) -> Came
         return camera.scaled(factor)
     raise InputFileError(
         f"the camera model is for {camera.width_px}x{camera.height_px} images but the scene "
-        f"video is {width_px}x{height_px}"
+        f"video is {width_px}x{height_px}",
+        video,
     )
 
 
@@ -219,7 +222,7 @@ def gaze_on_table_from_video(
             ``frame_t_s``, or no known tag is seen in the whole recording.
     """
     video = SceneVideo(video_path, int(np.asarray(frame_t_s).shape[0]), timestamps_source)
-    cam = camera_for_video(camera, video.width_px, video.height_px)
+    cam = camera_for_video(camera, video.width_px, video.height_px, video_path)
     result = map_gaze_to_table(
         t_s, rays_camera, frame_t_s, video.frames(progress), layout, cam, options, slam, None
     )

@@ -188,3 +188,41 @@ def video_frame_times_s(path: str | Path) -> np.ndarray:
         logger.warning("%s: frame times not increasing; using %.3f fps", path, fps)
         t = np.arange(t.shape[0]) / fps
     return t
+
+
+def read_pupil_world_timestamps(folder: str | Path) -> tuple[np.ndarray, Path]:
+    """Read a Pupil Player export's scene frame times (Pupil time, seconds).
+
+    ``world_timestamps.csv`` (first column ``# timestamps [seconds]``) or, failing
+    that, ``world_timestamps.npy``.
+
+    Returns:
+        the times, shape ``(F,)``, increasing, and the file read.
+
+    Raises:
+        InputFileError: neither file, a non-number, or times not increasing.
+    """
+    folder = Path(folder)
+    csv_path, npy_path = folder / "world_timestamps.csv", folder / "world_timestamps.npy"
+    if csv_path.is_file():
+        path = csv_path
+        try:
+            with csv_path.open(newline="", encoding="utf-8") as handle:
+                rows = list(csv.reader(handle))
+            values = [float(r[0]) for r in rows[1:] if r]
+        except (OSError, UnicodeDecodeError) as err:
+            raise InputFileError(f"cannot read ({err})", csv_path) from err
+        except (ValueError, IndexError):
+            raise InputFileError("a frame time is not a number", csv_path) from None
+        ts = np.asarray(values, dtype=np.float64)
+    elif npy_path.is_file():
+        path = npy_path
+        try:
+            ts = np.asarray(np.load(npy_path, allow_pickle=False), dtype=np.float64).reshape(-1)
+        except (OSError, ValueError) as err:
+            raise InputFileError(f"cannot read ({err})", npy_path) from err
+    else:
+        raise InputFileError("no world_timestamps.csv or .npy; --markers needs them", folder)
+    if ts.shape[0] == 0 or not np.all(np.isfinite(ts)) or np.any(np.diff(ts) <= 0):
+        raise InputFileError("frame times are missing, not numbers or not increasing", path)
+    return ts, path

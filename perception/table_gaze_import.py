@@ -12,8 +12,8 @@ Scene video and frame times per format:
 
 - Neon / Invisible Cloud export: the folder's one ``.mp4`` and ``world_timestamps.csv``
   (ns, the clock of ``info.json`` ``start_time``).
-- Pupil Player raw export: ``world.mp4`` and ``world_timestamps.npy`` (Pupil time, s)
-  in the export folder.
+- Pupil Player raw export: ``world.mp4`` and ``world_timestamps.csv`` (or ``.npy``;
+  Pupil time, s) in the export folder.
 - Tobii Glasses 3: ``scenevideo.mp4`` beside ``recording.g3``; frame times are the
   video's own presentation times (the gaze clock starts with the video).
 """
@@ -38,7 +38,11 @@ from perception.gaze_on_table import (
 )
 from perception.markers import TagLayout, read_markers
 from perception.recording import Recording, RecordingInfo, demo_files, write_folder
-from perception.scene_video import read_neon_world_timestamps, video_frame_times_s
+from perception.scene_video import (
+    read_neon_world_timestamps,
+    read_pupil_world_timestamps,
+    video_frame_times_s,
+)
 from perception.slam_poses import read_pose_file
 
 logger = logging.getLogger(__name__)
@@ -90,14 +94,8 @@ def locate_scene_video(recording: Recording, src: str | Path) -> SceneVideoSourc
         ts_ns = read_neon_world_timestamps(ts_path)
         start = recording.start_unix_ns if recording.start_unix_ns is not None else int(ts_ns[0])
         return SceneVideoSource(_one_video(root), (ts_ns - start) / 1e9, ts_path)
-    if fmt in ("pupil-player", "pupil-raw", "pupil"):
-        ts_path = root / "world_timestamps.npy"
-        if not ts_path.is_file():
-            raise InputFileError("no world_timestamps.npy; --markers needs it", root)
-        try:
-            ts = np.asarray(np.load(ts_path, allow_pickle=False), dtype=np.float64).reshape(-1)
-        except (OSError, ValueError) as err:
-            raise InputFileError(f"cannot read ({err})", ts_path) from err
+    if fmt == "pupil-player":
+        ts, ts_path = read_pupil_world_timestamps(root)
         return SceneVideoSource(
             _one_video(root, ("world.mp4",)), ts - _pupil_t0(recording, root, ts), ts_path
         )

@@ -197,3 +197,74 @@ def test_negative_gap_is_refused(
 ) -> None:
     code, output = _import(export.folder, tmp_path / "demo", markers, "--max-gap-frames", "-1")
     assert code == 1 and "--max-gap-frames must be 0 or more" in output
+
+
+REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
+
+
+def _blank_video(path: Path, n_frames: int, size: tuple[int, int] = (320, 240)) -> None:
+    import cv2
+
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), 30.0, size)
+    for _ in range(n_frames):
+        writer.write(np.full((size[1], size[0], 3), 128, np.uint8))
+    writer.release()
+
+
+def test_pupil_player_export_finds_its_world_video(markers: Path, tmp_path: Path) -> None:
+    src = tmp_path / "export"
+    shutil.copytree(REC / "pupil-player", src)
+    n = len((src / "world_timestamps.csv").read_text().splitlines()) - 1
+    _blank_video(src / "world.mp4", n, (320, 240))
+    out = tmp_path / "demo"
+    result = CliRunner().invoke(
+        app, ["import", "pupil-player", str(src), "--markers", str(markers), "--out", str(out)]
+    )
+    assert result.exit_code == 1
+    assert (
+        "world.mp4: the camera model is for 1088x1080 images but the scene video is 320x240"
+        in result.output
+    )
+    _blank_video(src / "world.mp4", n, (544, 540))  # half size: the model is scaled
+    result = CliRunner().invoke(
+        app, ["import", "pupil-player", str(src), "--markers", str(markers), "--out", str(out)]
+    )
+    assert result.exit_code == 1
+    assert "world.mp4: no tag of the markers file (tag36h11 ids 0, 1, 2" in result.output
+    assert f"in any of the {n} frames" in result.output and not out.exists()
+    _blank_video(src / "world.mp4", n - 3, (544, 540))
+    result = CliRunner().invoke(
+        app, ["import", "pupil-player", str(src), "--markers", str(markers), "--out", str(out)]
+    )
+    assert result.exit_code == 1 and result.output.count("\n") == 1
+    assert (
+        f"the video has {n - 3} frames but {src / 'world_timestamps.csv'} lists {n}"
+        in result.output
+    )
+
+
+def test_tobii_glasses3_without_scene_video_or_camera(markers: Path, tmp_path: Path) -> None:
+    src = tmp_path / "rec"
+    shutil.copytree(REC / "tobii-glasses3", src)
+    out = tmp_path / "demo"
+    args = ["import", "tobii", str(src), "--markers", str(markers), "--out", str(out)]
+    result = CliRunner().invoke(app, args)
+    # the fixture has no recording.g3: no camera model, so no rays to cast
+    assert result.exit_code == 1 and "--markers needs gaze in scene-camera pixels" in result.output
+    calib = {
+        "focal-length": [912.3, 911.8],
+        "skew": 0.0,
+        "principal-point": [959.1, 540.6],
+        "radial-distortion": [0.08, -0.15, 0.09],
+        "tangential-distortion": [0.0003, -0.0002],
+        "resolution": [1920, 1080],
+    }
+    (src / "recording.g3").write_text(
+        json.dumps({"scenecamera": {"file": "scenevideo.mp4", "camera-calibration": calib}})
+    )
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 1 and "no scene video (.mp4) in the folder" in result.output
+    _blank_video(src / "scenevideo.mp4", 12, (192, 108))
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 1 and "scenevideo.mp4: no tag of the markers file" in result.output
+    assert "in any of the 12 frames" in result.output and not out.exists()
