@@ -33,6 +33,15 @@ FixationsOpt = Annotated[
         "(the export's own fixations) or none (every sample).",
     ),
 ]
+SurfaceFixationsOpt = Annotated[
+    str,
+    typer.Option(
+        "--fixations",
+        help="What fixations.csv holds: every sample (none, the default: grounding "
+        "models the sample stream, saccades included), or one row per fixation of idt, "
+        "ivt or vendor.",
+    ),
+]
 SizeOpt = Annotated[
     str, typer.Option("--surface-size", help="Surface width,height in metres (W,H).")
 ]
@@ -148,7 +157,7 @@ def register(import_app: typer.Typer) -> None:
         ] = None,
         min_confidence: ConfidenceOpt = 0.6,
         viewing_distance: ViewingOpt = 0.6,
-        fixations: FixationsOpt = "idt",
+        fixations: SurfaceFixationsOpt = "none",
     ) -> None:
         """Pupil Player Surface Tracker export (gaze_positions_on_surface_<name>.csv)."""
         from perception.demo_import import import_recording
@@ -172,7 +181,7 @@ def register(import_app: typer.Typer) -> None:
             typer.Option("--section", help="Section id, if the enrichment has several."),
         ] = None,
         viewing_distance: ViewingOpt = 0.6,
-        fixations: FixationsOpt = "idt",
+        fixations: SurfaceFixationsOpt = "none",
     ) -> None:
         """Neon / Invisible Marker Mapper enrichment export (gaze.csv on a surface)."""
         from perception.demo_import import import_recording

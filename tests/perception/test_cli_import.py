@@ -140,6 +140,26 @@ def test_failed_import_leaves_the_old_folder(tmp_path: Path) -> None:
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
 
 
+def test_surface_imports_write_every_sample_by_default(tmp_path: Path) -> None:
+    out = tmp_path / "demo"
+    result = CliRunner().invoke(
+        app,
+        [
+            "import",
+            "pupil-surface",
+            str(REC / "pupil-surface"),
+            "--surface-size",
+            "0.5,0.5",
+            "--out",
+            str(out),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    rows = (out / "fixations.csv").read_text(encoding="utf-8").splitlines()
+    assert rows[0] == "t,x,y,duration" and len(rows) == 1 + 144
+    assert '"name": "none"' in (out / "recording.json").read_text(encoding="utf-8")
+
+
 def test_marker_mapper_export_grounds_end_to_end(tmp_path: Path) -> None:
     runner = CliRunner()
     demo = tmp_path / "demo"
@@ -176,4 +196,4 @@ def test_marker_mapper_export_grounds_end_to_end(tmp_path: Path) -> None:
         ],
     )
     assert grounded.exit_code == 0, grounded.output
-    assert "grounded 6 steps, 4 instances from 44 fixations" in grounded.output and out.is_file()
+    assert "grounded 6 steps, 4 instances from 1668 fixations" in grounded.output and out.is_file()
