@@ -75,6 +75,12 @@ def main() -> None:
     parser.add_argument("--noise", type=float, default=0.5, help="gaze noise, degrees per axis")
     parser.add_argument("--size", default="640x480")
     parser.add_argument(
+        "--head-order",
+        type=int,
+        default=1,
+        help="1: head turns start at full speed; 2: they accelerate smoothly",
+    )
+    parser.add_argument(
         "--fixations",
         default="none",
         help="detector of the import (none: every sample, like the simulator's fixations.csv)",
@@ -116,7 +122,7 @@ def main() -> None:
             xyz = np.column_stack([np.where(finite[:, None], xy, np.nan), np.zeros(t.shape[0])])
             rng = np.random.default_rng(100 + seed)
             pose_fn = render_neon.following_head(
-                t, xyz, (0.0, -0.70, 0.60), rng, aim_offset_y_m=0.05
+                t, xyz, (0.0, -0.70, 0.60), rng, aim_offset_y_m=0.05, order=args.head_order
             )
             scenario = render_neon.Scenario(t - t[0], xyz, on, pose_fn)
             export_dir = root / "exports" / name
@@ -170,7 +176,7 @@ def main() -> None:
         took = time.perf_counter() - start
     print(
         f"{args.seeds} tower-5 demonstrations, gaze noise {args.noise:g} deg per axis, video {w}x{h}, "
-        f"import --fixations {args.fixations}; {took:.0f} s"
+        f"import --fixations {args.fixations}, head order {args.head_order}; {took:.0f} s"
     )
     print(f"{'demo':<16} {'coverage':>9} {'median cm':>10} {'floor cm':>9}")
     for name, cov, med, fl in per_sample:

@@ -196,10 +196,13 @@ def following_head(
     eye_xyz_m: tuple[float, float, float],
     rng: np.random.Generator,
     aim_offset_y_m: float = 0.06,
+    order: int = 1,
 ) -> Callable[[np.ndarray], np.ndarray]:
     """A head that sways around ``eye_xyz_m`` and aims at a low-passed gaze point.
 
-    Time constant 0.12 s: fast head turns when the gaze jumps far. The camera points a
+    Time constant 0.12 s: fast head turns when the gaze jumps far. ``order=1`` (one
+    first-order lag) starts a turn at full speed; ``order=2`` (two lags of 0.06 s,
+    critically damped) accelerates smoothly, as real head movements do. The camera points a
     little beyond the gaze (``aim_offset_y_m`` along +y; the scene camera sits above the
     eye, so gaze lands below the image centre, as on a real headset). NaN gaze rows hold
     the last aim.
@@ -208,13 +211,17 @@ def following_head(
         time (s, array) -> ``table_from_camera`` (M, 4, 4).
     """
     rate = 1.0 / float(np.median(np.diff(t_s)))
-    alpha = 1 - math.exp(-(1.0 / rate) / 0.12)
-    aim = np.empty_like(gaze_xyz_m)
+    alpha = 1 - math.exp(-(1.0 / rate) / (0.12 / order))
     first = int(np.argmax(np.all(np.isfinite(gaze_xyz_m), axis=1)))
-    aim[0] = gaze_xyz_m[first]
-    for i in range(1, t_s.shape[0]):
-        g = gaze_xyz_m[i]
-        aim[i] = aim[i - 1] + alpha * (g - aim[i - 1]) if np.all(np.isfinite(g)) else aim[i - 1]
+    aim = np.empty_like(gaze_xyz_m)
+    source = gaze_xyz_m
+    for _ in range(order):
+        aim = np.empty_like(gaze_xyz_m)
+        aim[0] = source[first] if np.all(np.isfinite(source[first])) else gaze_xyz_m[first]
+        for i in range(1, t_s.shape[0]):
+            g = source[i]
+            aim[i] = aim[i - 1] + alpha * (g - aim[i - 1]) if np.all(np.isfinite(g)) else aim[i - 1]
+        source = aim
     phase = rng.uniform(0, 2 * math.pi, 6)
     ex, ey, ez = eye_xyz_m
 
