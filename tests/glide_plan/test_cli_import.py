@@ -160,7 +160,9 @@ def test_surface_imports_write_every_sample_by_default(tmp_path: Path) -> None:
     assert '"name": "none"' in (out / "recording.json").read_text(encoding="utf-8")
 
 
+@pytest.mark.slow
 def test_marker_mapper_export_grounds_end_to_end(tmp_path: Path) -> None:
+    """The README's commands: import a Marker Mapper export, ground it (about 6 s)."""
     runner = CliRunner()
     demo = tmp_path / "demo"
     imported = runner.invoke(
