@@ -42,6 +42,16 @@ SurfaceFixationsOpt = Annotated[
         "ivt or vendor.",
     ),
 ]
+SceneFixationsOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--fixations",
+        help="Fixation detector: idt (Pupil Player's I-DT), ivt (Tobii's I-VT), vendor "
+        "(the export's own fixations) or none (every sample). Default: idt (ivt for "
+        "tobii); with --markers none, so fixations.csv holds every sample on the table "
+        "(grounding models the sample stream, as for surface imports).",
+    ),
+]
 SizeOpt = Annotated[
     str, typer.Option("--surface-size", help="Surface width,height in metres (W,H).")
 ]
@@ -197,7 +207,7 @@ def register(import_app: typer.Typer) -> None:
     def neon_cloud(
         src: SrcArg,
         out: OutOpt,
-        fixations: FixationsOpt = "idt",
+        fixations: SceneFixationsOpt = None,
         markers: MarkersOpt = None,
         max_gap_frames: MaxGapOpt = 3,
         max_reproj_px: MaxReprojOpt = 2.0,
@@ -211,8 +221,8 @@ def register(import_app: typer.Typer) -> None:
         rec = read_cloud_timeseries(src)
         if markers is not None:
             args = (max_gap_frames, max_reproj_px, poses, figure)
-            return _on_table(rec, src, out, markers, fixations, *args)
-        _report(import_recording(rec, out, fixations))
+            return _on_table(rec, src, out, markers, fixations or "none", *args)
+        _report(import_recording(rec, out, fixations or "idt"))
 
     @import_app.command("neon-native")
     @reports_errors
@@ -233,7 +243,7 @@ def register(import_app: typer.Typer) -> None:
             typer.Option("--intrinsics", help="world.intrinsics (default: found beside SRC)."),
         ] = None,
         min_confidence: ConfidenceOpt = 0.6,
-        fixations: FixationsOpt = "idt",
+        fixations: SceneFixationsOpt = None,
         markers: MarkersOpt = None,
         max_gap_frames: MaxGapOpt = 3,
         max_reproj_px: MaxReprojOpt = 2.0,
@@ -247,15 +257,15 @@ def register(import_app: typer.Typer) -> None:
         rec = read_player_export(src, intrinsics, min_confidence)
         if markers is not None:
             args = (max_gap_frames, max_reproj_px, poses, figure)
-            return _on_table(rec, src, out, markers, fixations, *args)
-        _report(import_recording(rec, out, fixations))
+            return _on_table(rec, src, out, markers, fixations or "none", *args)
+        _report(import_recording(rec, out, fixations or "idt"))
 
     @import_app.command("tobii")
     @reports_errors
     def tobii(
         src: SrcArg,
         out: OutOpt,
-        fixations: FixationsOpt = "ivt",
+        fixations: SceneFixationsOpt = None,
         markers: MarkersOpt = None,
         max_gap_frames: MaxGapOpt = 3,
         max_reproj_px: MaxReprojOpt = 2.0,
@@ -269,8 +279,8 @@ def register(import_app: typer.Typer) -> None:
         rec = read_tobii(src)
         if markers is not None:
             args = (max_gap_frames, max_reproj_px, poses, figure)
-            return _on_table(rec, src, out, markers, fixations, *args)
-        _report(import_recording(rec, out, fixations))
+            return _on_table(rec, src, out, markers, fixations or "none", *args)
+        _report(import_recording(rec, out, fixations or "ivt"))
 
 
 #: A stand-alone sub-app holding only these commands (``glide import`` registers them too).

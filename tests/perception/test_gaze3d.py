@@ -47,7 +47,7 @@ def test_rendered_export_lands_on_the_table(
     export: render_neon.RenderedExport, markers: Path, tmp_path: Path
 ) -> None:
     out = tmp_path / "demo"
-    code, output = _import(export.folder, out, markers, "--fixations", "none", "--no-figure")
+    code, output = _import(export.folder, out, markers, "--no-figure")  # every sample
     assert code == 0, output
     assert sorted(p.name for p in out.iterdir()) == [
         "fixations.csv",
@@ -94,7 +94,7 @@ def test_fixations_are_detected_on_the_table(
     export: render_neon.RenderedExport, markers: Path, tmp_path: Path
 ) -> None:
     out = tmp_path / "demo"
-    code, output = _import(export.folder, out, markers, "--no-figure")
+    code, output = _import(export.folder, out, markers, "--no-figure", "--fixations", "idt")
     assert code == 0, output
     fix = np.loadtxt(out / "fixations.csv", delimiter=",", skiprows=1, ndmin=2)
     assert fix.shape[0] >= 2 and np.all(fix[:, 3] > 0.05)
