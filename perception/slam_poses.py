@@ -2,8 +2,11 @@
 
 Monocular visual SLAM (ORB-SLAM and the like) gives the scene camera's pose in a world
 of its own, at an unknown scale. Where both the tags and SLAM give a pose, the camera
-positions are paired and one similarity (scale, rotation, translation; Umeyama's
-closed form) maps the SLAM world onto the table frame: the paper's d_calib / d_vslam.
+poses are paired and one similarity maps the SLAM world onto the table frame (the
+paper's d_calib / d_vslam): its rotation from the paired orientations (a chordal mean),
+its scale and translation from the paired camera positions by least squares. (Umeyama's
+closed form on positions alone, :func:`umeyama`, needs the camera to travel; a seated
+head moves centimetres, and millimetre pose noise then tilts the fitted world.)
 The aligned trajectory then gives the head pose where no tag is in view.
 
 Two text formats are read (the SLAM poses must be of the scene camera itself):
@@ -150,6 +153,40 @@ def umeyama(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray, np.nda
     return scale, rot, mu_d - scale * rot @ mu_s
 
 
+def rotation_between(world_rot: np.ndarray, table_rot: np.ndarray) -> np.ndarray:
+    """The rotation ``R`` with ``table_rot[i] ~ R @ world_rot[i]`` (chordal mean, SVD).
+
+    Args:
+        world_rot: shape ``(M, 3, 3)``.
+        table_rot: shape ``(M, 3, 3)``.
+
+    Returns:
+        shape ``(3, 3)``.
+    """
+    acc = np.einsum("nij,nkj->ik", table_rot, world_rot)
+    u, _, vt = np.linalg.svd(acc)
+    sign = np.diag([1.0, 1.0, float(np.sign(np.linalg.det(u @ vt)))])
+    return np.asarray(u @ sign @ vt)
+
+
+def scale_and_shift(src: np.ndarray, dst: np.ndarray, rot: np.ndarray) -> tuple[float, np.ndarray]:
+    """Least-squares ``s, t`` with ``dst ~ s R src + t`` for a known rotation ``R``.
+
+    Args:
+        src: shape ``(M, 3)``.
+        dst: shape ``(M, 3)``.
+        rot: shape ``(3, 3)``.
+
+    Returns:
+        ``(s, t (3,))``.
+    """
+    a = (src - src.mean(axis=0)) @ rot.T
+    b = dst - dst.mean(axis=0)
+    denom = float(np.sum(a * a))
+    scale = float(np.sum(a * b) / denom) if denom > 0 else 1.0
+    return scale, dst.mean(axis=0) - scale * rot @ src.mean(axis=0)
+
+
 def slam_poses_at(t_s: np.ndarray, slam: SlamTrajectory) -> tuple[np.ndarray, np.ndarray]:
     """SLAM poses interpolated at ``t_s`` (inside its time range only).
 
@@ -192,7 +229,11 @@ def align_to_table(
     spread = np.linalg.svd(world_pos - world_pos.mean(axis=0), compute_uv=False)
     if spread[0] < 1e-6:
         raise InputFileError("the poses do not move: no scale can be fitted", slam.source)
-    scale, rot, trans = umeyama(world_pos, table_pos)
+    # a seated head moves a few centimetres: positions alone fix the rotation poorly
+    # (Umeyama), so the rotation comes from the orientations, scale and shift from the
+    # positions given it
+    rot = rotation_between(world[inside, :3, :3], frames.table_from_camera[ok][inside, :3, :3])
+    scale, trans = scale_and_shift(world_pos, table_pos, rot)
     resid = table_pos - (scale * world_pos @ rot.T + trans)
     rms = float(np.sqrt(np.mean(np.sum(resid**2, axis=1))))
     logger.info("SLAM alignment: scale %.4f, RMS %.4f m over %d frames", scale, rms, len(resid))

@@ -268,3 +268,37 @@ def test_tobii_glasses3_without_scene_video_or_camera(markers: Path, tmp_path: P
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 1 and "scenevideo.mp4: no tag of the markers file" in result.output
     assert "in any of the 12 frames" in result.output and not out.exists()
+
+
+def test_slam_poses_fill_the_frames_without_tags(
+    export: render_neon.RenderedExport, markers: Path, tmp_path: Path
+) -> None:
+    from scipy.spatial.transform import Rotation
+
+    # a SLAM trajectory of the true frame poses, in a world of its own at 0.4x scale
+    true = export.frame_table_from_camera
+    rot = Rotation.from_rotvec([0.2, 0.9, -0.3]).as_matrix()
+    pos = ((true[:, :3, 3] - [0.3, 0.1, 0.2]) @ rot) / 0.4
+    quat = Rotation.from_matrix(rot.T @ true[:, :3, :3]).as_quat()
+    lines = [
+        " ".join(f"{v:.9f}" for v in [t, *p, *q])
+        for t, p, q in zip(export.frame_t_s, pos, quat, strict=True)
+    ]
+    poses = tmp_path / "orbslam.txt"
+    poses.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "demo"
+    code, output = _import(export.folder, out, markers, "--no-figure", "--poses", str(poses))
+    assert code == 0, output
+    with (out / "gaze_table_diagnostics.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    source = np.array([r["pose"] for r in rows])
+    assert "slam" in set(source) and "none" not in set(source)
+    written = np.all(np.isfinite(export.gaze_px), axis=1)
+    placed = np.array([r["status"] == "placed" for r in rows])
+    xy = np.array([[float(r["x"] or "nan"), float(r["y"] or "nan")] for r in rows])
+    slam_placed = placed & (source == "slam")
+    err = np.linalg.norm(xy - export.true_xy_m[written], axis=1)
+    assert not np.any(placed & ~export.on_table[written])
+    # the look-away's edges: on-table gaze in frames without a tag, placed by SLAM alone
+    assert slam_placed.sum() >= 3
+    assert np.median(err[slam_placed]) < 0.01
