@@ -1,0 +1,201 @@
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from glide_plan.cli import app
+
+REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
+
+#: command, fixture, extra options, files written
+GOOD = [
+    (
+        "pupil-surface",
+        "pupil-surface",
+        ["--surface-size", "0.5,0.5"],
+        ["fixations.csv", "recording.json"],
+    ),
+    (
+        "neon-surface",
+        "neon-surface",
+        ["--surface-size", "0.6,0.4", "--fixations", "vendor"],
+        ["fixations.csv", "recording.json"],
+    ),
+    (
+        "neon",
+        "invisible-cloud",
+        ["--fixations", "ivt"],
+        ["fixations_camera.csv", "gaze_camera.csv", "recording.json"],
+    ),
+    (
+        "neon-native",
+        "neon-native",
+        [],
+        ["fixations_camera.csv", "gaze_camera.csv", "recording.json"],
+    ),
+    (
+        "pupil-player",
+        "pupil-player",
+        [],
+        ["fixations_camera.csv", "gaze_camera.csv", "recording.json"],
+    ),
+    ("tobii", "tobii-glasses2", ["--fixations", "none"], ["gaze_camera.csv", "recording.json"]),
+]
+
+
+@pytest.mark.parametrize(("command", "fixture", "options", "files"), GOOD, ids=[g[0] for g in GOOD])
+def test_import_command_writes_the_demo_folder(
+    tmp_path: Path, command: str, fixture: str, options: list[str], files: list[str]
+) -> None:
+    out = tmp_path / "demo"
+    result = CliRunner().invoke(
+        app, ["import", command, str(REC / fixture), "--out", str(out), *options]
+    )
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in out.iterdir()) == files
+    assert f"-> {out}" in result.output
+
+
+#: command, fixture, extra options, the error line's text
+BAD = [
+    (
+        "pupil-surface",
+        "pupil-player",
+        ["--surface-size", "0.5,0.5"],
+        "expected a Pupil Player surface export",
+    ),
+    (
+        "pupil-surface",
+        "pupil-surface",
+        ["--surface-size", "0.5"],
+        "--surface-size W,H must be two numbers",
+    ),
+    (
+        "neon-surface",
+        "invisible-cloud",
+        ["--surface-size", "0.6,0.4"],
+        "found a Neon/Invisible Cloud timeseries export",
+    ),
+    ("neon", "neon-surface", [], "expected a Cloud timeseries export"),
+    ("neon-native", "tobii-glasses2", [], "info.json: missing: expected a Neon native recording"),
+    (
+        "pupil-player",
+        "neon-native",
+        [],
+        "gaze_positions.csv: missing: expected a Pupil Player raw data export",
+    ),
+    ("tobii", "pupil-player", [], "found a Pupil Player raw export"),
+    (
+        "tobii",
+        "tobii-glasses2",
+        ["--fixations", "vendor"],
+        "--fixations vendor: this tobii export holds no fixations",
+    ),
+    (
+        "neon",
+        "invisible-cloud",
+        ["--fixations", "best"],
+        "--fixations must be one of idt, ivt, vendor, none",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    ("command", "fixture", "options", "message"),
+    BAD,
+    ids=[f"{b[0]}-{i}" for i, b in enumerate(BAD)],
+)
+def test_import_error_is_one_line_and_writes_nothing(
+    tmp_path: Path, command: str, fixture: str, options: list[str], message: str
+) -> None:
+    out = tmp_path / "demo"
+    result = CliRunner().invoke(
+        app, ["import", command, str(REC / fixture), "--out", str(out), *options]
+    )
+    assert result.exit_code == 1
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("glide: ") and message in lines[0], result.output
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_failed_import_leaves_the_old_folder(tmp_path: Path) -> None:
+    out = tmp_path / "demo"
+    runner = CliRunner()
+    assert (
+        runner.invoke(
+            app, ["import", "neon-native", str(REC / "neon-native"), "--out", str(out)]
+        ).exit_code
+        == 0
+    )
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    broken = tmp_path / "broken"
+    shutil.copytree(REC / "neon-native", broken)
+    (broken / "calibration.bin").write_bytes(b"\x01" * 10)
+    result = runner.invoke(app, ["import", "neon-native", str(broken), "--out", str(out)])
+    assert result.exit_code == 1 and "calibration.bin: 10 bytes, expected 803" in result.output
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_surface_imports_write_every_sample_by_default(tmp_path: Path) -> None:
+    out = tmp_path / "demo"
+    result = CliRunner().invoke(
+        app,
+        [
+            "import",
+            "pupil-surface",
+            str(REC / "pupil-surface"),
+            "--surface-size",
+            "0.5,0.5",
+            "--out",
+            str(out),
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    rows = (out / "fixations.csv").read_text(encoding="utf-8").splitlines()
+    assert rows[0] == "t,x,y,duration" and len(rows) == 1 + 144
+    assert '"name": "none"' in (out / "recording.json").read_text(encoding="utf-8")
+
+
+@pytest.mark.slow
+def test_marker_mapper_export_grounds_end_to_end(tmp_path: Path) -> None:
+    """The README's commands: import a Marker Mapper export, ground it (about 6 s)."""
+    runner = CliRunner()
+    demo = tmp_path / "demo"
+    imported = runner.invoke(
+        app,
+        [
+            "import",
+            "neon-surface",
+            str(REC / "neon-surface"),
+            "--surface-size",
+            "0.6,0.4",
+            "--surface-origin",
+            "-0.3,-0.2",
+            "--out",
+            str(demo),
+        ],
+    )
+    assert imported.exit_code == 0, imported.output
+    root = Path(__file__).resolve().parent.parent.parent / "domains" / "tower"
+    out = tmp_path / "g.json"
+    grounded = runner.invoke(
+        app,
+        [
+            "ground",
+            str(demo / "fixations.csv"),
+            "--domain",
+            str(root / "domain.pddl"),
+            "--problem",
+            str(root / "problems" / "tower-3.pddl"),
+            "--table-rect",
+            "-0.3,-0.2,0.3,0.2",
+            "--out",
+            str(out),
+        ],
+    )
+    assert grounded.exit_code == 0, grounded.output
+    assert "grounded 6 steps, 4 instances from 1668 fixations" in grounded.output and out.is_file()
