@@ -17,6 +17,8 @@ from typing import Annotated, Any
 import typer
 
 from glide_plan import __version__
+from glide_plan import cli_options as lim
+from glide_plan.cli_options import GlideGroup
 from glide_plan.cli_support import (
     EXIT_ROBOT_FAILED,
     BeamOpt,
@@ -39,6 +41,7 @@ app = typer.Typer(
     help="GLIDE: ground PDDL plan symbols to table-top instances from eye-tracking demos.",
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    cls=GlideGroup,
 )
 
 #: Plans listed without --limit at most; more must be asked for explicitly.
@@ -91,6 +94,9 @@ def main(
         level=logging.INFO if verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    # numpy's RuntimeWarnings go to the log (shown with -v), not as stray stderr lines
+    logging.captureWarnings(True)
+    logging.getLogger("py.warnings").setLevel(logging.INFO if verbose else logging.ERROR)
 
 
 @app.command()
@@ -100,17 +106,26 @@ def plans(
     domain: DomainOpt = None,
     count: Annotated[bool, typer.Option("--count", help="Print only the number of plans.")] = False,
     limit: Annotated[
-        int | None, typer.Option("--limit", min=1, help="List at most N plans.")
+        int | None,
+        typer.Option("--limit", min=1, max=lim.MAX_LIST_LIMIT, help="List at most N plans."),
     ] = None,
     slack: SlackOpt = 0,
     sample: Annotated[
-        int | None, typer.Option("--sample", min=1, help="Draw N plans uniformly at random.")
+        int | None,
+        typer.Option(
+            "--sample", min=1, max=lim.MAX_PLAN_SAMPLES, help="Draw N plans uniformly at random."
+        ),
     ] = None,
-    seed: Annotated[int, typer.Option("--seed", min=0, help="Seed of --sample.")] = 0,
+    seed: Annotated[
+        int, typer.Option("--seed", min=0, max=lim.MAX_SEED, help="Seed of --sample.")
+    ] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Write the plans as JSON.")] = False,
     roles: RolesOpt = None,
     max_states: Annotated[
-        int, typer.Option("--max-states", min=1, help="Give up after this many states.")
+        int,
+        typer.Option(
+            "--max-states", min=1, max=lim.MAX_STATES, help="Give up after this many states."
+        ),
     ] = DEFAULT_MAX_STATES,
 ) -> None:
     """List the plan set P_T of a task as (action object location) steps."""
@@ -214,9 +229,14 @@ def ground(
     method: MethodOpt = Method.exact,
     params: ParamsOpt = None,
     samples: Annotated[
-        int, typer.Option("--samples", min=1, help="Importance samples (method is).")
+        int,
+        typer.Option(
+            "--samples", min=1, max=lim.MAX_IS_SAMPLES, help="Importance samples (method is)."
+        ),
     ] = 10_000,
-    seed: Annotated[int, typer.Option("--seed", min=0, help="Seed (method is).")] = 0,
+    seed: Annotated[
+        int, typer.Option("--seed", min=0, max=lim.MAX_SEED, help="Seed (method is).")
+    ] = 0,
     estimate: Annotated[
         Estimate, typer.Option("--estimate", help="exact: instances from the MAP or posterior.")
     ] = Estimate.map,
@@ -333,22 +353,39 @@ def simulate(
     problem: ProblemOpt,
     out: Annotated[Path, typer.Option("--out", help="Demo folder to write.")],
     domain: DomainOpt = None,
-    seed: Annotated[int, typer.Option("--seed", min=0, help="Seed of layout and gaze.")] = 0,
+    seed: Annotated[
+        int, typer.Option("--seed", min=0, max=lim.MAX_SEED, help="Seed of layout and gaze.")
+    ] = 0,
     count: Annotated[
-        int, typer.Option("--count", min=1, help="Write N demos (seeds seed..seed+N-1).")
+        int,
+        typer.Option(
+            "--count", min=1, max=lim.MAX_DEMOS, help="Write N demos (seeds seed..seed+N-1)."
+        ),
     ] = 1,
     plan_index: Annotated[
-        int | None, typer.Option("--plan-index", help="Execute this plan (default: random).")
+        int | None,
+        typer.Option("--plan-index", min=0, help="Execute this plan (default: random)."),
     ] = None,
     glances: Annotated[
-        int, typer.Option("--glances", min=0, help="Max searching glances per pick.")
+        int,
+        typer.Option(
+            "--glances", min=0, max=lim.MAX_GLANCES, help="Max searching glances per pick."
+        ),
     ] = 0,
     distractors: Annotated[
-        int, typer.Option("--distractors", min=0, help="Objects no step uses.")
+        int,
+        typer.Option("--distractors", min=0, max=lim.MAX_DISTRACTORS, help="Objects no step uses."),
     ] = 0,
     table_radius: TableRadiusOpt = None,
     table_rect: TableRectOpt = None,
-    rate: Annotated[float, typer.Option("--rate", help="Samples per second.")] = 60.0,
+    rate: Annotated[
+        float,
+        typer.Option(
+            "--rate",
+            callback=lim.in_range(*lim.RATE_RANGE_HZ, unit="Hz"),
+            help="Samples per second.",
+        ),
+    ] = 60.0,
     no_drift: Annotated[
         bool, typer.Option("--no-drift", help="No view-ray drift at the tower.")
     ] = False,
@@ -356,7 +393,7 @@ def simulate(
         float,
         typer.Option(
             "--keep-out",
-            min=0,
+            callback=lim.in_range(0.0, lim.TABLE_RANGE_M[1], unit="m"),
             help="Keep objects this far from the centre (m): room for a robot base there.",
         ),
     ] = 0.25,
@@ -401,7 +438,10 @@ def evaluate(
     folder: Annotated[Path, typer.Argument(help="A demo folder, or a folder of demo folders.")],
     method: MethodOpt = Method.exact,
     params: ParamsOpt = None,
-    samples: Annotated[int, typer.Option("--samples", min=1, help="Samples (method is).")] = 10_000,
+    samples: Annotated[
+        int,
+        typer.Option("--samples", min=1, max=lim.MAX_IS_SAMPLES, help="Samples (method is)."),
+    ] = 10_000,
     figure: Annotated[
         Path | None, typer.Option("--figure", help="Error histogram (PNG, the paper's Fig. 7).")
     ] = None,
@@ -423,12 +463,12 @@ def evaluate(
     ] = None,
 ) -> None:
     """Ground every demonstration in FOLDER and score it against its ground truth."""
-    import json
     from dataclasses import asdict
 
     from glide_plan.demos import evaluate as evaluate_demos
     from grounding.evaluate import DemoScore, summarise_scores
     from grounding.params import ModelParams
+    from perception.files import dumps_json
 
     model_params = _params(params)
     assert model_params is None or isinstance(model_params, ModelParams)
@@ -480,7 +520,7 @@ def evaluate(
     if as_json:
         data = asdict(summary)
         data["demos"] = [{"folder": str(d), **asdict(sc)} for d, sc in scored]
-        typer.echo(json.dumps(data, indent=2))
+        typer.echo(dumps_json(data))  # a NaN figure is null, never a bare NaN
         if n_failed:
             raise typer.Exit(1)
         return
@@ -563,7 +603,7 @@ def execute(
         float | None,
         typer.Option(
             "--max-sigma",
-            min=0.0,
+            callback=lim.in_range(0.0, lim.TABLE_RANGE_M[1], unit="m"),
             help="Grasp threshold on an instance's 1-sigma (m) (default: half the object size).",
         ),
     ] = None,
@@ -698,7 +738,12 @@ def import_gaipat(
     setup: Annotated[Path, typer.Option("--setup", help="GAIPAT setup folder.")],
     out: Annotated[Path, typer.Option("--out", help="Demo folder (or a folder of them).")],
     min_confidence: Annotated[
-        float, typer.Option("--min-confidence", help="Drop samples below this pupil confidence.")
+        float,
+        typer.Option(
+            "--min-confidence",
+            callback=lim.in_range(0.0, 1.0),
+            help="Drop samples below this pupil confidence.",
+        ),
     ] = 0.6,
     domain: Annotated[
         Path | None,

@@ -16,13 +16,15 @@ from typing import Annotated, Any, TypeVar
 
 import typer
 
+from glide_plan import cli_options as lim
 from perception.errors import GlideError
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 #: Exit codes: 0 done; 1 the input (a file, an option) is wrong, in one line on stderr;
-#: 2 the command line itself is malformed (click's usage errors); 3 the robot failed
-#: a step (``glide execute``), the input was fine.
+#: 2 the command line itself is malformed (an unknown option, a missing argument: one
+#: line too, see ``cli_options.GlideGroup``); 3 the robot failed a step (``glide
+#: execute``), the input was fine. An option value out of range is an input error (1).
 EXIT_INPUT_ERROR = 1
 EXIT_ROBOT_FAILED = 3
 
@@ -30,12 +32,19 @@ Progress = Callable[[int, int], None]
 
 
 def reports_errors(func: F) -> F:
-    """Turn a GlideError raised by ``func`` into one line on stderr and exit 1."""
+    """Turn a GlideError raised by ``func`` into one line on stderr and exit 1.
+
+    The command runs in one output transaction: what it writes is committed when it
+    returns, and nothing is written when it fails.
+    """
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        from perception.files import output_transaction
+
         try:
-            return func(*args, **kwargs)
+            with output_transaction():  # outputs appear together, or not at all
+                return func(*args, **kwargs)
         except GlideError as err:
             typer.echo(f"glide: {err}", err=True)
             raise typer.Exit(EXIT_INPUT_ERROR) from None
@@ -56,10 +65,21 @@ RolesOpt = Annotated[
     Path | None, typer.Option("--roles", help="Roles file (default: roles.toml beside the domain).")
 ]
 SlackOpt = Annotated[
-    int, typer.Option("--slack", min=0, help="Admit plans up to K steps longer than the shortest.")
+    int,
+    typer.Option(
+        "--slack",
+        min=0,
+        max=lim.MAX_SLACK,
+        help="Admit plans up to K steps longer than the shortest.",
+    ),
 ]
 TableRadiusOpt = Annotated[
-    float | None, typer.Option("--table-radius", help="Round table of radius R metres.")
+    float | None,
+    typer.Option(
+        "--table-radius",
+        callback=lim.in_range(*lim.TABLE_RANGE_M, unit="m"),
+        help="Round table of radius R metres.",
+    ),
 ]
 TableRectOpt = Annotated[
     str | None, typer.Option("--table-rect", help="Rectangular table XMIN,YMIN,XMAX,YMAX (m).")
@@ -72,6 +92,7 @@ BeamOpt = Annotated[
     typer.Option(
         "--beam",
         min=1,
+        max=lim.MAX_BEAM,
         help="exact: keep this many partial plans per plan-graph node (approximate; "
         "for tasks whose steps share instances in too many ways).",
     ),

@@ -33,9 +33,14 @@ from grounding.methods import MethodName
 from grounding.params import ModelParams
 from grounding.simulate import LayoutError, SimConfig, simulate
 from perception.errors import GlideError, InputFileError, OptionError
+from perception.files import staged_folder
 from perception.fixations import read_labelled_fixations, write_fixations_csv
 
 Progress = Callable[[int, int], None]
+
+
+#: The files of a demo folder (an existing demo folder holding only these is replaced).
+DEMO_FILES = ("fixations.csv", "scene.json", "truth.json", "problem.pddl")
 
 
 def simulate_demo(
@@ -58,6 +63,7 @@ def simulate_demo(
     Raises:
         OptionError: a plan index out of range, or objects that do not fit the table.
     """
+    task.require_steps()
     graph = task.graph
     rng = np.random.default_rng(seed)
     if plan_index is None:
@@ -76,7 +82,6 @@ def simulate_demo(
             f"{config.keep_out_m:g} m (use a larger --table-radius or a smaller --keep-out)"
         ) from err
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     table = TableModel(radius_m=config.table_radius_m)
     truth = DemoTruth(
         domain=relative_to(task.files.domain, out),
@@ -113,9 +118,10 @@ def simulate_demo(
             s: (float(v[0]), float(v[1])) for s, v in demo.positions_m.items() if s not in moved
         },
     )
-    write_fixations_csv(out / "fixations.csv", demo.t_s, demo.table_xy_m, demo.labels)
-    write_model(out / "scene.json", scene)
-    write_model(out / "truth.json", truth)
+    with staged_folder(out, replaces=DEMO_FILES) as folder:  # the demo as a unit
+        write_fixations_csv(folder / "fixations.csv", demo.t_s, demo.table_xy_m, demo.labels)
+        write_model(folder / "scene.json", scene)
+        write_model(folder / "truth.json", truth)
     return truth
 
 
@@ -145,13 +151,20 @@ def task_files(truth: DemoTruth, folder: Path) -> tuple[Path, Path]:
         InputFileError: one of them does not exist (paths in ``truth.json`` are
             relative to its folder, so a demo copied elsewhere loses them).
     """
-    files = resolve(truth.domain, folder), resolve(truth.problem, folder)
-    for kind, stored, path in zip(
-        ("domain", "problem"), (truth.domain, truth.problem), files, strict=True
+    try:
+        files = resolve(truth.domain, folder), resolve(truth.problem, folder)
+        found = [p.is_file() for p in files]
+    except (OSError, ValueError) as err:
+        why = getattr(err, "strerror", None) or str(err)
+        raise InputFileError(
+            f"the domain or problem path cannot be used ({why})", folder / "truth.json"
+        ) from err
+    for kind, stored, is_file in zip(
+        ("domain", "problem"), (truth.domain, truth.problem), found, strict=True
     ):
-        if not path.is_file():
+        if not is_file:
             raise InputFileError(
-                f"{kind} file '{stored}' not found (paths here are relative to this "
+                f"{kind} file '{stored[:200]}' not found (paths here are relative to this "
                 "folder: was the demo moved without its task?)",
                 folder / "truth.json",
             )

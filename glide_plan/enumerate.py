@@ -16,6 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
+from glide_plan.budget import MemoryBudget
 from glide_plan.plan_set import PlanGraph
 from glide_plan.strips import StripsTask
 
@@ -85,6 +86,10 @@ def _state_limit(max_states: int, explored: int) -> PlanningResult:
         f"stopped after {max_states:,} states without completing the plan set (raise --max-states)",
         explored,
     )
+
+
+def _memory_limit(budget: MemoryBudget, explored: int) -> PlanningResult:
+    return PlanningResult(PlanningStatus.STATE_LIMIT, None, budget.message(explored), explored)
 
 
 def _bits(mask: int) -> list[int]:
@@ -210,6 +215,7 @@ def _build(
         return _build_shortest(task, expand, max_states, alive)
 
     # 1. Forward breadth-first search until the first goal layer, then `slack` more.
+    budget = MemoryBudget()
     g = {task.initial: 0}
     succ: dict[int, list[tuple[int, int]]] = {}
     layer = [task.initial]
@@ -234,6 +240,8 @@ def _build(
                         shortest = depth + 1
             if len(g) > max_states:
                 return _state_limit(max_states, len(g))
+            if budget.exceeded(len(g)):
+                return _memory_limit(budget, len(g))
         layer = nxt_layer
         depth += 1
     if shortest is None:
@@ -285,6 +293,8 @@ def _build(
                 node_depth.append(d + 1)
                 edges.append([])
             edges[n].append((op_index, child))
+        if budget.exceeded(len(g) + len(node_state)):
+            return _memory_limit(budget, len(g) + len(node_state))
     final = [task.is_goal(s) for s in node_state]
     count_from = [0] * len(node_state)
     for n in range(len(node_state) - 1, -1, -1):
@@ -301,6 +311,7 @@ def _build_shortest(
 ) -> PlanningResult:
     """The ``slack = 0`` case: a DAG over states, edges from layer d to layer d+1."""
     goal = task.goal
+    budget = MemoryBudget()
     dead: set[int] = set()
     g = {task.initial: 0}
     layers = [[task.initial]]
@@ -328,6 +339,10 @@ def _build_shortest(
                 elif gt == depth + 1:
                     out.append((op, t))
             layer_succ[s] = out
+            if len(g) > max_states:
+                return _state_limit(max_states, len(g))
+            if budget.exceeded(len(g)):
+                return _memory_limit(budget, len(g))
         if len(g) > max_states:
             return _state_limit(max_states, len(g))
         if not nxt:

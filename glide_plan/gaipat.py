@@ -18,6 +18,7 @@ low-confidence samples are -5.
 from __future__ import annotations
 
 import logging
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +36,7 @@ from grounding.demo import (
 )
 from grounding.known_places import PLACES_FILENAME, KnownPlace, KnownPlaces
 from perception.errors import GlideError, InputFileError
-from perception.files import atomic_write_text
+from perception.files import atomic_write_text, check_input_file, staged_folder
 from perception.fixations import write_fixations_csv
 from perception.gaipat import (
     Step,
@@ -55,6 +56,10 @@ MIN_OVERLAP_M2 = 1e-5
 #: drawn on the slides (calibration offsets of a few cm, the stack's height seen at
 #: an angle), not the slide's own precision.
 SLOT_SIGMA_M = 0.03
+#: The files a demo folder holds (an existing demo folder of them may be replaced).
+DEMO_FILES = ("problem.pddl", "fixations.csv", "scene.json", "truth.json", PLACES_FILENAME)
+#: A PDDL name: what a figure-participant problem name must be before it goes into PDDL.
+PDDL_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
 
 
 @dataclass(frozen=True)
@@ -204,6 +209,7 @@ def import_trial(
         InputFileError: a missing file, a figure without instructions, a participant
             marked ``impossible``, or no usable gaze.
     """
+    check_input_file(domain, "domain file")
     trial = read_trial(trial_dir)
     quality = participant_quality(setup).get(trial.participant)
     if quality == "impossible":
@@ -222,8 +228,14 @@ def import_trial(
     order = np.argsort(trial.t_s, kind="stable")
     keep = np.concatenate([[True], np.diff(trial.t_s[order]) > 0])
     order = order[keep]
-    name = f"{trial.figure}-{trial.participant}"
-    problem_text, instructed = problem_pddl(name.replace("_", "-"), steps)
+    name = f"{trial.figure}-{trial.participant}".replace("_", "-")
+    if not PDDL_NAME.fullmatch(name):
+        raise InputFileError(
+            f"figure and participant folder names make the PDDL name '{name[:60]}', which "
+            "is not a PDDL name (letters, digits, '-' and '_', starting with a letter)",
+            trial_dir,
+        )
+    problem_text, instructed = problem_pddl(name, steps)
     # The executed order: the participant's last grasp of each block (instructed order
     # where a block was never grasped).
     moved = [s for s in steps if s.index > 0]
@@ -239,7 +251,6 @@ def import_trial(
     executed_steps = [steps[0], *done]
     labels, segments, notes = _labels(trial, executed_steps, valid, window_s)
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     moved = done
     positions = {f"b{s.block}": s.origin.centre_m for s in moved}
     positions.update({f"d{s.index}": s.destination.centre_m for s in steps})
@@ -274,11 +285,12 @@ def import_trial(
         },
         locations={f"d{s.index}": s.destination.centre_m for s in steps},
     )
-    atomic_write_text(out / "problem.pddl", problem_text)
-    atomic_write_text(out / PLACES_FILENAME, slot_places(steps, place_sigma_m).to_toml(name))
-    write_fixations_csv(out / "fixations.csv", trial.t_s[order], xy[order], labels[order])
-    write_model(out / "scene.json", scene)
-    write_model(out / "truth.json", truth)
+    with staged_folder(out, replaces=DEMO_FILES) as folder:  # replaced as a unit
+        atomic_write_text(folder / "problem.pddl", problem_text)
+        atomic_write_text(folder / PLACES_FILENAME, slot_places(steps, place_sigma_m).to_toml(name))
+        write_fixations_csv(folder / "fixations.csv", trial.t_s[order], xy[order], labels[order])
+        write_model(folder / "scene.json", scene)
+        write_model(folder / "truth.json", truth)
     return ImportedTrial(
         out, trial.participant, trial.figure, len(moved), int(valid.sum()), len(valid)
     )

@@ -148,6 +148,7 @@ def ground(
         if estimate not in ("map", "posterior"):
             raise OptionError(f"--estimate must be 'map' or 'posterior', got '{estimate}'")
         options = {"estimate": estimate, "beam": beam}
+    task.require_steps()
     model_params = params if params is not None else task.params_for(method)
     program = load_fixations(fixations, table)
     if places is not None and not use_places:

@@ -16,7 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from glide_plan.pddl_fast import FastParse, NotFast, parse_fast
-from perception.errors import GlideError
+from glide_plan.strips_subset import StripsError, check_strips_domain, check_strips_problem
+from perception.errors import GlideError, InputFileError
+from perception.files import MAX_PDDL_BYTES, read_input_text
 
 logger = logging.getLogger(__name__)
 
@@ -64,14 +66,10 @@ class PddlTask:
 
 
 def _read_text(path: Path, what: str) -> str:
-    if not path.exists():
-        raise PDDLError(f"{what} file not found", path)
-    if path.is_dir():
-        raise PDDLError(f"{what} path is a folder, expected a .pddl file", path)
     try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as err:
-        raise PDDLError(f"{what} file is not UTF-8 text ({err.reason})", path) from err
+        text = read_input_text(path, f"{what} file", MAX_PDDL_BYTES)
+    except InputFileError as err:
+        raise PDDLError(err.message, path) from err
     if not _COMMENT.sub("", text).strip():
         raise PDDLError(f"{what} file is empty", path)
     return text
@@ -134,6 +132,12 @@ def _parse(domain_path: Path, problem_path: Path | None) -> object:
                 "(types, objects and predicates need distinct names)"
             )
         raise PDDLError(first, blamed) from err
+    except (AssertionError, IndexError, TypeError, AttributeError, ValueError) as err:
+        # unified-planning's reader fails on some malformed files with an internal error
+        raise PDDLError(
+            f"unified-planning cannot read the file ({type(err).__name__}); check its syntax",
+            blamed,
+        ) from err
 
 
 def read_task(domain_path: str | Path, problem_path: str | Path) -> PddlTask:
@@ -176,6 +180,11 @@ def read_task(domain_path: str | Path, problem_path: str | Path) -> PddlTask:
             f"problem is for domain '{wanted}' but {domain_path.name} defines '{domain_name}'",
             problem_path,
         )
+    try:  # what pyperplan cannot ground is named before either reader sees it
+        check_strips_domain(domain_text, domain_path)
+        check_strips_problem(problem_text, problem_path)
+    except StripsError as err:
+        raise PDDLError(err.message, err.path) from err
     try:
         fast = parse_fast(domain_text, problem_text)
     except NotFast as why:

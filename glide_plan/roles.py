@@ -18,13 +18,14 @@ The roles file is a small TOML file a person writes beside ``domain.pddl``
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from perception.errors import GlideError
+from perception.errors import GlideError, InputFileError
+from perception.files import load_toml, validation_message
+from perception.validation import FILE_MODEL
 
 ROLES_FILENAME = "roles.toml"
 
@@ -36,14 +37,20 @@ class RolesError(GlideError):
 class ActionRoles(BaseModel):
     """The roles of one action's parameters."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)
+    model_config = ConfigDict(**FILE_MODEL, populate_by_name=True)
 
     object: str = Field(description="parameter naming the object the action handles")
     location: str = Field(description="parameter naming the location the action uses")
     looks_at: Literal["object", "location"] = Field(
         alias="looks-at", description="which of the two the person looks at"
     )
-    label: str | None = Field(default=None, description="how the step is shown")
+    label: str | None = Field(
+        default=None,
+        min_length=1,
+        max_length=64,
+        pattern=r"^[^\s()]+$",
+        description="how the step is shown (no spaces or parentheses)",
+    )
     moves: bool = Field(default=True, description="the action changes where the object is")
 
 
@@ -89,14 +96,20 @@ def read_roles(path: str | Path, action_parameters: dict[str, list[str]]) -> Rol
             path,
         )
     try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8-sig"))
-    except tomllib.TOMLDecodeError as err:
-        raise RolesError(f"TOML syntax error: {err}", path) from err
-    except UnicodeDecodeError as err:
-        raise RolesError("roles file is not UTF-8 text", path) from err
+        raw = load_toml(path, "roles file")
+    except InputFileError as err:
+        raise RolesError(err.message, path) from err
     known = {name.lower(): name for name in action_parameters}
     entries: dict[str, ActionRoles] = {}
+    seen: dict[str, str] = {}
     for action, entry in raw.items():
+        if action.lower() in seen:
+            raise RolesError(
+                f"actions '{seen[action.lower()]}' and '{action}' are the same action "
+                "(PDDL names ignore case)",
+                path,
+            )
+        seen[action.lower()] = action
         if action.lower() not in known:
             raise RolesError(
                 f"action '{action}' is not in the domain (actions: {', '.join(sorted(known))})",
@@ -108,13 +121,20 @@ def read_roles(path: str | Path, action_parameters: dict[str, list[str]]) -> Rol
         try:
             roles = ActionRoles.model_validate(entry)
         except ValidationError as err:
-            first = err.errors()[0]
-            field = ".".join(str(x) for x in first["loc"])
-            raise RolesError(f"action '{action}': {field}: {first['msg']}", path) from err
+            raise RolesError(f"action '{action}': {validation_message(err)}", path) from err
         params = action_parameters[name]
         fixed = {}
         for role in ("object", "location"):
-            param = getattr(roles, role).lstrip("?")
+            given = getattr(roles, role)
+            param = given.removeprefix("?").lower()
+            if not param or param.startswith("?"):
+                raise RolesError(
+                    f"action '{action}': {role} '{given}' is not a parameter name "
+                    "(write it with one '?' or none)",
+                    path,
+                )
+            params_lower = {p.lower(): p for p in params}
+            param = params_lower.get(param, param)
             if param not in params:
                 raise RolesError(
                     f"action '{action}': {role} parameter '?{param}' is not a parameter "
@@ -122,6 +142,12 @@ def read_roles(path: str | Path, action_parameters: dict[str, list[str]]) -> Rol
                     path,
                 )
             fixed[role] = param
+        if fixed["object"] == fixed["location"]:
+            raise RolesError(
+                f"action '{action}': object and location are the same parameter "
+                f"'?{fixed['object']}'",
+                path,
+            )
         entries[name] = roles.model_copy(update=fixed)
     missing = [name for name in action_parameters if name not in entries]
     if missing:

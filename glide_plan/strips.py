@@ -12,6 +12,7 @@ import logging
 from dataclasses import dataclass
 
 from glide_plan.pddl import PDDLError, PddlTask
+from glide_plan.prune import prune_objects
 from glide_plan.roles import Roles
 from grounding.plans import Step
 
@@ -126,6 +127,7 @@ def ground(task: PddlTask, roles: Roles) -> StripsTask:
     from pyperplan import grounding as pp_grounding
     from pyperplan.pddl.errors import ParseError
     from pyperplan.pddl.parser import Parser
+    from pyperplan.pddl.tree_visitor import SemanticError
 
     parser = Parser(str(task.domain_path), str(task.problem_path))
     # pyperplan reads the text unified-planning read (a UTF-8 byte-order mark, which
@@ -141,11 +143,13 @@ def ground(task: PddlTask, roles: Roles) -> StripsTask:
             else:
                 domain = parser.parse_domain(read_from_file=False)
                 problem = parser.parse_problem(domain, read_from_file=False)
+            prune_objects(domain, problem)
             pp_task = pp_grounding.ground(
                 problem, remove_statics_from_initial_state=True, remove_irrelevant_operators=False
             )
-    except (ValueError, KeyError, SystemExit, ParseError) as err:
-        raise PDDLError(f"pyperplan could not ground the task: {err}", task.problem_path) from err
+    except (ValueError, KeyError, SystemExit, ParseError, SemanticError, AttributeError) as err:
+        first = (str(err).strip("'\"").splitlines() or [type(err).__name__])[0]
+        raise PDDLError(f"pyperplan could not ground the task: {first}", task.problem_path) from err
     facts = tuple(sorted(pp_task.facts))
     index = {fact: i for i, fact in enumerate(facts)}
 

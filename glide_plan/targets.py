@@ -32,6 +32,7 @@ from glide_plan.poses import (
 )
 from grounding.grounded_plan import GroundedPlan
 from perception.errors import GlideError, OptionError
+from perception.validation import MAX_COORD_M
 
 
 class ExecutorError(GlideError):
@@ -136,9 +137,9 @@ def sizes_of(grounded: GroundedPlan, override_m: float | None = None) -> dict[st
         OptionError: ``override_m`` not a positive number.
     """
     if override_m is not None:
-        if not (math.isfinite(override_m) and override_m > 0):
+        if not (math.isfinite(override_m) and 1e-4 <= override_m <= 10.0):
             raise OptionError(
-                f"--object-size must be a positive number of metres, got {override_m}"
+                f"--object-size must be a size in metres (0.0001 to 10), got {override_m}"
             )
         return {"*": override_m}
     return {"*": grounded.geometry.default_size_m, **grounded.geometry.sizes_m}
@@ -230,6 +231,10 @@ def make_targets(
                 )
         if step.kind == "pick":
             kind: Literal["pick", "place"] = "pick"
+            if held is not None:
+                raise ExecutorError(
+                    f"step {step.index} {text}: picks '{step.object}' while '{held}' is held"
+                )
             if step.object in state.level and state.level[step.object] > 0:
                 xy = np.asarray(state.xy_m[step.object])  # where the robot put it
             else:
@@ -317,14 +322,21 @@ def parse_table_pose(text: str | None) -> np.ndarray:
     """``X,Y,Z,YAW_DEG`` (the table frame's origin and heading in the world) -> 4x4.
 
     Raises:
-        GlideError: not four numbers.
+        OptionError: not four finite numbers in range.
     """
     if text is None:
         return transform((0.0, 0.0, 0.0), 0.0)
     try:
         x, y, z, yaw = (float(v) for v in text.split(","))
     except ValueError:
-        raise GlideError(
+        raise OptionError(
             f"--table-pose must be X,Y,Z,YAW_DEG (metres, degrees), got '{text}'"
         ) from None
+    if not all(math.isfinite(v) and abs(v) <= MAX_COORD_M for v in (x, y, z)) or not (
+        math.isfinite(yaw) and abs(yaw) <= 3600
+    ):
+        raise OptionError(
+            f"--table-pose needs finite X,Y,Z within {MAX_COORD_M:g} m and a yaw within "
+            f"3600 degrees, got '{text}'"
+        )
     return transform((x, y, z), math.radians(yaw))

@@ -21,12 +21,11 @@ from __future__ import annotations
 import functools
 import logging
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, Field, ValidationError, field_validator
 
 from glide_plan.enumerate import DEFAULT_MAX_STATES, PlanningStatus, build_plan_graph
 from glide_plan.pddl import PddlTask, read_task
@@ -36,7 +35,8 @@ from glide_plan.strips import StripsTask, ground
 from grounding.params import ModelParams
 from grounding.plans import Step
 from perception.errors import GlideError, InputFileError, OptionError
-from perception.files import read_json_model
+from perception.files import load_toml, read_json_model, validation_message
+from perception.validation import FILE_MODEL, ObjectSizeM
 
 if TYPE_CHECKING:
     from grounding.methods import MethodName
@@ -62,10 +62,10 @@ class Geometry(BaseModel):
         source: the file they were read from (``None``: the stated default).
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
-    default_size_m: float = Field(DEFAULT_OBJECT_SIZE_M, gt=0, allow_inf_nan=False)
-    sizes_m: dict[str, float] = Field(default_factory=dict)
+    default_size_m: ObjectSizeM = Field(DEFAULT_OBJECT_SIZE_M)
+    sizes_m: dict[str, ObjectSizeM] = Field(default_factory=dict)
     source: str | None = None
 
     @field_validator("sizes_m")
@@ -95,14 +95,7 @@ def read_geometry(path: str | Path | None) -> Geometry:
     if path is None:
         return Geometry()
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8-sig"))
-    except tomllib.TOMLDecodeError as err:
-        raise InputFileError(f"TOML syntax error: {err}", path) from err
-    except UnicodeDecodeError as err:
-        raise InputFileError("geometry file is not UTF-8 text", path) from err
-    except OSError as err:
-        raise InputFileError(f"cannot read the geometry file ({err.strerror})", path) from err
+    raw = load_toml(path, "geometry file")
     unknown = sorted(set(raw) - {"default-size-m", "sizes"})
     if unknown:
         raise InputFileError(
@@ -115,10 +108,7 @@ def read_geometry(path: str | Path | None) -> Geometry:
             source=str(path),
         )
     except ValidationError as err:
-        first = err.errors()[0]
-        where = ".".join(str(p) for p in first["loc"])
-        msg = str(first["msg"]).removeprefix("Value error, ")
-        raise InputFileError(f"not a geometry file: {where}: {msg}", path) from err
+        raise InputFileError(f"not a geometry file: {validation_message(err)}", path) from err
 
 
 @dataclass(frozen=True)
@@ -194,6 +184,19 @@ class Task:
 
         return DEFAULT_PARAMS[method]
 
+    def require_steps(self) -> None:
+        """Refuse a task whose goal holds at the start: its only plan has no step.
+
+        Raises:
+            UnsolvableError: the plan has no steps (nothing to ground or simulate).
+        """
+        if self.graph.shortest_length == 0:
+            raise UnsolvableError(
+                "the goal holds in the initial state: the plan has no steps, so there is "
+                "no demonstration to ground or simulate",
+                self.files.problem,
+            )
+
     def steps_of(self, plan_pddl: list[str]) -> list[Step]:
         """A plan written as grounded PDDL actions, as steps of this task.
 
@@ -254,7 +257,7 @@ def load_task(
     roles_path = Path(roles) if roles is not None else folder / ROLES_FILENAME
     task_roles = read_roles(roles_path, pddl.action_parameters())
     geometry_path = folder / GEOMETRY_FILENAME
-    if geometry_path.is_file():
+    if geometry_path.exists() or geometry_path.is_symlink():  # a folder or FIFO is named
         geometry = read_geometry(geometry_path)
     else:
         logger.info(
@@ -266,7 +269,7 @@ def load_task(
         geometry = read_geometry(None)
     params_path = folder / PARAMS_FILENAME
     shipped = None
-    if params_path.is_file():
+    if params_path.exists() or params_path.is_symlink():
         logger.info("model parameters from %s", params_path)
         shipped = read_json_model(params_path, ModelParams, "parameter file")
     strips = ground(pddl, task_roles)

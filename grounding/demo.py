@@ -16,19 +16,44 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field, model_validator
 
 from perception.files import atomic_write_text, read_json_model
 from perception.table import CircleTable, RectTable, TableOutline
+from perception.validation import (
+    FILE_MODEL,
+    CoordM,
+    LengthM,
+    ObjectSizeM,
+    PathText,
+    TimeS,
+)
+
+#: A point on the table (metres).
+XY = tuple[CoordM, CoordM]
+#: Most steps a demonstration's plan may have.
+MAX_STEPS = 10_000
 
 
 class TableModel(BaseModel):
-    """The table outline, as in the CLI options."""
+    """The table outline, as in the CLI options: a radius or a rectangle, not both."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
-    radius_m: float | None = None
-    rect_m: tuple[float, float, float, float] | None = None
+    radius_m: LengthM | None = None
+    rect_m: tuple[CoordM, CoordM, CoordM, CoordM] | None = None
+
+    @model_validator(mode="after")
+    def _one_outline(self) -> TableModel:
+        if (self.radius_m is None) == (self.rect_m is None):
+            raise ValueError("give radius_m or rect_m (one of them)")
+        if self.rect_m is not None:
+            xmin, ymin, xmax, ymax = self.rect_m
+            if not (xmin < xmax and ymin < ymax):
+                raise ValueError(
+                    "rect_m must be xmin, ymin, xmax, ymax with xmin < xmax, ymin < ymax"
+                )
+        return self
 
     def outline(self) -> TableOutline:
         """The :class:`TableOutline`."""
@@ -48,60 +73,88 @@ class TableModel(BaseModel):
 class TruthSegment(BaseModel):
     """A labelled item segment: when the person looked at a step's item."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
-    step: int
-    item: str
-    t_start_s: float
-    t_end_s: float
+    step: int = Field(ge=0, le=MAX_STEPS)
+    item: str = Field(min_length=1, max_length=200)
+    t_start_s: TimeS
+    t_end_s: TimeS
+
+    @model_validator(mode="after")
+    def _ordered(self) -> TruthSegment:
+        if self.t_end_s < self.t_start_s:
+            raise ValueError("t_end_s is before t_start_s")
+        return self
 
 
 class DemoTruth(BaseModel):
-    """Ground truth of a demonstration."""
+    """Ground truth of a demonstration.
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    Its lists agree: one ``steps``, ``items`` and ``targets_m`` entry per ``plan``
+    step, at least one step, and ``segments`` naming steps of the plan.
+    """
 
-    domain: str = Field(description="domain file, relative to the demo folder")
-    problem: str = Field(description="problem file, relative to the demo folder")
+    model_config = FILE_MODEL
+
+    domain: PathText = Field(description="domain file, relative to the demo folder")
+    problem: PathText = Field(description="problem file, relative to the demo folder")
     table: TableModel
-    plan: list[str] = Field(description="executed plan, grounded PDDL actions")
+    plan: list[str] = Field(
+        min_length=1, max_length=MAX_STEPS, description="executed plan, grounded PDDL actions"
+    )
     steps: list[tuple[str, str, str]] = Field(description="(action, object, location) per step")
     items: list[str] = Field(description="the symbol looked at in each step")
-    positions_m: dict[str, tuple[float, float]] = Field(
+    positions_m: dict[str, XY] = Field(
         description="where each symbol was at the start (metres, table frame)"
     )
-    targets_m: list[tuple[float, float]] = Field(
-        description="true position of the item each step looks at (metres)"
-    )
+    targets_m: list[XY] = Field(description="true position of the item each step looks at (metres)")
     segments: list[TruthSegment]
-    distractors_m: dict[str, tuple[float, float]] = Field(default_factory=dict)
-    person_xy_m: tuple[float, float] | None = None
-    rate_hz: float | None = None
+    distractors_m: dict[str, XY] = Field(default_factory=dict)
+    person_xy_m: XY | None = None
+    rate_hz: float | None = Field(None, gt=0, le=10_000)
     seed: int | None = None
     source: str = "glide simulate"
     instructed_plan: list[str] | None = Field(
         None, description="the plan the person was told to follow, if it differs in order"
     )
 
+    @model_validator(mode="after")
+    def _consistent(self) -> DemoTruth:
+        n = len(self.plan)
+        for name in ("steps", "items", "targets_m"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(
+                    f"{name} has {len(getattr(self, name))} entries but the plan has {n} steps"
+                )
+        for seg in self.segments:
+            if seg.step >= n:
+                raise ValueError(f"a segment names step {seg.step}; the plan has {n} steps")
+        for i, (step, item) in enumerate(zip(self.steps, self.items, strict=True)):
+            if item not in step[1:]:
+                raise ValueError(
+                    f"items[{i}] '{item}' is neither the object nor the location of step {i}"
+                )
+        return self
+
 
 class SceneObject(BaseModel):
     """An object on the table."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
-    xy_m: tuple[float, float]
-    size_m: float = Field(description="edge length of the cube (metres)")
-    colour: str | None = None
+    xy_m: XY
+    size_m: ObjectSizeM = Field(description="edge length of the cube (metres)")
+    colour: str | None = Field(None, max_length=64)
 
 
 class Scene(BaseModel):
     """What lies on the table at the start: objects and marked locations."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
     table: TableModel
     objects: dict[str, SceneObject]
-    locations: dict[str, tuple[float, float]]
+    locations: dict[str, XY]
 
 
 def relative_to(path: str | Path, folder: str | Path) -> str:

@@ -10,11 +10,20 @@ import math
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field, model_validator
 
 from grounding.instances import key_name
 from grounding.method import Grounding
 from perception.table import CircleTable
+from perception.validation import (
+    FILE_MODEL,
+    MAX_COORD_M,
+    CoordM,
+    ObjectSizeM,
+    PathText,
+    Probability,
+    TimeS,
+)
 
 SCHEMA_VERSION = "2"
 
@@ -22,7 +31,7 @@ SCHEMA_VERSION = "2"
 class GroundedStep(BaseModel):
     """One plan step with the segment the person spent on it."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
     index: int
     action: str
@@ -35,17 +44,17 @@ class GroundedStep(BaseModel):
     item: str = Field(description="the symbol looked at during the step")
     instance: str = Field(description="key of the item's instance in `instances`")
     pddl: str
-    t_start_s: float = Field(description="start of the step's item segment (s)")
-    t_end_s: float = Field(description="end of the step's item segment (s)")
-    n_fixations: float = Field(description="fixations supporting the step's item")
+    t_start_s: TimeS = Field(description="start of the step's item segment (s)")
+    t_end_s: TimeS = Field(description="end of the step's item segment (s)")
+    n_fixations: float = Field(ge=0, description="fixations supporting the step's item")
 
 
 class Plan(BaseModel):
     """The chosen (MAP) plan."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
-    steps: list[GroundedStep]
+    steps: list[GroundedStep] = Field(min_length=1)
 
 
 class Instance(BaseModel):
@@ -55,35 +64,46 @@ class Instance(BaseModel):
     the start; ``blue-1@2`` is where it was after its second move.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
     symbol: str
     version: int
-    mean: tuple[float, float] = Field(description="[x, y] in metres, table frame")
+    mean: tuple[CoordM, CoordM] = Field(description="[x, y] in metres, table frame")
     cov: tuple[tuple[float, float], tuple[float, float]] = Field(
         description="2x2 covariance in m² (diagonal, as in the paper)"
     )
-    n_fixations: float = Field(description="effective number of supporting fixations")
+    n_fixations: float = Field(ge=0, description="effective number of supporting fixations")
     steps: list[int] = Field(description="indices of the plan steps that look at it")
-    segments_s: list[tuple[float, float]] = Field(description="[start, end] of each segment (s)")
+    segments_s: list[tuple[TimeS, TimeS]] = Field(description="[start, end] of each segment (s)")
+
+    @model_validator(mode="after")
+    def _covariance(self) -> Instance:
+        (a, b), (c, d) = self.cov
+        if a < 0 or d < 0 or abs(b - c) > 1e-9 * max(1.0, abs(b)) or a * d - b * c < -1e-18:
+            raise ValueError(
+                "cov is not a covariance (symmetric, non-negative variances, det >= 0)"
+            )
+        if max(a, d) > MAX_COORD_M**2:
+            raise ValueError(f"cov: a variance over {MAX_COORD_M:g}² m²")
+        return self
 
 
 class RankedPlan(BaseModel):
     """A plan of the posterior summary."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
-    probability: float
+    probability: Probability
     steps: list[str] = Field(description="(action object location) steps")
 
 
 class Posterior(BaseModel):
     """The posterior over the plan set P_T."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
     num_plans: int = Field(description="size of P_T")
-    log_evidence: float
+    log_evidence: float = Field(allow_inf_nan=True)
     top: list[RankedPlan]
     map_class_size: int | None = Field(
         None,
@@ -106,7 +126,7 @@ class Posterior(BaseModel):
 class FixationsInfo(BaseModel):
     """Which fixations were used."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
     source: str
     n_rows: int
@@ -125,28 +145,28 @@ class TaskRecord(BaseModel):
     pair can be moved together), absolute otherwise.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
-    domain: str = Field(min_length=1)
-    problem: str = Field(min_length=1)
-    roles: str = Field(min_length=1)
-    geometry: str | None = Field(None, description="geometry.toml, if the task has one")
-    params: str | None = Field(None, description="the task's shipped params.json, if used")
+    domain: PathText
+    problem: PathText
+    roles: PathText
+    geometry: PathText | None = Field(None, description="geometry.toml, if the task has one")
+    params: PathText | None = Field(None, description="the task's shipped params.json, if used")
 
 
 class GeometryRecord(BaseModel):
     """The object sizes (metres) the grounding used, for the robot that acts on it."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
-    default_size_m: float = Field(gt=0, allow_inf_nan=False)
-    sizes_m: dict[str, float] = Field(default_factory=dict)
+    default_size_m: ObjectSizeM
+    sizes_m: dict[str, ObjectSizeM] = Field(default_factory=dict)
 
 
 class GroundedPlan(BaseModel):
     """A plan whose symbols are bound to instances on the table."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
     schema_version: str = SCHEMA_VERSION
     task: TaskRecord
@@ -158,6 +178,15 @@ class GroundedPlan(BaseModel):
     plan: Plan
     instances: dict[str, Instance]
     posterior: Posterior
+
+    @model_validator(mode="after")
+    def _steps_name_instances(self) -> GroundedPlan:
+        for i, step in enumerate(self.plan.steps):
+            if step.index != i:
+                raise ValueError(f"plan.steps[{i}] has index {step.index}")
+            if step.instance not in self.instances:
+                raise ValueError(f"plan.steps[{i}]: instance '{step.instance}' is not in instances")
+        return self
 
 
 def to_model(

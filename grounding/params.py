@@ -11,7 +11,9 @@ from __future__ import annotations
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, Field, model_validator
+
+from perception.validation import FILE_MODEL, CoordM
 
 Likelihood = Literal["paper", "step"]
 
@@ -26,9 +28,9 @@ class RolePrior(BaseModel):
     rest. Rows run along y, columns along x.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
-    extent_m: tuple[float, float, float, float] = Field(description="xmin, ymin, xmax, ymax")
+    extent_m: tuple[CoordM, CoordM, CoordM, CoordM] = Field(description="xmin, ymin, xmax, ymax")
     object: list[list[float]]
     location: list[list[float]]
     transition: list[list[float]]
@@ -67,7 +69,7 @@ class RolePrior(BaseModel):
 
 
 class _Params(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    model_config = FILE_MODEL
 
 
 class LikelihoodParams(_Params):
@@ -82,8 +84,8 @@ class LikelihoodParams(_Params):
     """
 
     kind: Likelihood = Field("paper", description="'paper' (eqs. 3-5) or 'step'")
-    lambda_m_m: float = Field(0.0081, gt=0, description="mean step on an item (m)")
-    lambda_s_m: float = Field(0.0629, gt=0, description="mean step in a transition (m)")
+    lambda_m_m: float = Field(0.0081, ge=1e-6, le=1.0, description="mean step on an item (m)")
+    lambda_s_m: float = Field(0.0629, ge=1e-6, le=10.0, description="mean step in a transition (m)")
     outlier_weight: float = Field(
         0.0, ge=0, lt=1, description="weight of a uniform outlier component in item steps"
     )
@@ -98,6 +100,7 @@ class FreeEnds(_Params):
     min_head_s: float = Field(
         0.0,
         ge=0,
+        le=3600,
         description="the first step's look starts at least this long after the recording "
         "starts (its first sample, missing ones included), e.g. while the first "
         "instruction is read (s)",
@@ -129,7 +132,7 @@ class SegmentationParams(_Params):
     """Constraints on the item/transition segmentation."""
 
     min_item_s: float = Field(
-        0.0, ge=0, description="shortest look that counts as a step's item (s)"
+        0.0, ge=0, le=60, description="shortest look that counts as a step's item (s)"
     )
     free_ends: FreeEnds | None = Field(
         None, description="allow looking around before the first and after the last item"
@@ -156,7 +159,10 @@ class InstanceParams(_Params):
         False, description="fit the building area with a drift per tower level"
     )
     revisit_sigma_m: float = Field(
-        0.02, gt=0, description="spread of cluster means between looks at one instance (m)"
+        0.02,
+        ge=1e-6,
+        le=10.0,
+        description="spread of cluster means between looks at one instance (m)",
     )
 
 

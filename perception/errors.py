@@ -28,3 +28,7 @@ class InputFileError(GlideError):
 
 class OptionError(GlideError):
     """A command-line option or parameter that is missing or out of range."""
+
+
+class OutputFileError(GlideError):
+    """An output path that cannot be written: a folder, an input, a full disk."""

@@ -67,11 +67,11 @@ def _parse_float(text: str) -> float:
 
 def read_fixations(path: str | Path, table: TableOutline) -> FixationProgram:
     """Read a fixation program (see :func:`read_labelled_fixations`)."""
-    return read_labelled_fixations(path, table)[0]
+    return read_labelled_fixations(path, table, label_column=None)[0]
 
 
 def read_labelled_fixations(
-    path: str | Path, table: TableOutline, label_column: str = "label"
+    path: str | Path, table: TableOutline, label_column: str | None = "label"
 ) -> tuple[FixationProgram, np.ndarray | None]:
     """Read a fixation program from a ``t,x,y`` CSV file and keep the on-table samples.
 
@@ -82,7 +82,8 @@ def read_labelled_fixations(
     Args:
         path: the CSV file.
         table: the table outline; samples outside it are removed.
-        label_column: an optional integer column returned alongside (``label``).
+        label_column: an optional integer column returned alongside (``label``);
+            None: labels are not read.
 
     Returns:
         The :class:`FixationProgram`, and the integer ``label`` column of the kept
@@ -93,20 +94,20 @@ def read_labelled_fixations(
             number, no usable sample, timestamps not increasing, or coordinates that
             look like the wrong unit (pixels, centimetres).
     """
+    from perception.files import MAX_CSV_BYTES, read_input_text
+
     path = Path(path)
-    if not path.exists():
-        raise InputFileError("fixation file not found", path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as err:
-        raise InputFileError("fixation file is not UTF-8 text", path) from err
+    text = read_input_text(path, "fixation file", MAX_CSV_BYTES)
     first, _, body = text.partition("\n")
     bulk_ok = first.strip() != "" and "\r" not in body and "\n\n" not in body.rstrip("\n")
     lines = [first] if bulk_ok else [ln for ln in text.splitlines() if ln.strip()]
     if not lines:
         raise InputFileError("fixation file is empty", path)
     reader = csv.reader(lines)
-    header = [h.strip().lower() for h in next(reader)]
+    try:
+        header = [h.strip().lower() for h in next(reader)]
+    except csv.Error as err:
+        raise InputFileError(f"not a readable CSV file ({err})", path) from err
     missing = [c for c in REQUIRED_COLUMNS if c not in header]
     if missing:
         raise InputFileError(
@@ -123,7 +124,10 @@ def read_labelled_fixations(
         next(reader)
     # row by row when the bulk parse declines: blank cells, quotes, bad values (named
     # by their row), ragged rows
-    data, labels_all = bulk if bulk is not None else _parse_rows(reader, cols, label_col, path)
+    try:
+        data, labels_all = bulk if bulk is not None else _parse_rows(reader, cols, label_col, path)
+    except csv.Error as err:  # a field over the csv module's limit, a stray quote
+        raise InputFileError(f"not a readable CSV file ({err})", path) from err
     n_rows = data.shape[0]
     if n_rows == 0:
         raise InputFileError("fixation file has a header but no samples", path)
@@ -273,8 +277,8 @@ def _parse_bulk(
     labels = None
     if label_col is not None:
         raw = table[:, label_col]
-        if not np.isfinite(raw).all():
-            return None
+        if not (np.isfinite(raw).all() and (np.abs(raw) <= 2**31).all()):
+            return None  # the row-by-row parse names the bad label
         labels = np.trunc(raw).astype(np.int64)  # as int(float(cell))
     return data, labels
 
@@ -294,8 +298,11 @@ def _parse_rows(
         rows.append(values)
         if label_col is not None:
             try:
-                labels_raw.append(int(float(row[label_col])))
-            except (ValueError, IndexError):
+                label = float(row[label_col])
+                if label != int(label) or abs(label) > 2**31:
+                    raise ValueError(label)
+                labels_raw.append(int(label))
+            except (ValueError, IndexError, OverflowError):
                 raise InputFileError(
                     f"row {row_no}: label '{row[label_col] if label_col < len(row) else ''}' "
                     "is not an integer",

@@ -12,6 +12,7 @@ into arrays; turning a trial into a task and a demonstration is ``glide_plan.gai
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from perception.errors import InputFileError
+from perception.files import MAX_CSV_BYTES, read_input_text
 
 PLATE_M = (0.76, 0.38)
 TRIAL_FILES = ("gazepoints.csv", "pupil_info.csv", "events.csv")
@@ -86,29 +88,27 @@ class Trial:
 
 
 def _rows(path: Path, required: tuple[str, ...]) -> list[dict[str, str]]:
-    if not path.exists():
+    if not path.exists() and not path.is_symlink():
         raise InputFileError(f"missing {path.name}", path.parent)
+    text = read_input_text(path, "GAIPAT file", MAX_CSV_BYTES)
     try:
-        with path.open(newline="", encoding="utf-8-sig") as handle:
-            reader = csv.DictReader(handle)
-            header = reader.fieldnames or []
-            missing = [c for c in required if c not in header]
-            if missing:
+        reader = csv.DictReader(io.StringIO(text, newline=""))
+        header = reader.fieldnames or []
+        missing = [c for c in required if c not in header]
+        if missing:
+            raise InputFileError(
+                f"missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}", path
+            )
+        rows = []
+        for row in reader:
+            if None in row or None in row.values():  # fields missing or extra
+                found = sum(v is not None for k, v in row.items() if k is not None)
+                found += len(row.get(None) or [])
                 raise InputFileError(
-                    f"missing column{'s' if len(missing) > 1 else ''} {', '.join(missing)}", path
+                    f"line {reader.line_num}: {found} fields, the header has {len(header)}",
+                    path,
                 )
-            rows = []
-            for row in reader:
-                if None in row or None in row.values():  # fields missing or extra
-                    found = sum(v is not None for k, v in row.items() if k is not None)
-                    found += len(row.get(None) or [])
-                    raise InputFileError(
-                        f"line {reader.line_num}: {found} fields, the header has {len(header)}",
-                        path,
-                    )
-                rows.append(row)
-    except UnicodeDecodeError as err:
-        raise InputFileError("not UTF-8 text", path) from err
+            rows.append(row)
     except csv.Error as err:
         raise InputFileError(f"not a readable CSV file ({err})", path) from err
     if not rows:
@@ -119,7 +119,18 @@ def _rows(path: Path, required: tuple[str, ...]) -> list[dict[str, str]]:
 def _num(text: str | None) -> float:
     if text is None or text.strip() == "" or text.strip().lower() in ("nan", "na"):
         return math.nan
-    return float(text)
+    value = float(text)
+    if math.isinf(value):
+        raise ValueError(f"'{text.strip()}' is not finite")
+    return value
+
+
+def _int(text: str, what: str) -> int:
+    """An integer cell (``7`` or ``7.0``)."""
+    value = float(text)
+    if not math.isfinite(value) or value != int(value) or abs(value) > 2**31:
+        raise ValueError(f"{what} '{text.strip()}' is not an integer")
+    return int(value)
 
 
 def read_trial(folder: str | Path) -> Trial:
@@ -150,14 +161,32 @@ def read_trial(folder: str | Path) -> Trial:
             (
                 _num(r["timestamp"]),
                 r["event"].strip(),
-                None if r["block_id"].strip().lower() in ("", "nan") else int(float(r["block_id"])),
+                None
+                if r["block_id"].strip().lower() in ("", "nan")
+                else _int(r["block_id"], "block_id"),
             )
             for r in events
         ]
     except ValueError as err:
         raise InputFileError(f"a value is not a number ({err})", folder) from err
+    finite_conf = [c for c in conf_by_t.values() if math.isfinite(c) and c >= 0]
+    if any(c > 1 for c in finite_conf):
+        raise InputFileError(
+            f"a pupil confidence is {max(finite_conf):g}; confidences lie in 0..1",
+            folder / "pupil_info.csv",
+        )
+    finite_xy = xy[np.isfinite(xy).all(axis=1)] / np.array(PLATE_M)
+    if finite_xy.size and not (np.abs(np.median(finite_xy, axis=0) - 0.5) <= 1.0).all():
+        raise InputFileError(
+            "gaze x,y look like pixels or another unit: GAIPAT writes them normalised "
+            "to 0..1 on the plate",
+            folder / "gazepoints.csv",
+        )
+    finite_t = ts[np.isfinite(ts)]
+    if finite_t.size == 0:
+        raise InputFileError("no gaze sample has a timestamp", folder / "gazepoints.csv")
     starts = [t for t, e, _ in ev if e == "start"]
-    t0 = starts[0] if starts else float(np.nanmin(ts))
+    t0 = starts[0] if starts and math.isfinite(starts[0]) else float(np.min(finite_t))
     conf = np.array([conf_by_t.get(t, math.nan) for t in ts])
     conf[conf < 0] = math.nan
     parsed = [((t - t0) / 1000.0, e, b) for t, e, b in ev]
@@ -177,7 +206,7 @@ def read_blocks(setup: str | Path) -> dict[int, tuple[str, str]]:
     path = Path(setup) / "blocks.csv"
     rows = _rows(path, ("id", "shape", "color"))
     try:
-        return {int(r["id"]): (r["shape"], r["color"]) for r in rows}
+        return {_int(r["id"], "id"): (r["shape"], r["color"]) for r in rows}
     except ValueError as err:
         raise InputFileError(f"a block id is not a number ({err})", path) from err
 
@@ -189,7 +218,7 @@ def read_instructions(setup: str | Path, figure: str) -> list[Step]:
         InputFileError: no instructions file for the figure.
     """
     path = Path(setup) / f"instructions_{figure}.csv"
-    if not path.exists():
+    if not path.exists() and not path.is_symlink():
         raise InputFileError(
             f"no instructions for figure '{figure}' (instructions_{figure}.csv)", setup
         )
@@ -200,17 +229,35 @@ def read_instructions(setup: str | Path, figure: str) -> list[Step]:
         for r in _rows(path, tuple(cols)):
             origin = _footprint(r, "origin", "origin_level")
             destination = _footprint(r, "destin", "destin_level")
-            steps.append(Step(int(r["id"]), int(r["block"]), origin, destination))
+            steps.append(Step(_int(r["id"], "id"), _int(r["block"], "block"), origin, destination))
     except ValueError as err:
         raise InputFileError(f"a value is not a number ({err})", path) from err
-    return sorted(steps, key=lambda s: s.index)
+    steps = sorted(steps, key=lambda s: s.index)
+    ids = [s.index for s in steps]
+    if ids != list(range(len(ids))):
+        twice = sorted({i for i in ids if ids.count(i) > 1})
+        problem = f"id {twice[0]} appears twice" if twice else "ids are not 0, 1, 2, ..."
+        raise InputFileError(f"instruction {problem} (expected steps 0..n)", path)
+    if len(steps) < 2:
+        raise InputFileError(
+            "instructions hold only step 0 (the experimenter's); no step for the participant",
+            path,
+        )
+    blocks = [s.block for s in steps]
+    twice_b = sorted({b for b in blocks if blocks.count(b) > 1})
+    if twice_b:
+        raise InputFileError(f"block {twice_b[0]} is moved by two instructed steps", path)
+    return steps
 
 
 def _footprint(row: dict[str, str], which: str, level: str) -> Footprint:
-    corners = np.array(
-        [[float(row[f"{which}_x{i}"]), float(row[f"{which}_y{i}"])] for i in range(4)]
-    )
-    return Footprint(corners * np.array(PLATE_M), int(float(row[level])))
+    corners = np.array([[_num(row[f"{which}_x{i}"]), _num(row[f"{which}_y{i}"])] for i in range(4)])
+    if not np.isfinite(corners).all():
+        raise ValueError(f"a {which} corner is missing")
+    level_value = _int(row[level], level)
+    if level_value < 0:
+        raise ValueError(f"{level} {level_value} is negative")
+    return Footprint(corners * np.array(PLATE_M), level_value)
 
 
 def participant_quality(setup: str | Path) -> dict[str, str]:

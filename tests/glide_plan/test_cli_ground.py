@@ -163,7 +163,10 @@ def test_simulate_a_table_too_small_for_the_layout(tmp_path: Path) -> None:
     )
     assert not out.exists()
     negative = runner.invoke(app, [*args[:-2], "--seed", "-1"])
-    assert negative.exit_code == 2 and "--seed" in negative.output
+    # an option out of range is one line and exit 1, like every other bad input
+    assert negative.exit_code == 1
+    assert negative.output.strip().startswith("glide: Invalid value for '--seed'")
+    assert len(negative.output.strip().splitlines()) == 1
 
 
 def test_schema_is_published() -> None:
@@ -297,7 +300,7 @@ def test_bad_parameter_file(demo: Path, tmp_path: Path) -> None:
     result = runner.invoke(app, args)
     assert result.exit_code == 1
     assert (
-        "p.json: not a parameter file: likelihood.lambda_m_m: Input should be greater than 0"
+        "p.json: not a parameter file: likelihood.lambda_m_m: Input should be greater than or equal to 0.000001"
         in result.stderr
     )
     params.write_text("{")

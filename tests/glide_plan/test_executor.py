@@ -179,10 +179,14 @@ def test_cli_end_to_end_and_dry_run(demo: tuple[Path, GroundedPlan], tmp_path: P
     zero = runner.invoke(app, ["execute", grounded, "--object-size", "0", "--out", str(out)])
     assert zero.exit_code == 1
     assert (
-        zero.output.strip() == "glide: --object-size must be a positive number of metres, got 0.0"
+        zero.output.strip()
+        == "glide: --object-size must be a size in metres (0.0001 to 10), got 0.0"
     )
     negative = runner.invoke(app, ["execute", grounded, "--max-sigma", "-1"])
-    assert negative.exit_code == 2 and "--max-sigma" in negative.output
+    assert negative.exit_code == 1
+    assert negative.output.strip() == (
+        "glide: Invalid value for '--max-sigma': -1 is outside the range [0, 100] m"
+    )
 
 
 def test_read_grounded_missing(tmp_path: Path) -> None:
