@@ -106,7 +106,7 @@ def seed_cases() -> list[Case]:
         add(
             "files",
             f"roles {tag}",
-            ("plans", D, P, "--count"),
+            ("plans", "--domain", D, "--problem", P, "--count"),
             files={"domains/tower/roles.toml": special},
         )
         add(
@@ -181,7 +181,11 @@ def seed_cases() -> list[Case]:
     add("outputs", "schema --out the input", ("schema", "--out", "fix.csv"))
     add("outputs", "schema --out folder", ("schema", "--out", "out"))
     add("outputs", "import --out a file", (*IMPORT[:-1], "fix.csv"))
-    add("outputs", "simulate --out a file", ("simulate", D, P, "--out", "fix.csv"))
+    add(
+        "outputs",
+        "simulate --out a file",
+        ("simulate", "--domain", D, "--problem", P, "--out", "fix.csv"),
+    )
     add(
         "outputs",
         "evaluate --figure the truth",
@@ -206,7 +210,7 @@ def seed_cases() -> list[Case]:
     add(
         "nesting",
         "roles TOML array 2000 deep",
-        ("plans", D, P, "--count"),
+        ("plans", "--domain", D, "--problem", P, "--count"),
         files={"domains/tower/roles.toml": b"x = " + b"[" * 2000 + b"]" * 2000 + b"\n"},
     )
     add(
@@ -220,7 +224,7 @@ def seed_cases() -> list[Case]:
     add(
         "pddl",
         "goal of 50 nested and",
-        ("plans", D, "p.pddl", "--count"),
+        ("plans", "--domain", D, "--problem", "p.pddl", "--count"),
         files={"p.pddl": _problem(PROBLEM_OBJECTS, PROBLEM_INIT, goal)},
     )
     add(
@@ -277,7 +281,7 @@ def seed_cases() -> list[Case]:
         add(
             "pddl",
             name,
-            ("plans", "d.pddl", P, "--count"),
+            ("plans", "--domain", "d.pddl", "--problem", P, "--count"),
             files={"d.pddl": _domain_with(old, new)},
         )
         add(
@@ -293,13 +297,13 @@ def seed_cases() -> list[Case]:
     add(
         "pddl",
         "not in a goal",
-        ("plans", D, "p.pddl", "--count"),
+        ("plans", "--domain", D, "--problem", "p.pddl", "--count"),
         files={"p.pddl": _problem(PROBLEM_OBJECTS, PROBLEM_INIT, "(and (not (hand-empty)))")},
     )
     add(
         "pddl",
         "or in a goal",
-        ("plans", D, "p.pddl", "--count"),
+        ("plans", "--domain", D, "--problem", "p.pddl", "--count"),
         files={
             "p.pddl": _problem(
                 PROBLEM_OBJECTS,
@@ -318,7 +322,7 @@ def seed_cases() -> list[Case]:
     add(
         "pddl",
         "goal true at the start (plans)",
-        ("plans", D, "p.pddl", "--json"),
+        ("plans", "--domain", D, "--problem", "p.pddl", "--json"),
         files={"p.pddl": _problem(PROBLEM_OBJECTS, PROBLEM_INIT, "(and (hand-empty))")},
         invalid=False,
     )
@@ -326,7 +330,7 @@ def seed_cases() -> list[Case]:
     add(
         "resources",
         "1000 unused objects",
-        ("plans", D, "p.pddl", "--count"),
+        ("plans", "--domain", D, "--problem", "p.pddl", "--count"),
         files={
             "p.pddl": _problem(f"{PROBLEM_OBJECTS} {unused} - cube", PROBLEM_INIT, PROBLEM_GOAL)
         },
@@ -336,7 +340,7 @@ def seed_cases() -> list[Case]:
     add(
         "resources",
         "tower-5 + 195 unused surfaces",
-        ("plans", D, "p.pddl", "--count"),
+        ("plans", "--domain", D, "--problem", "p.pddl", "--count"),
         files={
             "p.pddl": _problem(
                 f"{PROBLEM_OBJECTS} {surfaces} - surface", PROBLEM_INIT, PROBLEM_GOAL
@@ -346,25 +350,46 @@ def seed_cases() -> list[Case]:
     )
     # --- resource options
     for name, argv in (
-        ("--slack 1000000", ("plans", D, P, "--count", "--slack", "1000000")),
-        ("plans --sample 1000000", ("plans", D, P, "--sample", "1000000")),
+        (
+            "--slack 1000000",
+            ("plans", "--domain", D, "--problem", P, "--count", "--slack", "1000000"),
+        ),
+        ("plans --sample 1000000", ("plans", "--domain", D, "--problem", P, "--sample", "1000000")),
         ("--samples 10000000", (*GROUND, "--method", "is", "--samples", "10000000")),
         ("--samples 1e23", (*GROUND, "--method", "is", "--samples", "99999999999999999999999")),
-        ("simulate --rate 1e6", ("simulate", D, P, "--out", "out/s", "--rate", "1e6")),
+        (
+            "simulate --rate 1e6",
+            ("simulate", "--domain", D, "--problem", P, "--out", "out/s", "--rate", "1e6"),
+        ),
         (
             "simulate --glances 1000000",
-            ("simulate", D, P, "--out", "out/s", "--glances", "1000000"),
+            ("simulate", "--domain", D, "--problem", P, "--out", "out/s", "--glances", "1000000"),
         ),
         (
             "simulate --distractors 1000000",
-            ("simulate", D, P, "--out", "out/s", "--distractors", "1000000"),
+            (
+                "simulate",
+                "--domain",
+                D,
+                "--problem",
+                P,
+                "--out",
+                "out/s",
+                "--distractors",
+                "1000000",
+            ),
         ),
-        ("simulate --count 1000000", ("simulate", D, P3, "--out", "out/s", "--count", "1000000")),
+        (
+            "simulate --count 1000000",
+            ("simulate", "--domain", D, "--problem", P3, "--out", "out/s", "--count", "1000000"),
+        ),
         (
             "plans tower-free-10 --max-states 1e9",
             (
                 "plans",
+                "--domain",
                 D,
+                "--problem",
                 "domains/tower/problems/tower-free-10.pddl",
                 "--count",
                 "--slack",
@@ -380,17 +405,26 @@ def seed_cases() -> list[Case]:
         ("--table-radius 1e308", (*GROUND[:6], "--table-radius", "1e308", *GROUND[-2:])),
         (
             "simulate --table-radius nan",
-            ("simulate", D, P, "--out", "out/s", "--table-radius", "nan"),
+            ("simulate", "--domain", D, "--problem", P, "--out", "out/s", "--table-radius", "nan"),
         ),
-        ("simulate --rate nan", ("simulate", D, P, "--out", "out/s", "--rate", "nan")),
-        ("simulate --rate inf", ("simulate", D, P, "--out", "out/s", "--rate", "inf")),
-        ("simulate --keep-out inf", ("simulate", D, P, "--out", "out/s", "--keep-out", "inf")),
+        (
+            "simulate --rate nan",
+            ("simulate", "--domain", D, "--problem", P, "--out", "out/s", "--rate", "nan"),
+        ),
+        (
+            "simulate --rate inf",
+            ("simulate", "--domain", D, "--problem", P, "--out", "out/s", "--rate", "inf"),
+        ),
+        (
+            "simulate --keep-out inf",
+            ("simulate", "--domain", D, "--problem", P, "--out", "out/s", "--keep-out", "inf"),
+        ),
         ("execute --table-pose nan,0,0,0", (*EXECUTE, "--table-pose", "nan,0,0,0")),
         ("execute --object-size inf", (*EXECUTE, "--object-size", "inf")),
         ("execute --max-sigma nan", (*EXECUTE, "--max-sigma", "nan")),
         ("import --min-confidence nan", (*IMPORT, "--min-confidence", "nan")),
         ("import --min-confidence 2", (*IMPORT, "--min-confidence", "2")),
-        ("--slack -1 (click range)", ("plans", D, P, "--slack", "-1")),
+        ("--slack -1 (click range)", ("plans", "--domain", D, "--problem", P, "--slack", "-1")),
         ("--samples 0 (click range)", (*GROUND, "--method", "is", "--samples", "0")),
         ("--seed abc (click type)", (*GROUND, "--seed", "abc")),
     ):
@@ -400,6 +434,10 @@ def seed_cases() -> list[Case]:
         ("revisit_sigma_m Infinity", '{"revisit_sigma_m": Infinity}'),
         ("lambda_m_m NaN", '{"lambda_m_m": NaN}'),
         ("min_item_s 1e308", '{"min_item_s": 1e308}'),
+        ("nested revisit_sigma_m 1e300", '{"instances": {"revisit_sigma_m": 1e300}}'),
+        ("nested lambda_m_m 1e-320", '{"likelihood": {"lambda_m_m": 1e-320}}'),
+        ("nested min_item_s 1e308", '{"segmentation": {"min_item_s": 1e308}}'),
+        ("nested min_head_s -1", '{"segmentation": {"free_ends": {"min_head_s": -1}}}'),
     ):
         add(
             "params",
@@ -414,6 +452,14 @@ def seed_cases() -> list[Case]:
         (*GROUND, "--method", "is", "--samples", "200", "--params", "p.json"),
         files={"p.json": b'{"lambda_s_m": Infinity}'},
         outputs=GROUND_OUT,
+    )
+    add(
+        "params",
+        "is with the largest lambdas allowed",
+        (*GROUND, "--method", "is", "--samples", "200", "--params", "p.json"),
+        files={"p.json": b'{"likelihood": {"lambda_m_m": 1.0, "lambda_s_m": 10.0}}'},
+        outputs=GROUND_OUT,
+        invalid=False,
     )
     # --- geometry
     for name, text in (
@@ -523,10 +569,17 @@ def seed_cases() -> list[Case]:
         add(
             "roles",
             name,
-            ("plans", D, P, "--count"),
+            ("plans", "--domain", D, "--problem", P, "--count"),
             edits=(("domains/tower/roles.toml", _replace(old, new)),),
         )
     # --- GAIPAT
+    add(
+        "gaipat",
+        "participant folder name 'a b)'",
+        ("import", "gaipat", "gp/a b)/tb/table", "--setup", SETUP, "--out", "out/demo"),
+        files=_gaipat_copy("gp/a b)/tb/table"),
+        outputs=("out/demo",),
+    )
     add(
         "gaipat",
         "folder name 'a b)'",
@@ -848,7 +901,11 @@ def _mutate_pddl(rng: random.Random, data: bytes) -> bytes:
 
 #: Options per command that take a value, with a valid base command.
 _OPTION_TARGETS: tuple[tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]], ...] = (
-    (("plans", D, P), ("--slack", "--sample", "--limit", "--seed", "--max-states"), ()),
+    (
+        ("plans", "--domain", D, "--problem", P),
+        ("--slack", "--sample", "--limit", "--seed", "--max-states"),
+        (),
+    ),
     (GROUND, ("--samples", "--seed", "--beam", "--slack", "--estimate", "--method"), GROUND_OUT),
     (
         ("ground", "fix.csv", "--domain", D, "--problem", P, "--out", "out/g.json"),
@@ -856,7 +913,7 @@ _OPTION_TARGETS: tuple[tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]],
         GROUND_OUT,
     ),
     (
-        ("simulate", D, P3, "--out", "out/s"),
+        ("simulate", "--domain", D, "--problem", P3, "--out", "out/s"),
         (
             "--seed",
             "--count",
@@ -981,7 +1038,7 @@ def mutation_cases(n: int, seed: int = 0) -> list[Case]:
                 Case(
                     "roles",
                     tag,
-                    ("plans", D, P, "--count"),
+                    ("plans", "--domain", D, "--problem", P, "--count"),
                     files={"domains/tower/roles.toml": _mutate_toml(r, roles)},
                 )
             )
@@ -998,7 +1055,13 @@ def mutation_cases(n: int, seed: int = 0) -> list[Case]:
         elif kind == "pddl":
             which = r.choice([D, P])
             data = (ROOT / which).read_bytes()
-            argv = r.choice([("plans", D, P, "--count"), ("plans", D, P, "--json"), GROUND])
+            argv = r.choice(
+                [
+                    ("plans", "--domain", D, "--problem", P, "--count"),
+                    ("plans", "--domain", D, "--problem", P, "--json"),
+                    GROUND,
+                ]
+            )
             cases.append(
                 Case("pddl", tag, argv, files={which: _mutate_pddl(r, data)}, outputs=GROUND_OUT)
             )

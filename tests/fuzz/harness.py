@@ -124,7 +124,15 @@ def build_template(folder: Path) -> Path:
     (folder / "out").mkdir()
     tower = ("domains/tower/domain.pddl", "domains/tower/problems/tower-5.pddl")
     ground = ["ground", "fix.csv", "--domain", tower[0], "--problem", tower[1]]
-    simulate = ["simulate", tower[0], "domains/tower/problems/tower-3.pddl", "--out", "demo"]
+    simulate = [
+        "simulate",
+        "--domain",
+        tower[0],
+        "--problem",
+        "domains/tower/problems/tower-3.pddl",
+        "--out",
+        "demo",
+    ]
     steps = [[*ground, "--table-radius", "0.6", "--out", "g.json"], [*simulate, "--seed", "1"]]
     for argv in steps:
         proc = subprocess.run(
@@ -136,30 +144,10 @@ def build_template(folder: Path) -> Path:
         )
         if proc.returncode != 0:
             raise RuntimeError(f"template: glide {' '.join(argv)} failed: {proc.stderr}")
-    grounded = json.loads((folder / "g.json").read_text())
-    params = {k: v for k, v in grounded["parameters"].items() if k in _PARAM_KEYS}
-    (folder / "params.json").write_text(json.dumps(params, indent=2) + "\n")
+    from grounding.methods import DEFAULT_PARAMS
+
+    (folder / "params.json").write_text(DEFAULT_PARAMS["exact"].model_dump_json(indent=2) + "\n")
     return folder
-
-
-_PARAM_KEYS = (
-    "lambda_m_m",
-    "lambda_s_m",
-    "likelihood",
-    "outlier_weight",
-    "glance_weight",
-    "min_item_s",
-    "free_ends",
-    "min_head_s",
-    "despike",
-    "trim_items",
-    "trim_choice",
-    "tower_drift",
-    "gap_s",
-    "gap_log_penalty",
-    "role_prior",
-    "revisit_sigma_m",
-)
 
 
 def _snapshot(folder: Path) -> dict[str, str]:

@@ -98,7 +98,7 @@ def test_kill_during_ground_keeps_plan_and_figure_together(tmp_path: Path) -> No
     d = str(ROOT / "domains" / "tower" / "domain.pddl")
     p3 = str(ROOT / "domains" / "tower" / "problems" / "tower-3.pddl")
     fix = ROOT / "examples" / "tower-5" / "fixations.csv"
-    _run(["simulate", d, p3, "--out", "demo3", "--seed", "3"], tmp_path)
+    _run(["simulate", "--domain", d, "--problem", p3, "--out", "demo3", "--seed", "3"], tmp_path)
     args_old = ["ground", "demo3/fixations.csv", "--domain", d, "--problem", p3]
     args_old += ["--table-radius", "0.6", "--out", "out/g.json", "--figure", "out/g.png"]
     p5 = str(ROOT / "domains" / "tower" / "problems" / "tower-5.pddl")
