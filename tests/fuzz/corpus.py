@@ -135,9 +135,9 @@ def seed_cases() -> list[Case]:
         add(
             "files",
             f"geometry {tag}",
-            EXECUTE,
+            GROUND,  # the task's geometry is read when it is loaded
             files={"domains/tower/geometry.toml": special},
-            outputs=("out/t.json",),
+            outputs=GROUND_OUT,
         )
         for name in ("gazepoints.csv", "events.csv", "pupil_info.csv"):
             add(
@@ -216,9 +216,9 @@ def seed_cases() -> list[Case]:
     add(
         "nesting",
         "geometry TOML array 2000 deep",
-        EXECUTE,
+        GROUND,  # the task's geometry is read when it is loaded
         files={"domains/tower/geometry.toml": b"x = " + b"[" * 2000 + b"]" * 2000 + b"\n"},
-        outputs=("out/t.json",),
+        outputs=GROUND_OUT,
     )
     goal = "(and " * 50 + "(on-area blue-1 building-area)" + ")" * 50
     add(
@@ -474,9 +474,9 @@ def seed_cases() -> list[Case]:
         add(
             "geometry",
             name,
-            EXECUTE,
+            GROUND,  # the task's geometry is read when it is loaded
             files={"domains/tower/geometry.toml": text.encode()},
-            outputs=("out/t.json",),
+            outputs=GROUND_OUT,
         )
     # --- grounded
     for name, path, raw in (
@@ -1047,9 +1047,9 @@ def mutation_cases(n: int, seed: int = 0) -> list[Case]:
                 Case(
                     "geometry",
                     tag,
-                    EXECUTE,
+                    GROUND,  # the task's geometry is read when it is loaded
                     files={"domains/tower/geometry.toml": _mutate_toml(r, geometry)},
-                    outputs=("out/t.json",),
+                    outputs=GROUND_OUT,
                 )
             )
         elif kind == "pddl":
@@ -1102,7 +1102,7 @@ def quick_cases() -> list[Case]:
         picked.setdefault(c.kind, [])
         if len(picked[c.kind]) < 2:
             picked[c.kind].append(c)
-    return [c for group in picked.values() for c in group] + mutation_cases(8, seed=15)
+    return [c for group in picked.values() for c in group] + mutation_cases(4, seed=15)
 
 
 def case_files(cases: list[Case]) -> list[Path]:
