@@ -48,7 +48,7 @@ M = TypeVar("M", bound=BaseModel)
 MAX_JSON_BYTES = 64 * 1024**2
 MAX_TOML_BYTES = 1024**2
 MAX_PDDL_BYTES = 16 * 1024**2
-MAX_CSV_BYTES = 256 * 1024**2
+MAX_CSV_BYTES = 64 * 1024**2
 #: Deepest nesting of arrays/objects accepted in a JSON or TOML file.
 MAX_NESTING = 32
 

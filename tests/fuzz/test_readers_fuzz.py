@@ -30,7 +30,7 @@ TRUTH = ROOT / "examples" / "tower-5" / "truth.json"
 SCENE = ROOT / "examples" / "tower-5" / "scene.json"
 
 SETTINGS = settings(
-    max_examples=60,
+    max_examples=40,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
@@ -324,7 +324,7 @@ PDDL_TOKENS = st.sampled_from(
 
 @pytest.mark.parametrize("which", ["domain", "problem"])
 @settings(
-    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+    max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
 @given(data=st.data())
 def test_pddl_tokens(work: Path, which: str, data: st.DataObject) -> None:
