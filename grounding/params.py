@@ -115,17 +115,22 @@ class Glances(_Params):
     (mean ``mean_s``).
     """
 
-    max_per_transition: int = Field(2, ge=0, description="most glances in one transition")
+    max_per_transition: int = Field(2, ge=0, le=20, description="most glances in one transition")
     prob: float = Field(0.2, gt=0, le=1, description="prior factor of each glance")
-    mean_s: float = Field(0.3, gt=0, description="mean duration of a glance (s)")
+    mean_s: float = Field(0.3, gt=0, le=60, description="mean duration of a glance (s)")
     lag_s: float | None = Field(
         None,
         gt=0,
+        le=10,
         description="compare each fixation of a look with the one this much later (s; "
         "items and glances last at least this long; null: off)",
     )
-    same_m: float = Field(0.015, gt=0, description="mean distance within a look at lag_s (m)")
-    apart_m: float = Field(0.1, gt=0, description="mean distance of unrelated fixations (m)")
+    same_m: float = Field(
+        0.015, gt=0, le=10, description="mean distance within a look at lag_s (m)"
+    )
+    apart_m: float = Field(
+        0.1, gt=0, le=100, description="mean distance of unrelated fixations (m)"
+    )
 
 
 class SegmentationParams(_Params):
@@ -182,6 +187,7 @@ class ModelParams(_Params):
     resample_hz: float | None = Field(
         None,
         gt=0,
+        le=10_000,
         description="bin the fixations to at most this rate before inference, so that the "
         "per-pair statistics hold at any tracker rate (Hz; null: as recorded)",
     )
