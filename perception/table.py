@@ -94,7 +94,7 @@ class CircleTable:
             Boolean mask, shape ``(N,)`` (NaN points are off the table).
         """
         x, y = table_xy_m[:, 0], table_xy_m[:, 1]
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore", over="ignore"):  # inf: off the table
             return np.asarray(x * x + y * y <= self.radius_m**2)
 
     def describe(self) -> str:
