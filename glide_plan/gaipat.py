@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pydantic import ValidationError
 
 from grounding.demo import (
     DemoTruth,
@@ -36,7 +37,12 @@ from grounding.demo import (
 )
 from grounding.known_places import PLACES_FILENAME, KnownPlace, KnownPlaces
 from perception.errors import GlideError, InputFileError
-from perception.files import atomic_write_text, check_input_file, staged_folder
+from perception.files import (
+    atomic_write_text,
+    check_input_file,
+    staged_folder,
+    validation_message,
+)
 from perception.fixations import write_fixations_csv
 from perception.gaipat import (
     Step,
@@ -209,6 +215,22 @@ def import_trial(
         InputFileError: a missing file, a figure without instructions, a participant
             marked ``impossible``, or no usable gaze.
     """
+    try:
+        return _import_trial(trial_dir, setup, out_dir, domain, min_confidence, window_s)
+    except ValidationError as err:  # values a demo file cannot hold (times, positions)
+        raise InputFileError(
+            f"the trial does not make a valid demo: {validation_message(err)}", trial_dir
+        ) from err
+
+
+def _import_trial(
+    trial_dir: str | Path,
+    setup: str | Path,
+    out_dir: str | Path,
+    domain: str | Path,
+    min_confidence: float,
+    window_s: float,
+) -> ImportedTrial:
     check_input_file(domain, "domain file")
     trial = read_trial(trial_dir)
     quality = participant_quality(setup).get(trial.participant)

@@ -185,6 +185,15 @@ def read_trial(folder: str | Path) -> Trial:
     finite_t = ts[np.isfinite(ts)]
     if finite_t.size == 0:
         raise InputFileError("no gaze sample has a timestamp", folder / "gazepoints.csv")
+    lo, hi = float(np.min(finite_t)), float(np.max(finite_t))
+    margin_ms = 3_600_000.0  # an event may fall an hour outside the gaze samples at most
+    for t, e, _ in ev:
+        if not (math.isfinite(t) and lo - margin_ms <= t <= hi + margin_ms):
+            raise InputFileError(
+                f"event '{e}' at timestamp {t:g} lies outside the recording "
+                f"({lo:.0f}..{hi:.0f} ms)",
+                folder / "events.csv",
+            )
     starts = [t for t, e, _ in ev if e == "start"]
     t0 = starts[0] if starts and math.isfinite(starts[0]) else float(np.min(finite_t))
     conf = np.array([conf_by_t.get(t, math.nan) for t in ts])
