@@ -291,15 +291,10 @@ def read_declared_colours(path: str | Path) -> dict[str, str]:
     Raises:
         InputFileError: missing, not TOML, or a colour that is not a string.
     """
-    import tomllib
+    from perception.files import load_toml
 
     p = Path(path)
-    if not p.exists():
-        raise InputFileError("attributes file not found", p)
-    try:
-        raw = tomllib.loads(p.read_text(encoding="utf-8-sig"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
-        raise InputFileError(f"attributes file is not valid TOML ({err})", p) from err
+    raw = load_toml(p, "attributes file")  # a regular file, size and nesting limits
     colours = raw.get("colour", {})
     if not isinstance(colours, dict) or not all(isinstance(v, str) for v in colours.values()):
         raise InputFileError('attributes file: [colour] must map symbols to names ("red")', p)

@@ -31,9 +31,7 @@ file.
 
 from __future__ import annotations
 
-import json
 import logging
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -66,17 +64,13 @@ class StaticCamera:
 
 
 def _load(path: Path) -> dict[str, Any]:
-    if not path.exists():
-        raise InputFileError("camera file not found", path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputFileError(f"camera file cannot be read ({err})", path) from err
-    try:
-        data: Any = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text)
-    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as err:
-        kind = "JSON" if path.suffix.lower() == ".json" else "TOML"
-        raise InputFileError(f"camera file is not valid {kind} ({err})", path) from err
+    from perception.files import load_json, load_toml  # regular files, limits, finite numbers
+
+    data: Any = (
+        load_json(path, "camera file")
+        if path.suffix.lower() == ".json"
+        else load_toml(path, "camera file")
+    )
     if not isinstance(data, dict):
         raise InputFileError("camera file must hold [intrinsics] and [pose] tables", path)
     return data
