@@ -233,6 +233,8 @@ def seed_cases() -> list[Case]:
         GROUND,
         edits=(("fix.csv", lambda b: b + b"1.0," + b"9" * 140_000 + b",0.1,0\n"),),
         outputs=GROUND_OUT,
+        # the reader takes a number too large for a float as non-finite: a missing sample
+        invalid=False,
     )
     add(
         "csv",
