@@ -216,7 +216,9 @@ def import_trial(
             marked ``impossible``, or no usable gaze.
     """
     try:
-        return _import_trial(trial_dir, setup, out_dir, domain, min_confidence, window_s)
+        return _import_trial(
+            trial_dir, setup, out_dir, domain, min_confidence, window_s, place_sigma_m
+        )
     except ValidationError as err:  # values a demo file cannot hold (times, positions)
         raise InputFileError(
             f"the trial does not make a valid demo: {validation_message(err)}", trial_dir
@@ -230,6 +232,7 @@ def _import_trial(
     domain: str | Path,
     min_confidence: float,
     window_s: float,
+    place_sigma_m: float,
 ) -> ImportedTrial:
     check_input_file(domain, "domain file")
     trial = read_trial(trial_dir)

@@ -473,7 +473,9 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
             handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
-        if _current is not None:
+        # a file inside a hidden folder (a folder being written as a unit, ours or
+        # another writer's, which renames it into place itself) is renamed now
+        if _current is not None and not target.parent.name.startswith("."):
             _current.staged.append((Path(tmp_name), target))
             return
         os.replace(tmp_name, target)
