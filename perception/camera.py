@@ -23,6 +23,7 @@ import cv2
 import numpy as np
 
 from perception.errors import InputFileError
+from perception.files import check_input_file
 
 logger = logging.getLogger(__name__)
 
@@ -300,6 +301,7 @@ def _camera_from(
 
 
 def _read_json_object(path: Path) -> dict[str, Any]:
+    check_input_file(path, "file")
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError as err:
@@ -366,6 +368,7 @@ def read_pupil_intrinsics(path: str | Path) -> CameraModel:
     import msgpack
 
     path = Path(path)
+    check_input_file(path, "file")
     try:
         raw = path.read_bytes()
     except FileNotFoundError as err:

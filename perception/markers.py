@@ -36,6 +36,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
 from perception.errors import InputFileError
+from perception.files import check_input_file
 
 logger = logging.getLogger(__name__)
 
@@ -236,7 +237,7 @@ def read_markers(path: str | Path) -> TagLayout:
             unknown family, a missing key, or values of the wrong kind: one line naming
             the file.
     """
-    path = Path(path)
+    path = check_input_file(path, "markers file")
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError as err:

@@ -31,6 +31,7 @@ import numpy as np
 
 from perception.camera import CameraModel, read_neon_scene_camera
 from perception.errors import InputFileError, OptionError
+from perception.files import check_input_file
 from perception.recording import (
     Recording,
     SurfacePlacement,
@@ -340,7 +341,7 @@ def read_cloud_timeseries(folder: str | Path) -> Recording:
 
 
 def _time_file(path: Path) -> np.ndarray:
-    raw = path.read_bytes()
+    raw = check_input_file(path, "file").read_bytes()
     if len(raw) % 8:
         raise InputFileError(
             f"{len(raw)} bytes is not a whole number of int64 timestamps (truncated?)", path
@@ -349,7 +350,7 @@ def _time_file(path: Path) -> np.ndarray:
 
 
 def _records(path: Path, dtype: np.dtype, n: int | None = None) -> np.ndarray:
-    raw = path.read_bytes()
+    raw = check_input_file(path, "file").read_bytes()
     if len(raw) % dtype.itemsize:
         raise InputFileError(
             f"{len(raw)} bytes is not a whole number of {dtype.itemsize}-byte records "

@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 
 from perception.errors import InputFileError
+from perception.files import check_input_file
 
 logger = logging.getLogger(__name__)
 
@@ -117,7 +118,7 @@ def read_neon_world_timestamps(path: str | Path) -> np.ndarray:
     Raises:
         InputFileError: missing file or column, a non-number, or timestamps not increasing.
     """
-    path = Path(path)
+    path = check_input_file(path, "file")
     try:
         with path.open(newline="", encoding="utf-8") as handle:
             reader = csv.reader(handle)

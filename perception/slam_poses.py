@@ -33,6 +33,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from perception.errors import InputFileError
+from perception.files import check_input_file
 from perception.head_pose import FramePoses, GazePoses, interpolate_poses
 
 logger = logging.getLogger(__name__)
@@ -83,7 +84,7 @@ def read_pose_file(
         InputFileError: neither format, non-numbers, zero quaternions, fewer than two
             poses, or times not increasing.
     """
-    path = Path(path)
+    path = check_input_file(path, "pose file")
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError as err:

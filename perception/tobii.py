@@ -33,6 +33,7 @@ import numpy as np
 
 from perception.camera import CameraModel, read_tobii_g3_calibration
 from perception.errors import InputFileError
+from perception.files import check_input_file
 from perception.recording import Recording, check_timestamps, keep_samples
 from perception.vendor_files import describe_folder, require_folder
 
@@ -48,6 +49,7 @@ def _json_lines(path: Path) -> list[dict[str, Any]]:
     Raises:
         InputFileError: not gzip, not UTF-8, or a line that is not a JSON object.
     """
+    check_input_file(path, "file")
     try:
         with gzip.open(path, "rt", encoding="utf-8") as handle:
             lines = handle.read().splitlines()

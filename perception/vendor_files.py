@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from perception.errors import InputFileError
+from perception.files import check_input_file
 
 
 def describe_folder(path: Path) -> str:
@@ -87,6 +88,7 @@ def read_json_object(path: Path) -> dict[str, Any]:
     Raises:
         InputFileError: missing, unreadable, not JSON, or not an object.
     """
+    check_input_file(path, "file")
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError as err:
@@ -101,7 +103,9 @@ def read_json_object(path: Path) -> dict[str, Any]:
 
 
 def csv_header(path: Path) -> list[str]:
-    """The stripped header cells of a CSV file ([] if unreadable or empty)."""
+    """The stripped header cells of a CSV file ([] if unreadable, empty or not a file)."""
+    if not path.is_file():  # a folder, or a FIFO that would block the open
+        return []
     try:
         with path.open(encoding="utf-8-sig", newline="") as handle:
             first = next(csv.reader(handle), [])
