@@ -13,7 +13,6 @@ Tobii Glasses 3 ``recording.g3``.
 
 from __future__ import annotations
 
-import json
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +23,7 @@ import numpy as np
 
 from perception.errors import InputFileError
 from perception.files import check_input_file
+from perception.vendor_files import read_json_object
 
 logger = logging.getLogger(__name__)
 
@@ -300,21 +300,6 @@ def _camera_from(
         raise InputFileError(str(err), path) from err
 
 
-def _read_json_object(path: Path) -> dict[str, Any]:
-    check_input_file(path, "file")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError as err:
-        raise InputFileError("file not found", path) from err
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputFileError(f"cannot read ({err})", path) from err
-    except json.JSONDecodeError as err:
-        raise InputFileError(f"not valid JSON ({err.msg}, line {err.lineno})", path) from err
-    if not isinstance(data, dict):
-        raise InputFileError("expected a JSON object", path)
-    return data
-
-
 def read_neon_scene_camera(
     path: str | Path, size_px: tuple[int, int] = NEON_SCENE_SIZE_PX
 ) -> CameraModel:
@@ -337,7 +322,7 @@ def read_neon_scene_camera(
         InputFileError: missing keys, wrong shapes, or not JSON.
     """
     path = Path(path)
-    data = _read_json_object(path)
+    data = read_json_object(path)
     if "camera_matrix" not in data:
         raise InputFileError("no 'camera_matrix' key", path)
     for key in ("distortion_coefficients", "dist_coefs"):
@@ -417,7 +402,7 @@ def read_tobii_g3_calibration(path: str | Path) -> CameraModel:
         InputFileError: missing keys, wrong shapes, or not JSON.
     """
     path = Path(path)
-    data = _read_json_object(path)
+    data = read_json_object(path)
     scene = data.get("scenecamera")
     calib = scene.get("camera-calibration") if isinstance(scene, dict) else None
     if not isinstance(calib, dict):
