@@ -119,6 +119,34 @@ def _report(result: object) -> None:
     )
 
 
+def _scene_import(
+    rec: object,
+    src: Path,
+    out: Path,
+    fixations: str | None,
+    detector: str,
+    markers: Path | None,
+    max_gap_frames: int,
+    max_reproj_px: float,
+    poses: Path | None,
+    figure: bool,
+) -> None:
+    """A scene-camera recording: onto the table with ``--markers``, else as camera gaze.
+
+    ``detector``: the fixation detector without ``--markers`` when none is asked for
+    (with markers, ``fixations.csv`` holds every placed sample unless one is).
+    """
+    if markers is not None:
+        args = (max_gap_frames, max_reproj_px, poses, figure)
+        _on_table(rec, src, out, markers, fixations or "none", *args)
+        return
+    from perception.demo_import import import_recording
+    from perception.recording import Recording
+
+    assert isinstance(rec, Recording)
+    _report(import_recording(rec, out, fixations or detector))
+
+
 def _on_table(
     rec: object,
     src: Path,
@@ -215,14 +243,12 @@ def register(import_app: typer.Typer) -> None:
         figure: FigureOpt = True,
     ) -> None:
         """Neon / Invisible Pupil Cloud timeseries export (gaze in scene pixels)."""
-        from perception.demo_import import import_recording
         from perception.neon import read_cloud_timeseries
 
         rec = read_cloud_timeseries(src)
-        if markers is not None:
-            args = (max_gap_frames, max_reproj_px, poses, figure)
-            return _on_table(rec, src, out, markers, fixations or "none", *args)
-        _report(import_recording(rec, out, fixations or "idt"))
+        _scene_import(
+            rec, src, out, fixations, "idt", markers, max_gap_frames, max_reproj_px, poses, figure
+        )
 
     @import_app.command("neon-native")
     @reports_errors
@@ -251,14 +277,12 @@ def register(import_app: typer.Typer) -> None:
         figure: FigureOpt = True,
     ) -> None:
         """Pupil Player raw data export (gaze_positions.csv, in the scene camera)."""
-        from perception.demo_import import import_recording
         from perception.pupil_core import read_player_export
 
         rec = read_player_export(src, intrinsics, min_confidence)
-        if markers is not None:
-            args = (max_gap_frames, max_reproj_px, poses, figure)
-            return _on_table(rec, src, out, markers, fixations or "none", *args)
-        _report(import_recording(rec, out, fixations or "idt"))
+        _scene_import(
+            rec, src, out, fixations, "idt", markers, max_gap_frames, max_reproj_px, poses, figure
+        )
 
     @import_app.command("tobii")
     @reports_errors
@@ -273,14 +297,12 @@ def register(import_app: typer.Typer) -> None:
         figure: FigureOpt = True,
     ) -> None:
         """Tobii Pro Glasses 3 (gazedata.gz) or Glasses 2 (livedata.json.gz) recording."""
-        from perception.demo_import import import_recording
         from perception.tobii import read_tobii
 
         rec = read_tobii(src)
-        if markers is not None:
-            args = (max_gap_frames, max_reproj_px, poses, figure)
-            return _on_table(rec, src, out, markers, fixations or "none", *args)
-        _report(import_recording(rec, out, fixations or "ivt"))
+        _scene_import(
+            rec, src, out, fixations, "ivt", markers, max_gap_frames, max_reproj_px, poses, figure
+        )
 
 
 #: A stand-alone sub-app holding only these commands (``glide import`` registers them too).
