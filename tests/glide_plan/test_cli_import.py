@@ -198,4 +198,5 @@ def test_marker_mapper_export_grounds_end_to_end(tmp_path: Path) -> None:
         ],
     )
     assert grounded.exit_code == 0, grounded.output
-    assert "grounded 6 steps, 4 instances from 1668 fixations" in grounded.output and out.is_file()
+    # 1,668 samples at 200 Hz, binned to 60 Hz by the robust model (resample_hz) before grounding
+    assert "grounded 6 steps, 4 instances from 503 fixations" in grounded.output and out.is_file()
