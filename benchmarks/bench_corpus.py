@@ -20,7 +20,7 @@ Workloads:
    milliseconds: chunked, so the cluster's overhead is per chunk, not per demo).
 2. Leave-one-participant-out on the GAIPAT participants in
    ``../shared/data/gaipat`` (imported first; skipped when absent):
-   :func:`glide_plan.corpus.leave_one_group_out`, one task per held-out participant
+   :func:`glide_plan.jobs.corpus.leave_one_group_out`, one task per held-out participant
    (fit the model with the role prior on the others, then ground and score the held-out
    trials), scored with ``exact`` and with ``is`` (``--is-samples``): tasks of seconds.
 
@@ -79,8 +79,8 @@ def run(args: list[str]) -> tuple[float, float, str]:
 LOPO = """
 import hashlib, json, sys
 from pathlib import Path
-from glide_plan.corpus import leave_one_group_out
-from grounding.params import ROBUST, with_values
+from glide_plan.jobs.corpus import leave_one_group_out
+from grounding.model.params import ROBUST, with_values
 if __name__ == "__main__":
     groups = sorted(p for p in Path(sys.argv[1]).iterdir() if p.is_dir())
     base = with_values(ROBUST, {"segmentation.free_ends.min_head_s": 1.0})
@@ -98,10 +98,10 @@ if __name__ == "__main__":
 
 #: A local cluster and a client started and closed, nothing run: the fixed cost.
 STARTUP = """
-from glide_plan.corpus import _client
+from glide_plan.jobs.corpus import _client
 if __name__ == "__main__":
     client = _client("local", 2)
-    client.run(lambda: __import__("glide_plan.grounder"))
+    client.run(lambda: __import__("glide_plan.jobs.ground_demo"))
     cluster = client.cluster
     client.close()
     cluster.close()
@@ -138,7 +138,7 @@ class StartedCluster:
 
         with Client(self.address, timeout="60s") as client:  # wait for the workers
             client.wait_for_workers(self.workers, timeout=120)
-            client.run(lambda: __import__("glide_plan.grounder"))  # as a warm cluster would
+            client.run(lambda: __import__("glide_plan.jobs.ground_demo"))  # as a warm cluster would
         return self.address
 
     def __exit__(self, *_: object) -> None:
@@ -188,7 +188,7 @@ def part1(tmp: Path, demos_n: int, task: str, cores: int) -> list[list[str]]:
 
 
 def part2(tmp: Path, is_samples: int, cores: int) -> list[list[str]]:
-    from glide_plan.gaipat import import_many
+    from glide_plan.jobs.gaipat_trials import import_many
 
     shared = ROOT.parent / "shared" / "data" / "gaipat"
     if not (shared / "participants").is_dir():

@@ -45,13 +45,13 @@ MODES = {"refined": True, "grounded only": False}
 def _prepare(folder: Path, layouts: list[int]) -> list[dict[str, Any]]:
     """Ground every layout and example with this checkout; write targets and scenes."""
     sys.path.insert(0, str(ROOT))
-    from glide_plan.demos import simulate_demo
-    from glide_plan.grounder import ground
-    from glide_plan.targets import make_targets, parse_table_pose, sizes_of
-    from glide_plan.task import load_task
-    from grounding.demo import read_truth
-    from grounding.simulate import SimConfig
-    from perception.table import CircleTable
+    from glide_plan.execution.targets import make_targets, parse_table_pose, sizes_of
+    from glide_plan.jobs.demo_jobs import simulate_demo
+    from glide_plan.jobs.ground_demo import ground
+    from glide_plan.task.loading import load_task
+    from grounding.demos.demo_folder import read_truth
+    from grounding.demos.simulator import SimConfig
+    from perception.geometry.table import CircleTable
 
     jobs: list[dict[str, Any]] = []
     tower = load_task(
@@ -114,10 +114,10 @@ def _worker() -> None:
     """Read a job list on stdin, execute each, print one JSON line per run."""
     spec = json.loads(sys.stdin.read())
     sys.path.insert(0, spec["root"])
-    import glide_plan.backends.pybullet_sim as executor
-    from glide_plan.backends import get_backend
-    from glide_plan.targets import TargetPlan
-    from grounding.demo import read_scene
+    import glide_plan.execution.backends.pybullet_sim as executor
+    from glide_plan.execution.backends import get_backend
+    from glide_plan.execution.targets import TargetPlan
+    from grounding.demos.demo_folder import read_scene
 
     pybullet = get_backend("pybullet")
     print(f"executor: {executor.__file__}", file=sys.stderr)

@@ -8,9 +8,9 @@ reference fixations ("none exported" for the Tobii Glasses fixtures). For each o
 ships the tracker software's fixations (Pupil Player's, Pupil Cloud's, the Neon
 Companion's, and Tobii Pro Lab's I-VT classification of every sample in a real Pro Lab
 data export), the recording is read with its reader and its fixations detected with
-``perception.fixation_detection`` (I-DT with Pupil Player's defaults, I-VT with Tobii's
+``perception.fixations.detection`` (I-DT with Pupil Player's defaults, I-VT with Tobii's
 I-VT filter defaults) and, on Neon / Invisible scene-camera gaze, with
-``perception.fixation_head_motion`` (``vendor-like``: Pupil Labs' velocity threshold
+``perception.fixations.head_motion`` (``vendor-like``: Pupil Labs' velocity threshold
 with their published parameters, head rotation from the recording's IMU gyroscope;
 nothing is fitted to a fixture). Two controls of the compensation on the same
 recordings: ``vendor-like, no IMU`` (the gyroscope ignored) and ``vendor-like, IMU
@@ -48,9 +48,8 @@ from common import table, timed
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from perception.demo_import import IDT_PARAMETERS, IVT_PARAMETERS  # noqa: E402
-from perception.fixation_agreement import agreement  # noqa: E402
-from perception.fixation_detection import (  # noqa: E402
+from perception.fixations.agreement import agreement  # noqa: E402
+from perception.fixations.detection import (  # noqa: E402
     FixationEvents,
     _dispersion_deg,
     _events,
@@ -60,13 +59,14 @@ from perception.fixation_detection import (  # noqa: E402
     detect_ivt,
     events_from_intervals,
 )
-from perception.fixation_head_motion import (  # noqa: E402
+from perception.fixations.head_motion import (  # noqa: E402
     NEON_COMPANION_IVAT,
     detect_ivat,
     parameters_for,
 )
-from perception.imu import ImuSamples  # noqa: E402
-from perception.neon import (  # noqa: E402
+from perception.fixations.imu import ImuSamples  # noqa: E402
+from perception.recordings.import_demo import IDT_PARAMETERS, IVT_PARAMETERS  # noqa: E402
+from perception.recordings.neon import (  # noqa: E402
     FIXATION_EVENT_DTYPE,
     _parts,
     _records,
@@ -75,11 +75,11 @@ from perception.neon import (  # noqa: E402
     read_marker_mapper,
     read_neon_native,
 )
-from perception.pupil_core import read_player_export, read_surface_export  # noqa: E402
-from perception.recording import Recording, SurfacePlacement  # noqa: E402
-from perception.tobii import read_tobii  # noqa: E402
-from perception.tobii_pro_lab import read_pro_lab_tsv  # noqa: E402
-from perception.vendor_files import float_column, int_column, read_csv_table  # noqa: E402
+from perception.recordings.pupil_core import read_player_export, read_surface_export  # noqa: E402
+from perception.recordings.recording import Recording, SurfacePlacement  # noqa: E402
+from perception.recordings.tobii import read_tobii  # noqa: E402
+from perception.recordings.tobii_pro_lab import read_pro_lab_tsv  # noqa: E402
+from perception.recordings.vendor_files import float_column, int_column, read_csv_table  # noqa: E402
 
 REC = ROOT / "tests" / "data" / "recordings"
 

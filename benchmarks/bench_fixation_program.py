@@ -27,8 +27,8 @@ from common import table
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from perception.demo_import import IDT_PARAMETERS, IVT_PARAMETERS  # noqa: E402
-from perception.fixation_detection import detect_idt, detect_ivt, rays_from_plane  # noqa: E402
+from perception.fixations.detection import detect_idt, detect_ivt, rays_from_plane  # noqa: E402
+from perception.recordings.import_demo import IDT_PARAMETERS, IVT_PARAMETERS  # noqa: E402
 
 PROBLEM = ROOT / "domains" / "tower" / "problems" / "tower-5.pddl"
 

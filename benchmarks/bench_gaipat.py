@@ -48,18 +48,18 @@ from common import table
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from glide_plan.demos import demo_dirs, task_files  # noqa: E402
-from glide_plan.demos import fit as fit_dir  # noqa: E402
-from glide_plan.gaipat import import_many  # noqa: E402
-from glide_plan.grounder import ground  # noqa: E402
-from glide_plan.task import load_task  # noqa: E402
-from grounding.demo import DemoTruth, read_truth  # noqa: E402
-from grounding.fusion import fuse_instances, ground_with_others, refine  # noqa: E402
-from grounding.known_places import PLACES_FILENAME, read_places  # noqa: E402
-from grounding.method import Grounding  # noqa: E402
-from grounding.params import PAPER, ROBUST, ModelParams, value_at, with_values  # noqa: E402
-from perception.fixations import read_fixations  # noqa: E402
-from perception.gaipat import participant_quality  # noqa: E402
+from glide_plan.jobs.demo_jobs import demo_dirs, task_files  # noqa: E402
+from glide_plan.jobs.demo_jobs import fit as fit_dir  # noqa: E402
+from glide_plan.jobs.gaipat_trials import import_many  # noqa: E402
+from glide_plan.jobs.ground_demo import ground  # noqa: E402
+from glide_plan.task.loading import load_task  # noqa: E402
+from grounding.demos.demo_folder import DemoTruth, read_truth  # noqa: E402
+from grounding.methods.fusion import fuse_instances, ground_with_others, refine  # noqa: E402
+from grounding.methods.result import Grounding  # noqa: E402
+from grounding.model.params import PAPER, ROBUST, ModelParams, value_at, with_values  # noqa: E402
+from grounding.priors.known_places import PLACES_FILENAME, read_places  # noqa: E402
+from perception.fixations.program import read_fixations  # noqa: E402
+from perception.recordings.gaipat import participant_quality  # noqa: E402
 
 DOMAIN = ROOT / "domains" / "duplo" / "domain.pddl"
 SHIPPED = ROOT / "domains" / "duplo" / "params.json"
@@ -195,8 +195,8 @@ def grasp_times(truth: DemoTruth) -> list[float | None]:
 
 def plan_check(d: Path, params: ModelParams) -> dict[str, float]:
     """Ground with the full plan set and with the instructed plan alone."""
-    from grounding.exact import ground_exact
-    from grounding.plans import LinearPlan
+    from grounding.methods.exact import ground_exact
+    from grounding.model.plan_protocol import LinearPlan
 
     truth = read_truth(d / "truth.json")
     domain, problem = task_files(truth, d)

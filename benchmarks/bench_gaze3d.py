@@ -40,10 +40,10 @@ sys.path.insert(0, str(ROOT / "tests" / "perception"))
 
 import render_neon  # noqa: E402
 
-from perception.camera import read_neon_scene_camera  # noqa: E402
-from perception.head_pose import estimate_frame_poses  # noqa: E402
-from perception.raycast import cast_to_table  # noqa: E402
-from perception.scene_video import SceneVideo, read_neon_world_timestamps  # noqa: E402
+from perception.gaze3d.head_pose import estimate_frame_poses  # noqa: E402
+from perception.gaze3d.scene_video import SceneVideo, read_neon_world_timestamps  # noqa: E402
+from perception.geometry.camera import read_neon_scene_camera  # noqa: E402
+from perception.geometry.raycast import cast_to_table  # noqa: E402
 
 NOISE_DEG = [0.0, 0.5, 1.0]
 

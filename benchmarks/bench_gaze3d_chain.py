@@ -35,7 +35,7 @@ sys.path.insert(0, str(ROOT / "tests" / "perception"))
 
 import render_neon  # noqa: E402
 
-from perception.markers import MarkersFile, layout_from_model  # noqa: E402
+from perception.gaze3d.markers import MarkersFile, layout_from_model  # noqa: E402
 
 PROBLEM = ROOT / "domains" / "tower" / "problems" / "tower-5.pddl"
 RADIUS_M = 0.6

@@ -54,16 +54,16 @@ from common import table
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from glide_plan.task import load_task  # noqa: E402
-from grounding.evaluate import partition  # noqa: E402
-from grounding.exact import ground_exact  # noqa: E402
-from grounding.importance_sampling import ground_is  # noqa: E402
-from grounding.method import Grounding  # noqa: E402
-from grounding.params import PAPER, ROBUST, ModelParams, with_values  # noqa: E402
-from grounding.plans import PlanSet, Step  # noqa: E402
-from grounding.simulate import SimConfig, SimulatedDemo, simulate  # noqa: E402
-from perception.fixations import FixationProgram  # noqa: E402
-from perception.table import CircleTable  # noqa: E402
+from glide_plan.task.loading import load_task  # noqa: E402
+from grounding.demos.scoring import partition  # noqa: E402
+from grounding.demos.simulator import SimConfig, SimulatedDemo, simulate  # noqa: E402
+from grounding.methods.exact import ground_exact  # noqa: E402
+from grounding.methods.importance_sampling import ground_is  # noqa: E402
+from grounding.methods.result import Grounding  # noqa: E402
+from grounding.model.params import PAPER, ROBUST, ModelParams, with_values  # noqa: E402
+from grounding.model.plan_protocol import PlanSet, Step  # noqa: E402
+from perception.fixations.program import FixationProgram  # noqa: E402
+from perception.geometry.table import CircleTable  # noqa: E402
 
 TABLE = CircleTable(0.6)
 DOMAINS = ROOT / "domains"

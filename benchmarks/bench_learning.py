@@ -31,7 +31,7 @@ learnt from those frames, each fixation cropped from the frame nearest its time
 frames the instance was found in.
 
 Baseline, measured in the same run: the re-detection of the backend's existing
-appearance model (``perception.appearance.learn_appearance`` + ``detect``).
+appearance model (``perception.appearance.crops.learn_appearance`` + ``detect``).
 """
 
 from __future__ import annotations
@@ -49,15 +49,15 @@ from common import table
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from glide_plan.backends.scene_render import (  # noqa: E402
+from glide_plan.execution.backends.scene_render import (  # noqa: E402
     Box,
     Lighting,
     oblique_camera,
     render_boxes,
 )
-from perception.appearance import AppearanceError, detect, learn_appearance  # noqa: E402
-from perception.camera import PinholeCamera  # noqa: E402
-from perception.instance_learning import InstanceLearner, View  # noqa: E402
+from perception.appearance.crops import AppearanceError, detect, learn_appearance  # noqa: E402
+from perception.appearance.instance_learning import InstanceLearner, View  # noqa: E402
+from perception.geometry.camera import PinholeCamera  # noqa: E402
 
 #: Hue (degrees) of each colour class drawn, and the classes next to it.
 HUES = {
@@ -263,10 +263,10 @@ def goal_figure(out: Path) -> Path:
     import cv2
 
     import glide_plan as glide
-    from glide_plan.backends.pybullet_world import COLOURS
-    from glide_plan.learn import learn_appearances, write_learnt
-    from grounding.demo import read_scene
-    from perception.static_camera import camera_file_text
+    from glide_plan.execution.backends.pybullet_world import COLOURS
+    from glide_plan.learning.appearance_job import learn_appearances, write_learnt
+    from grounding.demos.demo_folder import read_scene
+    from perception.appearance.static_camera import camera_file_text
 
     example = ROOT / "examples" / "sort-6"
     task = glide.load_task(
@@ -449,7 +449,7 @@ def main() -> None:
             f"re-detection error: median {statistics.median(errors_cm):.2f} cm, max {max(errors_cm):.2f} cm"
         )
     print(
-        f"baseline (perception.appearance learn_appearance + detect) re-detected within 1 cm: {base_ok}/{base_n} = {base_ok / base_n:.1%}"
+        f"baseline (perception.appearance.crops learn_appearance + detect) re-detected within 1 cm: {base_ok}/{base_n} = {base_ok / base_n:.1%}"
     )
     print(f"fit time per scene: median {statistics.median(fit_s) * 1000:.0f} ms")
     if frames_n:

@@ -21,8 +21,8 @@ peak):
 Peers in the same run: ``python -c pass`` and ``import numpy`` (start-up floors,
 whole process), and the segmentation of each 60 Hz program, each in a fresh process
 (in-process CPU of the pass, median of ``--repeat``; the process's peak RSS):
-GLIDE's pass (:mod:`grounding.segment_graph`: blocked cumulative log-sum-exp
-(:mod:`grounding.log_cumsum`), the prior count on scaled linear rows, checkpointed
+GLIDE's pass (:mod:`grounding.segmentation.segment_graph`: blocked cumulative log-sum-exp
+(:mod:`grounding.segmentation.log_cumsum`), the prior count on scaled linear rows, checkpointed
 rows), the same pass with the former kernels (numpy's sequential
 ``logaddexp.accumulate``, the count in the log domain), and a plain numpy forward +
 Viterbi over the same segment graph (``plain_forward_viterbi`` below: one sequential
@@ -131,14 +131,14 @@ def plain_forward_viterbi(
 
 def _segment_graph(path: Path) -> tuple[int, list[Any]]:
     """The 60 Hz program of ``path`` as ``glide ground`` segments it: T and its graph."""
-    import grounding.glances as glances
-    from glide_plan.task import load_task
-    from grounding.exact import _segment, roles_by_step
-    from grounding.likelihood import pair_loglik, per_second
-    from grounding.method import prepare
-    from grounding.params import ROBUST
-    from perception.fixations import read_fixations
-    from perception.table import CircleTable
+    import grounding.segmentation.glances as glances
+    from glide_plan.task.loading import load_task
+    from grounding.methods.exact import _segment, roles_by_step
+    from grounding.methods.result import prepare
+    from grounding.model.likelihood import pair_loglik, per_second
+    from grounding.model.params import ROBUST
+    from perception.fixations.program import read_fixations
+    from perception.geometry.table import CircleTable
 
     task = load_task(ROOT / TASK[1], ROOT / TASK[3], None)
     params = task.params_for("exact")
@@ -184,7 +184,7 @@ def segmentation_child(path: Path, which: str, repeat: int) -> None:
     """In this process: CPU of one segmentation of ``path`` (median), peak RSS; JSON."""
     import resource
 
-    import grounding.segment_graph as segment_graph
+    import grounding.segmentation.segment_graph as segment_graph
 
     t_len, nodes = _segment_graph(path)
     if which == "glide-sequential":  # the kernels before issue 14 item 3's work
@@ -267,7 +267,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         paper = folder / "paper.json"
-        from grounding.params import PAPER
+        from grounding.model.params import PAPER
 
         paper.write_text(PAPER.model_dump_json())
         for n in sizes:
@@ -340,8 +340,8 @@ def main() -> None:
 def runs_row(name: str, path: Path) -> list[str]:
     """How far a program compresses into runs: consecutive steps under 2 mm, or runs
     that stay within 5 mm / 1 cm of their first sample (greedy)."""
-    from perception.fixations import read_fixations
-    from perception.table import CircleTable
+    from perception.fixations.program import read_fixations
+    from perception.geometry.table import CircleTable
 
     xy = read_fixations(path, CircleTable(0.6)).table_xy_m
     steps = np.hypot(*np.diff(xy, axis=0).T)

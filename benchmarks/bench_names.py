@@ -8,14 +8,14 @@ distractors), render the scene it writes with pybullet's camera (a static camera
 65 degrees above the table), and ground it with ``exact`` twice: on gaze alone, and
 with the colours the problem declares (``cube-colour``, ``bin-colour``) matched to
 what instance learning sees at each step's segment
-(:mod:`glide_plan.names_from_appearance`).
+(:mod:`glide_plan.learning.names_from_appearance`).
 
 Figures, per grounding:
 
 * the MAP class as raw plans: the plans tied with the MAP plan (same score to 1e-6;
   on gaze alone, the 16 plans that group steps as it does);
 * the same class counted up to task symmetry: its orbits under renaming the task's
-  interchangeable objects (:mod:`grounding.symmetry`; in sort-6 blue-1 = blue-2 and
+  interchangeable objects (:mod:`grounding.posterior.symmetry`; in sort-6 blue-1 = blue-2 and
   red-1 = red-2). One orbit means the plan is unique up to names that the task itself
   cannot tell apart: the issue's "16 -> 1";
 * the same through the CLI's two-pass flow (``two-pass``): ground on gaze, ``glide
@@ -41,21 +41,21 @@ import cv2
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from glide_plan.backends.scene_render import Box, oblique_camera, render_boxes  # noqa: E402
-from glide_plan.demos import simulate_demo  # noqa: E402
-from glide_plan.grounder import ground, load_fixations, write_grounded  # noqa: E402
-from glide_plan.learn import LearnError, learn_appearances, write_learnt  # noqa: E402
-from glide_plan.names_from_appearance import appearance_evidence, declared_colours_of  # noqa: E402
-from glide_plan.palette import PALETTE  # noqa: E402
-from glide_plan.symmetry import task_symmetry  # noqa: E402
-from glide_plan.task import Task, load_task  # noqa: E402
-from grounding.demo import read_scene, read_truth  # noqa: E402
-from grounding.exact import ground_exact  # noqa: E402
-from grounding.method import Grounding  # noqa: E402
-from grounding.simulate import SimConfig  # noqa: E402
-from perception.instance_learning import View  # noqa: E402
-from perception.static_camera import camera_file_text  # noqa: E402
-from perception.table import CircleTable  # noqa: E402
+from glide_plan.execution.backends.scene_render import Box, oblique_camera, render_boxes  # noqa: E402
+from glide_plan.jobs.demo_jobs import simulate_demo  # noqa: E402
+from glide_plan.jobs.ground_demo import ground, load_fixations, write_grounded  # noqa: E402
+from glide_plan.learning.appearance_job import LearnError, learn_appearances, write_learnt  # noqa: E402
+from glide_plan.learning.names_from_appearance import appearance_evidence, declared_colours_of  # noqa: E402
+from glide_plan.learning.palette import PALETTE  # noqa: E402
+from glide_plan.task.interchangeable import task_symmetry  # noqa: E402
+from glide_plan.task.loading import Task, load_task  # noqa: E402
+from grounding.demos.demo_folder import read_scene, read_truth  # noqa: E402
+from grounding.demos.simulator import SimConfig  # noqa: E402
+from grounding.methods.exact import ground_exact  # noqa: E402
+from grounding.methods.result import Grounding  # noqa: E402
+from perception.appearance.instance_learning import View  # noqa: E402
+from perception.appearance.static_camera import camera_file_text  # noqa: E402
+from perception.geometry.table import CircleTable  # noqa: E402
 
 DOMAIN = ROOT / "domains" / "sort" / "domain.pddl"
 PROBLEM = ROOT / "domains" / "sort" / "problems" / "sort-6.pddl"

@@ -27,8 +27,8 @@ from common import peak_mb, table, timed
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from glide_plan.enumerate import build_plan_graph  # noqa: E402
-from glide_plan.task import load_task  # noqa: E402
+from glide_plan.planning.search import build_plan_graph  # noqa: E402
+from glide_plan.task.loading import load_task  # noqa: E402
 
 TOWER = ROOT / "domains" / "tower"
 SORT = ROOT / "domains" / "sort"

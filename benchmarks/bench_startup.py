@@ -140,7 +140,7 @@ def part1(repeat: int, out_dir: Path) -> None:
             ROOT / package, bare / package, ignore=shutil.ignore_patterns("__pycache__")
         )
     no_bytecode = ["env", f"PYTHONPATH={bare}", "PYTHONDONTWRITEBYTECODE=1", PY, "-P", "-c"]
-    no_bytecode += ["import sys; from glide_plan.cli import app; sys.argv[0] = 'glide'; app()"]
+    no_bytecode += ["import sys; from glide_plan.cli.app import app; sys.argv[0] = 'glide'; app()"]
     demos = {}
     for n in (11, 12):  # demos of sort-11 and sort-12, to be refused without --beam
         demos[n] = out_dir / f"sort-{n}"
@@ -323,8 +323,8 @@ def listing_us_per_plan(repeat: int) -> float:
     import contextlib
     import io
 
-    from glide_plan.cli_plans import _echo_plans
-    from glide_plan.task import load_plan_set
+    from glide_plan.cli.commands.plans import _echo_plans
+    from glide_plan.task.loading import load_plan_set
 
     graph = load_plan_set(None, SORT / "problems" / "sort-8.pddl", None).graph
     total = graph.count()
@@ -355,8 +355,8 @@ def long_csv(path: Path, n: int = 500_000) -> None:
 def part3(repeat: int, out_dir: Path) -> None:
     import numpy as np
 
-    import perception.fixations as fixations
-    from perception.table import CircleTable
+    import perception.fixations.program as fixations
+    from perception.geometry.table import CircleTable
 
     path = out_dir / "long.csv"
     long_csv(path)

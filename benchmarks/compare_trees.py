@@ -81,7 +81,7 @@ def main() -> None:
     table = ["--table-radius", "0.6"]
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        from grounding.params import PAPER
+        from grounding.model.params import PAPER
 
         paper = folder / "paper.json"
         paper.write_text(PAPER.model_dump_json())

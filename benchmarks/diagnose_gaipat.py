@@ -31,10 +31,10 @@ from common import table
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from glide_plan.demos import demo_dirs  # noqa: E402
-from glide_plan.gaipat import import_many  # noqa: E402
-from grounding.demo import read_truth  # noqa: E402
-from perception.fixations import read_fixations  # noqa: E402
+from glide_plan.jobs.demo_jobs import demo_dirs  # noqa: E402
+from glide_plan.jobs.gaipat_trials import import_many  # noqa: E402
+from grounding.demos.demo_folder import read_truth  # noqa: E402
+from perception.fixations.program import read_fixations  # noqa: E402
 
 #: The oracle's window before a grasp (s).
 WINDOW_S = 0.8

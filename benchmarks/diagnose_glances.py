@@ -29,10 +29,10 @@ sys.path.insert(0, str(ROOT))
 
 from bench_grounding import HARD, demos, graph_of, pick_errors  # noqa: E402
 
-from grounding.exact import ground_exact  # noqa: E402
-from grounding.params import ROBUST, ModelParams  # noqa: E402
-from grounding.simulate import SimConfig  # noqa: E402
-from perception.labels import FixationLabel  # noqa: E402
+from grounding.demos.simulator import SimConfig  # noqa: E402
+from grounding.methods.exact import ground_exact  # noqa: E402
+from grounding.model.params import ROBUST, ModelParams  # noqa: E402
+from perception.fixations.labels import FixationLabel  # noqa: E402
 
 
 def compare_rates(args: argparse.Namespace, params: ModelParams, rates_hz: list[float]) -> None:

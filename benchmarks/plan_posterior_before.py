@@ -1,12 +1,12 @@
 """FROZEN REFERENCE (benchmarks only): the plan posterior as it was before issue 14.
 
-``bench_posterior.py`` runs it beside :mod:`grounding.plan_posterior` in the same run,
+``bench_posterior.py`` runs it beside :mod:`grounding.posterior.plan_posterior` in the same run,
 for the speed ratio and to check identical results. Not used by the product.
 
 The posterior over plans, computed on the plan graph without listing the plans.
 
 Given the item segments of a fixation program (one per step), a plan says which
-segments look at the same instance (:mod:`grounding.instances`). Its score is the
+segments look at the same instance (:mod:`grounding.model.instances`). Its score is the
 sum over its instances of the log marginal likelihood of their segment means
 (:class:`GroupEvidence`), which is what tells plans apart: a
 plan that drops two cubes into one bin predicts that those two drop segments are
@@ -39,8 +39,8 @@ from typing import Protocol
 import numpy as np
 
 from grounding.errors import GroundingError
-from grounding.instances import SegmentSummary, instance_keys
-from grounding.plans import PlanSet, Step
+from grounding.model.instances import SegmentSummary, instance_keys
+from grounding.model.plan_protocol import PlanSet, Step
 
 Signature = tuple[tuple[str, tuple[int, ...]], ...]
 

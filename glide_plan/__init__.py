@@ -52,29 +52,29 @@ _check_layers()
 
 #: Public name -> the module that defines it.
 _API = {
-    "Task": "glide_plan.task",
-    "load_task": "glide_plan.task",
-    "Geometry": "glide_plan.geometry",
-    "GroundResult": "glide_plan.grounder",
-    "ground": "glide_plan.grounder",
-    "load_fixations": "glide_plan.grounder",
-    "write_grounded": "glide_plan.grounder",
-    "read_grounded": "glide_plan.grounder",
-    "simulate_demo": "glide_plan.demos",
-    "evaluate": "glide_plan.demos",
-    "fit": "glide_plan.demos",
-    "learn_appearances": "glide_plan.learn",
-    "write_learnt": "glide_plan.learn",
-    "make_targets": "glide_plan.targets",
-    "TargetPlan": "glide_plan.targets",
-    "execute": "glide_plan.backends",
-    "ExecutionReport": "glide_plan.backends",
-    "GroundedPlan": "grounding.grounded_plan",
-    "ModelParams": "grounding.params",
-    "SimConfig": "grounding.simulate",
-    "FixationProgram": "perception.fixations",
-    "CircleTable": "perception.table",
-    "RectTable": "perception.table",
+    "Task": "glide_plan.task.loading",
+    "load_task": "glide_plan.task.loading",
+    "Geometry": "glide_plan.task.object_geometry",
+    "GroundResult": "glide_plan.jobs.ground_demo",
+    "ground": "glide_plan.jobs.ground_demo",
+    "load_fixations": "glide_plan.jobs.ground_demo",
+    "write_grounded": "glide_plan.jobs.ground_demo",
+    "read_grounded": "glide_plan.jobs.ground_demo",
+    "simulate_demo": "glide_plan.jobs.demo_jobs",
+    "evaluate": "glide_plan.jobs.demo_jobs",
+    "fit": "glide_plan.jobs.demo_jobs",
+    "learn_appearances": "glide_plan.learning.appearance_job",
+    "write_learnt": "glide_plan.learning.appearance_job",
+    "make_targets": "glide_plan.execution.targets",
+    "TargetPlan": "glide_plan.execution.targets",
+    "execute": "glide_plan.execution.backends",
+    "ExecutionReport": "glide_plan.execution.backends",
+    "GroundedPlan": "grounding.report.grounded_plan",
+    "ModelParams": "grounding.model.params",
+    "SimConfig": "grounding.demos.simulator",
+    "FixationProgram": "perception.fixations.program",
+    "CircleTable": "perception.geometry.table",
+    "RectTable": "perception.geometry.table",
     "GlideError": "perception.errors",
 }
 
@@ -118,22 +118,22 @@ def __getattr__(name: str) -> Any:
 
 
 if TYPE_CHECKING:
-    from glide_plan.backends import ExecutionReport, execute
-    from glide_plan.demos import evaluate, fit, simulate_demo
-    from glide_plan.geometry import Geometry
-    from glide_plan.grounder import (
+    from glide_plan.execution.backends import ExecutionReport, execute
+    from glide_plan.execution.targets import TargetPlan, make_targets
+    from glide_plan.jobs.demo_jobs import evaluate, fit, simulate_demo
+    from glide_plan.jobs.ground_demo import (
         GroundResult,
         ground,
         load_fixations,
         read_grounded,
         write_grounded,
     )
-    from glide_plan.learn import learn_appearances, write_learnt
-    from glide_plan.targets import TargetPlan, make_targets
-    from glide_plan.task import Task, load_task
-    from grounding.grounded_plan import GroundedPlan
-    from grounding.params import ModelParams
-    from grounding.simulate import SimConfig
+    from glide_plan.learning.appearance_job import learn_appearances, write_learnt
+    from glide_plan.task.loading import Task, load_task
+    from glide_plan.task.object_geometry import Geometry
+    from grounding.demos.simulator import SimConfig
+    from grounding.model.params import ModelParams
+    from grounding.report.grounded_plan import GroundedPlan
     from perception.errors import GlideError
-    from perception.fixations import FixationProgram
-    from perception.table import CircleTable, RectTable
+    from perception.fixations.program import FixationProgram
+    from perception.geometry.table import CircleTable, RectTable

@@ -1,7 +1,7 @@
 """Fixation program x plan set -> grounded plan (the middle layer).
 
 It never imports ``glide_plan``: what it needs of a plan set is the protocol in
-:mod:`grounding.plans`.
+:mod:`grounding.model.plan_protocol`.
 """
 
 import logging

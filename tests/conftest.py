@@ -63,7 +63,7 @@ def run_glide(*args: str) -> CliRun:
     """
     from typer.testing import CliRunner
 
-    from glide_plan.cli import app
+    from glide_plan.cli.app import app
 
     result = CliRunner().invoke(app, [str(a) for a in args])
     stderr = result.stderr

@@ -99,7 +99,7 @@ def test_a_wheel_installed_elsewhere_runs_the_main_job(tmp_path: Path) -> None:
         [
             str(python),
             "-c",
-            "import glide_plan, glide_plan.backends.pybullet_sim; print(glide_plan.__file__)",
+            "import glide_plan, glide_plan.execution.backends.pybullet_sim; print(glide_plan.__file__)",
         ],
         cwd=elsewhere,
         capture_output=True,

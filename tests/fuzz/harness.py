@@ -144,7 +144,7 @@ def build_template(folder: Path) -> Path:
         )
         if proc.returncode != 0:
             raise RuntimeError(f"template: glide {' '.join(argv)} failed: {proc.stderr}")
-    from grounding.methods import DEFAULT_PARAMS
+    from grounding.methods.registry import DEFAULT_PARAMS
 
     (folder / "params.json").write_text(DEFAULT_PARAMS["exact"].model_dump_json(indent=2) + "\n")
     from fuzz.recordings import add_to_template  # vendor exports, learn inputs, places

@@ -106,9 +106,9 @@ def add_to_template(folder: Path) -> None:
     (folder / "places.toml").write_text(PLACES)
     (folder / "attributes.toml").write_text(ATTRIBUTES)
     shutil.copy(folder / "fix.csv", folder / "fix2.csv")
-    from glide_plan.backends.scene_render import Box, oblique_camera, render_boxes
-    from grounding.demo import read_scene
-    from perception.static_camera import camera_file_text
+    from glide_plan.execution.backends.scene_render import Box, oblique_camera, render_boxes
+    from grounding.demos.demo_folder import read_scene
+    from perception.appearance.static_camera import camera_file_text
 
     scene = read_scene(ROOT / "examples" / "tower-5" / "scene.json")
     colours = {"blue": (200, 60, 30), "red": (40, 40, 210), "green": (40, 170, 40)}

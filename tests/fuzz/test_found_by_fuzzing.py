@@ -13,7 +13,7 @@ from perception.errors import InputFileError
 
 
 def test_an_image_that_is_a_fifo_is_named_not_opened(tmp_path: Path) -> None:
-    from perception.static_camera import read_image
+    from perception.appearance.static_camera import read_image
 
     fifo = tmp_path / "scene.png"
     os.mkfifo(fifo)  # cv2.imread waited on it for ever
@@ -24,7 +24,7 @@ def test_an_image_that_is_a_fifo_is_named_not_opened(tmp_path: Path) -> None:
 def test_a_broken_png_is_one_line_without_libpngs_own(
     tmp_path: Path, capfd: pytest.CaptureFixture[str]
 ) -> None:
-    from perception.static_camera import read_image
+    from perception.appearance.static_camera import read_image
 
     path = tmp_path / "scene.png"
     cv2.imwrite(str(path), np.full((32, 32, 3), 90, np.uint8))
@@ -45,7 +45,7 @@ def test_a_broken_png_is_one_line_without_libpngs_own(
 )
 def test_a_place_beyond_any_table_is_refused(tmp_path: Path, text: str, message: str) -> None:
     # a traceback before: 1e300 squared overflowed in the grounded plan's covariance
-    from grounding.known_places import read_places
+    from grounding.priors.known_places import read_places
 
     path = tmp_path / "places.toml"
     path.write_text(text)
@@ -55,7 +55,7 @@ def test_a_place_beyond_any_table_is_refused(tmp_path: Path, text: str, message:
 
 def test_a_pose_file_with_a_huge_quaternion_is_one_line(tmp_path: Path) -> None:
     # its norm overflowed to inf, the normalised quaternion was zero: scipy's ValueError
-    from perception.slam_poses import read_pose_file
+    from perception.gaze3d.slam_poses import read_pose_file
 
     path = tmp_path / "poses.txt"
     path.write_text("0.0 0 0 0 0 0 0 1\n0.1 0 0 0 1.3e154 0 0 1\n")
@@ -75,7 +75,7 @@ def test_attributes_file_refuses_what_it_would_ignore(
     tmp_path: Path, text: str, message: str
 ) -> None:
     # a misspelt [color] table was read as no declaration at all, exit 0
-    from glide_plan.learn import read_declared_colours
+    from glide_plan.learning.appearance_job import read_declared_colours
 
     path = tmp_path / "attributes.toml"
     path.write_text(text)
@@ -85,7 +85,7 @@ def test_attributes_file_refuses_what_it_would_ignore(
 
 def test_a_msgpack_map_used_as_a_key_is_one_line(tmp_path: Path) -> None:
     # msgpack raised TypeError (unhashable dict) out of read_pupil_intrinsics
-    from perception.camera import read_pupil_intrinsics
+    from perception.geometry.camera import read_pupil_intrinsics
 
     path = tmp_path / "world.intrinsics"
     path.write_bytes(b"\x81\x80\x00")  # {{}: 0}
@@ -104,7 +104,7 @@ def test_a_camera_file_with_an_absurd_intrinsic_is_one_line(
     tmp_path: Path, intrinsic: str, message: str
 ) -> None:
     # numpy's isfinite raised TypeError on an integer beyond int64
-    from perception.static_camera import read_camera_file
+    from perception.appearance.static_camera import read_camera_file
 
     path = tmp_path / "camera.toml"
     path.write_text(

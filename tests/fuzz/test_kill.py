@@ -124,7 +124,7 @@ def test_kill_during_ground_keeps_plan_and_figure_together(tmp_path: Path) -> No
     assert not _temporaries(tmp_path), _temporaries(tmp_path)
 
 
-#: The steps of a commit of several outputs (perception.files._commit) a kill can hit.
+#: The steps of a commit of several outputs (perception.io.files._commit) a kill can hit.
 COMMIT_STEPS = ["before-journal", "journal-written", "file-0", "file-1", "journal-removed"]
 
 

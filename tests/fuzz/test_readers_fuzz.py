@@ -109,8 +109,8 @@ FIX_LINES = FIX.read_text().splitlines()
     keep=st.integers(1, len(FIX_LINES)),
 )
 def test_fixation_csv(work: Path, cells: list[tuple[int, int, str]], keep: int) -> None:
-    from perception.fixations import read_fixations
-    from perception.table import CircleTable
+    from perception.fixations.program import read_fixations
+    from perception.geometry.table import CircleTable
 
     lines = [ln.split(",") for ln in FIX_LINES[:keep]]
     for row, col, text in cells:
@@ -157,9 +157,9 @@ def _mutated(doc: Any, data: st.DataObject) -> str:
 
 
 def _grounded_doc() -> dict[str, Any]:
-    from glide_plan.grounder import ground
-    from glide_plan.task import load_task
-    from perception.table import CircleTable
+    from glide_plan.jobs.ground_demo import ground
+    from glide_plan.task.loading import load_task
+    from perception.geometry.table import CircleTable
 
     if not _GROUNDED:
         task = load_task(TOWER / "domain.pddl", TOWER / "problems" / "tower-5.pddl")
@@ -172,26 +172,26 @@ _GROUNDED: list[dict[str, Any]] = []
 
 
 def _read_params(path: Path) -> Any:
-    from grounding.params import ModelParams
-    from perception.files import read_json_model
+    from grounding.model.params import ModelParams
+    from perception.io.files import read_json_model
 
     return read_json_model(path, ModelParams, "parameter file")
 
 
 def _read_truth(path: Path) -> Any:
-    from grounding.demo import read_truth
+    from grounding.demos.demo_folder import read_truth
 
     return read_truth(path)
 
 
 def _read_scene(path: Path) -> Any:
-    from grounding.demo import read_scene
+    from grounding.demos.demo_folder import read_scene
 
     return read_scene(path)
 
 
 def _read_grounded(path: Path) -> Any:
-    from glide_plan.grounder import read_grounded
+    from glide_plan.jobs.ground_demo import read_grounded
 
     return read_grounded(path)
 
@@ -257,7 +257,7 @@ def _action_params() -> dict[str, list[str]]:
     )
 )
 def test_roles_toml(work: Path, tables: list[tuple[str, list[tuple[str, str]]]]) -> None:
-    from glide_plan.roles import read_roles
+    from glide_plan.task.roles import read_roles
 
     parts = []
     for action, pairs in tables:
@@ -284,7 +284,7 @@ def test_roles_toml(work: Path, tables: list[tuple[str, list[tuple[str, str]]]])
 def test_geometry_toml(
     work: Path, pairs: list[tuple[str, str]], sizes: list[tuple[str, str]]
 ) -> None:
-    from glide_plan.geometry import read_geometry
+    from glide_plan.task.object_geometry import read_geometry
 
     text = "\n".join(f"{k} = {v}" for k, v in dict(pairs).items() if k != "sizes")
     if sizes:
@@ -332,7 +332,7 @@ PDDL_TOKENS = st.sampled_from(
 def test_pddl_tokens(work: Path, which: str, data: st.DataObject) -> None:
     import re
 
-    from glide_plan.task import load_task
+    from glide_plan.task.loading import load_task
 
     src = TOWER / ("domain.pddl" if which == "domain" else "problems/tower-3.pddl")
     tokens = re.sub(r";[^\n]*", "", src.read_text()).replace("(", " ( ").replace(")", " ) ").split()
@@ -389,7 +389,7 @@ PICKS = st.lists(st.tuples(st.integers(0, 50), NUMBER_TEXT), min_size=1, max_siz
 @SETTINGS
 @given(picks=PICKS, cut=st.integers(0, len(MARKERS_TEXT)), cut_it=st.booleans())
 def test_markers_file(work: Path, picks: list[tuple[int, str]], cut: int, cut_it: bool) -> None:
-    from perception.markers import read_markers
+    from perception.gaze3d.markers import read_markers
 
     text = _renumber(MARKERS_TEXT, picks)
     path = work / "markers.toml"
@@ -409,7 +409,7 @@ POSES_TEXT = "".join(f"{0.1 * k:.1f} {0.01 * k:.2f} 0 0.5 0 0 0 1\n" for k in ra
 def test_slam_trajectory(
     work: Path, picks: list[tuple[int, str]], drop: list[int], euroc: bool
 ) -> None:
-    from perception.slam_poses import read_pose_file
+    from perception.gaze3d.slam_poses import read_pose_file
 
     rows = POSES_TEXT.splitlines()
     rows = [r for i, r in enumerate(rows) if i not in set(drop)] or rows[:1]
@@ -435,7 +435,7 @@ PLACES_TEXT += "cov_m2 = [[0.01, 0.0], [0.0, 0.02]]\n"
 @SETTINGS
 @given(picks=PICKS)
 def test_places_file(work: Path, picks: list[tuple[int, str]]) -> None:
-    from grounding.known_places import read_places
+    from grounding.priors.known_places import read_places
 
     path = work / "places.toml"
     path.write_text(_renumber(PLACES_TEXT, picks))
@@ -455,7 +455,7 @@ def test_places_file(work: Path, picks: list[tuple[int, str]]) -> None:
     table=st.sampled_from(["colour", "color", "colours", ""]),
 )
 def test_attributes_file(work: Path, entries: dict[str, Any], table: str) -> None:
-    from glide_plan.learn import read_declared_colours
+    from glide_plan.learning.appearance_job import read_declared_colours
 
     lines = [f"[{table}]"] if table else []
     lines += [f"{json.dumps(k)} = {json.dumps(v)}" for k, v in entries.items()]
@@ -474,7 +474,7 @@ CAMERA_JSON = (REC / "invisible-cloud" / "scene_camera.json").read_text()
 @SETTINGS
 @given(picks=PICKS)
 def test_neon_scene_camera(work: Path, picks: list[tuple[int, str]]) -> None:
-    from perception.camera import read_neon_scene_camera
+    from perception.geometry.camera import read_neon_scene_camera
 
     path = work / "scene_camera.json"
     path.write_text(_renumber(CAMERA_JSON, picks))
@@ -485,8 +485,8 @@ def test_neon_scene_camera(work: Path, picks: list[tuple[int, str]]) -> None:
 
 @pytest.fixture(scope="module")
 def camera_toml() -> str:
-    from perception.camera import PinholeCamera
-    from perception.static_camera import camera_file_text
+    from perception.appearance.static_camera import camera_file_text
+    from perception.geometry.camera import PinholeCamera
 
     pose = np.eye(4)
     pose[:3, 3] = (0.0, -0.8, 1.2)
@@ -496,7 +496,7 @@ def camera_toml() -> str:
 @SETTINGS
 @given(picks=PICKS)
 def test_static_camera_file(work: Path, camera_toml: str, picks: list[tuple[int, str]]) -> None:
-    from perception.static_camera import read_camera_file
+    from perception.appearance.static_camera import read_camera_file
 
     path = work / "camera.toml"
     path.write_text(_renumber(camera_toml, picks))
@@ -510,7 +510,7 @@ def test_static_camera_file(work: Path, camera_toml: str, picks: list[tuple[int,
 @SETTINGS
 @given(data=st.binary(max_size=300), keep=st.integers(0, 400))
 def test_pupil_intrinsics_msgpack(work: Path, data: bytes, keep: int) -> None:
-    from perception.camera import read_pupil_intrinsics
+    from perception.geometry.camera import read_pupil_intrinsics
 
     real = (REC / "pupil-player" / "world.intrinsics").read_bytes()
     path = work / "world.intrinsics"
@@ -534,7 +534,7 @@ CELL_TEXT = st.one_of(NUMBER_TEXT, st.sampled_from(["Valid", "Invalid", "Fixatio
     keep=st.integers(1, 60),
 )
 def test_tobii_pro_lab_tsv(work: Path, cells: list[tuple[int, int, str]], keep: int) -> None:
-    from perception.tobii_pro_lab import read_pro_lab_tsv
+    from perception.recordings.tobii_pro_lab import read_pro_lab_tsv
 
     lines = [ln.split("\t") for ln in PRO_LAB_LINES[:keep]]
     for row, col, text in cells:

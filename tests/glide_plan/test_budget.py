@@ -12,16 +12,16 @@ from pathlib import Path
 import pytest
 from conftest import DOMAINS, ROOT, run_glide
 
-from glide_plan.budget import SearchBudget, plan_length_bound
-from glide_plan.enumerate import (
+from glide_plan.pddl.reader import read_task
+from glide_plan.pddl.strips import StripsTask, ground
+from glide_plan.planning.budget import SearchBudget, plan_length_bound
+from glide_plan.planning.search import (
     PlanningStatus,
     _has_dead_ends,
     _relaxed_alive,
     build_plan_graph,
 )
-from glide_plan.pddl import read_task
-from glide_plan.roles import read_roles
-from glide_plan.strips import StripsTask, ground
+from glide_plan.task.roles import read_roles
 
 sys.path.insert(0, str(ROOT / "tools"))
 from make_problems import COLOURS, TOWER_5, sort_problem, tower_problem

@@ -1,6 +1,6 @@
 """The light option conversion gives typer's own result or message, on every option.
 
-``glide_plan.cli_coercion`` converts plain option values without pydantic; any value
+``glide_plan.cli.coercion`` converts plain option values without pydantic; any value
 it does not take as plain goes to typer's conversion. These tests run both on each
 option of each command over plain, odd and wrong values and compare.
 """
@@ -17,9 +17,9 @@ from typer._coercion import build_runtime_param
 from typer.core import _TyperParameter
 from typer.testing import CliRunner
 
-from glide_plan.cli import COMMANDS, app
-from glide_plan.cli_coercion import LightRuntimeParam, install
-from glide_plan.cli_lazy import load_command
+from glide_plan.cli.app import COMMANDS, app
+from glide_plan.cli.coercion import LightRuntimeParam, install
+from glide_plan.cli.lazy_group import load_command
 
 HERE = Path(__file__)
 

@@ -9,13 +9,13 @@ import numpy as np
 import pytest
 from conftest import DATA, DOMAINS, run_glide
 
-from glide_plan.gaipat import import_trial
-from glide_plan.task import load_task
-from grounding.grounded_plan import GroundedPlan
-from grounding.known_places import KnownPlace, KnownPlaces
-from grounding.simulate import SimConfig, random_layout, simulate
-from grounding.simulate import symbols_needing_places as symbols
-from perception.fixations import write_fixations_csv
+from glide_plan.jobs.gaipat_trials import import_trial
+from glide_plan.task.loading import load_task
+from grounding.demos.simulator import SimConfig, random_layout, simulate
+from grounding.demos.simulator import symbols_needing_places as symbols
+from grounding.priors.known_places import KnownPlace, KnownPlaces
+from grounding.report.grounded_plan import GroundedPlan
+from perception.fixations.program import write_fixations_csv
 
 SORT = DOMAINS / "sort" / "domain.pddl"
 SORT3 = DOMAINS / "sort" / "problems" / "sort-3.pddl"

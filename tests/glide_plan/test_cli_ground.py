@@ -8,9 +8,9 @@ import pytest
 from conftest import DOMAINS, ROOT, CliRun, run_glide
 from typer.testing import CliRunner
 
-from glide_plan.cli import app
-from grounding.grounded_plan import GroundedPlan
-from grounding.params import ROBUST, with_values
+from glide_plan.cli.app import app
+from grounding.model.params import ROBUST, with_values
+from grounding.report.grounded_plan import GroundedPlan
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
 TOWER5 = DOMAINS / "tower" / "problems" / "tower-5.pddl"

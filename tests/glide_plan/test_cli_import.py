@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from glide_plan.cli import app
+from glide_plan.cli.app import app
 
 REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
 

@@ -1,6 +1,6 @@
 """The ``glide`` group loads a command's module only when that command runs.
 
-``glide --help`` lists the commands from a static table (``glide_plan.cli.COMMANDS``);
+``glide --help`` lists the commands from a static table (``glide_plan.cli.app.COMMANDS``);
 these tests keep that table in step with the commands themselves, check that every
 command's help still lists its options, and that a run imports no other command.
 """
@@ -14,8 +14,8 @@ import sys
 import pytest
 from typer.testing import CliRunner
 
-from glide_plan.cli import COMMANDS, app
-from glide_plan.cli_lazy import load_command
+from glide_plan.cli.app import COMMANDS, app
+from glide_plan.cli.lazy_group import load_command
 
 runner = CliRunner()
 
@@ -83,16 +83,16 @@ def test_group_help_line_is_the_commands_own(name: str) -> None:
 
 
 def _modules_after(*args: str) -> list[str]:
-    """The ``glide_plan.cli_*`` modules a fresh interpreter imports to run ``glide ARGS``."""
+    """The ``glide_plan.cli`` modules a fresh interpreter imports to run ``glide ARGS``."""
     probe = (
         "import json, sys\n"
-        "from glide_plan.cli import app\n"
+        "from glide_plan.cli.app import app\n"
         "try:\n"
         "    app(sys.argv[1:])\n"
         "except SystemExit:\n"
         "    pass\n"
         "sys.stdout = sys.__stdout__\n"
-        "mods = sorted(m for m in sys.modules if m.startswith('glide_plan.cli_'))\n"
+        "mods = sorted(m for m in sys.modules if m.startswith('glide_plan.cli.') and m not in ('glide_plan.cli.app', 'glide_plan.cli.commands'))\n"
         "print('\\n' + json.dumps(mods))\n"
     )
     done = subprocess.run(
@@ -102,7 +102,7 @@ def _modules_after(*args: str) -> list[str]:
     return loaded
 
 
-SHARED = ["glide_plan.cli_coercion", "glide_plan.cli_lazy", "glide_plan.cli_options"]
+SHARED = ["glide_plan.cli.coercion", "glide_plan.cli.lazy_group", "glide_plan.cli.limits"]
 
 
 def test_group_help_imports_no_command() -> None:
@@ -111,9 +111,9 @@ def test_group_help_imports_no_command() -> None:
 
 def test_a_command_imports_only_its_own_module() -> None:
     assert _modules_after("plans", "--help") == sorted(
-        [*SHARED, "glide_plan.cli_plans", "glide_plan.cli_support"]
+        [*SHARED, "glide_plan.cli.commands.plans", "glide_plan.cli.support"]
     )
-    assert "glide_plan.cli_ground" not in _modules_after("domains")
+    assert "glide_plan.cli.commands.ground" not in _modules_after("domains")
 
 
 def test_unknown_command_suggests_the_nearest() -> None:

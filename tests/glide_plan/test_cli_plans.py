@@ -6,7 +6,7 @@ from pathlib import Path
 from conftest import DOMAINS, ROOT, CliRun, run_glide
 from typer.testing import CliRunner
 
-from glide_plan.cli import app
+from glide_plan.cli.app import app
 
 TOWER = str(DOMAINS / "tower" / "domain.pddl")
 SORT = str(DOMAINS / "sort" / "domain.pddl")

@@ -54,9 +54,9 @@ def test_local_dask_cluster_gives_the_serial_results(tmp_path: Path) -> None:
 
 def test_unreachable_scheduler_is_one_line(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     pytest.importorskip("dask.distributed")
-    import glide_plan.corpus
+    import glide_plan.jobs.corpus
 
-    monkeypatch.setattr(glide_plan.corpus, "CONNECT_TIMEOUT_S", 1.0)  # 10 s for users
+    monkeypatch.setattr(glide_plan.jobs.corpus, "CONNECT_TIMEOUT_S", 1.0)  # 10 s for users
     demos = corpus(tmp_path)
     run = glide("evaluate", demos, "--scheduler", "tcp://127.0.0.1:9")
     assert run.returncode == 1
@@ -64,7 +64,7 @@ def test_unreachable_scheduler_is_one_line(tmp_path: Path, monkeypatch: pytest.M
 
 
 def test_chunks_keep_the_order_and_balance() -> None:
-    from glide_plan.corpus import chunked
+    from glide_plan.jobs.corpus import chunked
 
     items = list(range(10))
     parts = chunked(items, 4)
@@ -75,7 +75,7 @@ def test_chunks_keep_the_order_and_balance() -> None:
 
 
 def test_a_crashing_demo_is_reported_by_name_and_its_chunk_goes_on(tmp_path: Path) -> None:
-    from glide_plan.corpus import DemoOutcome, _failed_demo, _run_chunk
+    from glide_plan.jobs.corpus import DemoOutcome, _failed_demo, _run_chunk
 
     def flaky(folder: Path) -> DemoOutcome:
         if folder.name == "b":
@@ -99,9 +99,9 @@ def groups(tmp_path: Path) -> list[Path]:
 
 
 def test_leave_one_group_out_fits_on_the_others_and_scores_the_held_out(tmp_path: Path) -> None:
-    from glide_plan.corpus import leave_one_group_out
-    from glide_plan.demos import fit
-    from grounding.params import ROBUST
+    from glide_plan.jobs.corpus import leave_one_group_out
+    from glide_plan.jobs.demo_jobs import fit
+    from grounding.model.params import ROBUST
 
     folders = groups(tmp_path)
     held = leave_one_group_out(folders, ROBUST)
@@ -118,8 +118,8 @@ def test_leave_one_group_out_fits_on_the_others_and_scores_the_held_out(tmp_path
 @pytest.mark.slow
 def test_leave_one_group_out_on_a_local_cluster_gives_the_serial_results(tmp_path: Path) -> None:
     pytest.importorskip("dask.distributed")
-    from glide_plan.corpus import leave_one_group_out
-    from grounding.params import ROBUST
+    from glide_plan.jobs.corpus import leave_one_group_out
+    from grounding.model.params import ROBUST
 
     folders = groups(tmp_path)
     serial = leave_one_group_out(folders, ROBUST)

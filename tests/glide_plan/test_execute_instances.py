@@ -9,11 +9,11 @@ from pathlib import Path
 import pytest
 from conftest import DATA, DOMAINS, ROOT, CliRun, run_glide
 
-from glide_plan.demos import simulate_demo
-from glide_plan.palette import PALETTE, assign_colours
-from glide_plan.task import load_task
-from grounding.demo import read_scene
-from grounding.simulate import SimConfig
+from glide_plan.jobs.demo_jobs import simulate_demo
+from glide_plan.learning.palette import PALETTE, assign_colours
+from glide_plan.task.loading import load_task
+from grounding.demos.demo_folder import read_scene
+from grounding.demos.simulator import SimConfig
 
 
 def glide(*args: object) -> CliRun:

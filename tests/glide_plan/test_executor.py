@@ -9,16 +9,16 @@ import pytest
 from conftest import DOMAINS, run_glide
 from typer.testing import CliRunner
 
-from glide_plan.backends import get_backend
-from glide_plan.cli import app
-from glide_plan.demos import simulate_demo
-from glide_plan.grounder import ground, read_grounded
-from glide_plan.targets import ExecutorError, make_targets, parse_table_pose
-from glide_plan.task import load_task
-from grounding.demo import read_scene
-from grounding.grounded_plan import GroundedPlan
-from grounding.simulate import SimConfig
-from perception.table import CircleTable
+from glide_plan.cli.app import app
+from glide_plan.execution.backends import get_backend
+from glide_plan.execution.targets import ExecutorError, make_targets, parse_table_pose
+from glide_plan.jobs.demo_jobs import simulate_demo
+from glide_plan.jobs.ground_demo import ground, read_grounded
+from glide_plan.task.loading import load_task
+from grounding.demos.demo_folder import read_scene
+from grounding.demos.simulator import SimConfig
+from grounding.report.grounded_plan import GroundedPlan
+from perception.geometry.table import CircleTable
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
 TOWER5 = DOMAINS / "tower" / "problems" / "tower-5.pddl"

@@ -9,15 +9,15 @@ import pytest
 from conftest import DATA, DOMAINS, CliRun, run_glide
 from typer.testing import CliRunner, Result
 
-from glide_plan.cli import app
-from glide_plan.gaipat import import_many, import_trial, supports
-from glide_plan.task import load_task
-from glide_plan.validate import validate_up
-from grounding.demo import read_truth
+from glide_plan.cli.app import app
+from glide_plan.jobs.gaipat_trials import import_many, import_trial, supports
+from glide_plan.pddl.validators import validate_up
+from glide_plan.task.loading import load_task
+from grounding.demos.demo_folder import read_truth
 from perception.errors import InputFileError
-from perception.fixations import read_labelled_fixations
-from perception.gaipat import read_instructions, read_trial
-from perception.table import parse_table
+from perception.fixations.program import read_labelled_fixations
+from perception.geometry.table import parse_table
+from perception.recordings.gaipat import read_instructions, read_trial
 
 GAIPAT = DATA / "gaipat"
 SETUP = GAIPAT / "setup"
@@ -150,9 +150,9 @@ def test_damaged_setup_and_trial_files_are_one_line(tmp_path: Path) -> None:
 
 
 def test_role_prior_is_learnt_and_used(tmp_path: Path) -> None:
-    from glide_plan.demos import fit as fit_dir
-    from glide_plan.grounder import ground
-    from grounding.params import ROBUST
+    from glide_plan.jobs.demo_jobs import fit as fit_dir
+    from glide_plan.jobs.ground_demo import ground
+    from grounding.model.params import ROBUST
 
     out = tmp_path / "demo"
     import_trial(TRIAL, SETUP, out, DUPLO)
@@ -193,8 +193,8 @@ def test_role_prior_is_learnt_and_used(tmp_path: Path) -> None:
 
 
 def test_the_look_around_before_the_first_pick_is_fitted(tmp_path: Path) -> None:
-    from glide_plan.demos import fit as fit_dir
-    from grounding.params import ROBUST, value_at, with_values
+    from glide_plan.jobs.demo_jobs import fit as fit_dir
+    from grounding.model.params import ROBUST, value_at, with_values
 
     out = tmp_path / "demo"
     import_trial(TRIAL, SETUP, out, DUPLO)
@@ -216,7 +216,7 @@ def test_the_look_around_before_the_first_pick_is_fitted(tmp_path: Path) -> None
 
 
 def test_the_duplo_task_ships_its_model(tmp_path: Path) -> None:
-    from grounding.params import ROBUST
+    from grounding.model.params import ROBUST
 
     out = tmp_path / "demo"
     import_trial(TRIAL, SETUP, out, DUPLO)
@@ -238,9 +238,9 @@ def test_the_duplo_task_ships_its_model(tmp_path: Path) -> None:
 def test_step_durations_and_slot_levels_are_fitted_and_shipped(tmp_path: Path) -> None:
     """The importer writes each slot's stack level; glide fit learns the step-duration
     prior and the level drift from the real trial's labels; glide ground uses both."""
-    from glide_plan.demos import fit as fit_dir
-    from grounding.known_places import read_places
-    from grounding.params import with_values
+    from glide_plan.jobs.demo_jobs import fit as fit_dir
+    from grounding.model.params import with_values
+    from grounding.priors.known_places import read_places
 
     out = tmp_path / "demo"
     import_trial(TRIAL, SETUP, out, DUPLO)

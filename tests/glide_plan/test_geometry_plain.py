@@ -10,8 +10,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from glide_plan.geometry import Geometry, _plain_geometry, read_geometry
-from glide_plan.geometry_file import validate_geometry
+from glide_plan.task.object_geometry import Geometry, _plain_geometry, read_geometry
+from glide_plan.task.object_geometry_file import validate_geometry
 
 SIZES = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),

@@ -10,11 +10,11 @@ import pytest
 from conftest import ROOT, CliRun, run_glide
 
 import glide_plan as glide
-from glide_plan.backends.pybullet_world import COLOURS
-from glide_plan.backends.scene_render import Box, oblique_camera, render_boxes
-from glide_plan.learn import LearntAppearances
-from grounding.demo import read_scene
-from perception.static_camera import camera_file_text
+from glide_plan.execution.backends.pybullet_world import COLOURS
+from glide_plan.execution.backends.scene_render import Box, oblique_camera, render_boxes
+from glide_plan.learning.appearance_job import LearntAppearances
+from grounding.demos.demo_folder import read_scene
+from perception.appearance.static_camera import camera_file_text
 
 EXAMPLE = ROOT / "examples" / "tower-5"
 

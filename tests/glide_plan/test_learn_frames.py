@@ -20,12 +20,12 @@ import pytest
 from conftest import ROOT, CliRun, run_glide
 
 import glide_plan as glide
-from glide_plan.backends.pybullet_world import COLOURS
-from glide_plan.backends.scene_render import Box, render_boxes
-from glide_plan.learn import LearntAppearances
-from grounding.demo import read_scene
-from perception.camera import PinholeCamera
-from perception.scene_frames import frames_csv_text
+from glide_plan.execution.backends.pybullet_world import COLOURS
+from glide_plan.execution.backends.scene_render import Box, render_boxes
+from glide_plan.learning.appearance_job import LearntAppearances
+from grounding.demos.demo_folder import read_scene
+from perception.appearance.scene_frames import frames_csv_text
+from perception.geometry.camera import PinholeCamera
 
 
 def cli(*args: object) -> CliRun:

@@ -4,17 +4,17 @@ from __future__ import annotations
 
 from conftest import DOMAINS, ROOT
 
-from glide_plan.backends.scene_render import Box, oblique_camera, render_boxes
-from glide_plan.grounder import load_fixations
-from glide_plan.names_from_appearance import appearance_evidence, declared_colours_of
-from glide_plan.palette import PALETTE
-from glide_plan.task import load_task
-from grounding.demo import read_scene
-from grounding.exact import ground_exact
-from grounding.instances import SegmentSummary
-from grounding.plan_posterior import InstanceEvidence, plan_posterior
-from perception.instance_learning import View
-from perception.table import CircleTable
+from glide_plan.execution.backends.scene_render import Box, oblique_camera, render_boxes
+from glide_plan.jobs.ground_demo import load_fixations
+from glide_plan.learning.names_from_appearance import appearance_evidence, declared_colours_of
+from glide_plan.learning.palette import PALETTE
+from glide_plan.task.loading import load_task
+from grounding.demos.demo_folder import read_scene
+from grounding.methods.exact import ground_exact
+from grounding.model.instances import SegmentSummary
+from grounding.posterior.plan_posterior import InstanceEvidence, plan_posterior
+from perception.appearance.instance_learning import View
+from perception.geometry.table import CircleTable
 
 EXAMPLE = ROOT / "examples" / "sort-6"
 

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 from conftest import DOMAINS, all_problems
 
-from glide_plan.pddl import PDDLError, read_task
+from glide_plan.pddl.reader import PDDLError, read_task
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
 TOWER5 = DOMAINS / "tower" / "problems" / "tower-5.pddl"
@@ -91,7 +91,7 @@ def test_not_a_problem_file(tmp_path: Path) -> None:
 
 
 def test_byte_order_mark_and_crlf_as_windows_editors_write(tmp_path: Path) -> None:
-    from glide_plan.task import load_task
+    from glide_plan.task.loading import load_task
 
     files = []
     for source in (DOMAINS / "sort" / "domain.pddl", DOMAINS / "sort" / "problems" / "sort-3.pddl"):

@@ -15,9 +15,9 @@ from pathlib import Path
 import pytest
 from conftest import DOMAINS
 
-import glide_plan.pddl as pddl
-from glide_plan.pddl import PDDLError, read_task
-from glide_plan.pddl_fast import NotFast, parse_fast
+import glide_plan.pddl.reader as pddl
+from glide_plan.pddl.fast_reader import NotFast, parse_fast
+from glide_plan.pddl.reader import PDDLError, read_task
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
 TOWER5 = DOMAINS / "tower" / "problems" / "tower-5.pddl"

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from conftest import DATA, DOMAINS, all_problems
 
-from glide_plan.enumerate import PlanningStatus, build_plan_graph
-from glide_plan.pddl import PddlTask
-from glide_plan.plan_set import ListStatus, PlanSetTooLarge
-from glide_plan.task import Task, UnsolvableError, load_task
-from glide_plan.validate import validate_up, validate_val
+from glide_plan.pddl.reader import PddlTask
+from glide_plan.pddl.validators import validate_up, validate_val
+from glide_plan.planning.plan_set import ListStatus, PlanSetTooLarge
+from glide_plan.planning.search import PlanningStatus, build_plan_graph
+from glide_plan.task.loading import Task, UnsolvableError, load_task
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
 SORT = DOMAINS / "sort" / "domain.pddl"
@@ -173,9 +173,9 @@ def test_sampling_with_slack_rejects_repeated_states() -> None:
 
 
 def test_slack_plan_set_for_grounding_walks_only_plans() -> None:
-    from grounding.instances import summarise
-    from grounding.plan_posterior import GroupEvidence, plan_posterior
-    from perception.table import CircleTable
+    from grounding.model.instances import summarise
+    from grounding.posterior.plan_posterior import GroupEvidence, plan_posterior
+    from perception.geometry.table import CircleTable
 
     exact = load_task(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=1).graph
     assert exact.as_plan_set() is exact  # no walk can repeat a state
@@ -233,9 +233,9 @@ def test_unsolvable_is_a_status_and_an_error(tmp_path: Path) -> None:
         UnsolvableError, match=r"impossible\.pddl: goal unreachable: none of the \d+ states"
     ):
         load_task(TOWER, bad)
-    from glide_plan.pddl import read_task
-    from glide_plan.roles import default_roles_path, read_roles
-    from glide_plan.strips import ground
+    from glide_plan.pddl.reader import read_task
+    from glide_plan.pddl.strips import ground
+    from glide_plan.task.roles import default_roles_path, read_roles
 
     task = read_task(TOWER, bad)
     result = build_plan_graph(

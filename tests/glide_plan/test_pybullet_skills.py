@@ -8,11 +8,11 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from glide_plan.backends.pybullet_skills import PlaceRecord, pick, place
-from glide_plan.backends.pybullet_world import GRASP_ABOVE_CENTRE_M, World, top_down
-from glide_plan.poses import transform
-from glide_plan.targets import TargetPlan
-from grounding.demo import Scene, SceneObject, TableModel
+from glide_plan.execution.backends.pybullet_skills import PlaceRecord, pick, place
+from glide_plan.execution.backends.pybullet_world import GRASP_ABOVE_CENTRE_M, World, top_down
+from glide_plan.execution.poses import transform
+from glide_plan.execution.targets import TargetPlan
+from grounding.demos.demo_folder import Scene, SceneObject, TableModel
 
 SIZE_M = 0.065
 TRANSIT_Z_M = 0.30

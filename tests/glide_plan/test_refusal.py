@@ -10,11 +10,11 @@ from pathlib import Path
 import pytest
 from conftest import DOMAINS, ROOT, run_glide
 
-from glide_plan.task import load_task
-from grounding import exact
-from grounding.state_lattice import forget_lattices
-from perception.fixations import read_fixations
-from perception.table import CircleTable
+from glide_plan.task.loading import load_task
+from grounding.methods import exact
+from grounding.posterior.state_lattice import forget_lattices
+from perception.fixations.program import read_fixations
+from perception.geometry.table import CircleTable
 
 SORT10 = DOMAINS / "sort" / "problems" / "sort-10.pddl"
 
@@ -53,8 +53,8 @@ def test_refusal_comes_before_the_grounding_stack_is_loaded(demo10: Path, tmp_pa
         "    runpy.run_module('glide_plan', run_name='__main__')\n"
         "except SystemExit:\n"
         "    pass\n"
-        "print(json.dumps(sorted(m for m in ('glide_plan.grounder', 'grounding.exact', "
-        "'grounding.segmentation', 'pydantic') if m in sys.modules)), file=sys.stderr)\n"
+        "print(json.dumps(sorted(m for m in ('glide_plan.jobs.ground_demo', 'grounding.methods.exact', "
+        "'grounding.segmentation.segment_chain', 'pydantic') if m in sys.modules)), file=sys.stderr)\n"
     )
     args = ["ground", str(demo10), "-p", str(SORT10), "--table-radius", "0.6"]
     args += ["--out", str(tmp_path / "g.json")]

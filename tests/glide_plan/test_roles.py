@@ -5,8 +5,8 @@ from pathlib import Path
 import pytest
 from conftest import DOMAINS, domain_dirs
 
-from glide_plan.pddl import read_task
-from glide_plan.roles import RolesError, read_roles
+from glide_plan.pddl.reader import read_task
+from glide_plan.task.roles import RolesError, read_roles
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
 TOWER5 = DOMAINS / "tower" / "problems" / "tower-5.pddl"

@@ -12,8 +12,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from glide_plan.roles import _plain_entry, action_roles
-from glide_plan.roles_file import validate_action_roles
+from glide_plan.task.roles import _plain_entry, action_roles
+from glide_plan.task.roles_file import validate_action_roles
 
 VALUES = st.one_of(
     st.sampled_from(["c", "?c", "", "object", "location", "OBJECT", "a b", "(x)", "place"]),
@@ -78,8 +78,8 @@ def test_other_entries_get_the_file_models_message(entry: dict[str, Any], messag
 def test_reading_the_bundled_roles_loads_no_pydantic() -> None:
     probe = (
         "import sys\n"
-        "from glide_plan.pddl import read_task\n"
-        "from glide_plan.roles import read_roles\n"
+        "from glide_plan.pddl.reader import read_task\n"
+        "from glide_plan.task.roles import read_roles\n"
         "from conftest import DOMAINS\n"
         "d = DOMAINS / 'tower'\n"
         "t = read_task(d / 'domain.pddl', d / 'problems' / 'tower-5.pddl')\n"

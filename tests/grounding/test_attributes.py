@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from grounding.attributes import AppearanceEvidence, declared_colours
-from perception.instance_learning import COLOUR_CLASSES
+from grounding.priors.attributes import AppearanceEvidence, declared_colours
+from perception.appearance.instance_learning import COLOUR_CLASSES
 
 
 def test_declared_colours_from_facts() -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from grounding.despike import spike_mask, window_medians
+from grounding.model.despike import spike_mask, window_medians
 
 
 @pytest.mark.parametrize("window", [1, 2, 3, 5, 6, 7])

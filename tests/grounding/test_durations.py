@@ -11,20 +11,14 @@ import pytest
 from conftest import DOMAINS
 from pydantic import ValidationError
 
-from glide_plan.demos import simulate_demo
-from glide_plan.task import load_task
-from grounding.demo import read_truth
-from grounding.durations import (
-    fit_durations,
-    interval_log_prior,
-    interval_samples,
-    segment_with_durations,
-    tempo_s,
-)
+from glide_plan.jobs.demo_jobs import simulate_demo
+from glide_plan.task.loading import load_task
+from grounding.demos.demo_folder import read_truth
+from grounding.demos.simulator import SimConfig
 from grounding.errors import GroundingError, InfeasibleSegmentation
-from grounding.exact import ground_exact
-from grounding.likelihood import PairLogLik, pair_loglik
-from grounding.params import (
+from grounding.methods.exact import ground_exact
+from grounding.model.likelihood import PairLogLik, pair_loglik
+from grounding.model.params import (
     Durations,
     FreeEnds,
     Glances,
@@ -33,9 +27,15 @@ from grounding.params import (
     SegmentationParams,
     with_values,
 )
-from grounding.segmentation import segment
-from grounding.simulate import SimConfig
-from perception.fixations import read_fixations
+from grounding.priors.durations import (
+    fit_durations,
+    interval_log_prior,
+    interval_samples,
+    segment_with_durations,
+    tempo_s,
+)
+from grounding.segmentation.segment_chain import segment
+from perception.fixations.program import read_fixations
 
 STEP = LikelihoodParams(kind="step", outlier_weight=0.01)
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import grounding.segmentation as segmentation
-from grounding.segmentation import dominant_dwells
+import grounding.segmentation.segment_chain as segmentation
+from grounding.segmentation.segment_chain import dominant_dwells
 
 
 def _all_pairs(xy: np.ndarray, items: np.ndarray, choose: str) -> np.ndarray:

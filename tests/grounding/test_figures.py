@@ -7,8 +7,8 @@ from pathlib import Path
 import cv2
 import matplotlib
 
-from grounding.figures import plot_error_histogram, symbol_colours
-from perception.colour_names import NAMED_RGBA
+from grounding.report.figures import plot_error_histogram, symbol_colours
+from perception.appearance.colour_names import NAMED_RGBA
 
 
 def test_symbols_take_their_declared_or_named_colour() -> None:

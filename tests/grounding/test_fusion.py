@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 from conftest import DOMAINS
 
-from glide_plan.task import load_task
-from grounding.exact import ground_exact
-from grounding.fusion import fuse_instances, ground_demos
-from grounding.known_places import KnownPlace, KnownPlaces
-from grounding.method import Grounding
-from grounding.simulate import SimConfig, SimulatedDemo, random_layout, simulate
-from grounding.simulate import symbols_needing_places as symbols
-from perception.fixations import FixationProgram
-from perception.table import CircleTable
+from glide_plan.task.loading import load_task
+from grounding.demos.simulator import SimConfig, SimulatedDemo, random_layout, simulate
+from grounding.demos.simulator import symbols_needing_places as symbols
+from grounding.methods.exact import ground_exact
+from grounding.methods.fusion import fuse_instances, ground_demos
+from grounding.methods.result import Grounding
+from grounding.priors.known_places import KnownPlace, KnownPlaces
+from perception.fixations.program import FixationProgram
+from perception.geometry.table import CircleTable
 
 SORT = DOMAINS / "sort" / "domain.pddl"
 SORT3 = DOMAINS / "sort" / "problems" / "sort-3.pddl"

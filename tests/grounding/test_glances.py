@@ -18,16 +18,16 @@ import pytest
 from conftest import DOMAINS
 from typer.testing import CliRunner
 
-from glide_plan.cli import app
-from grounding.glances import LagTerms, segment_with_glances
-from grounding.likelihood import PairLogLik, pair_loglik
-from grounding.params import ROBUST, with_values
-from grounding.resample import bin_medians, resample
-from grounding.segmentation import segment
-from grounding.simulate import SimConfig, simulate
-from perception.fixations import FixationProgram
-from perception.labels import FixationLabel
-from perception.table import CircleTable
+from glide_plan.cli.app import app
+from grounding.demos.simulator import SimConfig, simulate
+from grounding.model.likelihood import PairLogLik, pair_loglik
+from grounding.model.params import ROBUST, with_values
+from grounding.model.resample import bin_medians, resample
+from grounding.segmentation.glances import LagTerms, segment_with_glances
+from grounding.segmentation.segment_chain import segment
+from perception.fixations.labels import FixationLabel
+from perception.fixations.program import FixationProgram
+from perception.geometry.table import CircleTable
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
 TOWER5 = DOMAINS / "tower" / "problems" / "tower-5.pddl"
@@ -214,7 +214,7 @@ def _runs(labels: np.ndarray, code: int) -> list[int]:
 
 @pytest.mark.parametrize("rate_hz", [60.0, 240.0])
 def test_simulator_durations_are_in_seconds_at_any_rate(rate_hz: float) -> None:
-    from glide_plan.task import load_task
+    from glide_plan.task.loading import load_task
 
     plan = load_task(TOWER, TOWER5).graph.sample(np.random.default_rng(0))
     config = SimConfig(
@@ -402,8 +402,8 @@ def test_rising_stages_make_a_glance_long_look_an_unlikely_item() -> None:
 
 def test_despiking_removes_a_burst_longer_than_half_its_window() -> None:
     """A 4-sample burst (5/60 s) inside a dwell: one round leaves its edges, rounds don't."""
-    from grounding.despike import spike_mask
-    from grounding.method import prepare
+    from grounding.methods.result import prepare
+    from grounding.model.despike import spike_mask
 
     rng = np.random.default_rng(3)
     xy = rng.normal(0.0, 0.003, (40, 2))

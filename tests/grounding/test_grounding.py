@@ -8,18 +8,18 @@ import numpy as np
 import pytest
 from conftest import DOMAINS
 
-from glide_plan.plan_set import PlanGraph
-from glide_plan.task import load_task
+from glide_plan.planning.plan_set import PlanGraph
+from glide_plan.task.loading import load_task
+from grounding.demos.scoring import partition
+from grounding.demos.simulator import SimConfig, SimulatedDemo, simulate
 from grounding.errors import GroundingError
-from grounding.evaluate import partition
-from grounding.exact import ground_exact
-from grounding.importance_sampling import ground_is
-from grounding.instances import instance_keys, summarise
-from grounding.params import PAPER, ROBUST
-from grounding.plan_posterior import GroupEvidence, plan_posterior
-from grounding.simulate import SimConfig, SimulatedDemo, simulate
-from perception.fixations import FixationProgram
-from perception.table import CircleTable
+from grounding.methods.exact import ground_exact
+from grounding.methods.importance_sampling import ground_is
+from grounding.model.instances import instance_keys, summarise
+from grounding.model.params import PAPER, ROBUST
+from grounding.posterior.plan_posterior import GroupEvidence, plan_posterior
+from perception.fixations.program import FixationProgram
+from perception.geometry.table import CircleTable
 
 TABLE = CircleTable(0.6)
 
@@ -212,7 +212,7 @@ def test_fewer_fixations_than_segments() -> None:
 
 
 def test_linear_plan_grounds_like_a_one_plan_graph() -> None:
-    from grounding.plans import LinearPlan
+    from grounding.model.plan_protocol import LinearPlan
 
     graph, demo = _demo("tower:tower-5", 1)
     program = program_of(demo.table_xy_m, demo.t_s)
@@ -226,7 +226,7 @@ def test_linear_plan_grounds_like_a_one_plan_graph() -> None:
 
 
 def test_dominant_dwell_longest_or_last() -> None:
-    from grounding.segmentation import dominant_dwell
+    from grounding.segmentation.segment_chain import dominant_dwell
 
     rng = np.random.default_rng(0)
     long_look = rng.normal([0.0, 0.0], 0.002, (30, 2))
@@ -239,7 +239,7 @@ def test_dominant_dwell_longest_or_last() -> None:
 
 
 def test_dwells_of_many_segments_are_trimmed_independently() -> None:
-    from grounding.segmentation import dominant_dwell, dominant_dwells
+    from grounding.segmentation.segment_chain import dominant_dwell, dominant_dwells
 
     rng = np.random.default_rng(3)
     xy = np.cumsum(rng.normal(0.0, 0.015, (200, 2)), axis=0)
@@ -257,8 +257,8 @@ def test_dwells_of_many_segments_are_trimmed_independently() -> None:
 
 
 def test_beliefs_from_segment_sums_match_the_fixations() -> None:
-    from grounding.instances import beliefs
-    from grounding.plans import Step
+    from grounding.model.instances import beliefs
+    from grounding.model.plan_protocol import Step
 
     rng = np.random.default_rng(4)
     xy = rng.normal(0.0, 0.1, (120, 2))
@@ -290,7 +290,7 @@ def test_beliefs_from_segment_sums_match_the_fixations() -> None:
 
 
 def test_posterior_too_large_is_a_clear_error() -> None:
-    from grounding.plan_posterior import PosteriorTooLarge
+    from grounding.posterior.plan_posterior import PosteriorTooLarge
 
     graph = load_task(*task("sort", "sort-6")).graph
     rng = np.random.default_rng(0)
@@ -344,7 +344,7 @@ def test_beam_is_exact_when_wide_and_a_bounded_approximation_when_narrow() -> No
 def test_window_medians_equal_numpy_medians(window: int) -> None:
     from numpy.lib.stride_tricks import sliding_window_view
 
-    from grounding.despike import window_medians
+    from grounding.model.despike import window_medians
 
     values = np.random.default_rng(window).normal(size=(40, 2))
     expected = np.median(sliding_window_view(values, window, axis=0), axis=2)

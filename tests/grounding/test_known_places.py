@@ -9,12 +9,14 @@ import numpy as np
 import pytest
 from conftest import DOMAINS
 
-from glide_plan.demos import simulate_demo
-from glide_plan.grounder import ground
-from glide_plan.task import load_task
-from grounding.demo import read_truth
-from grounding.instances import summarise
-from grounding.known_places import (
+from glide_plan.jobs.demo_jobs import simulate_demo
+from glide_plan.jobs.ground_demo import ground
+from glide_plan.task.loading import load_task
+from grounding.demos.demo_folder import read_truth
+from grounding.demos.simulator import SimConfig
+from grounding.model.instances import summarise
+from grounding.posterior.plan_posterior import GroupEvidence
+from grounding.priors.known_places import (
     KnownPlace,
     KnownPlaceEvidence,
     KnownPlaces,
@@ -22,8 +24,6 @@ from grounding.known_places import (
     places_path,
     read_places,
 )
-from grounding.plan_posterior import GroupEvidence
-from grounding.simulate import SimConfig
 from perception.errors import InputFileError
 
 SORT = DOMAINS / "sort" / "domain.pddl"

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from grounding.likelihood import pair_loglik, per_second
-from grounding.params import LikelihoodParams
+from grounding.model.likelihood import pair_loglik, per_second
+from grounding.model.params import LikelihoodParams
 
 D_MAX = 1.2
 XY = np.array([[0.0, 0.0], [0.004, 0.0], [0.30, 0.0], [0.302, 0.003], [0.0, 0.5]])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from grounding.log_cumsum import BLOCK, SEQUENTIAL_BELOW, log_cumsum_exp
+from grounding.segmentation.log_cumsum import BLOCK, SEQUENTIAL_BELOW, log_cumsum_exp
 
 
 def _rows(seed: int) -> list[np.ndarray]:

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from conftest import DATA, DOMAINS
 
-from glide_plan.gaipat import import_trial
-from glide_plan.grounder import ground
-from glide_plan.task import load_task
-from grounding.demo import read_truth
-from grounding.params import ModelParams, PickLooks, with_values
-from grounding.pick_looks import dwell_groups, pick_look_weights
-from perception.fixations import read_fixations
+from glide_plan.jobs.gaipat_trials import import_trial
+from glide_plan.jobs.ground_demo import ground
+from glide_plan.task.loading import load_task
+from grounding.demos.demo_folder import read_truth
+from grounding.model.params import ModelParams, PickLooks, with_values
+from grounding.priors.pick_looks import dwell_groups, pick_look_weights
+from perception.fixations.program import read_fixations
 
 GAIPAT = DATA / "gaipat"
 DUPLO = DOMAINS / "duplo" / "domain.pddl"

@@ -8,22 +8,22 @@ import numpy as np
 import pytest
 from conftest import DOMAINS
 
-from glide_plan.demos import simulate_demo
-from glide_plan.task import load_task
-from grounding.calibration import calibrated, shifted
-from grounding.demo import read_truth
-from grounding.exact import ground_exact
-from grounding.known_places import (
+from glide_plan.jobs.demo_jobs import simulate_demo
+from glide_plan.task.loading import load_task
+from grounding.demos.demo_folder import read_truth
+from grounding.demos.simulator import SimConfig
+from grounding.methods.exact import ground_exact
+from grounding.model.params import ROBUST, with_values
+from grounding.priors.calibration import calibrated, shifted
+from grounding.priors.known_places import (
     KnownPlace,
     KnownPlaces,
     as_seen,
     fit_level_drift,
     read_places,
 )
-from grounding.params import ROBUST, with_values
-from grounding.simulate import SimConfig
 from perception.errors import GlideError
-from perception.fixations import read_fixations
+from perception.fixations.program import read_fixations
 
 SORT = DOMAINS / "sort" / "domain.pddl"
 SORT3 = DOMAINS / "sort" / "problems" / "sort-3.pddl"

@@ -13,23 +13,23 @@ import numpy as np
 import pytest
 from conftest import DOMAINS, ROOT
 
-import grounding.exact as exact
-from glide_plan.task import load_task
-from grounding.evaluate import partition
-from grounding.instances import summarise
-from grounding.known_places import KnownPlace, KnownPlaceEvidence, KnownPlaces
-from grounding.plan_posterior import (
+import grounding.methods.exact as exact
+from glide_plan.task.loading import load_task
+from grounding.demos.scoring import partition
+from grounding.demos.simulator import SimConfig, simulate
+from grounding.model.instances import summarise
+from grounding.model.plan_protocol import Step
+from grounding.posterior.plan_posterior import (
     GroupEvidence,
     PlanPosterior,
     PosteriorTooLarge,
     plan_posterior,
     state_lattice,
 )
-from grounding.plans import Step
-from grounding.simulate import SimConfig, simulate
-from grounding.state_lattice import StateLattice
-from perception.fixations import FixationProgram
-from perception.table import CircleTable
+from grounding.posterior.state_lattice import StateLattice
+from grounding.priors.known_places import KnownPlace, KnownPlaceEvidence, KnownPlaces
+from perception.fixations.program import FixationProgram
+from perception.geometry.table import CircleTable
 
 TABLE = CircleTable(0.6)
 
@@ -263,7 +263,7 @@ def test_plan_counts_past_64_bits_stay_exact() -> None:
 
 
 def test_lattices_are_kept_for_the_next_demo_and_recounted_per_bound() -> None:
-    from grounding.state_lattice import forget_lattices, lattice_of
+    from grounding.posterior.state_lattice import forget_lattices, lattice_of
 
     forget_lattices()
     graph = _graph("sort:sort-6")
@@ -280,7 +280,7 @@ def test_lattices_are_kept_for_the_next_demo_and_recounted_per_bound() -> None:
 
 
 class _ProtocolOnly:
-    """A plan set seen through the :class:`~grounding.plans.PlanSet` protocol alone."""
+    """A plan set seen through the :class:`~grounding.model.plan_protocol.PlanSet` protocol alone."""
 
     def __init__(self, inner: Any) -> None:
         self.inner = inner
@@ -323,7 +323,7 @@ def test_the_edge_table_reads_the_graph_as_the_protocol_does(slack: int) -> None
 
 
 def test_signatures_merge_exactly_even_when_their_hashes_collide() -> None:
-    from grounding.state_lattice import _merge
+    from grounding.posterior.state_lattice import _merge
 
     rng = np.random.default_rng(5)
     nodes = rng.integers(10, 14, 300)

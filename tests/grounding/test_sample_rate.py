@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from conftest import DOMAINS
 
-from glide_plan.task import load_task
-from grounding.exact import ground_exact
-from grounding.params import ROBUST
-from grounding.simulate import SimConfig, draw_behaviour, sample_behaviour, simulate
-from perception.fixations import FixationProgram
-from perception.labels import FixationLabel
-from perception.table import CircleTable
+from glide_plan.task.loading import load_task
+from grounding.demos.simulator import SimConfig, draw_behaviour, sample_behaviour, simulate
+from grounding.methods.exact import ground_exact
+from grounding.model.params import ROBUST
+from perception.fixations.labels import FixationLabel
+from perception.fixations.program import FixationProgram
+from perception.geometry.table import CircleTable
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
 TOWER5 = DOMAINS / "tower" / "problems" / "tower-5.pddl"

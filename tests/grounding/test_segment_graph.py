@@ -1,6 +1,6 @@
 """The segment graph's forward-backward in bounded memory equals the one that keeps every row.
 
-:class:`~grounding.segment_graph.GraphPass` keeps only checkpoint rows and recomputes
+:class:`~grounding.segmentation.segment_graph.GraphPass` keeps only checkpoint rows and recomputes
 one block of nodes at a time for the back-tracking and the backward pass; whatever
 the block size (one node per block, the default, one block holding every node), the
 evidence, the MAP segmentation and the boundary posterior are the same to the bit.
@@ -14,12 +14,12 @@ import itertools
 import numpy as np
 import pytest
 
-import grounding.glances as glances
-from grounding.glances import LagTerms, segment_with_glances
-from grounding.likelihood import pair_loglik
-from grounding.params import ROBUST
-from grounding.segment_graph import GraphNode, GraphPass, _crossing, _cuts
-from grounding.segmentation import Segmentation
+import grounding.segmentation.glances as glances
+from grounding.model.likelihood import pair_loglik
+from grounding.model.params import ROBUST
+from grounding.segmentation.glances import LagTerms, segment_with_glances
+from grounding.segmentation.segment_chain import Segmentation
+from grounding.segmentation.segment_graph import GraphNode, GraphPass, _crossing, _cuts
 
 
 def _demo(seed: int, t_len: int) -> tuple[np.ndarray, np.ndarray]:
@@ -91,7 +91,7 @@ def test_a_chain_of_three_nodes_scores_every_path() -> None:
 
 def _sequential_kernels(monkeypatch: pytest.MonkeyPatch) -> None:
     """The former kernels: numpy's sequential accumulate and the log-domain count."""
-    import grounding.segment_graph as segment_graph
+    import grounding.segmentation.segment_graph as segment_graph
 
     def sequential(x: np.ndarray, out: np.ndarray) -> np.ndarray:
         return np.logaddexp.accumulate(x, out=out)
@@ -151,9 +151,9 @@ def test_the_tower_example_grounds_as_with_the_sequential_kernels(
 ) -> None:
     from conftest import ROOT
 
-    from glide_plan.grounder import ground
-    from glide_plan.task import load_task
-    from perception.table import CircleTable
+    from glide_plan.jobs.ground_demo import ground
+    from glide_plan.task.loading import load_task
+    from perception.geometry.table import CircleTable
 
     task = load_task(
         ROOT / "domains/tower/domain.pddl", ROOT / "domains/tower/problems/tower-5.pddl", None

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from grounding.errors import InfeasibleSegmentation
-from grounding.likelihood import PairLogLik, pair_loglik
-from grounding.params import PAPER, ROBUST, LikelihoodParams
-from grounding.segmentation import segment
+from grounding.model.likelihood import PairLogLik, pair_loglik
+from grounding.model.params import PAPER, ROBUST, LikelihoodParams
+from grounding.segmentation.segment_chain import segment
 
 
 def score_of(pl: PairLogLik, bounds: list[list[int]], t_len: int) -> float:
@@ -139,7 +139,7 @@ def test_long_program_is_split_at_the_transitions() -> None:
 
 @pytest.mark.parametrize(("t_len", "k_len"), [(50, 5), (3000, 301)])  # floats; log domain
 def test_count_of_unconstrained_segmentations_is_the_binomial(t_len: int, k_len: int) -> None:
-    from grounding.segmentation import _log_binom, _log_count
+    from grounding.segmentation.segment_chain import _log_binom, _log_count
 
     head, tail = np.zeros(t_len, bool), np.zeros(t_len, bool)
     head[0] = tail[-1] = True

@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 from conftest import DATA, DOMAINS
 
-from glide_plan.gaipat import import_trial
-from glide_plan.grounder import ground
-from glide_plan.task import load_task
-from grounding.demo import read_truth
-from grounding.known_places import KnownPlace, KnownPlaces
-from grounding.method import Grounding
-from grounding.params import SelfRefine, with_values
-from grounding.self_refine import look_priors
-from perception.fixations import read_fixations
+from glide_plan.jobs.gaipat_trials import import_trial
+from glide_plan.jobs.ground_demo import ground
+from glide_plan.task.loading import load_task
+from grounding.demos.demo_folder import read_truth
+from grounding.methods.result import Grounding
+from grounding.model.params import SelfRefine, with_values
+from grounding.priors.known_places import KnownPlace, KnownPlaces
+from grounding.priors.self_refine import look_priors
+from perception.fixations.program import read_fixations
 
 GAIPAT = DATA / "gaipat"
 DUPLO = DOMAINS / "duplo" / "domain.pddl"

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from grounding.plan_posterior import PlanPosterior, PlanScore
-from grounding.plans import Step
-from grounding.symmetry import MapTies, ObjectSymmetry, interchangeable_groups, map_ties
+from grounding.model.plan_protocol import Step
+from grounding.posterior.plan_posterior import PlanPosterior, PlanScore
+from grounding.posterior.symmetry import MapTies, ObjectSymmetry, interchangeable_groups, map_ties
 
 OBJECTS = {"a": "cube", "b": "cube", "c": "cube", "bin1": "bin", "bin2": "bin", "t": "surface"}
 INIT = [("on", (c, "t")) for c in ("a", "b", "c")] + [("hand-empty", ())]

@@ -31,8 +31,8 @@ import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from perception.camera import CameraModel, read_neon_scene_camera
-from perception.markers import MarkersFile, TagLayout, layout_from_model
+from perception.gaze3d.markers import MarkersFile, TagLayout, layout_from_model
+from perception.geometry.camera import CameraModel, read_neon_scene_camera
 
 NEON_JSON = Path(__file__).resolve().parent.parent / "data" / "neon" / "scene_camera.json"
 

@@ -3,14 +3,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from perception.appearance import (
+from perception.appearance.crops import (
     AppearanceError,
     associate,
     detect,
     learn_appearance,
     object_blobs,
 )
-from perception.camera import PinholeCamera
+from perception.geometry.camera import PinholeCamera
 
 
 def scene() -> np.ndarray:

@@ -7,13 +7,13 @@ import msgpack
 import numpy as np
 import pytest
 
-from perception.camera import (
+from perception.errors import InputFileError
+from perception.geometry.camera import (
     CameraModel,
     read_neon_scene_camera,
     read_pupil_intrinsics,
     read_tobii_g3_calibration,
 )
-from perception.errors import InputFileError
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 NEON_JSON = DATA / "neon" / "scene_camera.json"

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from perception.errors import OutputFileError
-from perception.files import (
+from perception.io.files import (
     _Journal,
     atomic_write_text,
     clean_stale_temporaries,

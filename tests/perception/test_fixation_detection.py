@@ -5,15 +5,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from perception.fixation_agreement import agreement, cohen_kappa, interval_iou
-from perception.fixation_detection import (
+from perception.fixations.agreement import agreement, cohen_kappa, interval_iou
+from perception.fixations.detection import (
     angle_deg,
     detect_idt,
     detect_ivt,
     events_from_intervals,
     rays_from_plane,
 )
-from perception.pupil_core import read_player_export
+from perception.recordings.pupil_core import read_player_export
 
 REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
 

@@ -7,11 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from perception.camera import CameraModel
-from perception.demo_import import detect_fixations
 from perception.errors import InputFileError
-from perception.fixation_agreement import agreement
-from perception.fixation_head_motion import (
+from perception.fixations.agreement import agreement
+from perception.fixations.head_motion import (
     INVISIBLE_IVT,
     NEON_COMPANION_IVAT,
     NEON_IVAT,
@@ -19,9 +17,11 @@ from perception.fixation_head_motion import (
     detect_ivat,
     parameters_for,
 )
-from perception.imu import NEON_CAMERA_FROM_IMU, ImuSamples, rotations_between
-from perception.neon import read_cloud_timeseries, read_neon_native
-from perception.recording import Recording
+from perception.fixations.imu import NEON_CAMERA_FROM_IMU, ImuSamples, rotations_between
+from perception.geometry.camera import CameraModel
+from perception.recordings.import_demo import detect_fixations
+from perception.recordings.neon import read_cloud_timeseries, read_neon_native
+from perception.recordings.recording import Recording
 
 REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
 CAMERA = CameraModel(
@@ -206,7 +206,7 @@ def test_vendor_like_records_how_head_motion_was_handled() -> None:
     _, no_imu = detect_fixations(replace(rec, imu=None), "vendor-like")
     assert no_imu.parameters["head_motion"] == "not compensated: the recording has no IMU"
     # other devices: their own software's algorithm
-    from perception.tobii import read_tobii
+    from perception.recordings.tobii import read_tobii
 
     _, tobii = detect_fixations(read_tobii(REC / "tobii-glasses2"), "vendor-like")
     assert tobii.name == "ivt"

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from perception.errors import InputFileError, OptionError
-from perception.fixations import read_fixations, read_labelled_fixations
-from perception.table import parse_table
+from perception.fixations.program import read_fixations, read_labelled_fixations
+from perception.geometry.table import parse_table
 
 TABLE = parse_table(0.6, None)
 
@@ -119,7 +119,7 @@ def test_atomic_writes_get_the_usual_permissions(tmp_path: Path) -> None:
     import os
     import stat
 
-    from perception.files import atomic_write_text
+    from perception.io.files import atomic_write_text
 
     mask = os.umask(0o022)
     try:

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
-import perception.fixations as fixations
+import perception.fixations.program as fixations
 from perception.errors import InputFileError
-from perception.fixations import FixationProgram, read_labelled_fixations
-from perception.table import CircleTable
+from perception.fixations.program import FixationProgram, read_labelled_fixations
+from perception.geometry.table import CircleTable
 
 TABLE = CircleTable(0.6)
 

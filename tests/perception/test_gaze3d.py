@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from glide_plan.cli import app
+from glide_plan.cli.app import app
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import render_neon

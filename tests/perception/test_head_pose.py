@@ -8,7 +8,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from perception.errors import InputFileError
-from perception.head_pose import (
+from perception.gaze3d.head_pose import (
     NO_TAGS,
     POSE_OK,
     DetectedTags,
@@ -18,8 +18,8 @@ from perception.head_pose import (
     estimate_pose,
     poses_at,
 )
-from perception.scene_video import SceneVideo
-from perception.slam_poses import fill_from_slam, read_pose_file
+from perception.gaze3d.scene_video import SceneVideo
+from perception.gaze3d.slam_poses import fill_from_slam, read_pose_file
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import render_neon

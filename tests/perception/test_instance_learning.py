@@ -8,11 +8,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from glide_plan.backends.scene_render import Box, Lighting, oblique_camera, render_boxes
-from perception.appearance import AppearanceError
+from glide_plan.execution.backends.scene_render import Box, Lighting, oblique_camera, render_boxes
+from perception.appearance.crops import AppearanceError
+from perception.appearance.instance_learning import (
+    COLOUR_CLASSES,
+    InstanceLearner,
+    View,
+    colour_classes,
+)
+from perception.appearance.static_camera import camera_file_text, read_camera_file, read_image
 from perception.errors import InputFileError
-from perception.instance_learning import COLOUR_CLASSES, InstanceLearner, View, colour_classes
-from perception.static_camera import camera_file_text, read_camera_file, read_image
 
 BOXES = [
     Box("red-1", (0.20, -0.15), 0.065, (0.9, 0.1, 0.1), 0.3),

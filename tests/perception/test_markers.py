@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from perception.errors import InputFileError
-from perception.markers import read_markers, tag_corners_table_m
+from perception.gaze3d.markers import read_markers, tag_corners_table_m
 
 MINIMAL = 'family = "tag36h11"\nsize_m = 0.06\n[tags]\n0 = [0.05, 0.05, 0.0]\n'
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from perception.errors import InputFileError
-from perception.neon import read_cloud_timeseries, read_marker_mapper, read_neon_native
-from perception.recording import SurfacePlacement
+from perception.recordings.neon import read_cloud_timeseries, read_marker_mapper, read_neon_native
+from perception.recordings.recording import SurfacePlacement
 
 REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
 NATIVE, CLOUD, MAPPER = REC / "neon-native", REC / "invisible-cloud", REC / "neon-surface"

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from perception.errors import InputFileError
-from perception.pupil_core import read_player_export, read_surface_export
-from perception.recording import SurfacePlacement
+from perception.recordings.pupil_core import read_player_export, read_surface_export
+from perception.recordings.recording import SurfacePlacement
 
 REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
 PLAYER, SURF = REC / "pupil-player", REC / "pupil-surface"

@@ -2,7 +2,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from perception.raycast import cast_to_table
+from perception.geometry.raycast import cast_to_table
 
 
 def _looking_down(x: float, y: float, z: float) -> np.ndarray:

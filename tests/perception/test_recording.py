@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import perception.recording as recording_mod
-from perception.demo_import import import_recording
+import perception.recordings.recording as recording_mod
 from perception.errors import InputFileError, OptionError
-from perception.fixations import read_fixations
-from perception.neon import read_marker_mapper, read_neon_native
-from perception.recording import RecordingInfo, SurfacePlacement, parse_surface_placement
-from perception.table import parse_table
+from perception.fixations.program import read_fixations
+from perception.geometry.table import parse_table
+from perception.recordings.import_demo import import_recording
+from perception.recordings.neon import read_marker_mapper, read_neon_native
+from perception.recordings.recording import RecordingInfo, SurfacePlacement, parse_surface_placement
 
 REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
 SURFACE = SurfacePlacement(0.6, 0.4, (-0.3, -0.2))
@@ -104,7 +104,7 @@ def test_a_folder_that_is_not_a_demo_folder_is_not_replaced(tmp_path: Path) -> N
 
 
 def test_vendor_fixations_required_for_vendor(tmp_path: Path) -> None:
-    from perception.tobii import read_tobii
+    from perception.recordings.tobii import read_tobii
 
     with pytest.raises(
         OptionError, match=r"--fixations vendor: this tobii export holds no fixations"

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from perception.errors import InputFileError
-from perception.tobii import read_glasses2, read_glasses3, read_tobii
+from perception.recordings.tobii import read_glasses2, read_glasses3, read_tobii
 
 REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
 G2, G3 = REC / "tobii-glasses2", REC / "tobii-glasses3"

@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from perception.demo_import import IVT_PARAMETERS
 from perception.errors import InputFileError
-from perception.fixation_agreement import agreement
-from perception.fixation_detection import angle_deg, detect_ivt
-from perception.tobii_pro_lab import read_pro_lab_tsv
+from perception.fixations.agreement import agreement
+from perception.fixations.detection import angle_deg, detect_ivt
+from perception.recordings.import_demo import IVT_PARAMETERS
+from perception.recordings.tobii_pro_lab import read_pro_lab_tsv
 
 FIXTURE = Path(__file__).resolve().parent.parent / "data" / "recordings" / "tobii-pro-lab"
 TSV = FIXTURE / "Data Export.tsv"
@@ -189,7 +189,7 @@ def test_without_the_classification_there_is_no_reference(tmp_path: Path) -> Non
 
 
 def test_an_importer_given_the_export_names_what_it_found() -> None:
-    from perception.neon import read_cloud_timeseries
+    from perception.recordings.neon import read_cloud_timeseries
 
     with pytest.raises(
         InputFileError, match=r"found a Tobii Pro Lab data export \(\.tsv, screen-based"

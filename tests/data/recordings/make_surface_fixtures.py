@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from perception.neon import read_cloud_timeseries
-from perception.pupil_core import read_player_export
+from perception.recordings.neon import read_cloud_timeseries
+from perception.recordings.pupil_core import read_player_export
 
 ROOT = Path("tests/data/recordings")
 

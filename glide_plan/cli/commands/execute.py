@@ -1,0 +1,140 @@
+"""``glide execute``: a grounded plan as robot targets, executed by a backend."""
+
+from __future__ import annotations
+
+import enum
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from glide_plan.cli import limits as lim
+from glide_plan.cli.support import (
+    EXIT_ROBOT_FAILED,
+    is_stdout,
+    reports_errors,
+    write_document,
+)
+
+app = typer.Typer(add_completion=False)
+
+
+class Backend(enum.StrEnum):
+    """Robot backends."""
+
+    dry_run = "dry-run"
+    pybullet = "pybullet"
+
+
+@app.command("execute")
+@reports_errors
+def execute(
+    grounded: Annotated[Path, typer.Argument(help="Grounded plan JSON (from glide ground).")],
+    backend: Annotated[Backend, typer.Option("--backend", help="Robot backend.")] = Backend.dry_run,
+    scene: Annotated[
+        Path | None, typer.Option("--scene", help="Objects on the table (scene.json).")
+    ] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Write the targets (JSON; - : stdout).")
+    ] = None,
+    strict: Annotated[
+        bool, typer.Option("--strict", help="Refuse steps whose instance is too uncertain.")
+    ] = False,
+    max_sigma: Annotated[
+        float | None,
+        typer.Option(
+            "--max-sigma",
+            callback=lim.in_range(0.0, lim.TABLE_RANGE_M[1], unit="m"),
+            help="Grasp threshold on an instance's 1-sigma (m) (default: half the object size).",
+        ),
+    ] = None,
+    table_pose: Annotated[
+        str | None,
+        typer.Option(
+            "--table-pose",
+            help="Table frame in the robot's world: X,Y,Z,YAW_DEG (default: 0,0,0,0).",
+        ),
+    ] = None,
+    frame_id: Annotated[
+        str, typer.Option("--frame-id", help="The world frame's name in the poses.")
+    ] = "world",
+    object_size: Annotated[
+        float | None,
+        typer.Option(
+            "--object-size", help="Object size (m) (default: the sizes the grounded plan records)."
+        ),
+    ] = None,
+    no_refine: Annotated[
+        bool, typer.Option("--no-refine", help="pybullet: act on the grounded positions only.")
+    ] = False,
+) -> None:
+    """Turn a grounded plan into robot pick/place targets and execute them.
+
+    Exit code 3: the robot failed a step (the input was fine).
+    """
+    import json
+
+    from glide_plan.execution.backends import execute as run_targets
+    from glide_plan.execution.targets import make_targets, parse_table_pose, sizes_of
+    from glide_plan.jobs.ground_demo import read_grounded
+    from grounding.demos.demo_folder import read_scene
+
+    plan_file = read_grounded(grounded)
+    targets = make_targets(
+        plan_file,
+        parse_table_pose(table_pose),
+        sizes_of(plan_file, object_size),
+        frame_id=frame_id,
+        max_sigma_m=max_sigma,
+        strict=strict,
+    )
+    scene_model = read_scene(scene) if scene is not None else None
+    report = run_targets(targets, backend.value, scene_model, refine=not no_refine)
+    text = targets.model_dump_json(indent=2) + "\n"
+    if out is not None:
+        write_document(out, text)
+    for flagged in targets.uncertain_steps:
+        typer.echo(
+            f"warning: step {flagged} is uncertain (instance 1-sigma above --max-sigma)", err=True
+        )
+    if backend is Backend.dry_run:
+        where = "" if out is None else f" -> {'stdout' if is_stdout(out) else out}"
+        typer.echo(f"{len(targets.targets)} targets{where}", err=True)
+        if out is None:
+            typer.echo(text, nl=False)
+        return
+    for o in report.steps:
+        status = "ok  " if o.success else "FAIL"
+        typer.echo(
+            f"step {o.step:2d} {o.kind:5s} {o.object:12s} {status} {o.message}", err=is_stdout(out)
+        )
+    post = plan_file.posterior
+    tied = post.map_ties or post.map_class_size or 1
+    if tied > 1:  # the robot acted on the grounded instances, not on their names
+        what = "gaze and appearance" if plan_file.parameters.get("appearance") else "gaze"
+        orbits = (
+            f" ({post.map_orbits} up to renaming interchangeable objects)"
+            if post.map_orbits is not None
+            else ""
+        )
+        typer.echo(
+            f"note: names ambiguous: {what} cannot tell this plan from {tied - 1} other(s)"
+            f"{orbits}; the robot executed the demonstrated sequence of positions, on the "
+            "objects found there",
+            err=True,
+        )
+    typer.echo(
+        json.dumps(
+            {
+                "success": report.success,
+                "names_ambiguous": tied > 1,
+                "message": report.message,
+                "stacks": report.stacks,
+                "wall_s": round(report.wall_s, 2),
+                "sim_s": round(report.sim_s, 2),
+            }
+        ),
+        err=is_stdout(out),
+    )
+    if not report.success:
+        raise typer.Exit(EXIT_ROBOT_FAILED)

@@ -1,0 +1,314 @@
+"""``glide import <format>``: eye-tracker recordings in, demo folders out.
+
+Each command parses its options, reads the recording with its vendor's reader and
+calls :func:`perception.recordings.import_demo.import_recording`, which detects fixations
+(``--fixations idt|ivt|vendor|vendor-like|none``) and writes the demo folder ``--out DEMO_DIR``
+(``fixations.csv`` on the table for surface exports, ``gaze_camera.csv`` in the scene
+camera otherwise, and ``recording.json``).
+
+Commands:
+
+- ``pupil-surface``: Pupil Player Surface Tracker export (gaze on a surface).
+- ``neon-surface``: Neon / Invisible Marker Mapper enrichment (gaze on a surface).
+- ``neon``: Neon / Invisible Pupil Cloud timeseries export (scene camera).
+- ``neon-native``: Neon native recording folder from the Companion app (scene camera).
+- ``pupil-player``: Pupil Player raw data export (scene camera).
+- ``tobii``: Tobii Pro Glasses 3 or 2 recording (scene camera).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+SrcArg = Annotated[Path, typer.Argument(help="The export or recording folder (or file).")]
+OutOpt = Annotated[Path, typer.Option("--out", help="Demo folder to write (replaced as a unit).")]
+FixationsOpt = Annotated[
+    str,
+    typer.Option(
+        "--fixations",
+        help="Fixation detector: idt (Pupil Player's I-DT), ivt (Tobii's I-VT), vendor "
+        "(the export's own fixations), vendor-like (the device software's algorithm: for "
+        "Neon / Invisible Pupil Labs' velocity threshold, head motion compensated from "
+        "the IMU) or none (every sample).",
+    ),
+]
+SurfaceFixationsOpt = Annotated[
+    str,
+    typer.Option(
+        "--fixations",
+        help="What fixations.csv holds: every sample (none, the default: grounding "
+        "models the sample stream, saccades included), or one row per fixation of idt, "
+        "ivt or vendor.",
+    ),
+]
+SceneFixationsOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--fixations",
+        help="Fixation detector: idt (Pupil Player's I-DT), ivt (Tobii's I-VT), vendor "
+        "(the export's own fixations), vendor-like (the device software's algorithm: for "
+        "Neon / Invisible Pupil Labs' velocity threshold, head motion compensated from "
+        "the IMU) or none (every sample). Default: idt (ivt for "
+        "tobii); with --markers none, so fixations.csv holds every sample on the table "
+        "(grounding models the sample stream, as for surface imports).",
+    ),
+]
+SizeOpt = Annotated[
+    str, typer.Option("--surface-size", help="Surface width,height in metres (W,H).")
+]
+OriginOpt = Annotated[
+    str,
+    typer.Option(
+        "--surface-origin",
+        help="Table-frame X,Y (metres) of the surface's bottom-left corner.",
+    ),
+]
+AngleOpt = Annotated[
+    float,
+    typer.Option("--surface-angle", help="Surface x axis from table x axis, degrees CCW."),
+]
+ViewingOpt = Annotated[
+    float,
+    typer.Option(
+        "--viewing-distance",
+        help="Eye-to-surface distance (m) used to turn surface distances into angles.",
+    ),
+]
+ConfidenceOpt = Annotated[
+    float, typer.Option("--min-confidence", help="Drop samples below this confidence (0..1).")
+]
+# --markers and its companions: scene-camera gaze mapped onto the table (issue 16)
+MarkersOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--markers",
+        help="AprilTags on the table (TOML: family, size_m, [tags] id = [x_m, y_m, yaw_deg]): "
+        "map gaze onto the table through the scene video; fixations.csv in table metres.",
+    ),
+]
+MaxGapOpt = Annotated[
+    int,
+    typer.Option("--max-gap-frames", help="Bridge at most this many frames without a tag pose."),
+]
+MaxReprojOpt = Annotated[
+    float,
+    typer.Option("--max-reproj-px", help="Refuse a frame's tag pose above this RMS error (px)."),
+]
+PosesOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--poses",
+        help="SLAM trajectory of the scene camera (TUM or EuRoC), aligned by the tags and "
+        "used where no tag is in view.",
+    ),
+]
+FigureOpt = Annotated[
+    bool, typer.Option("--figure/--no-figure", help="With --markers: write gaze_table.png.")
+]
+
+
+def _report(result: object) -> None:
+    from perception.recordings.import_demo import ImportResult
+
+    assert isinstance(result, ImportResult)
+    dropped = ", ".join(f"{n} {why}" for why, n in result.dropped.items() if n) or "none"
+    fix = "" if result.n_fixations is None else f", {result.n_fixations} fixations"
+    typer.echo(
+        f"imported {result.n_samples} samples{fix} (dropped: {dropped}) -> {result.out_dir} "
+        f"({', '.join(result.files)})",
+        err=True,
+    )
+
+
+def _scene_import(
+    rec: object,
+    src: Path,
+    out: Path,
+    fixations: str | None,
+    detector: str,
+    markers: Path | None,
+    max_gap_frames: int,
+    max_reproj_px: float,
+    poses: Path | None,
+    figure: bool,
+) -> None:
+    """A scene-camera recording: onto the table with ``--markers``, else as camera gaze.
+
+    ``detector``: the fixation detector without ``--markers`` when none is asked for
+    (with markers, ``fixations.csv`` holds every placed sample unless one is).
+    """
+    if markers is not None:
+        args = (max_gap_frames, max_reproj_px, poses, figure)
+        _on_table(rec, src, out, markers, fixations or "none", *args)
+        return
+    from perception.recordings.import_demo import import_recording
+    from perception.recordings.recording import Recording
+
+    assert isinstance(rec, Recording)
+    _report(import_recording(rec, out, fixations or detector))
+
+
+def _on_table(
+    rec: object,
+    src: Path,
+    out: Path,
+    markers: Path,
+    fixations: str,
+    max_gap_frames: int,
+    max_reproj_px: float,
+    poses: Path | None,
+    figure: bool,
+) -> None:
+    """``--markers``: map the recording onto the table, write the folder, report."""
+    from glide_plan.cli.support import progress_bar
+    from perception.gaze3d.gaze_on_table import GazeOnTableOptions
+    from perception.gaze3d.import_on_table import import_on_table
+    from perception.recordings.recording import Recording
+
+    assert isinstance(rec, Recording)
+    opts = GazeOnTableOptions(max_gap_frames=max_gap_frames, max_reproj_px=max_reproj_px)
+    with progress_bar("decoding the scene video") as progress:
+        res = import_on_table(rec, src, out, markers, fixations, opts, poses, figure, progress)
+    fix = "" if res.n_fixations is None else f", {res.n_fixations} fixations"
+    c = res.counts
+    typer.echo(
+        f"placed {res.n_placed} of {res.n_samples} samples on the table{fix}; head pose in "
+        f"{c['frames with a pose']} of {c['frames']} frames, {c['samples bridged']} samples "
+        f"bridged -> {res.out_dir} ({', '.join(res.files)})",
+        err=True,
+    )
+
+
+def register(import_app: typer.Typer) -> None:
+    """Add the vendor import commands to the ``glide import`` sub-app."""
+    from glide_plan.cli.support import reports_errors
+
+    @import_app.command("pupil-surface")
+    @reports_errors
+    def pupil_surface(
+        src: SrcArg,
+        out: OutOpt,
+        surface_size: SizeOpt,
+        surface_origin: OriginOpt = "0,0",
+        surface_angle: AngleOpt = 0.0,
+        surface: Annotated[
+            str | None, typer.Option("--surface", help="Surface name, if the export has several.")
+        ] = None,
+        min_confidence: ConfidenceOpt = 0.6,
+        viewing_distance: ViewingOpt = 0.6,
+        fixations: SurfaceFixationsOpt = "none",
+    ) -> None:
+        """Pupil Player Surface Tracker export (gaze_positions_on_surface_<name>.csv)."""
+        from perception.recordings.import_demo import import_recording
+        from perception.recordings.pupil_core import read_surface_export
+        from perception.recordings.recording import parse_surface_placement
+
+        placement = parse_surface_placement(surface_size, surface_origin, surface_angle)
+        rec = read_surface_export(src, placement, surface, min_confidence)
+        _report(import_recording(rec, out, fixations, placement, viewing_distance))
+
+    @import_app.command("neon-surface")
+    @reports_errors
+    def neon_surface(
+        src: SrcArg,
+        out: OutOpt,
+        surface_size: SizeOpt,
+        surface_origin: OriginOpt = "0,0",
+        surface_angle: AngleOpt = 0.0,
+        section: Annotated[
+            str | None,
+            typer.Option("--section", help="Section id, if the enrichment has several."),
+        ] = None,
+        viewing_distance: ViewingOpt = 0.6,
+        fixations: SurfaceFixationsOpt = "none",
+    ) -> None:
+        """Neon / Invisible Marker Mapper enrichment export (gaze.csv on a surface)."""
+        from perception.recordings.import_demo import import_recording
+        from perception.recordings.neon import read_marker_mapper
+        from perception.recordings.recording import parse_surface_placement
+
+        placement = parse_surface_placement(surface_size, surface_origin, surface_angle)
+        rec = read_marker_mapper(src, placement, section)
+        _report(import_recording(rec, out, fixations, placement, viewing_distance))
+
+    @import_app.command("neon")
+    @reports_errors
+    def neon_cloud(
+        src: SrcArg,
+        out: OutOpt,
+        fixations: SceneFixationsOpt = None,
+        markers: MarkersOpt = None,
+        max_gap_frames: MaxGapOpt = 3,
+        max_reproj_px: MaxReprojOpt = 2.0,
+        poses: PosesOpt = None,
+        figure: FigureOpt = True,
+    ) -> None:
+        """Neon / Invisible Pupil Cloud timeseries export (gaze in scene pixels)."""
+        from perception.recordings.neon import read_cloud_timeseries
+
+        rec = read_cloud_timeseries(src)
+        _scene_import(
+            rec, src, out, fixations, "idt", markers, max_gap_frames, max_reproj_px, poses, figure
+        )
+
+    @import_app.command("neon-native")
+    @reports_errors
+    def neon_native(src: SrcArg, out: OutOpt, fixations: FixationsOpt = "idt") -> None:
+        """Neon native recording folder, as the Companion app writes it."""
+        from perception.recordings.import_demo import import_recording
+        from perception.recordings.neon import read_neon_native
+
+        _report(import_recording(read_neon_native(src), out, fixations))
+
+    @import_app.command("pupil-player")
+    @reports_errors
+    def pupil_player(
+        src: SrcArg,
+        out: OutOpt,
+        intrinsics: Annotated[
+            Path | None,
+            typer.Option("--intrinsics", help="world.intrinsics (default: found beside SRC)."),
+        ] = None,
+        min_confidence: ConfidenceOpt = 0.6,
+        fixations: SceneFixationsOpt = None,
+        markers: MarkersOpt = None,
+        max_gap_frames: MaxGapOpt = 3,
+        max_reproj_px: MaxReprojOpt = 2.0,
+        poses: PosesOpt = None,
+        figure: FigureOpt = True,
+    ) -> None:
+        """Pupil Player raw data export (gaze_positions.csv, in the scene camera)."""
+        from perception.recordings.pupil_core import read_player_export
+
+        rec = read_player_export(src, intrinsics, min_confidence)
+        _scene_import(
+            rec, src, out, fixations, "idt", markers, max_gap_frames, max_reproj_px, poses, figure
+        )
+
+    @import_app.command("tobii")
+    @reports_errors
+    def tobii(
+        src: SrcArg,
+        out: OutOpt,
+        fixations: SceneFixationsOpt = None,
+        markers: MarkersOpt = None,
+        max_gap_frames: MaxGapOpt = 3,
+        max_reproj_px: MaxReprojOpt = 2.0,
+        poses: PosesOpt = None,
+        figure: FigureOpt = True,
+    ) -> None:
+        """Tobii Pro Glasses 3 (gazedata.gz) or Glasses 2 (livedata.json.gz) recording."""
+        from perception.recordings.tobii import read_tobii
+
+        rec = read_tobii(src)
+        _scene_import(
+            rec, src, out, fixations, "ivt", markers, max_gap_frames, max_reproj_px, poses, figure
+        )
+
+
+#: A stand-alone sub-app holding only these commands (``glide import`` registers them too).
+import_app = typer.Typer(help="Import eye-tracker recordings as GLIDE demo folders.")
+register(import_app)

@@ -1,0 +1,107 @@
+"""``glide simulate``: simulated demonstrations of a task."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from glide_plan.cli import limits as lim
+from glide_plan.cli.support import (
+    DomainOpt,
+    ProblemOpt,
+    RolesOpt,
+    TableRadiusOpt,
+    TableRectOpt,
+    progress_bar,
+    reports_errors,
+)
+from perception.errors import OptionError
+
+app = typer.Typer(add_completion=False)
+
+
+@app.command("simulate")
+@reports_errors
+def simulate(
+    problem: ProblemOpt,
+    out: Annotated[Path, typer.Option("--out", help="Demo folder to write.")],
+    domain: DomainOpt = None,
+    seed: Annotated[
+        int, typer.Option("--seed", min=0, max=lim.MAX_SEED, help="Seed of layout and gaze.")
+    ] = 0,
+    count: Annotated[
+        int,
+        typer.Option(
+            "--count", min=1, max=lim.MAX_DEMOS, help="Write N demos (seeds seed..seed+N-1)."
+        ),
+    ] = 1,
+    plan_index: Annotated[
+        int | None,
+        typer.Option("--plan-index", min=0, help="Execute this plan (default: random)."),
+    ] = None,
+    glances: Annotated[
+        int,
+        typer.Option(
+            "--glances", min=0, max=lim.MAX_GLANCES, help="Max searching glances per pick."
+        ),
+    ] = 0,
+    distractors: Annotated[
+        int,
+        typer.Option("--distractors", min=0, max=lim.MAX_DISTRACTORS, help="Objects no step uses."),
+    ] = 0,
+    table_radius: TableRadiusOpt = None,
+    table_rect: TableRectOpt = None,
+    rate: Annotated[
+        float,
+        typer.Option(
+            "--rate",
+            callback=lim.in_range(*lim.RATE_RANGE_HZ, unit="Hz"),
+            help="Samples per second.",
+        ),
+    ] = 60.0,
+    no_drift: Annotated[
+        bool, typer.Option("--no-drift", help="No view-ray drift at the tower.")
+    ] = False,
+    keep_out: Annotated[
+        float,
+        typer.Option(
+            "--keep-out",
+            callback=lim.in_range(0.0, lim.TABLE_RANGE_M[1], unit="m"),
+            help="Keep objects this far from the centre (m): room for a robot base there.",
+        ),
+    ] = 0.25,
+    roles: RolesOpt = None,
+) -> None:
+    """Simulate a demonstration: fixations.csv, truth.json and scene.json in OUT."""
+    import math
+
+    from glide_plan.jobs.demo_jobs import simulate_demo
+    from glide_plan.task.loading import load_task
+    from grounding.demos.simulator import SimConfig
+    from perception.geometry.table import CircleTable, parse_table
+
+    table = parse_table(
+        0.6 if table_radius is None and table_rect is None else table_radius, table_rect
+    )
+    if not isinstance(table, CircleTable):
+        raise OptionError("glide simulate draws round tables only: give --table-radius R")
+    if not (math.isfinite(rate) and rate > 0):
+        raise OptionError(f"--rate must be a positive number of samples per second, got {rate}")
+    config = SimConfig(
+        glances=glances,
+        distractors=distractors,
+        table_radius_m=table.radius_m,
+        rate_hz=rate,
+        tower_drift=not no_drift,
+        keep_out_m=keep_out,
+    )
+    task = load_task(domain, problem, roles)
+    with progress_bar("simulating", enabled=count > 1) as progress:
+        for i in range(count):
+            folder = out if count == 1 else out / f"demo-{seed + i:04d}"
+            simulate_demo(task, folder, config, seed + i, plan_index)
+            if progress is not None:
+                progress(i + 1, count)
+    typer.echo(f"wrote {count} demo{'s' if count > 1 else ''} to {out}", err=True)

@@ -1,0 +1,342 @@
+"""From a grounded plan to ordered robot pick/place targets in the world frame.
+
+A tracked world state follows the plan: where each object is after each step and
+what stands on each location, so a place goes on top of what lies there (stack
+heights from the objects' sizes) and an object moved earlier is picked where the
+robot put it. Poses are top-down grasps with a yaw on the cube's faces, chosen to
+keep the fingers away from the nearest neighbour, and MoveIt-style approach and
+retreat motions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from glide_plan.execution.poses import (
+    GripperTranslation,
+    Header,
+    Point,
+    Pose,
+    PoseStamped,
+    Quaternion,
+    Vector3,
+    Vector3Stamped,
+    quaternion_xyzw,
+    top_down_rotation,
+    transform,
+)
+from grounding.report.grounded_plan import GroundedPlan
+from perception.errors import GlideError, OptionError
+from perception.io.validation import MAX_COORD_M
+
+
+class ExecutorError(GlideError):
+    """A grounded plan that cannot be turned into robot targets or executed."""
+
+
+class Target(BaseModel):
+    """One robot target: a pick or a place, with its approach and retreat."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    step: int
+    step_text: str = Field(description="(action object location)")
+    kind: Literal["pick", "place"]
+    object: str
+    location: str
+    instance: str = Field(description="the grounded instance the target comes from")
+    pose: PoseStamped = Field(
+        description="grasp (pick) or release (place) pose of the object's centre (see "
+        "TargetPlan.pose_point): position in frame_id, orientation the gripper's (z down)"
+    )
+    approach: GripperTranslation
+    retreat: GripperTranslation
+    yaw_rad: float
+    level: int = Field(description="stack level of the object at the target (0: on the table)")
+    support: str | None = Field(description="the object it is placed on, if any")
+    sigma_m: float = Field(description="1-sigma of the instance's position (largest axis, m)")
+    uncertain: bool = Field(description="sigma_m above the grasp threshold")
+
+
+class TargetPlan(BaseModel):
+    """The ordered targets of a grounded plan."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    frame_id: str = Field(description="the world frame the poses are in (--frame-id)")
+    pose_point: Literal["object-centre"] = Field(
+        "object-centre",
+        description="the point each pose positions: the object's geometric centre (for a "
+        "cube standing on the table, half its size above the table top); a robot brings its "
+        "tool centre point (between the finger pads) there, offset by tool_point_offset_m",
+    )
+    tool_point_offset_m: tuple[float, float, float] = Field(
+        (0.0, 0.0, 0.0),
+        description="where the tool centre point goes relative to the pose, in the pose's own "
+        "axes (metres; zero: at the object's centre). A backend may grip elsewhere and says so "
+        "(the pybullet Panda closes 1 cm above the centre)",
+    )
+    world_from_table: list[list[float]] = Field(description="4x4 transform, table frame to world")
+    table_z_m: float = Field(description="height of the table top in the world frame")
+    object_size_m: dict[str, float]
+    max_sigma_m: float
+    targets: list[Target]
+    uncertain_steps: list[int]
+
+
+@dataclass(frozen=True)
+class WorldState:
+    """Where things are, in the table frame (metres); never mutated, only replaced.
+
+    Attributes:
+        xy_m: current position of each object.
+        level: stack level of each object (0 on the table).
+        on_top: the object lying on each location or object, by name.
+        held: the object in the hand.
+    """
+
+    xy_m: dict[str, tuple[float, float]] = field(default_factory=dict)
+    level: dict[str, int] = field(default_factory=dict)
+    on_top: dict[str, str] = field(default_factory=dict)
+    held: str | None = None
+
+    def picked(self, obj: str) -> WorldState:
+        """The state after picking ``obj``."""
+        on_top = {k: v for k, v in self.on_top.items() if v != obj}
+        return replace(self, on_top=on_top, held=obj)
+
+    def placed(self, obj: str, base: str, xy: tuple[float, float], level: int) -> WorldState:
+        """The state after placing ``obj`` on ``base`` at ``xy``, ``level``."""
+        return WorldState(
+            {**self.xy_m, obj: xy}, {**self.level, obj: level}, {**self.on_top, base: obj}, None
+        )
+
+    def top_of(self, location: str) -> str | None:
+        """What lies highest on ``location``."""
+        top = None
+        cur = location
+        while cur in self.on_top:
+            top = self.on_top[cur]
+            cur = top
+        return top
+
+
+def sizes_of(grounded: GroundedPlan, override_m: float | None = None) -> dict[str, float]:
+    """The object sizes a grounded plan records (metres; ``"*"``: the default).
+
+    Args:
+        grounded: the grounded plan (its ``geometry``, from the task's ``geometry.toml``).
+        override_m: every object of this size instead (``--object-size``).
+
+    Raises:
+        OptionError: ``override_m`` not a positive number.
+    """
+    if override_m is not None:
+        if not (math.isfinite(override_m) and 1e-4 <= override_m <= 10.0):
+            raise OptionError(
+                f"--object-size must be a size in metres (0.0001 to 10), got {override_m}"
+            )
+        return {"*": override_m}
+    return {"*": grounded.geometry.default_size_m, **grounded.geometry.sizes_m}
+
+
+def _grasp_yaw(xy: np.ndarray, others: list[np.ndarray], world_from_table: np.ndarray) -> float:
+    """A yaw on the cube's faces (table axes) whose fingers stay away from neighbours."""
+    table_yaw = math.atan2(world_from_table[1, 0], world_from_table[0, 0])
+    world_xy = world_from_table[:2, :2] @ xy + world_from_table[:2, 3]
+    radial = math.atan2(world_xy[1], world_xy[0])
+    candidates = [table_yaw + k * math.pi / 2 for k in range(4)]
+    near = [o for o in others if 1e-6 < np.linalg.norm(o - xy) < 0.2]
+
+    def cost(yaw: float) -> tuple[float, float]:
+        rel = yaw - table_yaw
+        fingers = np.array([math.sin(rel), -math.cos(rel)])  # finger axis in the table frame
+        clash = max(
+            (abs(float(fingers @ ((o - xy) / np.linalg.norm(o - xy)))) for o in near), default=0.0
+        )
+        turn = abs(math.atan2(math.sin(yaw - radial), math.cos(yaw - radial)))
+        return (round(clash, 3), turn)
+
+    return min(candidates, key=cost)
+
+
+def make_targets(
+    grounded: GroundedPlan,
+    world_from_table: np.ndarray | None = None,
+    sizes: dict[str, float] | None = None,
+    frame_id: str = "world",
+    max_sigma_m: float | None = None,
+    strict: bool = False,
+) -> TargetPlan:
+    """Turn a grounded plan into ordered pick/place targets.
+
+    Args:
+        grounded: the grounded plan.
+        world_from_table: 4x4 transform from the table frame to the robot's world
+            (default: the same frame).
+        sizes: object sizes (m), ``"*"`` the default (default: the grounded plan's,
+            :func:`sizes_of`).
+        frame_id: the world frame's name in the poses.
+        max_sigma_m: an instance whose 1-sigma exceeds this is flagged (default:
+            half the object's size).
+        strict: refuse to make targets if any step is flagged.
+
+    Raises:
+        ExecutorError: a step whose instance is missing, or (strict) too uncertain.
+    """
+    if world_from_table is None:
+        world_from_table = transform((0.0, 0.0, 0.0), 0.0)
+    if sizes is None:
+        sizes = sizes_of(grounded)
+    header = Header(frame_id=frame_id)
+    rot = world_from_table[:3, :3]
+    table_z = float(world_from_table[2, 3])
+
+    def size_of(obj: str) -> float:
+        return sizes.get(obj, sizes["*"])
+
+    state = WorldState()
+    for name, start in grounded.instances.items():
+        if start.version == 0:
+            state = WorldState(
+                {**state.xy_m, name: start.mean}, {**state.level, name: 0}, state.on_top
+            )
+    targets: list[Target] = []
+    flagged: list[int] = []
+    down = Vector3Stamped(header=header, vector=Vector3(x=0.0, y=0.0, z=-1.0))
+    up = Vector3Stamped(header=header, vector=Vector3(x=0.0, y=0.0, z=1.0))
+    held: str | None = None
+    for step in grounded.plan.steps:
+        text = f"({step.action} {step.object} {step.location})"
+        inst = grounded.instances.get(step.instance)
+        if inst is None:
+            raise ExecutorError(
+                f"step {step.index} {text}: the grounded plan has no instance '{step.instance}'"
+            )
+        sigma = float(math.sqrt(max(inst.cov[0][0], inst.cov[1][1])))
+        obj_size = size_of(step.object)
+        limit = max_sigma_m if max_sigma_m is not None else 0.5 * obj_size
+        uncertain = sigma > limit
+        if uncertain:
+            flagged.append(step.index)
+            if strict:
+                raise ExecutorError(
+                    f"step {step.index} {text}: instance '{step.instance}' is too uncertain "
+                    f"to act on (1-sigma {sigma * 100:.1f} cm > {limit * 100:.1f} cm; --max-sigma)"
+                )
+        if step.kind == "pick":
+            kind: Literal["pick", "place"] = "pick"
+            if held is not None:
+                raise ExecutorError(
+                    f"step {step.index} {text}: picks '{step.object}' while '{held}' is held"
+                )
+            if step.object in state.level and state.level[step.object] > 0:
+                xy = np.asarray(state.xy_m[step.object])  # where the robot put it
+            else:
+                xy = np.asarray(inst.mean)
+            level = state.level.get(step.object, 0)
+            support = None
+            others = [np.asarray(v) for k, v in state.xy_m.items() if k != step.object]
+            state = state.picked(step.object)
+            held = step.object
+        else:  # a place: on top of what lies at the location
+            kind = "place"
+            if held != step.object:
+                raise ExecutorError(
+                    f"step {step.index} {text}: places '{step.object}', which is not held"
+                )
+            top = state.top_of(step.location)
+            if top is not None:
+                xy = np.asarray(state.xy_m[top])
+                level = state.level[top] + 1
+            else:
+                xy = np.asarray(inst.mean)
+                level = 0
+            support = top
+            others = [np.asarray(v) for k, v in state.xy_m.items() if k not in (step.object, top)]
+            state = state.placed(
+                step.object, top or step.location, (float(xy[0]), float(xy[1])), level
+            )
+            held = None
+        below = (
+            sum(size_of(o) for o in _stack_below(state, step.location, level))
+            if kind == "place"
+            else level * obj_size
+        )
+        z_table = below + obj_size / 2
+        world = rot @ np.array([xy[0], xy[1], z_table]) + world_from_table[:3, 3]
+        yaw = _grasp_yaw(xy, others, world_from_table)
+        q = quaternion_xyzw(top_down_rotation(yaw))
+        targets.append(
+            Target(
+                step=step.index,
+                step_text=text,
+                kind=kind,
+                object=step.object,
+                location=step.location,
+                instance=step.instance,
+                pose=PoseStamped(
+                    header=header,
+                    pose=Pose(
+                        position=Point(x=float(world[0]), y=float(world[1]), z=float(world[2])),
+                        orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]),
+                    ),
+                ),
+                approach=GripperTranslation(
+                    direction=down, desired_distance=0.12, min_distance=0.06
+                ),
+                retreat=GripperTranslation(direction=up, desired_distance=0.15, min_distance=0.08),
+                yaw_rad=yaw,
+                level=level,
+                support=support,
+                sigma_m=sigma,
+                uncertain=uncertain,
+            )
+        )
+    return TargetPlan(
+        frame_id=frame_id,
+        world_from_table=world_from_table.tolist(),
+        table_z_m=table_z,
+        object_size_m=sizes,
+        max_sigma_m=max_sigma_m if max_sigma_m is not None else 0.5 * sizes["*"],
+        targets=targets,
+        uncertain_steps=flagged,
+    )
+
+
+def _stack_below(state: WorldState, location: str, level: int) -> list[str]:
+    out: list[str] = []
+    cur = location
+    while cur in state.on_top and len(out) < level:
+        cur = state.on_top[cur]
+        out.append(cur)
+    return out
+
+
+def parse_table_pose(text: str | None) -> np.ndarray:
+    """``X,Y,Z,YAW_DEG`` (the table frame's origin and heading in the world) -> 4x4.
+
+    Raises:
+        OptionError: not four finite numbers in range.
+    """
+    if text is None:
+        return transform((0.0, 0.0, 0.0), 0.0)
+    try:
+        x, y, z, yaw = (float(v) for v in text.split(","))
+    except ValueError:
+        raise OptionError(
+            f"--table-pose must be X,Y,Z,YAW_DEG (metres, degrees), got '{text}'"
+        ) from None
+    if not all(math.isfinite(v) and abs(v) <= MAX_COORD_M for v in (x, y, z)) or not (
+        math.isfinite(yaw) and abs(yaw) <= 3600
+    ):
+        raise OptionError(
+            f"--table-pose needs finite X,Y,Z within {MAX_COORD_M:g} m and a yaw within "
+            f"3600 degrees, got '{text}'"
+        )
+    return transform((x, y, z), math.radians(yaw))

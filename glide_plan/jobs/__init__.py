@@ -1,0 +1,1 @@
+"""TODO glide_plan.jobs."""

@@ -1,0 +1,154 @@
+"""``glide ground`` on several demonstrations of one task in one scene: files in and out.
+
+Reads every fixation file, grounds them jointly (:func:`grounding.methods.fusion.ground_demos`)
+and writes a folder (to a temporary sibling, renamed into place: a reader never sees
+half of it) holding one grounded plan per demonstration, ``demo-<i>.json`` in the
+order given, and ``fused.json``: the instances fused over all of them
+(:class:`FusedInstancesFile`).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import re
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from glide_plan.jobs.ground_demo import GroundResult, load_fixations, task_record, write_grounded
+from glide_plan.task.loading import Task
+from grounding.methods.fusion import FusedGrounding, ground_demos
+from grounding.model.instances import key_name
+from grounding.model.params import ModelParams
+from grounding.priors.known_places import places_for
+from grounding.report.grounded_plan import GeometryRecord, to_model
+from perception.errors import OptionError
+from perception.geometry.table import TableOutline
+from perception.io.files import atomic_write_text, staged_folder
+
+logger = logging.getLogger(__name__)
+
+FUSED_FILENAME = "fused.json"
+
+
+class FusedInstance(BaseModel):
+    """One instance as the demonstrations together place it (table frame, metres)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    mean_m: tuple[float, float]
+    sigma_m: float = Field(description="standard deviation per axis (m)")
+
+
+class FusedInstancesFile(BaseModel):
+    """``fused.json``: which demonstrations were fused and the instances they share."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    problem: str
+    demos: list[str] = Field(description="the fixation files, in order (demo-<i>.json)")
+    rounds: int = Field(description="1: each demo grounded again given the others")
+    instances: dict[str, FusedInstance] = Field(
+        description="start-of-task instances: the densest agreement of the demonstrations"
+    )
+
+
+def ground_several(
+    task: Task,
+    fixations: list[Path],
+    table: TableOutline | None,
+    out_dir: Path,
+    params: ModelParams | None = None,
+    places: Path | None = None,
+    use_places: bool = True,
+    beam: int | None = None,
+) -> tuple[FusedGrounding, list[GroundResult]]:
+    """Ground several demonstrations of one task in one scene and write the folder.
+
+    Args:
+        task: the task (one problem: the same scene for all).
+        fixations: the ``t,x,y`` CSV files, one per demonstration (at least two).
+        table: the table outline.
+        out_dir: the folder to write (replaced if it exists).
+        params: the model (default: the task's ``params.json``, else GLIDE's robust one).
+        places: a known-places file (default: the problem's, if any).
+        use_places: ``False``: ignore known places.
+        beam: as ``glide ground --beam``.
+
+    Raises:
+        OptionError: fewer than two files, the same file twice, or ``out_dir`` is a file.
+        GlideError: a file that cannot be read or grounded (one line naming it).
+    """
+    if len(fixations) < 2:
+        raise OptionError("grounding demonstrations jointly needs at least two fixation files")
+    if len({Path(f).resolve() for f in fixations}) != len(fixations):
+        raise OptionError("a fixation file is given twice")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OptionError(f"--out {out_dir}: with several demonstrations --out is a folder")
+    if places is not None and not use_places:
+        raise OptionError("--places and --no-places contradict each other")
+    model_params = params if params is not None else task.params_for("exact")
+    known = places_for(task.files.problem, task.plan_set, places) if use_places else None
+    programs = [load_fixations(f, table) for f in fixations]
+    # with known places, each demo's gaze offset against them is removed (it aligns
+    # the demos' frames: bench_gaipat, fusion with and without it)
+    fused = ground_demos(
+        programs, [task.plan_set], model_params, known, beam=beam, calibrate=known is not None
+    )
+    geometry = GeometryRecord(
+        default_size_m=task.geometry.default_size_m, sizes_m=task.geometry.sizes_m
+    )
+    results = [
+        GroundResult(
+            g,
+            to_model(
+                g,
+                task=task_record(task, used_params=params is None),
+                geometry=geometry,
+                original_rows=p.n_rows,
+                n_missing=p.n_missing,
+                n_off_table=p.n_off_table,
+                n_before_despike=len(p),
+                options={"fused_with": [str(f) for f in fixations if f != src], "beam": beam},
+            ),
+            task,
+        )
+        for g, p, src in zip(fused.groundings, programs, fixations, strict=True)
+    ]
+    summary = FusedInstancesFile(
+        problem=str(task.files.problem),
+        demos=[str(f) for f in fixations],
+        rounds=fused.rounds,
+        instances={
+            key_name(k): FusedInstance(mean_m=v.xy_m, sigma_m=v.sigma_m or 0.0)
+            for k, v in sorted(fused.instances.items())
+        },
+    )
+    _write_folder(out_dir, results, summary)
+    return fused, results
+
+
+_DEMO_FILE = re.compile(r"demo-\d+\.json")
+
+
+def _write_folder(out_dir: Path, results: list[GroundResult], summary: FusedInstancesFile) -> None:
+    """Write the folder beside its place, then rename it into place."""
+    out_dir = out_dir.resolve()
+    replaces = {FUSED_FILENAME, *(f"demo-{i}.json" for i in range(len(results)))}
+    if out_dir.is_dir():  # an earlier fused run's files, whatever its number of demos
+        replaces |= {p.name for p in out_dir.iterdir() if _DEMO_FILE.fullmatch(p.name)}
+    # a locked temporary sibling swapped into place as a unit (perception.io.files): a kill
+    # leaves the old folder or the new one, and its temporary is cleaned at the next run
+    with staged_folder(out_dir, replaces=replaces) as tmp:
+        for i, result in enumerate(results):
+            # task paths relative to the final folder (the same depth as the temporary one)
+            write_grounded(tmp / f"demo-{i}.json", result)
+        atomic_write_text(tmp / FUSED_FILENAME, summary.model_dump_json(indent=2) + "\n")
+        os.chmod(tmp, 0o777 & ~_umask())
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

@@ -1,0 +1,350 @@
+"""Several demonstrations of one task in one scene, grounded jointly.
+
+Every demonstration has its own order (its own plan and segmentation), but the scene
+is shared: where a block waits before it is picked, where a slot is, is the same in
+each. The joint grounding:
+
+1. each demonstration is grounded alone (:func:`~grounding.methods.exact.ground_exact`, with
+   the task's known places if it has any), then refined given its MAP plan
+   (:func:`refine`): its looks are re-segmented with a per-step bonus for fixations
+   near where the step's instance is believed to be;
+2. the instances the demonstrations found alone are fused (:func:`fuse_instances`):
+   for each instance where it was at the start (``(symbol, 0)``), the densest
+   agreement among the demonstrations' estimates;
+3. each demonstration is grounded again (:func:`ground_with_others`) with the
+   *other* demonstrations' fused instances as known places (symbols no plan moves,
+   in the plan posterior), as a re-ranking of its listed plans (where moved objects
+   start) and as look priors (in the refined segmentation). A demonstration never
+   receives its own estimate back as a prior.
+
+The output is one grounding per demonstration (step 3) and the instances fused over
+the separate groundings (step 2 over all of them: each demonstration's own evidence
+counted once; on GAIPAT, fusing the step-3 groundings instead was no better).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from grounding.methods.exact import ground_exact
+from grounding.methods.result import Grounding
+from grounding.model.instances import InstanceKey, instance_keys
+from grounding.model.params import ROBUST, ModelParams
+from grounding.model.plan_protocol import LinearPlan, PlanSet
+from grounding.posterior.plan_posterior import GroupEvidence, PlanScore
+from grounding.priors.calibration import place_offset, shifted
+from grounding.priors.known_places import (
+    KnownPlace,
+    KnownPlaceEvidence,
+    KnownPlaces,
+    look_log_ratio,
+    plan_set_symbols,
+)
+from perception.fixations.program import FixationProgram
+
+logger = logging.getLogger(__name__)
+
+#: Spread of a look's fixations about the place it is at (gaze error; m).
+LOOK_SIGMA_M = 0.03
+#: Share of a look's fixations near its place (the rest: anywhere on the table).
+LOOK_WEIGHT = 0.5
+#: Plans the first pass lists for re-ranking with priors on moved objects' starts.
+RERANK_TOP_K = 50
+#: Two demonstrations' estimates of one instance agree within this distance (m).
+FUSE_RADIUS_M = 0.05
+#: Floor on a fused instance's standard deviation (m): demonstrations that agree
+#: closely still see the place through gaze with a few cm of calibration error.
+FUSED_SIGMA_FLOOR_M = 0.015
+
+
+def refine(
+    program: FixationProgram,
+    plan_set: PlanSet,
+    params: ModelParams = ROBUST,
+    places: KnownPlaces | None = None,
+    instance_priors: Mapping[InstanceKey, KnownPlace] | None = None,
+    look_sigma_m: float = LOOK_SIGMA_M,
+    look_weight: float = LOOK_WEIGHT,
+    beam: int | None = None,
+    calibrate: bool = False,
+) -> Grounding:
+    """Ground, then re-segment given the MAP plan and where its instances are believed to be.
+
+    The first pass is :func:`~grounding.methods.exact.ground_exact` with ``places``. The MAP
+    plan says which instance each step looks at; where that instance has a prior
+    (a known place of its symbol, or ``instance_priors``), the second pass adds, inside
+    that step's item segment, the per-fixation log ratio of a look at that place
+    against a look anywhere (:func:`~grounding.priors.known_places.look_log_ratio`). The
+    plan, its posterior and the class of plans come from the first pass; the
+    segmentation and the instances from the second.
+
+    Args:
+        program: the fixation program.
+        plan_set: P_T.
+        params: the model.
+        places: known places of symbols no plan moves.
+        instance_priors: priors on instances ``(symbol, version)`` (e.g. from other
+            demonstrations), used in the second pass only.
+        look_sigma_m: spread of a look's fixations about its place (m).
+        look_weight: share of a look's fixations near its place.
+        beam: as :func:`~grounding.methods.exact.ground_exact`.
+        calibrate: measure the gaze offset on the looks at known places
+            (:func:`~grounding.priors.calibration.place_offset`) and ground the program
+            shifted by it (the offset is in ``details["gaze_offset_m"]``).
+    """
+    top_k = RERANK_TOP_K if instance_priors else 5
+    first = ground_exact(program, plan_set, params, places=places, beam=beam, top_k=top_k)
+    offset = None
+    if calibrate and places is not None:
+        offset = place_offset(first, places)
+        if offset is not None:
+            program = shifted(program, offset.offset_m)
+            first = ground_exact(program, plan_set, params, places=places, beam=beam, top_k=top_k)
+    priors: dict[InstanceKey, KnownPlace] = dict(instance_priors or {})
+    for symbol, place in (places.places if places is not None else {}).items():
+        priors[(symbol, 0)] = place  # the task's own places win
+    if instance_priors:
+        own = set(places.places) if places is not None else set()
+        starts = {k: p for k, p in instance_priors.items() if k[1] == 0 and k[0] not in own}
+        first = rerank(first, starts, program.table.area_m2)
+    keys = instance_keys(first.plan)
+    per_step = [priors.get(k) for k in keys]
+    if not any(p is not None for p in per_step):
+        return first
+    area = program.table.area_m2
+
+    def look_prior(xy: np.ndarray) -> list[np.ndarray]:
+        return look_log_ratio(xy, per_step, look_sigma_m, look_weight, area)
+
+    second = ground_exact(
+        program, LinearPlan(first.plan), params, places=places, look_prior=look_prior
+    )
+    return replace(
+        second,
+        top=first.top,
+        num_plans=first.num_plans,
+        log_evidence=first.log_evidence,
+        details={
+            **first.details,
+            "refined": True,
+            "gaze_offset_m": None if offset is None else offset.offset_m.tolist(),
+        },
+    )
+
+
+def rerank(
+    grounding: Grounding, priors: Mapping[InstanceKey, KnownPlace], area_m2: float
+) -> Grounding:
+    """The grounding's listed plans re-scored with priors on start-of-task instances.
+
+    The plan posterior takes known places of symbols no plan moves only; a prior on
+    where a moved object starts (another demonstration saw it there) applies to its
+    instance ``(symbol, 0)``, which a listed plan names exactly. Each listed plan's
+    log probability gains, per such instance, the log marginal of its looks under
+    the Gaussian prior minus that under the uniform one; the plans are re-ranked and
+    their probabilities renormalised over the list (an approximation when the list
+    is shorter than P_T). The best becomes the grounding's plan (its segmentation is
+    unchanged: :func:`refine` re-segments it).
+    """
+    moved = {k[0]: p for k, p in priors.items() if k[1] == 0}
+    if not moved:
+        return grounding
+    uniform = GroupEvidence(grounding.summary, grounding.params.instances.revisit_sigma_m, area_m2)
+    known = KnownPlaceEvidence(
+        grounding.summary,
+        grounding.params.instances.revisit_sigma_m,
+        area_m2,
+        KnownPlaces(places=moved),
+    )
+    scored = []
+    for plan in grounding.top:
+        groups: dict[InstanceKey, list[int]] = {}
+        for j, key in enumerate(instance_keys(plan.steps)):
+            groups.setdefault(key, []).append(j)
+        gain = 0.0
+        if len(plan.steps) == len(grounding.plan):  # the segmentation the summary is of
+            for (symbol, version), idx in groups.items():
+                if version == 0 and symbol in moved:
+                    gain += known(symbol, tuple(idx)) - uniform(symbol, tuple(idx))
+        scored.append((plan.log_prob + gain, plan))
+    if not scored:
+        return grounding
+    total = float(np.logaddexp.reduce([lp for lp, _ in scored]))
+    scored.sort(key=lambda x: -x[0])
+    top = [PlanScore(p.steps, p.score, lp - total) for lp, p in scored]
+    return replace(grounding, plan=top[0].steps, step_keys=instance_keys(top[0].steps), top=top)
+
+
+def fuse_instances(
+    groundings: Sequence[Grounding],
+    floor_m: float = FUSED_SIGMA_FLOOR_M,
+    radius_m: float = FUSE_RADIUS_M,
+) -> dict[InstanceKey, KnownPlace]:
+    """The start-of-task instances of several groundings of one scene, fused.
+
+    For every instance ``(symbol, 0)`` found by at least one grounding, the densest
+    agreement among the groundings' estimates: each estimate weighs the square root
+    of the fixations supporting it; the estimate with the most weight within
+    ``radius_m`` of it (itself included) is the mode, and the fused place is the
+    weighted mean of the estimates within ``radius_m`` of the mode. A demonstration
+    that bound the symbol to a wrong look (a neighbouring block, a slip) is outvoted
+    by those that agree; of two that disagree, the better supported wins. Its
+    standard deviation is the weighted RMS distance of those estimates from the place
+    over the square root of their number, floored at ``floor_m`` (one estimate alone:
+    ``max(floor_m, its own spread)``).
+
+    Args:
+        groundings: groundings of demonstrations in one scene.
+        floor_m: the smallest standard deviation of a fused instance (m).
+        radius_m: how close two estimates must be to agree (m).
+
+    Returns:
+        ``{(symbol, 0): KnownPlace}``.
+    """
+    found: dict[InstanceKey, list[tuple[np.ndarray, float, float]]] = {}
+    for g in groundings:
+        for key, belief in g.instances.items():
+            if key[1] != 0:
+                continue
+            spread = float(np.sqrt(np.trace(belief.cov_m2) / 2))
+            weight = float(np.sqrt(max(float(belief.n_fixations), 1e-3)))
+            found.setdefault(key, []).append((belief.mean_m, spread, weight))
+    out = {}
+    for key, estimates in found.items():
+        means = np.asarray([m for m, _, _ in estimates])
+        weights = np.asarray([w for _, _, w in estimates])
+        close = np.linalg.norm(means[:, None] - means[None], axis=2) < radius_m
+        mode = int(np.argmax(close @ weights + 1e-9 * weights))
+        near = close[mode]
+        centre = (weights[near, None] * means[near]).sum(axis=0) / weights[near].sum()
+        if len(estimates) == 1:
+            sigma = max(floor_m, estimates[0][1])
+        else:
+            d2 = ((means[near] - centre) ** 2).sum(axis=1)
+            rms = float(np.sqrt((weights[near] * d2).sum() / weights[near].sum()))
+            sigma = max(floor_m, rms / np.sqrt(int(near.sum())))
+        out[key] = KnownPlace(xy_m=(float(centre[0]), float(centre[1])), sigma_m=sigma)
+    return out
+
+
+def ground_with_others(
+    program: FixationProgram,
+    plan_set: PlanSet,
+    others: Sequence[Grounding],
+    params: ModelParams = ROBUST,
+    places: KnownPlaces | None = None,
+    look_sigma_m: float = LOOK_SIGMA_M,
+    look_weight: float = LOOK_WEIGHT,
+    beam: int | None = None,
+    calibrate: bool = False,
+) -> Grounding:
+    """Ground one demonstration given other demonstrations of the same scene.
+
+    The others' start-of-task instances, fused (:func:`fuse_instances`), become known
+    places of the symbols no plan moves (in the plan posterior; the task's own known
+    places win) and look priors of every start-of-task instance (in the refined
+    segmentation, :func:`refine`).
+
+    Args:
+        program: this demonstration's fixations.
+        plan_set: its P_T.
+        others: groundings of the other demonstrations (never this one's).
+        params: the model.
+        places: the task's known places.
+        look_sigma_m: spread of a look's fixations about its place (m).
+        look_weight: share of a look's fixations near its place.
+        beam: as :func:`~grounding.methods.exact.ground_exact`.
+        calibrate: as :func:`refine`.
+    """
+    fused = fuse_instances(others)
+    looked, moved = plan_set_symbols(plan_set)
+    shared = {
+        symbol: place
+        for (symbol, _), place in fused.items()
+        if symbol in looked and symbol not in moved
+    }
+    own = places.places if places is not None else {}
+    demo_places = KnownPlaces(places={**shared, **own})
+    return refine(
+        program, plan_set, params, demo_places, fused, look_sigma_m, look_weight, beam, calibrate
+    )
+
+
+@dataclass(frozen=True)
+class FusedGrounding:
+    """Several demonstrations of one scene, grounded jointly.
+
+    Attributes:
+        groundings: one per demonstration, in the order given.
+        instances: the start-of-task instances fused over all demonstrations.
+        rounds: 1 if the demonstrations were grounded again given the others, else 0.
+    """
+
+    groundings: list[Grounding]
+    instances: dict[InstanceKey, KnownPlace]
+    rounds: int
+
+
+def ground_demos(
+    programs: Sequence[FixationProgram],
+    plan_sets: Sequence[PlanSet],
+    params: ModelParams = ROBUST,
+    places: KnownPlaces | None = None,
+    joint: bool = True,
+    look_sigma_m: float = LOOK_SIGMA_M,
+    look_weight: float = LOOK_WEIGHT,
+    beam: int | None = None,
+    calibrate: bool = False,
+) -> FusedGrounding:
+    """Ground several demonstrations of one task in one scene jointly.
+
+    Args:
+        programs: one fixation program per demonstration.
+        plan_sets: each demonstration's P_T (the same task: one plan set may be
+            given for all, or one per demonstration).
+        params: the model.
+        places: the task's known places.
+        joint: ground each demonstration again given the others (``False``: the
+            separate groundings, fused).
+        look_sigma_m: spread of a look's fixations about its place (m).
+        look_weight: share of a look's fixations near its place.
+        beam: as :func:`~grounding.methods.exact.ground_exact`.
+        calibrate: measure and remove each demonstration's gaze offset against the
+            known places (:func:`refine`).
+
+    Raises:
+        ValueError: no programs, or a number of plan sets that is neither 1 nor one
+            per program.
+    """
+    if not programs:
+        raise ValueError("no demonstrations to ground")
+    if len(plan_sets) not in (1, len(programs)):
+        raise ValueError("give one plan set, or one per demonstration")
+    sets = list(plan_sets) * len(programs) if len(plan_sets) == 1 else list(plan_sets)
+    alone = [
+        refine(p, s, params, places, None, look_sigma_m, look_weight, beam, calibrate)
+        for p, s in zip(programs, sets, strict=True)
+    ]
+    groundings = alone
+    done = 0
+    if joint and len(programs) > 1:
+        groundings = [
+            ground_with_others(
+                program,
+                plan_set,
+                [g for j, g in enumerate(alone) if j != i],
+                params,
+                places,
+                look_sigma_m,
+                look_weight,
+                beam,
+                calibrate,
+            )
+            for i, (program, plan_set) in enumerate(zip(programs, sets, strict=True))
+        ]
+        done += 1
+    return FusedGrounding(groundings, fuse_instances(alone), done)

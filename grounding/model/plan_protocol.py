@@ -1,0 +1,153 @@
+"""What grounding needs of a plan set: steps and a graph over them.
+
+The planner's plan set (``glide_plan.planning.plan_set``) satisfies :class:`PlanSet`; grounding only
+relies on this protocol, so the arrows between packages run one way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal, Protocol
+
+if TYPE_CHECKING:  # only the sampler's type: listing plans never imports numpy
+    import numpy as np
+
+LooksAt = Literal["object", "location"]
+
+
+@dataclass(frozen=True)
+class Step:
+    """One plan step ``(action object location)``.
+
+    Attributes:
+        action: the step's label (the PDDL action name, or the label its roles give).
+        object: the symbol of the object the action handles.
+        location: the symbol of the location the action uses.
+        looks_at: which of the two the person looks at while doing it.
+        moves: whether the action changes where ``object`` is.
+        pddl: the grounded PDDL action, e.g. ``(stack red-1 blue-1 building-area)``.
+
+    """
+
+    action: str
+    object: str
+    location: str
+    looks_at: LooksAt
+    moves: bool
+    pddl: str
+
+    @property
+    def item(self) -> str:
+        """The symbol of the item of interest (the one the person looks at)."""
+        return self.object if self.looks_at == "object" else self.location
+
+    def __str__(self) -> str:
+        return f"({self.action} {self.object} {self.location})"
+
+
+class PlanSet(Protocol):
+    """A plan set P_T held as a directed acyclic graph.
+
+    Nodes are integers; ``root`` is the start. A plan is a path from ``root`` to a
+    node where ``is_final`` holds. Every edge carries the :class:`Step` it takes.
+    """
+
+    @property
+    def root(self) -> int:
+        """The start node."""
+        ...
+
+    def successors(self, node: int) -> Sequence[tuple[Step, int]]:
+        """The edges leaving ``node`` as ``(step, child)``, in a fixed order."""
+        ...
+
+    def is_final(self, node: int) -> bool:
+        """Whether a plan may end at ``node``."""
+        ...
+
+    def depth(self, node: int) -> int:
+        """The number of steps from ``root`` to ``node`` (the same on every path)."""
+        ...
+
+    def count(self) -> int:
+        """The exact number of plans."""
+        ...
+
+    def plan_lengths(self) -> Sequence[int]:
+        """The distinct plan lengths (number of steps), ascending."""
+        ...
+
+    def sample(self, rng: np.random.Generator) -> list[Step]:
+        """One plan drawn uniformly from the plan set."""
+        ...
+
+
+@dataclass(frozen=True)
+class EdgeTable:
+    """A plan set's edges all at once, as arrays (an optional fast path).
+
+    A plan set may offer ``edge_table() -> EdgeTable`` beside :class:`PlanSet`'s
+    methods; the plan posterior then reads its graph without a call per node. Nodes
+    are ``0..N-1`` with the root 0.
+
+    Attributes:
+        depth: shape ``(N,)``: each node's depth.
+        final: shape ``(N,)``: whether a plan may end at the node.
+        src: shape ``(E,)``: each edge's source node; a node's edges are contiguous
+            and in the order of :meth:`PlanSet.successors`.
+        child: shape ``(E,)``: the node it leads to.
+        position: shape ``(E,)``: its index among its source's successors.
+        step: shape ``(E,)``: index of its step in ``steps``.
+        steps: the steps the edges take.
+    """
+
+    depth: np.ndarray
+    final: np.ndarray
+    src: np.ndarray
+    child: np.ndarray
+    position: np.ndarray
+    step: np.ndarray
+    steps: Sequence[Step]
+
+
+class LinearPlan:
+    """A plan set holding one plan: a chain of nodes ``0..L`` (satisfies :class:`PlanSet`).
+
+    Grounding against it asks where each symbol is if the person followed exactly
+    this plan (for instance the order they were instructed to follow).
+    """
+
+    def __init__(self, steps: Sequence[Step]) -> None:
+        if not steps:
+            raise ValueError("a plan needs at least one step")
+        self.steps = tuple(steps)
+
+    @property
+    def root(self) -> int:
+        """The start node."""
+        return 0
+
+    def successors(self, node: int) -> Sequence[tuple[Step, int]]:
+        """The one edge leaving ``node`` (none at the end)."""
+        return [] if node >= len(self.steps) else [(self.steps[node], node + 1)]
+
+    def is_final(self, node: int) -> bool:
+        """Whether ``node`` ends the plan."""
+        return node == len(self.steps)
+
+    def depth(self, node: int) -> int:
+        """Steps from the root."""
+        return node
+
+    def count(self) -> int:
+        """One plan."""
+        return 1
+
+    def plan_lengths(self) -> Sequence[int]:
+        """Its length."""
+        return [len(self.steps)]
+
+    def sample(self, rng: np.random.Generator) -> list[Step]:
+        """The plan (``rng`` is not used)."""
+        return list(self.steps)

@@ -1,0 +1,1 @@
+"""TODO grounding.segmentation.segment_chain."""

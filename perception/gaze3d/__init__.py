@@ -1,0 +1,1 @@
+"""TODO perception.gaze3d."""
