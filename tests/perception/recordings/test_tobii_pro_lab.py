@@ -13,7 +13,7 @@ from perception.fixations.detection import angle_deg, detect_ivt
 from perception.recordings.import_demo import IVT_PARAMETERS
 from perception.recordings.tobii_pro_lab import read_pro_lab_tsv
 
-FIXTURE = Path(__file__).resolve().parent.parent / "data" / "recordings" / "tobii-pro-lab"
+FIXTURE = Path(__file__).resolve().parents[2] / "data" / "recordings" / "tobii-pro-lab"
 TSV = FIXTURE / "Data Export.tsv"
 
 

@@ -11,7 +11,7 @@ import pytest
 from perception.errors import InputFileError
 from perception.recordings.tobii import read_glasses2, read_glasses3, read_tobii
 
-REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
+REC = Path(__file__).resolve().parents[2] / "data" / "recordings"
 G2, G3 = REC / "tobii-glasses2", REC / "tobii-glasses3"
 
 

@@ -199,7 +199,7 @@ def test_negative_gap_is_refused(
     assert code == 1 and "--max-gap-frames must be 0 or more" in output
 
 
-REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
+REC = Path(__file__).resolve().parents[2] / "data" / "recordings"
 
 
 def _blank_video(path: Path, n_frames: int, size: tuple[int, int] = (320, 240)) -> None:

@@ -127,7 +127,7 @@ def test_every_command_option_gets_the_light_conversion() -> None:
 
 def test_plans_bad_values_keep_typers_messages(tmp_path: Path) -> None:
     runner = CliRunner()
-    sort6 = Path(__file__).parents[2] / "domains" / "sort" / "problems" / "sort-6.pddl"
+    sort6 = Path(__file__).parents[3] / "domains" / "sort" / "problems" / "sort-6.pddl"
     bad = runner.invoke(app, ["plans", "-p", str(sort6), "--limit", "0"])
     assert bad.exit_code == 1
     assert bad.stderr.strip() == (

@@ -15,7 +15,7 @@ from perception.fixations.detection import (
 )
 from perception.recordings.pupil_core import read_player_export
 
-REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
+REC = Path(__file__).resolve().parents[2] / "data" / "recordings"
 
 
 def _rays(azimuth_deg: np.ndarray) -> np.ndarray:

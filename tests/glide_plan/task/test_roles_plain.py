@@ -86,7 +86,7 @@ def test_reading_the_bundled_roles_loads_no_pydantic() -> None:
         "read_roles(d / 'roles.toml', t.action_parameters())\n"
         "print('pydantic' in sys.modules)\n"
     )
-    tests = str(Path(__file__).parents[1])
+    tests = str(Path(__file__).parents[2])
     env = {**os.environ, "PYTHONPATH": tests}
     done = subprocess.run(
         [sys.executable, "-c", probe], capture_output=True, text=True, check=True, env=env

@@ -8,7 +8,7 @@ from typer.testing import CliRunner
 
 from glide_plan.cli.app import app
 
-REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
+REC = Path(__file__).resolve().parents[2] / "data" / "recordings"
 
 #: command, fixture, extra options, files written
 GOOD = [
@@ -196,7 +196,7 @@ def test_marker_mapper_export_grounds_end_to_end(tmp_path: Path) -> None:
         ],
     )
     assert imported.exit_code == 0, imported.output
-    root = Path(__file__).resolve().parent.parent.parent / "domains" / "tower"
+    root = Path(__file__).resolve().parents[3] / "domains" / "tower"
     out = tmp_path / "g.json"
     grounded = runner.invoke(
         app,

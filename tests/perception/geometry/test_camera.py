@@ -15,7 +15,7 @@ from perception.geometry.camera import (
     read_tobii_g3_calibration,
 )
 
-DATA = Path(__file__).resolve().parent.parent / "data"
+DATA = Path(__file__).resolve().parents[2] / "data"
 NEON_JSON = DATA / "neon" / "scene_camera.json"
 
 FISHEYE = CameraModel(

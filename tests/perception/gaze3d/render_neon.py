@@ -34,7 +34,7 @@ from scipy.spatial.transform import Rotation
 from perception.gaze3d.markers import MarkersFile, TagLayout, layout_from_model
 from perception.geometry.camera import CameraModel, read_neon_scene_camera
 
-NEON_JSON = Path(__file__).resolve().parent.parent / "data" / "neon" / "scene_camera.json"
+NEON_JSON = Path(__file__).resolve().parents[2] / "data" / "neon" / "scene_camera.json"
 
 TABLE_W_M, TABLE_H_M = 1.2, 0.8
 TEXTURE_M_PER_PX = 0.0005

@@ -12,7 +12,7 @@ from perception.errors import InputFileError
 from perception.recordings.pupil_core import read_player_export, read_surface_export
 from perception.recordings.recording import SurfacePlacement
 
-REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
+REC = Path(__file__).resolve().parents[2] / "data" / "recordings"
 PLAYER, SURF = REC / "pupil-player", REC / "pupil-surface"
 SURFACE = SurfacePlacement(0.5, 0.5, (0.1, 0.2), 90.0)
 SURF_CSV = SURF / "surfaces" / "gaze_positions_on_surface_Table.csv"

@@ -77,7 +77,7 @@ def test_other_files_get_the_file_models_message(tmp_path: Path, text: str, mess
 
 
 def test_the_bundled_geometry_files() -> None:
-    root = Path(__file__).parents[2] / "domains"
+    root = Path(__file__).parents[3] / "domains"
     for path in sorted(root.glob("*/geometry.toml")):
         geometry = read_geometry(path)
         assert math.isclose(geometry.size_of("no-such-object"), geometry.default_size_m)

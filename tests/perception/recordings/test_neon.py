@@ -11,7 +11,7 @@ from perception.errors import InputFileError
 from perception.recordings.neon import read_cloud_timeseries, read_marker_mapper, read_neon_native
 from perception.recordings.recording import SurfacePlacement
 
-REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
+REC = Path(__file__).resolve().parents[2] / "data" / "recordings"
 NATIVE, CLOUD, MAPPER = REC / "neon-native", REC / "invisible-cloud", REC / "neon-surface"
 SURFACE = SurfacePlacement(0.6, 0.4, (-0.3, -0.2))
 

@@ -15,7 +15,7 @@ from perception.recordings.import_demo import import_recording
 from perception.recordings.neon import read_marker_mapper, read_neon_native
 from perception.recordings.recording import RecordingInfo, SurfacePlacement, parse_surface_placement
 
-REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
+REC = Path(__file__).resolve().parents[2] / "data" / "recordings"
 SURFACE = SurfacePlacement(0.6, 0.4, (-0.3, -0.2))
 
 

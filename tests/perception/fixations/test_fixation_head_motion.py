@@ -23,7 +23,7 @@ from perception.recordings.import_demo import detect_fixations
 from perception.recordings.neon import read_cloud_timeseries, read_neon_native
 from perception.recordings.recording import Recording
 
-REC = Path(__file__).resolve().parent.parent / "data" / "recordings"
+REC = Path(__file__).resolve().parents[2] / "data" / "recordings"
 CAMERA = CameraModel(
     1600, 1200, np.array([[888.0, 0, 800.0], [0, 888.0, 600.0], [0, 0, 1]]), np.zeros(5)
 )
