@@ -50,9 +50,9 @@ import plan_posterior_before as before  # noqa: E402
 
 import grounding.methods.exact as exact  # noqa: E402
 from glide_plan.task.loading import load_task  # noqa: E402
-from grounding.posterior import plan_posterior as now  # noqa: E402
 from grounding.demos.scoring import partition  # noqa: E402
 from grounding.demos.simulator import SimConfig, simulate  # noqa: E402
+from grounding.posterior import plan_posterior as now  # noqa: E402
 from grounding.posterior.state_lattice import StateLattice, forget_lattices  # noqa: E402
 from perception.fixations.program import FixationProgram  # noqa: E402
 from perception.geometry.table import CircleTable  # noqa: E402
