@@ -50,7 +50,9 @@ def reports_errors(func: F) -> F:
             with output_transaction():  # outputs appear together, or not at all
                 return func(*args, **kwargs)
         except GlideError as err:
-            typer.echo(f"glide: {err}", err=True)
+            from glide_plan.cli.flags import message_for
+
+            typer.echo(f"glide: {message_for(err)}", err=True)
             raise typer.Exit(EXIT_INPUT_ERROR) from None
 
     return wrapper  # type: ignore[return-value]

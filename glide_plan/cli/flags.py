@@ -1,0 +1,42 @@
+"""How an API parameter is spelled on the command line.
+
+The lower layers name a parameter by its Python name (``GlideError(..., parameter="table")``);
+only the CLI knows the option a user typed. :func:`flag_for` maps one to the other and
+:func:`message_for` renders an error with it, so ``glide`` says ``--table-radius`` where
+a notebook user reads ``table=``.
+"""
+
+from __future__ import annotations
+
+from perception.errors import GlideError
+
+# Parameters of perception's API, by the option that sets them.
+_PERCEPTION: dict[str, str] = {}
+
+# Parameters of grounding's API, by the option that sets them.
+_GROUNDING: dict[str, str] = {}
+
+# Parameters of glide_plan's jobs and task loading, by the option that sets them.
+_GLIDE_PLAN: dict[str, str] = {}
+
+FLAG_FOR_PARAMETER: dict[str, str] = {**_PERCEPTION, **_GROUNDING, **_GLIDE_PLAN}
+
+
+def flag_for(parameter: str) -> str:
+    """The command-line option that sets the API parameter ``parameter``.
+
+    Args:
+        parameter: a Python parameter name, e.g. ``"table"``.
+
+    Returns:
+        The option, e.g. ``"--table-radius"``; ``parameter`` spelled as an option
+        (``--`` and dashes for underscores) when no entry names it.
+    """
+    return FLAG_FOR_PARAMETER.get(parameter, "--" + parameter.replace("_", "-"))
+
+
+def message_for(err: GlideError) -> str:
+    """The one line the CLI prints for ``err``: its parameter, if any, as its option."""
+    if err.parameter is None:
+        return err.render()
+    return err.render(flag_for(err.parameter))
