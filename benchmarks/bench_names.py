@@ -42,11 +42,12 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from glide_plan.execution.backends.scene_render import Box, oblique_camera, render_boxes  # noqa: E402
+from glide_plan.execution.palette import PALETTE  # noqa: E402
 from glide_plan.jobs.demo_jobs import simulate_demo  # noqa: E402
 from glide_plan.jobs.ground_demo import ground, load_fixations, write_grounded  # noqa: E402
-from glide_plan.learning.appearance_job import LearnError, learn_appearances, write_learnt  # noqa: E402
+from glide_plan.learning.appearance_job import learn_appearances, write_learnt  # noqa: E402
+from glide_plan.learning.learnt_file import LearnError  # noqa: E402
 from glide_plan.learning.names_from_appearance import appearance_evidence, declared_colours_of  # noqa: E402
-from glide_plan.learning.palette import PALETTE  # noqa: E402
 from glide_plan.task.interchangeable import task_symmetry  # noqa: E402
 from glide_plan.task.loading import Task, load_task  # noqa: E402
 from grounding.demos.demo_folder import read_scene, read_truth  # noqa: E402

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from glide_plan.execution.palette import assign_colours
 from glide_plan.jobs.ground_demo import GroundResult, ground
-from glide_plan.learning.palette import assign_colours
 from glide_plan.task.loading import Task, load_task
 from grounding.demos.demo_folder import (
     DemoTruth,

@@ -202,7 +202,7 @@ def _names_options(
     declared: dict[str, str] = {}
     out: dict[str, Any] = {}
     if appearance is not None:
-        from glide_plan.learning.appearance_job import read_learnt
+        from glide_plan.learning.learnt_file import read_learnt
         from glide_plan.learning.names_from_appearance import (
             check_declared_shown,
             declared_colours_of,

@@ -24,16 +24,21 @@ from __future__ import annotations
 
 import json
 import logging
-import re
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from glide_plan.execution.targets import make_targets, sizes_of
 from glide_plan.jobs.ground_demo import read_grounded
+from glide_plan.learning.learnt_file import (
+    APPEARANCES_FILENAME,
+    GoalObject,
+    ImageInfo,
+    LearnError,
+    LearnJob,
+    LearntAppearances,
+    LearntInstance,
+)
 from grounding.report.grounded_plan import GroundedPlan
 from perception.appearance.crops import AppearanceError
 from perception.appearance.instance_learning import (
@@ -43,97 +48,12 @@ from perception.appearance.instance_learning import (
     View,
 )
 from perception.appearance.static_camera import read_camera_file, read_image
-from perception.errors import GlideError, InputFileError
+from perception.errors import InputFileError
 from perception.fixations.program import read_fixations
 from perception.geometry.table import CircleTable, RectTable, TableOutline
 from perception.io.files import staged_folder
 
 logger = logging.getLogger(__name__)
-
-SCHEMA_VERSION = "1"
-APPEARANCES_FILENAME = "appearances.json"
-
-
-class LearnError(GlideError):
-    """Inputs of instance learning that do not fit together."""
-
-
-class ImageInfo(BaseModel):
-    """One image learnt from."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    image: str
-    camera: str
-
-
-class LearntInstance(BaseModel):
-    """What one grounded instance looks like."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    symbol: str
-    version: int
-    status: Literal["learnt", "no-object"] = Field(
-        description="no-object: the crops show only background (an empty place)"
-    )
-    colour: str | None = Field(description="most probable colour class")
-    colour_probabilities: dict[str, float] = Field(
-        description=f"share of its pixels in each class ({', '.join(COLOUR_CLASSES)})"
-    )
-    mean_bgr: tuple[float, float, float] = Field(description="mean colour, 0-255, B G R")
-    size_m: float | None = Field(description="side of the cube its silhouette fits (metres)")
-    size_std_m: float | None = Field(description="spread of the size over the images (metres)")
-    table_xy_m: tuple[float, float] = Field(description="grounded mean position (table frame)")
-    n_fixations: int
-    n_crops: int
-    n_crops_used: int = Field(description="crops that agreed on its object")
-    mean_crop: str | None = Field(description="mean appearance image, relative to this file")
-    crops: list[str] = Field(description="crop images used, relative to this file")
-
-
-class GoalObject(BaseModel):
-    """Where an object ends up in the plan's goal arrangement."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    symbol: str
-    table_xy_m: tuple[float, float]
-    level: int = Field(description="stack level (0: on the table)")
-
-
-class LearntAppearances(BaseModel):
-    """The appearance of every grounded instance (``glide learn``)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    schema_version: str = SCHEMA_VERSION
-    grounded_plan: str
-    fixations: str
-    images: list[ImageInfo]
-    background: list[tuple[float, float, float, float]] = Field(
-        description="background colours: chromaticity r, g and brightness range lo, hi (0-255)"
-    )
-    instances: dict[str, LearntInstance]
-    goal: list[GoalObject]
-    figure: str
-
-
-@dataclass(frozen=True)
-class LearnJob:
-    """A finished learning job, before it is written.
-
-    Attributes:
-        model: the JSON model.
-        appearances: instance key -> its appearance (arrays).
-        views: the images learnt from.
-        grounded: the grounded plan.
-    """
-
-    model: LearntAppearances
-    appearances: dict[str, InstanceAppearance]
-    views: list[View]
-    grounded: GroundedPlan
 
 
 def _table(grounded: GroundedPlan, path: Path) -> TableOutline:
@@ -144,22 +64,6 @@ def _table(grounded: GroundedPlan, path: Path) -> TableOutline:
         xmin, ymin, xmax, ymax = (float(v) for v in t["rect_m"])
         return RectTable((xmin, ymin, xmax, ymax))
     raise InputFileError("grounded plan has no table outline", path)
-
-
-def instance_fixations(
-    grounded: GroundedPlan, t_s: np.ndarray, table_xy_m: np.ndarray
-) -> dict[str, np.ndarray]:
-    """The fixations of each version-0 instance's segments.
-
-    Args:
-        grounded: the grounded plan.
-        t_s: fixation times, shape ``(T,)``, seconds.
-        table_xy_m: fixation points, shape ``(T, 2)``, metres.
-
-    Returns:
-        Instance key -> its fixations, shape ``(N, 2)``.
-    """
-    return {k: table_xy_m[m] for k, m in _instance_masks(grounded, t_s).items()}
 
 
 def _instance_masks(grounded: GroundedPlan, t_s: np.ndarray) -> dict[str, np.ndarray]:
@@ -334,36 +238,6 @@ def _instance_model(key: str, grounded: GroundedPlan, a: InstanceAppearance) -> 
     )
 
 
-def read_declared_colours(path: str | Path) -> dict[str, str]:
-    """Read an attributes file's declared colours: ``[colour]`` ``symbol = "red"`` (TOML).
-
-    Raises:
-        InputFileError: missing, not TOML, or a colour that is not a string.
-    """
-    from perception.io.files import load_toml
-
-    p = Path(path)
-    raw = load_toml(p, "attributes file")  # a regular file, size and nesting limits
-    unknown = sorted(set(raw) - {"colour"})
-    if unknown:
-        raise InputFileError(
-            f"attributes file: unknown key '{unknown[0][:40]}' (it holds a [colour] table)", p
-        )
-    colours = raw.get("colour", {})
-    if not isinstance(colours, dict) or not all(isinstance(v, str) for v in colours.values()):
-        raise InputFileError('attributes file: [colour] must map symbols to names ("red")', p)
-    for symbol, colour in colours.items():
-        if not re.fullmatch(r"[A-Za-z][\w\-@]*", symbol):
-            raise InputFileError(f"attributes file: '{symbol[:40]}' is not a plan symbol", p)
-        if colour not in COLOUR_CLASSES:
-            raise InputFileError(
-                f"attributes file: '{symbol}' is declared '{colour[:40]}', not a colour class "
-                f"({', '.join(COLOUR_CLASSES)})",
-                p,
-            )
-    return {str(k): str(v) for k, v in colours.items()}
-
-
 def check_declared_colours(job: LearnJob, declared: dict[str, str], source: str | Path) -> None:
     """Refuse declared colours that no learnt instance shows.
 
@@ -384,20 +258,6 @@ def check_declared_colours(job: LearnJob, declared: dict[str, str], source: str 
                 f"({', '.join(COLOUR_CLASSES)})"
             )
     check_declared_shown(declared, job.model, source)
-
-
-def read_learnt(path: str | Path) -> LearntAppearances:
-    """Read the output of ``glide learn``: its folder, or the ``appearances.json`` in it.
-
-    Raises:
-        InputFileError: missing, not JSON, or not learnt appearances.
-    """
-    from perception.io.files import read_json_model
-
-    p = Path(path)
-    if p.is_dir():
-        p = p / APPEARANCES_FILENAME
-    return read_json_model(p, LearntAppearances, "learnt appearances file")
 
 
 def write_learnt(out: str | Path, job: LearnJob) -> None:

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from glide_plan.learning.appearance_job import LearnJob
+    from glide_plan.learning.learnt_file import LearnJob
 
 logger = logging.getLogger(__name__)
 

@@ -3,7 +3,7 @@
 :func:`declared_colours_of` reads the colours a problem declares in its initial
 state (``(cube-colour blue-1 blue)``, ``(colour c1 red)``) and, optionally, in an
 attributes file (``[colour]`` ``blue-1 = "blue"``,
-:func:`glide_plan.learning.appearance_job.read_declared_colours`).
+:func:`glide_plan.learning.learnt_file.read_declared_colours`).
 Two hooks of :func:`grounding.methods.exact.ground_exact` (``evidence_with``) add the
 declared-colour term of :class:`grounding.priors.attributes.AppearanceEvidence` to the
 instance evidence of each segmentation:
@@ -37,7 +37,7 @@ from grounding.priors.attributes import AppearanceEvidence, declared_colours
 from perception.appearance.instance_learning import COLOUR_CLASSES, InstanceLearner, View
 
 if TYPE_CHECKING:
-    from glide_plan.learning.appearance_job import LearntAppearances
+    from glide_plan.learning.learnt_file import LearntAppearances
 
 logger = logging.getLogger(__name__)
 
@@ -64,7 +64,7 @@ def declared_colours_of(task: Task, attributes: str | Path | None = None) -> dic
     facts = [(p, list(args)) for p, args in problem_facts(task).init]
     out = declared_colours(facts, COLOUR_CLASSES)
     if attributes is not None:
-        from glide_plan.learning.appearance_job import LearnError, read_declared_colours
+        from glide_plan.learning.learnt_file import LearnError, read_declared_colours
 
         objects = problem_facts(task).objects
         for symbol, colour in sorted(read_declared_colours(attributes).items()):
@@ -158,7 +158,7 @@ def learnt_evidence(
 
     Args:
         declared: symbol -> declared colour class.
-        learnt: the learnt appearances (:func:`glide_plan.learning.appearance_job.read_learnt`).
+        learnt: the learnt appearances (:func:`glide_plan.learning.learnt_file.read_learnt`).
         eps: probability that a learnt colour is wrong.
         radius_m: see :func:`seen_from_learnt`.
     """
@@ -178,7 +178,7 @@ def check_declared_shown(
     Raises:
         LearnError: a declared colour no learnt instance has.
     """
-    from glide_plan.learning.appearance_job import LearnError
+    from glide_plan.learning.learnt_file import LearnError
 
     shown = {i.colour for i in learnt.instances.values() if i.status == "learnt"}
     for symbol, colour in sorted(declared.items()):

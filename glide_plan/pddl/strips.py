@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from glide_plan.pddl.prune import prune_objects
 from glide_plan.pddl.reader import PDDLError, PddlTask
-from glide_plan.task.roles import Roles
+from glide_plan.pddl.roles import Roles
 from grounding.model.plan_protocol import Step
 
 logger = logging.getLogger(__name__)

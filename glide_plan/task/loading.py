@@ -9,7 +9,7 @@ takes the :class:`Task` value instead of finding the files itself.
 Files beside the domain, all optional but the roles:
 
 * ``roles.toml``: which action parameter is the object, the location and the item
-  of interest (:mod:`glide_plan.task.roles`).
+  of interest (:mod:`glide_plan.pddl.roles`).
 * ``geometry.toml``: object sizes in metres, ``default-size-m = 0.065`` and an
   optional ``[sizes]`` table per object. Without it the size is the paper's 6.5 cm
   cube, and the log says so.
@@ -23,27 +23,29 @@ import logging
 from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from glide_plan.pddl.reader import PddlTask, read_task
+from glide_plan.pddl.roles import ROLES_FILENAME, Roles, read_roles
 from glide_plan.pddl.strips import StripsTask, ground
 from glide_plan.planning.plan_set import PlanGraph, PlanTrie
 from glide_plan.planning.search import DEFAULT_MAX_STATES, PlanningStatus, build_plan_graph
-from glide_plan.task.roles import ROLES_FILENAME, Roles, read_roles
+from glide_plan.task.object_geometry import (
+    DEFAULT_OBJECT_SIZE_M,
+    GEOMETRY_FILENAME,
+    Geometry,
+    read_geometry,
+)
 from grounding.model.plan_protocol import Step
 from perception.errors import GlideError, InputFileError, OptionError
 
 if TYPE_CHECKING:
-    from glide_plan.task.object_geometry import Geometry
     from grounding.methods.registry import MethodName
     from grounding.model.params import ModelParams
 
 logger = logging.getLogger(__name__)
 
-GEOMETRY_FILENAME = "geometry.toml"
 PARAMS_FILENAME = "params.json"
-#: The paper's cubes (metres): the size of an object no geometry file names.
-DEFAULT_OBJECT_SIZE_M = 0.065
 
 
 class UnsolvableError(GlideError):
@@ -201,8 +203,6 @@ def load_task(
     pddl, roles_path, task_roles = _read_pddl_and_roles(domain, problem, roles)
     folder = pddl.domain_path.resolve().parent
     geometry_path = folder / GEOMETRY_FILENAME
-    from glide_plan.task.object_geometry import read_geometry  # (it imports this module)
-
     if geometry_path.exists() or geometry_path.is_symlink():  # a folder or FIFO is named
         geometry = read_geometry(geometry_path)
     else:
@@ -323,12 +323,3 @@ def _plan(
         params=None,
     )
     return PlanSetTask(files, pddl, roles, strips, result.graph, slack)
-
-
-def __getattr__(name: str) -> Any:
-    """``Geometry`` and ``read_geometry`` live in :mod:`glide_plan.task.object_geometry`."""
-    if name in ("Geometry", "read_geometry"):
-        from glide_plan.task import object_geometry as geometry
-
-        return getattr(geometry, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

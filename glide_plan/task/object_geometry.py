@@ -14,11 +14,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from glide_plan.task.loading import DEFAULT_OBJECT_SIZE_M, GEOMETRY_FILENAME
 from perception.errors import InputFileError
 from perception.io.files import load_toml
 
-__all__ = ["GEOMETRY_FILENAME", "Geometry", "read_geometry"]
+__all__ = ["DEFAULT_OBJECT_SIZE_M", "GEOMETRY_FILENAME", "Geometry", "read_geometry"]
+
+GEOMETRY_FILENAME = "geometry.toml"
+#: The paper's cubes (metres): the size of an object no geometry file names.
+DEFAULT_OBJECT_SIZE_M = 0.065
 
 #: Object sizes accepted (metres), as ``perception.io.validation.ObjectSizeM``.
 SIZE_RANGE_M = (1e-4, 10.0)
@@ -86,6 +89,7 @@ def read_geometry(path: str | Path | None) -> Geometry:
     from glide_plan.task.object_geometry_file import validate_geometry  # pydantic: only here
 
     try:
-        return validate_geometry(raw, str(path))
+        model = validate_geometry(raw, DEFAULT_OBJECT_SIZE_M)
     except ValueError as err:
         raise InputFileError(f"not a geometry file: {err}", path) from err
+    return Geometry(model.default_size_m, dict(model.sizes_m), str(path))

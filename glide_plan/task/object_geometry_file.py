@@ -12,8 +12,6 @@ from typing import Any
 
 from pydantic import BaseModel, Field, ValidationError, field_validator
 
-from glide_plan.task.loading import DEFAULT_OBJECT_SIZE_M
-from glide_plan.task.object_geometry import Geometry
 from perception.io.files import validation_message
 from perception.io.validation import FILE_MODEL, ObjectSizeM
 
@@ -23,7 +21,7 @@ class GeometryFile(BaseModel):
 
     model_config = FILE_MODEL
 
-    default_size_m: ObjectSizeM = Field(DEFAULT_OBJECT_SIZE_M)
+    default_size_m: ObjectSizeM
     sizes_m: dict[str, ObjectSizeM] = Field(default_factory=dict)
 
     @field_validator("sizes_m")
@@ -35,17 +33,20 @@ class GeometryFile(BaseModel):
         return sizes
 
 
-def validate_geometry(raw: dict[str, Any], source: str) -> Geometry:
+def validate_geometry(raw: dict[str, Any], default_size_m: float) -> GeometryFile:
     """A geometry file's table, validated by :class:`GeometryFile`.
+
+    Args:
+        raw: the file's table.
+        default_size_m: the default size (metres) when the file gives none.
 
     Raises:
         ValueError: not valid: ``field: problem``.
     """
     try:
-        model = GeometryFile(
-            default_size_m=raw.get("default-size-m", DEFAULT_OBJECT_SIZE_M),
+        return GeometryFile(
+            default_size_m=raw.get("default-size-m", default_size_m),
             sizes_m=raw.get("sizes", {}),
         )
     except ValidationError as err:
         raise ValueError(validation_message(err)) from None
-    return Geometry(model.default_size_m, dict(model.sizes_m), source)

@@ -75,7 +75,7 @@ def test_attributes_file_refuses_what_it_would_ignore(
     tmp_path: Path, text: str, message: str
 ) -> None:
     # a misspelt [color] table was read as no declaration at all, exit 0
-    from glide_plan.learning.appearance_job import read_declared_colours
+    from glide_plan.learning.learnt_file import read_declared_colours
 
     path = tmp_path / "attributes.toml"
     path.write_text(text)

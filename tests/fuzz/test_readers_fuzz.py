@@ -257,7 +257,7 @@ def _action_params() -> dict[str, list[str]]:
     )
 )
 def test_roles_toml(work: Path, tables: list[tuple[str, list[tuple[str, str]]]]) -> None:
-    from glide_plan.task.roles import read_roles
+    from glide_plan.pddl.roles import read_roles
 
     parts = []
     for action, pairs in tables:
@@ -455,7 +455,7 @@ def test_places_file(work: Path, picks: list[tuple[int, str]]) -> None:
     table=st.sampled_from(["colour", "color", "colours", ""]),
 )
 def test_attributes_file(work: Path, entries: dict[str, Any], table: str) -> None:
-    from glide_plan.learning.appearance_job import read_declared_colours
+    from glide_plan.learning.learnt_file import read_declared_colours
 
     lines = [f"[{table}]"] if table else []
     lines += [f"{json.dumps(k)} = {json.dumps(v)}" for k, v in entries.items()]

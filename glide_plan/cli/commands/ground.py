@@ -116,7 +116,7 @@ def ground(
         return
     program: FixationProgram | None = None
     if method is Method.exact and beam is None:  # too large a posterior: say so in < 1 s
-        from glide_plan.planning.posterior_bound import refuse_if_too_large
+        from glide_plan.jobs.posterior_bound import refuse_if_too_large
 
         program = refuse_if_too_large(task, fixations[0], table, places, not no_places)
     from glide_plan.jobs.ground_demo import ground as ground_demo

@@ -55,9 +55,9 @@ def register(app: typer.Typer) -> None:
         from glide_plan.learning.appearance_job import (
             check_declared_colours,
             learn_appearances,
-            read_declared_colours,
             write_learnt,
         )
+        from glide_plan.learning.learnt_file import read_declared_colours
 
         image, camera = image or [], camera or []
         if not image and frames is None:

@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
+from glide_plan.execution.palette import PALETTE
 from glide_plan.execution.poses import quaternion_xyzw, top_down_rotation
 from glide_plan.execution.targets import ExecutorError, Target, TargetPlan
-from glide_plan.learning.palette import PALETTE
 from grounding.demos.demo_folder import Scene
 from perception.geometry.camera import PinholeCamera
 
@@ -41,7 +41,7 @@ CUBE_MASS_KG = 0.08
 REST = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785]
 #: The arm upright, out of the overhead camera's view of the table.
 UPRIGHT = [0.0, 0.0, 0.0, -0.1, 0.0, 0.1, 0.785]
-#: The colours the simulator draws (named; see :mod:`glide_plan.learning.palette`).
+#: The colours the simulator draws (named; see :mod:`glide_plan.execution.palette`).
 COLOURS = PALETTE
 
 

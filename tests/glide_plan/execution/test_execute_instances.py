@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 from conftest import DATA, DOMAINS, ROOT, CliRun, run_glide
 
+from glide_plan.execution.palette import PALETTE, assign_colours
 from glide_plan.jobs.demo_jobs import simulate_demo
-from glide_plan.learning.palette import PALETTE, assign_colours
 from glide_plan.task.loading import load_task
 from grounding.demos.demo_folder import read_scene
 from grounding.demos.simulator import SimConfig

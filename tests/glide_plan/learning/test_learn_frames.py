@@ -22,7 +22,7 @@ from conftest import ROOT, CliRun, run_glide
 import glide_plan as glide
 from glide_plan.execution.backends.pybullet_world import COLOURS
 from glide_plan.execution.backends.scene_render import Box, render_boxes
-from glide_plan.learning.appearance_job import LearntAppearances
+from glide_plan.learning.learnt_file import LearntAppearances
 from grounding.demos.demo_folder import read_scene
 from perception.appearance.scene_frames import frames_csv_text
 from perception.geometry.camera import PinholeCamera

@@ -5,9 +5,9 @@ from __future__ import annotations
 from conftest import DOMAINS, ROOT
 
 from glide_plan.execution.backends.scene_render import Box, oblique_camera, render_boxes
+from glide_plan.execution.palette import PALETTE
 from glide_plan.jobs.ground_demo import load_fixations
 from glide_plan.learning.names_from_appearance import appearance_evidence, declared_colours_of
-from glide_plan.learning.palette import PALETTE
 from glide_plan.task.loading import load_task
 from grounding.demos.demo_folder import read_scene
 from grounding.methods.exact import ground_exact

@@ -13,6 +13,7 @@ import pytest
 from conftest import DOMAINS, ROOT, run_glide
 
 from glide_plan.pddl.reader import read_task
+from glide_plan.pddl.roles import read_roles
 from glide_plan.pddl.strips import StripsTask, ground
 from glide_plan.planning.budget import SearchBudget, plan_length_bound
 from glide_plan.planning.search import (
@@ -21,7 +22,6 @@ from glide_plan.planning.search import (
     _relaxed_alive,
     build_plan_graph,
 )
-from glide_plan.task.roles import read_roles
 
 sys.path.insert(0, str(ROOT / "tools"))
 from make_problems import COLOURS, TOWER_5, sort_problem, tower_problem

@@ -234,8 +234,8 @@ def test_unsolvable_is_a_status_and_an_error(tmp_path: Path) -> None:
     ):
         load_task(TOWER, bad)
     from glide_plan.pddl.reader import read_task
+    from glide_plan.pddl.roles import default_roles_path, read_roles
     from glide_plan.pddl.strips import ground
-    from glide_plan.task.roles import default_roles_path, read_roles
 
     task = read_task(TOWER, bad)
     result = build_plan_graph(

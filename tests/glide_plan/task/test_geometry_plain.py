@@ -10,7 +10,12 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from glide_plan.task.object_geometry import Geometry, _plain_geometry, read_geometry
+from glide_plan.task.object_geometry import (
+    DEFAULT_OBJECT_SIZE_M,
+    Geometry,
+    _plain_geometry,
+    read_geometry,
+)
 from glide_plan.task.object_geometry_file import validate_geometry
 
 SIZES = st.one_of(
@@ -24,9 +29,10 @@ SIZES = st.one_of(
 
 def _model(raw: dict[str, Any]) -> Any:
     try:
-        return validate_geometry(raw, "g.toml")
+        model = validate_geometry(raw, DEFAULT_OBJECT_SIZE_M)
     except ValueError as err:
         return ("error", str(err))
+    return Geometry(model.default_size_m, dict(model.sizes_m), "g.toml")
 
 
 def _same(a: Any, b: Any) -> bool:

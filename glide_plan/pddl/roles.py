@@ -78,7 +78,7 @@ _PLAIN_LABEL = re.compile(r"[!-'*-~]{1,64}")
 def _plain_entry(entry: dict[str, Any]) -> ActionRoles | None:
     """An entry that is plainly valid as its roles, or ``None`` (the file model decides).
 
-    Accepts only what :class:`glide_plan.task.roles_file.ActionRolesFile` accepts with the
+    Accepts only what :class:`glide_plan.pddl.roles_file.ActionRolesFile` accepts with the
     same values (strings, one of the two ``looks-at`` words, an ASCII label, a
     boolean ``moves``; ``tests/glide_plan/test_roles.py`` compares the two), so the
     file model, and its messages, decide every other entry.
@@ -105,9 +105,10 @@ def action_roles(entry: dict[str, Any]) -> ActionRoles:
     plain = _plain_entry(entry)
     if plain is not None:
         return plain
-    from glide_plan.task.roles_file import validate_action_roles  # pydantic: only here
+    from glide_plan.pddl.roles_file import validate_action_roles  # pydantic: only here
 
-    return validate_action_roles(entry)
+    model = validate_action_roles(entry)
+    return ActionRoles(model.object, model.location, model.looks_at, model.label, model.moves)
 
 
 def default_roles_path(domain_path: str | Path) -> Path:

@@ -12,8 +12,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from glide_plan.task.roles import _plain_entry, action_roles
-from glide_plan.task.roles_file import validate_action_roles
+from glide_plan.pddl.roles import ActionRoles, _plain_entry, action_roles
+from glide_plan.pddl.roles_file import validate_action_roles
 
 VALUES = st.one_of(
     st.sampled_from(["c", "?c", "", "object", "location", "OBJECT", "a b", "(x)", "place"]),
@@ -28,9 +28,10 @@ KEYS = st.sampled_from(["object", "location", "looks-at", "looks_at", "label", "
 
 def _model(entry: dict[str, Any]) -> Any:
     try:
-        return validate_action_roles(entry)
+        model = validate_action_roles(entry)
     except ValueError as err:
         return ("error", str(err))
+    return ActionRoles(model.object, model.location, model.looks_at, model.label, model.moves)
 
 
 @given(entry=st.dictionaries(KEYS, VALUES, max_size=6))
@@ -79,7 +80,7 @@ def test_reading_the_bundled_roles_loads_no_pydantic() -> None:
     probe = (
         "import sys\n"
         "from glide_plan.pddl.reader import read_task\n"
-        "from glide_plan.task.roles import read_roles\n"
+        "from glide_plan.pddl.roles import read_roles\n"
         "from conftest import DOMAINS\n"
         "d = DOMAINS / 'tower'\n"
         "t = read_task(d / 'domain.pddl', d / 'problems' / 'tower-5.pddl')\n"

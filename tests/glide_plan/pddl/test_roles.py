@@ -6,7 +6,7 @@ import pytest
 from conftest import DOMAINS, domain_dirs
 
 from glide_plan.pddl.reader import read_task
-from glide_plan.task.roles import RolesError, read_roles
+from glide_plan.pddl.roles import RolesError, read_roles
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
 TOWER5 = DOMAINS / "tower" / "problems" / "tower-5.pddl"

@@ -1,6 +1,6 @@
 """The roles file's model (pydantic): it decides every entry that is not plainly valid.
 
-:func:`glide_plan.task.roles.action_roles` takes a plainly valid entry as it is, without
+:func:`glide_plan.pddl.roles.action_roles` takes a plainly valid entry as it is, without
 loading pydantic; any other entry comes here, to be accepted as pydantic reads it
 or refused with pydantic's one-line message.
 """
@@ -11,7 +11,6 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from glide_plan.task.roles import ActionRoles
 from perception.io.files import validation_message
 from perception.io.validation import FILE_MODEL
 
@@ -36,14 +35,13 @@ class ActionRolesFile(BaseModel):
     moves: bool = Field(default=True, description="the action changes where the object is")
 
 
-def validate_action_roles(entry: dict[str, Any]) -> ActionRoles:
+def validate_action_roles(entry: dict[str, Any]) -> ActionRolesFile:
     """One action's table, validated by :class:`ActionRolesFile`.
 
     Raises:
         ValueError: not valid: ``field: problem``.
     """
     try:
-        model = ActionRolesFile.model_validate(entry)
+        return ActionRolesFile.model_validate(entry)
     except ValidationError as err:
         raise ValueError(validation_message(err)) from None
-    return ActionRoles(model.object, model.location, model.looks_at, model.label, model.moves)
