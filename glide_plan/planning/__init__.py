@@ -1,1 +1,4 @@
-"""TODO glide_plan.planning."""
+"""The plan set P_T: the enumerating search, the plan graph and trie, the time and memory budget.
+
+It may import glide_plan.pddl and the layers below.
+"""

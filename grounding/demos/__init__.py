@@ -1,1 +1,4 @@
-"""TODO grounding.demos."""
+"""Simulated demonstrations, demo folders, scoring, and fitting the model to labelled demos.
+
+It may import every grounding part but report.
+"""

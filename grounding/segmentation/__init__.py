@@ -1,1 +1,6 @@
-"""TODO grounding.segmentation.segment_chain."""
+"""Splitting a fixation program into segments.
+
+The segment chain and graph, searching glances, feasibility checks.
+
+It may import grounding's errors and model.
+"""
