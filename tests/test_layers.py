@@ -4,6 +4,7 @@ Every import of the three layers is read with ``ast`` (imports inside functions 
 a lazy import counts as an arrow like any other):
 
 * the layers import one way: ``perception`` <- ``grounding`` <- ``glide_plan``;
+* inside a layer, each part imports only the parts before it in :data:`ORDER`;
 * no two modules import each other in a loop;
 * no folder holds more than 16 modules, and no two modules share a name (each layer's
   ``errors.py`` aside);
@@ -23,6 +24,19 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 LAYERS = ("perception", "grounding", "glide_plan")
 MAX_MODULES_PER_FOLDER = 16
+#: Each layer's parts (its modules and subpackages) from the bottom up: a part may
+#: import the parts before it, never one after it.
+ORDER = {
+    "perception": (
+        "errors", "io", "geometry", "fixations", "recordings", "gaze3d", "appearance",
+    ),
+    "grounding": (
+        "errors", "model", "segmentation", "posterior", "priors", "methods", "demos", "report",
+    ),
+    "glide_plan": (
+        "errors", "pddl", "planning", "task", "execution", "learning", "jobs", "cli", "__main__",
+    ),
+}  # fmt: skip
 
 
 def _module_name(path: Path) -> str:
@@ -78,6 +92,30 @@ def test_layers_import_one_way() -> None:
         if rank[dst.split(".")[0]] > rank[src.split(".")[0]]
     ]
     assert upward == []
+
+
+def test_parts_import_down_their_layer_order() -> None:
+    upward = []
+    for src, deps in _graph().items():
+        layer, *rest = src.split(".")
+        for dst in deps:
+            dst_layer, *dst_rest = dst.split(".")
+            if dst_layer != layer or not rest or not dst_rest or rest[0] == dst_rest[0]:
+                continue
+            rank = ORDER[layer]
+            if rank.index(dst_rest[0]) > rank.index(rest[0]):
+                upward.append(f"{src} -> {dst}")
+    assert upward == []
+
+
+def test_every_part_is_in_the_order() -> None:
+    parts = {
+        (layer, path.relative_to(ROOT / layer).parts[0].removesuffix(".py"))
+        for layer in LAYERS
+        for path in (ROOT / layer).rglob("*.py")
+        if path.relative_to(ROOT / layer).parts[0] != "__init__.py"
+    }
+    assert sorted(p for p in parts if p[1] not in ORDER[p[0]]) == []
 
 
 def test_no_import_circle() -> None:
