@@ -64,8 +64,13 @@ def run_glide(*args: str) -> CliRun:
     from typer.testing import CliRunner
 
     from glide_plan.cli.app import app
+    from glide_plan.planning import budget
 
-    result = CliRunner().invoke(app, [str(a) for a in args])
+    limit_s = budget.default_time_limit_s()  # ``--time-limit`` sets it for the process
+    try:
+        result = CliRunner().invoke(app, [str(a) for a in args])
+    finally:
+        budget.set_default_time_limit(limit_s)
     stderr = result.stderr
     code = result.exit_code
     if result.exception is not None and not isinstance(result.exception, SystemExit):

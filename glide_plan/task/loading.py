@@ -18,6 +18,7 @@ Files beside the domain, all optional but the roles:
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import logging
 from collections.abc import Collection
@@ -72,18 +73,19 @@ class TaskFiles:
 
 
 @dataclass(frozen=True)
-class Task:
-    """One task: its files, PDDL, roles, geometry, shipped model and plan set.
+class PlanSetTask:
+    """A task's PDDL, roles and plan set, without its geometry and model.
+
+    What listing, counting and sampling plans needs (``glide plans``): no geometry
+    or parameter file is read, and pydantic is not loaded.
 
     Attributes:
-        files: where it was read from.
-        pddl: the PDDL task read and checked by unified-planning.
+        files: where it was read from (``geometry`` and ``params`` are ``None``: not read).
+        pddl: the PDDL task.
         roles: the domain's plan-symbol roles.
         strips: the grounded STRIPS task.
-        graph: the plan graph of P_T (counts, listing, sampling).
+        graph: the plan graph of P_T.
         slack: plans up to this many steps longer than the shortest are in P_T.
-        geometry: object sizes.
-        shipped_params: the model ``params.json`` beside the domain holds, if any.
     """
 
     files: TaskFiles
@@ -92,6 +94,17 @@ class Task:
     strips: StripsTask
     graph: PlanGraph
     slack: int
+
+
+@dataclass(frozen=True)
+class Task(PlanSetTask):
+    """One task: a :class:`PlanSetTask` with its geometry and shipped model.
+
+    Attributes:
+        geometry: object sizes.
+        shipped_params: the model ``params.json`` beside the domain holds, if any.
+    """
+
     geometry: Geometry
     shipped_params: ModelParams | None
 
@@ -201,68 +214,38 @@ def load_task(
             memory, time) was hit or predicted to be.
     """
     pddl, roles_path, task_roles = _read_pddl_and_roles(domain, problem, roles)
-    folder = pddl.domain_path.resolve().parent
-    geometry_path = folder / GEOMETRY_FILENAME
-    if geometry_path.exists() or geometry_path.is_symlink():  # a folder or FIFO is named
-        geometry = read_geometry(geometry_path)
-    else:
-        logger.info(
-            "no %s beside %s: objects are %.3f m (the paper's cubes)",
-            GEOMETRY_FILENAME,
-            pddl.domain_path,
-            DEFAULT_OBJECT_SIZE_M,
-        )
-        geometry = read_geometry(None)
-    params_path = folder / PARAMS_FILENAME
-    shipped = None
-    if params_path.exists() or params_path.is_symlink():
-        from grounding.model.params import ModelParams
-        from perception.io.files import read_json_model
-
-        logger.info("model parameters from %s", params_path)
-        shipped = read_json_model(params_path, ModelParams, "parameter file")
+    geometry_path, geometry = _read_geometry(pddl.domain_path)
+    params_path, shipped = _read_shipped_params(pddl.domain_path)
     planned = _plan(pddl, roles_path, task_roles, slack, max_states, time_limit_s, options)
-    files = TaskFiles(
-        domain=planned.files.domain,
-        problem=planned.files.problem,
-        roles=planned.files.roles,
-        geometry=geometry_path.resolve() if geometry_path.is_file() else None,
-        params=params_path.resolve() if shipped is not None else None,
+    files = dataclasses.replace(planned.files, geometry=geometry_path, params=params_path)
+    fields = {f.name: getattr(planned, f.name) for f in dataclasses.fields(PlanSetTask)}
+    return Task(**{**fields, "files": files}, geometry=geometry, shipped_params=shipped)
+
+
+def _read_geometry(domain_path: Path) -> tuple[Path | None, Geometry]:
+    """``geometry.toml`` beside the domain (its resolved path, or ``None``) and its sizes."""
+    geometry_path = domain_path.resolve().parent / GEOMETRY_FILENAME
+    if geometry_path.exists() or geometry_path.is_symlink():  # a folder or FIFO is named
+        return geometry_path.resolve(), read_geometry(geometry_path)
+    logger.info(
+        "no %s beside %s: objects are %.3f m (the paper's cubes)",
+        GEOMETRY_FILENAME,
+        domain_path,
+        DEFAULT_OBJECT_SIZE_M,
     )
-    return Task(
-        files=files,
-        pddl=pddl,
-        roles=task_roles,
-        strips=planned.strips,
-        graph=planned.graph,
-        slack=slack,
-        geometry=geometry,
-        shipped_params=shipped,
-    )
+    return None, read_geometry(None)
 
 
-@dataclass(frozen=True)
-class PlanSetTask:
-    """A task's PDDL, roles and plan set, without its geometry and model.
+def _read_shipped_params(domain_path: Path) -> tuple[Path | None, ModelParams | None]:
+    """``params.json`` beside the domain (its resolved path, or ``None``) and its model."""
+    params_path = domain_path.resolve().parent / PARAMS_FILENAME
+    if not (params_path.exists() or params_path.is_symlink()):
+        return None, None
+    from grounding.model.params import ModelParams
+    from perception.io.files import read_json_model
 
-    What listing, counting and sampling plans needs (``glide plans``): no geometry
-    or parameter file is read, and pydantic is not loaded.
-
-    Attributes:
-        files: where it was read from (``geometry`` and ``params`` are ``None``: not read).
-        pddl: the PDDL task.
-        roles: the domain's plan-symbol roles.
-        strips: the grounded STRIPS task.
-        graph: the plan graph of P_T.
-        slack: plans up to this many steps longer than the shortest are in P_T.
-    """
-
-    files: TaskFiles
-    pddl: PddlTask
-    roles: Roles
-    strips: StripsTask
-    graph: PlanGraph
-    slack: int
+    logger.info("model parameters from %s", params_path)
+    return params_path.resolve(), read_json_model(params_path, ModelParams, "parameter file")
 
 
 def load_plan_set(
