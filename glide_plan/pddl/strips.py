@@ -92,10 +92,6 @@ class StripsTask:
         )
         return StripsTask(self.facts, self.initial & keep, self.goal, ops)
 
-    def fact_names(self, state: int) -> list[str]:
-        """The facts that hold in ``state``, sorted."""
-        return sorted(f for i, f in enumerate(self.facts) if state >> i & 1)
-
 
 def _step(name: str, roles: Roles) -> Step:
     parts = name.strip("()").split()

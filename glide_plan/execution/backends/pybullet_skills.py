@@ -151,19 +151,6 @@ def _speed(sim: World, body: str) -> float:
     return float(np.linalg.norm(v))
 
 
-def _hold_arm(sim: World) -> None:
-    """Command the arm to stay where it is."""
-    p = sim.p
-    p.setJointMotorControlArray(
-        sim.robot,
-        list(range(7)),
-        p.POSITION_CONTROL,
-        targetPositions=sim.joints().tolist(),
-        forces=[200.0] * 7,
-        physicsClientId=sim.client,
-    )
-
-
 def _finger_axis(sim: World) -> np.ndarray:
     """The direction the first finger opens in, world frame, shape ``(3,)``."""
     quat = sim.p.getLinkState(sim.robot, EE_LINK, physicsClientId=sim.client)[5]

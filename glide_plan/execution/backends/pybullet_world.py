@@ -454,19 +454,6 @@ class World:
         self.follow(path, 0.5)
         return bool(np.linalg.norm(self.hand() - end) < 0.01)
 
-    def grip(self, width_m: float, force: float = 40.0, steps: int = 120) -> None:
-        """Drive the fingers to an opening of ``width_m`` metres (with ``force`` N)."""
-        for f in FINGERS:
-            self.p.setJointMotorControl2(
-                self.robot,
-                f,
-                self.p.POSITION_CONTROL,
-                targetPosition=width_m / 2,
-                force=force,
-                physicsClientId=self.client,
-            )
-        self.settle(steps)
-
     def touching(self, name: str) -> bool:
         """Whether a finger touches object ``name``."""
         return any(
