@@ -48,13 +48,15 @@ from common import table
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))  # the tests' scene renderer (support.scene_render)
 
-from glide_plan.execution.backends.scene_render import (  # noqa: E402
+from support.scene_render import (  # noqa: E402
     Box,
     Lighting,
     oblique_camera,
     render_boxes,
 )
+
 from perception.appearance.crops import AppearanceError, detect, learn_appearance  # noqa: E402
 from perception.appearance.instance_learning import InstanceLearner, View  # noqa: E402
 from perception.geometry.camera import PinholeCamera  # noqa: E402

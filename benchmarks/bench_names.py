@@ -40,8 +40,10 @@ import cv2
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))  # the tests' scene renderer (support.scene_render)
 
-from glide_plan.execution.backends.scene_render import Box, oblique_camera, render_boxes  # noqa: E402
+from support.scene_render import Box, oblique_camera, render_boxes  # noqa: E402
+
 from glide_plan.execution.palette import PALETTE  # noqa: E402
 from glide_plan.jobs.demo_jobs import simulate_demo  # noqa: E402
 from glide_plan.jobs.ground_demo import ground, load_fixations, write_grounded  # noqa: E402

@@ -106,7 +106,8 @@ def add_to_template(folder: Path) -> None:
     (folder / "places.toml").write_text(PLACES)
     (folder / "attributes.toml").write_text(ATTRIBUTES)
     shutil.copy(folder / "fix.csv", folder / "fix2.csv")
-    from glide_plan.execution.backends.scene_render import Box, oblique_camera, render_boxes
+    from support.scene_render import Box, oblique_camera, render_boxes
+
     from grounding.demos.demo_folder import read_scene
     from perception.appearance.static_camera import camera_file_text
 

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DATA, DOMAINS, run_glide
+from support.cli import run_glide
+from support.paths import DATA, DOMAINS
 
 from glide_plan.jobs.gaipat_trials import import_trial
 from glide_plan.task.loading import load_task

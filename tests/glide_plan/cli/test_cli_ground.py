@@ -5,7 +5,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DOMAINS, ROOT, CliRun, run_glide
+from support.cli import CliRun, run_glide
+from support.paths import DOMAINS, ROOT
 from typer.testing import CliRunner
 
 from glide_plan.cli.app import app

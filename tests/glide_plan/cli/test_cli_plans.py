@@ -3,7 +3,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from conftest import DOMAINS, ROOT, CliRun, run_glide
+from support.cli import CliRun, run_glide
+from support.paths import DOMAINS, ROOT
 from typer.testing import CliRunner
 
 from glide_plan.cli.app import app

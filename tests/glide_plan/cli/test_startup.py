@@ -6,7 +6,7 @@ import json
 import subprocess
 import sys
 
-from conftest import DOMAINS, ROOT
+from support.paths import DOMAINS, ROOT
 
 HEAVY = ("numpy", "scipy", "unified_planning", "matplotlib", "dask", "pyperplan")
 

@@ -7,7 +7,8 @@ import shutil
 from pathlib import Path
 
 import pytest
-from conftest import DATA, DOMAINS, ROOT, CliRun, run_glide
+from support.cli import CliRun, run_glide
+from support.paths import DATA, DOMAINS, ROOT
 
 from glide_plan.execution.palette import PALETTE, assign_colours
 from glide_plan.jobs.demo_jobs import simulate_demo

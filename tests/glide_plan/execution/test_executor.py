@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DOMAINS, run_glide
+from support.cli import run_glide
+from support.paths import DOMAINS
 from typer.testing import CliRunner
 
 from glide_plan.cli.app import app

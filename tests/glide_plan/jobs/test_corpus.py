@@ -5,7 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from conftest import DOMAINS, CliRun, run_glide
+from support.cli import CliRun, run_glide
+from support.paths import DOMAINS
 
 TOWER3 = DOMAINS / "tower" / "problems" / "tower-3.pddl"
 

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DATA, DOMAINS, CliRun, run_glide
+from support.cli import CliRun, run_glide
+from support.paths import DATA, DOMAINS
 from typer.testing import CliRunner, Result
 
 from glide_plan.cli.app import app

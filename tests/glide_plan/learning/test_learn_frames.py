@@ -17,11 +17,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from conftest import ROOT, CliRun, run_glide
+from support.cli import CliRun, run_glide
+from support.paths import ROOT
+from support.scene_render import Box, render_boxes
 
 import glide_plan as glide
 from glide_plan.execution.backends.pybullet_world import COLOURS
-from glide_plan.execution.backends.scene_render import Box, render_boxes
 from glide_plan.learning.learnt_file import LearntAppearances
 from grounding.demos.demo_folder import read_scene
 from perception.appearance.scene_frames import frames_csv_text

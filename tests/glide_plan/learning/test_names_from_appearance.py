@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from conftest import DOMAINS, ROOT
+from support.paths import DOMAINS, ROOT
+from support.scene_render import Box, oblique_camera, render_boxes
 
-from glide_plan.execution.backends.scene_render import Box, oblique_camera, render_boxes
 from glide_plan.execution.palette import PALETTE
 from glide_plan.jobs.ground_demo import load_fixations
 from glide_plan.learning.names_from_appearance import appearance_evidence, declared_colours_of

@@ -13,11 +13,12 @@ from pathlib import Path
 
 import cv2
 import pytest
-from conftest import DOMAINS, ROOT, CliRun, run_glide
+from support.cli import CliRun, run_glide
+from support.paths import DOMAINS, ROOT
+from support.scene_render import Box, oblique_camera, render_boxes
 
 import glide_plan as glide
 from glide_plan.execution.backends.pybullet_world import COLOURS
-from glide_plan.execution.backends.scene_render import Box, oblique_camera, render_boxes
 from glide_plan.task.interchangeable import task_symmetry
 from grounding.demos.demo_folder import read_scene
 from perception.appearance.static_camera import camera_file_text

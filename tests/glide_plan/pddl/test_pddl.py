@@ -3,7 +3,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from conftest import DOMAINS, all_problems
+from support.paths import DOMAINS, all_problems
 
 from glide_plan.pddl.reader import PDDLError, read_task
 

@@ -13,7 +13,7 @@ import re
 from pathlib import Path
 
 import pytest
-from conftest import DOMAINS
+from support.paths import DOMAINS
 
 import glide_plan.pddl.reader as pddl
 from glide_plan.pddl.fast_reader import NotFast, parse_fast

@@ -3,7 +3,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from conftest import DOMAINS, domain_dirs
+from support.paths import DOMAINS, domain_dirs
 
 from glide_plan.pddl.reader import read_task
 from glide_plan.pddl.roles import RolesError, read_roles

@@ -81,7 +81,7 @@ def test_reading_the_bundled_roles_loads_no_pydantic() -> None:
         "import sys\n"
         "from glide_plan.pddl.reader import read_task\n"
         "from glide_plan.pddl.roles import read_roles\n"
-        "from conftest import DOMAINS\n"
+        "from support.paths import DOMAINS\n"
         "d = DOMAINS / 'tower'\n"
         "t = read_task(d / 'domain.pddl', d / 'problems' / 'tower-5.pddl')\n"
         "read_roles(d / 'roles.toml', t.action_parameters())\n"

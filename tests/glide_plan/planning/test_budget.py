@@ -10,7 +10,8 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import DOMAINS, ROOT, run_glide
+from support.cli import run_glide
+from support.paths import DOMAINS, ROOT
 
 from glide_plan.pddl.reader import read_task
 from glide_plan.pddl.roles import read_roles

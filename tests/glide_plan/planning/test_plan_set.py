@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DATA, DOMAINS, all_problems
+from support.paths import DATA, DOMAINS, all_problems
 
 from glide_plan.pddl.reader import PddlTask
 from glide_plan.pddl.validators import validate_up, validate_val

@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import DOMAINS, ROOT, run_glide
+from support.cli import run_glide
+from support.paths import DOMAINS, ROOT
 
 from glide_plan.task.loading import load_task
 from grounding.methods import exact

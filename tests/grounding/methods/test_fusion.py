@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from conftest import DOMAINS
+from support.paths import DOMAINS
 
 from glide_plan.task.loading import load_task
 from grounding.demos.simulator import SimConfig, SimulatedDemo, random_layout, simulate

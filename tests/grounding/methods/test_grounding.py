@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import DOMAINS
+from support.paths import DOMAINS
 
 from glide_plan.planning.plan_set import PlanGraph
 from glide_plan.task.loading import load_task

@@ -6,7 +6,7 @@ import itertools
 
 import numpy as np
 import pytest
-from conftest import DOMAINS
+from support.paths import DOMAINS
 
 from glide_plan.task.loading import load_task
 from grounding.demos.simulator import SimConfig, draw_behaviour, sample_behaviour, simulate

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from conftest import DOMAINS, ROOT
+from support.paths import DOMAINS, ROOT
 
 import grounding.methods.exact as exact
 from glide_plan.task.loading import load_task

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DOMAINS
+from support.paths import DOMAINS
 
 from glide_plan.jobs.demo_jobs import simulate_demo
 from glide_plan.task.loading import load_task

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DATA, DOMAINS
+from support.paths import DATA, DOMAINS
 
 from glide_plan.jobs.gaipat_trials import import_trial
 from glide_plan.jobs.ground_demo import ground

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DOMAINS
+from support.paths import DOMAINS
 from typer.testing import CliRunner
 
 from glide_plan.cli.app import app

@@ -149,7 +149,7 @@ def test_linear_count_equals_the_log_domain_count(monkeypatch: pytest.MonkeyPatc
 def test_the_tower_example_grounds_as_with_the_sequential_kernels(
     monkeypatch: pytest.MonkeyPatch, estimate: str
 ) -> None:
-    from conftest import ROOT
+    from support.paths import ROOT
 
     from glide_plan.jobs.ground_demo import ground
     from glide_plan.task.loading import load_task

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.scene_render import Box, Lighting, oblique_camera, render_boxes
 
-from glide_plan.execution.backends.scene_render import Box, Lighting, oblique_camera, render_boxes
 from perception.appearance.crops import AppearanceError
 from perception.appearance.instance_learning import (
     COLOUR_CLASSES,

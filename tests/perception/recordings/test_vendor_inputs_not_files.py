@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import DATA
+from support.paths import DATA
 
 EXPORT = DATA / "recordings" / "invisible-cloud"
 
