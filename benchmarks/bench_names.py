@@ -44,11 +44,11 @@ sys.path.insert(0, str(ROOT / "tests"))  # the tests' scene renderer (support.sc
 
 from support.scene_render import Box, oblique_camera, render_boxes  # noqa: E402
 
+from glide_plan.errors import LearnError  # noqa: E402
 from glide_plan.execution.palette import PALETTE  # noqa: E402
 from glide_plan.jobs.demo_jobs import simulate_demo  # noqa: E402
 from glide_plan.jobs.ground_demo import ground, load_fixations, write_grounded  # noqa: E402
 from glide_plan.learning.appearance_job import learn_appearances, write_learnt  # noqa: E402
-from glide_plan.learning.learnt_file import LearnError  # noqa: E402
 from glide_plan.learning.names_from_appearance import appearance_evidence, declared_colours_of  # noqa: E402
 from glide_plan.task.interchangeable import task_symmetry  # noqa: E402
 from glide_plan.task.loading import Task, load_task  # noqa: E402

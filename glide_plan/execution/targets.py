@@ -17,6 +17,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from glide_plan.errors import ExecutorError
 from glide_plan.execution.poses import (
     GripperTranslation,
     Header,
@@ -31,12 +32,8 @@ from glide_plan.execution.poses import (
     transform,
 )
 from grounding.report.grounded_plan import GroundedPlan
-from perception.errors import GlideError, OptionError
+from perception.errors import OptionError
 from perception.io.validation import MAX_COORD_M
-
-
-class ExecutorError(GlideError):
-    """A grounded plan that cannot be turned into robot targets or executed."""
 
 
 class Target(BaseModel):

@@ -28,13 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
+from glide_plan.errors import LearnError
 from glide_plan.execution.targets import make_targets, sizes_of
 from glide_plan.jobs.ground_demo import read_grounded
 from glide_plan.learning.learnt_file import (
     APPEARANCES_FILENAME,
     GoalObject,
     ImageInfo,
-    LearnError,
     LearnJob,
     LearntAppearances,
     LearntInstance,

@@ -17,14 +17,10 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from grounding.report.grounded_plan import GroundedPlan
 from perception.appearance.instance_learning import COLOUR_CLASSES, InstanceAppearance, View
-from perception.errors import GlideError, InputFileError
+from perception.errors import InputFileError
 
 SCHEMA_VERSION = "1"
 APPEARANCES_FILENAME = "appearances.json"
-
-
-class LearnError(GlideError):
-    """Inputs of instance learning that do not fit together."""
 
 
 class ImageInfo(BaseModel):

@@ -64,7 +64,8 @@ def declared_colours_of(task: Task, attributes: str | Path | None = None) -> dic
     facts = [(p, list(args)) for p, args in problem_facts(task).init]
     out = declared_colours(facts, COLOUR_CLASSES)
     if attributes is not None:
-        from glide_plan.learning.learnt_file import LearnError, read_declared_colours
+        from glide_plan.errors import LearnError
+        from glide_plan.learning.learnt_file import read_declared_colours
 
         objects = problem_facts(task).objects
         for symbol, colour in sorted(read_declared_colours(attributes).items()):
@@ -178,7 +179,7 @@ def check_declared_shown(
     Raises:
         LearnError: a declared colour no learnt instance has.
     """
-    from glide_plan.learning.learnt_file import LearnError
+    from glide_plan.errors import LearnError
 
     shown = {i.colour for i in learnt.instances.values() if i.status == "learnt"}
     for symbol, colour in sorted(declared.items()):

@@ -15,9 +15,10 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from glide_plan.errors import PDDLError, StripsError
 from glide_plan.pddl.fast_reader import FastParse, NotFast, parse_fast
-from glide_plan.pddl.strips_subset import StripsError, check_strips_domain, check_strips_problem
-from perception.errors import GlideError, InputFileError
+from glide_plan.pddl.strips_subset import check_strips_domain, check_strips_problem
+from perception.errors import InputFileError
 from perception.io.files import MAX_PDDL_BYTES, read_input_text
 
 logger = logging.getLogger(__name__)
@@ -27,10 +28,6 @@ SUPPORTED_REQUIREMENTS = frozenset({":strips", ":typing"})
 
 _COMMENT = re.compile(r";[^\n]*")
 _LINE_COL = re.compile(r"line:?\s*(\d+),\s*col:?\s*(\d+)")
-
-
-class PDDLError(GlideError):
-    """A PDDL file that cannot be read, or a task that is not well defined."""
 
 
 @dataclass(frozen=True)

@@ -24,14 +24,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
-from perception.errors import GlideError, InputFileError
+from glide_plan.errors import RolesError
+from perception.errors import InputFileError
 from perception.io.files import load_toml
 
 ROLES_FILENAME = "roles.toml"
-
-
-class RolesError(GlideError):
-    """A roles file that is missing, malformed, or does not match its domain."""
 
 
 @dataclass(frozen=True)

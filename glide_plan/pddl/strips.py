@@ -11,8 +11,9 @@ import io
 import logging
 from dataclasses import dataclass
 
+from glide_plan.errors import PDDLError
 from glide_plan.pddl.prune import prune_objects
-from glide_plan.pddl.reader import PDDLError, PddlTask
+from glide_plan.pddl.reader import PddlTask
 from glide_plan.pddl.roles import Roles
 from grounding.model.plan_protocol import Step
 

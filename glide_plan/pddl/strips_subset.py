@@ -14,7 +14,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from perception.errors import GlideError
+from glide_plan.errors import StripsError
 
 #: Deepest s-expression nesting read (a STRIPS file needs fewer than ten levels).
 MAX_DEPTH = 64
@@ -30,10 +30,6 @@ _CONNECTIVES = {
     "=": "an equality (= ...)",
     "either": "(either ...)",
 }
-
-
-class StripsError(GlideError):
-    """PDDL outside the STRIPS-with-types subset pyperplan grounds."""
 
 
 class _Unbalanced(Exception):

@@ -11,12 +11,8 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
+from glide_plan.errors import ValidatorUnavailable
 from glide_plan.pddl.reader import PddlTask
-from perception.errors import GlideError
-
-
-class ValidatorUnavailable(GlideError):
-    """The VAL binary is not installed."""
 
 
 def validate_up(task: PddlTask, plan_pddl: Sequence[str]) -> bool:

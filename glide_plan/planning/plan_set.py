@@ -25,9 +25,9 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
+from glide_plan.errors import PlanSetTooLarge
 from glide_plan.pddl.strips import StripsTask
 from grounding.model.plan_protocol import EdgeTable, Step
-from perception.errors import GlideError
 
 if TYPE_CHECKING:  # numpy is imported where used: listing plans never imports it
     import numpy as np
@@ -277,10 +277,6 @@ class PlanGraph(_Walks):
         total = self.count()
         status = ListStatus.COMPLETE if len(plans) == total else ListStatus.TRUNCATED
         return PlanList(plans, total, status)
-
-
-class PlanSetTooLarge(GlideError):
-    """The plans would have to be listed to walk them, and there are too many."""
 
 
 @dataclass

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from glide_plan.errors import UnsolvableError
 from glide_plan.pddl.reader import PddlTask, read_task
 from glide_plan.pddl.roles import ROLES_FILENAME, Roles, read_roles
 from glide_plan.pddl.strips import StripsTask, ground
@@ -38,7 +39,7 @@ from glide_plan.task.object_geometry import (
     read_geometry,
 )
 from grounding.model.plan_protocol import Step
-from perception.errors import GlideError, InputFileError, OptionError
+from perception.errors import InputFileError, OptionError
 
 if TYPE_CHECKING:
     from grounding.methods.registry import MethodName
@@ -47,10 +48,6 @@ if TYPE_CHECKING:
 logger = logging.getLogger(__name__)
 
 PARAMS_FILENAME = "params.json"
-
-
-class UnsolvableError(GlideError):
-    """The goal cannot be reached, or the plan set could not be completed."""
 
 
 @dataclass(frozen=True)

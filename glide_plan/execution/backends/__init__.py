@@ -11,7 +11,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-from glide_plan.execution.targets import ExecutorError, TargetPlan
+from glide_plan.errors import ExecutorError
+from glide_plan.execution.targets import TargetPlan
 from grounding.demos.demo_folder import Scene
 
 

@@ -21,6 +21,7 @@ import time
 
 import numpy as np
 
+from glide_plan.errors import ExecutorError
 from glide_plan.execution.backends import ExecutionReport, StepOutcome
 from glide_plan.execution.backends.pybullet_skills import pick, place
 from glide_plan.execution.backends.pybullet_world import (
@@ -33,7 +34,7 @@ from glide_plan.execution.backends.pybullet_world import (
     target_xyz,
 )
 from glide_plan.execution.backends.verify import stacks_as_planned, stacks_of
-from glide_plan.execution.targets import ExecutorError, TargetPlan
+from glide_plan.execution.targets import TargetPlan
 from grounding.demos.demo_folder import Scene
 from perception.appearance.crops import Appearance, appearance_of, associate, detect, object_blobs
 

@@ -16,9 +16,10 @@ from typing import Any
 
 import numpy as np
 
+from glide_plan.errors import ExecutorError
 from glide_plan.execution.palette import PALETTE
 from glide_plan.execution.poses import quaternion_xyzw, top_down_rotation
-from glide_plan.execution.targets import ExecutorError, Target, TargetPlan
+from glide_plan.execution.targets import Target, TargetPlan
 from grounding.demos.demo_folder import Scene
 from perception.geometry.camera import PinholeCamera
 

@@ -11,8 +11,9 @@ from support.paths import DOMAINS
 from typer.testing import CliRunner
 
 from glide_plan.cli.app import app
+from glide_plan.errors import ExecutorError
 from glide_plan.execution.backends import get_backend
-from glide_plan.execution.targets import ExecutorError, make_targets, parse_table_pose
+from glide_plan.execution.targets import make_targets, parse_table_pose
 from glide_plan.jobs.demo_jobs import simulate_demo
 from glide_plan.jobs.ground_demo import ground, read_grounded
 from glide_plan.task.loading import load_task

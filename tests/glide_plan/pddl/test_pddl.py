@@ -5,7 +5,8 @@ from pathlib import Path
 import pytest
 from support.paths import DOMAINS, all_problems
 
-from glide_plan.pddl.reader import PDDLError, read_task
+from glide_plan.errors import PDDLError
+from glide_plan.pddl.reader import read_task
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
 TOWER5 = DOMAINS / "tower" / "problems" / "tower-5.pddl"

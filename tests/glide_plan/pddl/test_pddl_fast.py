@@ -16,8 +16,9 @@ import pytest
 from support.paths import DOMAINS
 
 import glide_plan.pddl.reader as pddl
+from glide_plan.errors import PDDLError
 from glide_plan.pddl.fast_reader import NotFast, parse_fast
-from glide_plan.pddl.reader import PDDLError, read_task
+from glide_plan.pddl.reader import read_task
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
 TOWER5 = DOMAINS / "tower" / "problems" / "tower-5.pddl"

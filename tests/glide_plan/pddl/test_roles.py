@@ -5,8 +5,9 @@ from pathlib import Path
 import pytest
 from support.paths import DOMAINS, domain_dirs
 
+from glide_plan.errors import RolesError
 from glide_plan.pddl.reader import read_task
-from glide_plan.pddl.roles import RolesError, read_roles
+from glide_plan.pddl.roles import read_roles
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
 TOWER5 = DOMAINS / "tower" / "problems" / "tower-5.pddl"

@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 from support.paths import DATA, DOMAINS, all_problems
 
+from glide_plan.errors import PlanSetTooLarge, UnsolvableError
 from glide_plan.pddl.reader import PddlTask
 from glide_plan.pddl.validators import validate_up, validate_val
-from glide_plan.planning.plan_set import ListStatus, PlanSetTooLarge
+from glide_plan.planning.plan_set import ListStatus
 from glide_plan.planning.search import PlanningStatus, build_plan_graph
-from glide_plan.task.loading import Task, UnsolvableError, load_task
+from glide_plan.task.loading import Task, load_task
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
 SORT = DOMAINS / "sort" / "domain.pddl"
