@@ -17,7 +17,19 @@ _PERCEPTION: dict[str, str] = {}
 _GROUNDING: dict[str, str] = {}
 
 # Parameters of glide_plan's jobs and task loading, by the option that sets them.
-_GLIDE_PLAN: dict[str, str] = {}
+_GLIDE_PLAN: dict[str, str] = {
+    "domain": "--domain",
+    "fixations_path": "--fixations",
+    "grounded_dir": "--grounded-dir",
+    "images": "--image with its --camera, or --frames",
+    "keep_out_m": "--keep-out",
+    "max_sigma_m": "--max-sigma",
+    "object_size_m": "--object-size",
+    "plan_index": "--plan-index",
+    "scheduler": "--scheduler",
+    "slack": "--slack",
+    "table_pose": "--table-pose",
+}
 
 FLAG_FOR_PARAMETER: dict[str, str] = {**_PERCEPTION, **_GROUNDING, **_GLIDE_PLAN}
 

@@ -123,22 +123,23 @@ class WorldState:
         return top
 
 
-def sizes_of(grounded: GroundedPlan, override_m: float | None = None) -> dict[str, float]:
+def sizes_of(grounded: GroundedPlan, object_size_m: float | None = None) -> dict[str, float]:
     """The object sizes a grounded plan records (metres; ``"*"``: the default).
 
     Args:
         grounded: the grounded plan (its ``geometry``, from the task's ``geometry.toml``).
-        override_m: every object of this size instead (``--object-size``).
+        object_size_m: every object of this size instead (``--object-size``).
 
     Raises:
-        OptionError: ``override_m`` not a positive number.
+        OptionError: ``object_size_m`` not a positive number.
     """
-    if override_m is not None:
-        if not (math.isfinite(override_m) and 1e-4 <= override_m <= 10.0):
+    if object_size_m is not None:
+        if not (math.isfinite(object_size_m) and 1e-4 <= object_size_m <= 10.0):
             raise OptionError(
-                f"--object-size must be a size in metres (0.0001 to 10), got {override_m}"
+                f"{{param}} must be a size in metres (0.0001 to 10), got {object_size_m}",
+                parameter="object_size_m",
             )
-        return {"*": override_m}
+        return {"*": object_size_m}
     return {"*": grounded.geometry.default_size_m, **grounded.geometry.sizes_m}
 
 
@@ -224,7 +225,8 @@ def make_targets(
             if strict:
                 raise ExecutorError(
                     f"step {step.index} {text}: instance '{step.instance}' is too uncertain "
-                    f"to act on (1-sigma {sigma * 100:.1f} cm > {limit * 100:.1f} cm; --max-sigma)"
+                    f"to act on (1-sigma {sigma * 100:.1f} cm > {limit * 100:.1f} cm; {{param}})",
+                    parameter="max_sigma_m",
                 )
         if step.kind == "pick":
             kind: Literal["pick", "place"] = "pick"
@@ -315,25 +317,27 @@ def _stack_below(state: WorldState, location: str, level: int) -> list[str]:
     return out
 
 
-def parse_table_pose(text: str | None) -> np.ndarray:
+def parse_table_pose(table_pose: str | None) -> np.ndarray:
     """``X,Y,Z,YAW_DEG`` (the table frame's origin and heading in the world) -> 4x4.
 
     Raises:
         OptionError: not four finite numbers in range.
     """
-    if text is None:
+    if table_pose is None:
         return transform((0.0, 0.0, 0.0), 0.0)
     try:
-        x, y, z, yaw = (float(v) for v in text.split(","))
+        x, y, z, yaw = (float(v) for v in table_pose.split(","))
     except ValueError:
         raise OptionError(
-            f"--table-pose must be X,Y,Z,YAW_DEG (metres, degrees), got '{text}'"
+            f"{{param}} must be X,Y,Z,YAW_DEG (metres, degrees), got '{table_pose}'",
+            parameter="table_pose",
         ) from None
     if not all(math.isfinite(v) and abs(v) <= MAX_COORD_M for v in (x, y, z)) or not (
         math.isfinite(yaw) and abs(yaw) <= 3600
     ):
         raise OptionError(
-            f"--table-pose needs finite X,Y,Z within {MAX_COORD_M:g} m and a yaw within "
-            f"3600 degrees, got '{text}'"
+            f"{{param}} needs finite X,Y,Z within {MAX_COORD_M:g} m and a yaw within "
+            f"3600 degrees, got '{table_pose}'",
+            parameter="table_pose",
         )
     return transform((x, y, z), math.radians(yaw))

@@ -113,7 +113,9 @@ def _client(scheduler: str, workers: int | None) -> Any:
     try:
         return Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S:g}s")
     except (OSError, TimeoutError) as err:
-        raise OptionError(f"--scheduler {scheduler}: cannot connect ({err})") from err
+        raise OptionError(
+            f"{{param}} {scheduler}: cannot connect ({err})", parameter="scheduler"
+        ) from err
 
 
 def chunked(items: Sequence[T], n_chunks: int) -> list[list[T]]:
@@ -359,7 +361,9 @@ def write_grounded_dir(out: Path, root: Path, outcomes: Sequence[DemoOutcome]) -
         OptionError: ``out`` exists already.
     """
     if out.exists():
-        raise OptionError(f"--grounded-dir {out}: exists already (choose a new folder)")
+        raise OptionError(
+            f"{{param}} {out}: exists already (choose a new folder)", parameter="grounded_dir"
+        )
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     n = 0

@@ -71,15 +71,18 @@ def simulate_demo(
     else:
         total = graph.count()
         if not 0 <= plan_index < total:
-            raise OptionError(f"--plan-index must be in 0..{total - 1}, got {plan_index}")
+            raise OptionError(
+                f"{{param}} must be in 0..{total - 1}, got {plan_index}", parameter="plan_index"
+            )
         plan = graph.plan_at(plan_index)
     try:
         demo = simulate(plan, config, rng)
     except LayoutError as err:
         raise OptionError(
             f"{err}: {len({s.item for s in plan} | {s.object for s in plan})} symbols do not fit "
-            f"on a table of radius {config.table_radius_m:g} m outside --keep-out "
-            f"{config.keep_out_m:g} m (use a larger --table-radius or a smaller --keep-out)"
+            f"on a table of radius {config.table_radius_m:g} m outside a keep-out of "
+            f"{config.keep_out_m:g} m (use a larger table radius or a smaller {{param}})",
+            parameter="keep_out_m",
         ) from err
     out = Path(out_dir)
     table = TableModel(radius_m=config.table_radius_m)

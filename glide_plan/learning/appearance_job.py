@@ -137,8 +137,9 @@ def _plan_fixations(grounded: GroundedPlan, gpath: Path) -> Path:
             return candidate
     raise InputFileError(
         f"the fixation program the plan was grounded from ({recorded}) is not found from "
-        "here nor beside the plan: give --fixations",
+        "here nor beside the plan: give {param}",
         gpath,
+        parameter="fixations_path",
     )
 
 
@@ -170,7 +171,7 @@ def learn_appearances(
     fpath = Path(fixations_path) if fixations_path is not None else _plan_fixations(grounded, gpath)
     if not images and frames is None:
         raise LearnError(
-            "instance learning needs at least one --image with its --camera, or --frames"
+            "instance learning needs at least one image: give {param}", parameter="images"
         )
     program = read_fixations(fpath, _table(grounded, gpath))
     est = learner or InstanceLearner()

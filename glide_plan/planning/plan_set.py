@@ -154,9 +154,10 @@ class PlanGraph(_Walks):
         if self._trie is None:
             if self.count() > max_plans:
                 raise PlanSetTooLarge(
-                    f"with --slack {self.slack} the {self.count():,} plans must be listed to "
+                    f"with {{param}} {self.slack} the {self.count():,} plans must be listed to "
                     f"walk them (a walk on the graph may repeat a state), more than "
-                    f"{max_plans:,}: use a smaller --slack"
+                    f"{max_plans:,}: use a smaller {{param}}",
+                    parameter="slack",
                 )
             self._trie = PlanTrie.from_paths(self, self._simple_paths())
         return self._trie

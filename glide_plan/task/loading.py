@@ -177,7 +177,8 @@ def domain_beside(problem: str | Path) -> Path:
         if candidate.is_file():
             return candidate
     raise OptionError(
-        f"no --domain given and no domain.pddl beside {problem} or in its parent folder"
+        f"no {{param}} given and no domain.pddl beside {problem} or in its parent folder",
+        parameter="domain",
     )
 
 

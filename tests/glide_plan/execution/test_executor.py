@@ -87,7 +87,7 @@ def test_uncertain_instances_are_flagged_and_strict_refuses(
     assert all(t.uncertain for t in plan.targets)
     with pytest.raises(
         ExecutorError,
-        match=r"step 0 \(pick blue-1 table\): instance 'blue-1' is too uncertain to act on \(1-sigma \S+ cm > 0\.0 cm; --max-sigma\)",
+        match=r"step 0 \(pick blue-1 table\): instance 'blue-1' is too uncertain to act on \(1-sigma \S+ cm > 0\.0 cm; max_sigma_m=\)",
     ):
         make_targets(grounded, parse_table_pose(None), {"*": 0.065}, max_sigma_m=1e-4, strict=True)
     relaxed = make_targets(grounded, parse_table_pose(None), {"*": 0.065})

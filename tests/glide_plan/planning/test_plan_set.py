@@ -201,7 +201,7 @@ def test_slack_plan_set_for_grounding_walks_only_plans() -> None:
         assert {tuple(s.pddl for s in p.steps) for p in post.top} <= plans
     with pytest.raises(
         PlanSetTooLarge,
-        match=r"with --slack 4 the 6 plans must be listed .* more than 5: use a smaller --slack",
+        match=r"with slack= 4 the 6 plans must be listed .* more than 5: use a smaller slack=",
     ):
         fresh = load_task(SHELVES / "domain.pddl", SHELVES / "two-cubes.pddl", slack=4).graph
         fresh.as_plan_set(max_plans=5)
