@@ -1,0 +1,12 @@
+"""Publish the repository's CHANGELOG.md as the site's "Changes" page."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mkdocs_gen_files
+
+ROOT = Path(__file__).resolve().parents[2]
+
+with mkdocs_gen_files.open("changelog.md", "w") as page:
+    page.write((ROOT / "CHANGELOG.md").read_text(encoding="utf-8"))
