@@ -5,6 +5,12 @@ site_description: >-
 docs_dir: docs
 strict: true
 
+# a link to a missing page or heading fails the strict build
+validation:
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
+
 # the generator scripts live beside the pages they write, but are not pages themselves
 exclude_docs: |
   /scripts/
