@@ -46,6 +46,7 @@ plugins:
         - docs/scripts/gen_cli_reference.py
         - docs/scripts/gen_schemas.py
         - docs/scripts/gen_changelog.py
+        - docs/scripts/gen_layers.py
   - literate-nav:
       nav_file: SUMMARY.md
   - mkdocstrings:
