@@ -133,7 +133,7 @@ def read_roles(path: str | Path, action_parameters: dict[str, list[str]]) -> Rol
     if not path.exists():
         raise RolesError(
             "roles file not found (it says which parameter of each action is the "
-            "object, the location and the one looked at; see the README)",
+            "object, the location and the one looked at; see docs/guide/tasks.md)",
             path,
         )
     try:
