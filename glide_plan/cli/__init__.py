@@ -1,1 +1,4 @@
-"""TODO glide_plan.cli.app."""
+"""The ``glide`` command line: its group, option limits, shared pieces and command modules.
+
+May import every layer (``glide_plan``, ``grounding``, ``perception``) and typer's public API.
+"""

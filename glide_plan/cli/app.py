@@ -1,14 +1,16 @@
 """The ``glide`` command line: the group, its options, and which module holds each command.
 
-Each command lives in its own module (``glide_plan.cli_<name>``: parse the options,
-call one API function, write) and is imported only when it runs; ``glide --help``
-lists the commands from :data:`COMMANDS` without importing any
-(:class:`~glide_plan.cli.lazy_group.LazyGroup`). A :class:`~perception.errors.GlideError`
-becomes one line on stderr and exit code 1; anything else is a bug and keeps its
-traceback (:mod:`glide_plan.cli.support`). The work itself lives in the API
-(:mod:`glide_plan`): :mod:`~glide_plan.task.loading`, :mod:`~glide_plan.jobs.ground_demo`,
-:mod:`~glide_plan.jobs.demo_jobs`, :mod:`~glide_plan.execution.targets`,
-:mod:`~glide_plan.execution.backends`.
+Each command lives in its own module (``glide_plan.cli.commands.<name>``: parse the
+options, call one API function, write) and is imported only when it runs; ``glide
+--help`` lists the commands from :data:`COMMANDS` without importing any
+(:class:`~glide_plan.cli.lazy_group.LazyGroup`). Help is plain text (typer's rich
+markup off: text in square brackets shows as written, and ``--help`` imports no rich).
+A :class:`~perception.errors.GlideError` becomes one line on stderr and exit code 1;
+anything else is a bug and keeps its traceback (:mod:`glide_plan.cli.support`); a
+malformed command line is one line and exit code 2 (:mod:`glide_plan.cli.limits`).
+The work itself lives in the API (:mod:`glide_plan`): :mod:`~glide_plan.task.loading`,
+:mod:`~glide_plan.jobs.ground_demo`, :mod:`~glide_plan.jobs.demo_jobs`,
+:mod:`~glide_plan.execution.targets`, :mod:`~glide_plan.execution.backends`.
 """
 
 from __future__ import annotations
@@ -80,6 +82,7 @@ app = typer.Typer(
     help="GLIDE: ground PDDL plan symbols to table-top instances from eye-tracking demos.",
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,
     cls=GlideCommands,
 )
 

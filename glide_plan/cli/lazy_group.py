@@ -2,8 +2,10 @@
 
 ``glide --help`` lists the commands from a static table of names and one-line helps,
 so it imports none of them; ``glide CMD ...`` imports ``CMD``'s own module (its
-typer app) and no other (click's lazy-loading group pattern, with typer building
-each command from its annotated function as before).
+typer app) and no other. This is click's documented lazy-loading pattern on typer's
+public group class (:class:`typer.core.TyperGroup`): :meth:`LazyGroup.list_commands`
+names the commands, :meth:`LazyGroup.get_command` imports one on demand, and typer
+builds it from its annotated function (:func:`typer.main.get_command`).
 """
 
 from __future__ import annotations
@@ -13,10 +15,8 @@ from collections.abc import Mapping
 from difflib import get_close_matches
 from typing import Any, ClassVar
 
-from typer import _click
-from typer.core import TyperCommand
+from typer.core import TyperCommand, TyperGroup
 
-from glide_plan.cli.coercion import install, install_all
 from glide_plan.cli.limits import GlideGroup
 
 
@@ -31,63 +31,55 @@ class LazyGroup(GlideGroup):
 
     lazy_commands: ClassVar[Mapping[str, tuple[str, str]]] = {}
 
-    def __init__(self, **attrs: Any) -> None:
-        super().__init__(**attrs)
-        self._loaded: dict[str, _click.Command] = {}
-        self._listing = False
-
-    def list_commands(self, ctx: _click.Context) -> list[str]:
+    def list_commands(self, ctx: Any) -> list[str]:
         """Command names in table order (then any added eagerly)."""
         return [*self.lazy_commands, *(n for n in self.commands if n not in self.lazy_commands)]
 
-    def get_command(self, ctx: _click.Context, cmd_name: str) -> _click.Command | None:
-        """The command ``cmd_name``, its module imported now (a stub while listing help)."""
-        if cmd_name in self.commands:
-            return self.commands[cmd_name]
-        entry = self.lazy_commands.get(cmd_name)
-        if entry is None:
-            return None
-        module, short_help = entry
-        if self._listing:  # the group's help: the name and one line, nothing imported
-            return TyperCommand(name=cmd_name, help=short_help, short_help=short_help)
-        if cmd_name not in self._loaded:
-            command = load_command(module, cmd_name)
-            install_all(command, ctx)  # plain option values converted without pydantic
-            self._loaded[cmd_name] = command
-        return self._loaded[cmd_name]
+    def get_command(self, ctx: Any, cmd_name: str) -> Any:
+        """The command ``cmd_name``, its module imported now; ``None`` if there is none."""
+        if cmd_name not in self.commands and cmd_name in self.lazy_commands:
+            self.add_command(load_command(self.lazy_commands[cmd_name][0], cmd_name))
+        return self.commands.get(cmd_name)
 
-    def get_params(self, ctx: _click.Context) -> list[_click.Parameter]:
-        """The group's options (help and completion included), converted as its commands'."""
-        params = super().get_params(ctx)
-        install(params)
-        return params
-
-    def resolve_command(
-        self, ctx: _click.Context, args: list[str]
-    ) -> tuple[str | None, _click.Command | None, list[str]]:
+    def resolve_command(self, ctx: Any, args: list[str]) -> Any:
         """The command named by ``args[0]``; an unknown name suggests the nearest ones."""
-        try:
-            return self._click_resolve_command(ctx, args)
-        except _click.exceptions.UsageError as err:
-            matches = get_close_matches(args[0], self.list_commands(ctx)) if args else []
+        name = args[0] if args else ""
+        if (
+            name
+            and not name.startswith("-")
+            and not ctx.resilient_parsing
+            and self.get_command(ctx, name) is None
+        ):
+            message = f"No such command {name!r}."
+            matches = get_close_matches(name, self.list_commands(ctx))
             if self.suggest_commands and matches:
-                names = ", ".join(f"{m!r}" for m in matches)
-                err.message = f"{err.message.rstrip('.')}. Did you mean {names}?"
-            raise
+                message = f"{message[:-1]}. Did you mean {', '.join(map(repr, matches))}?"
+            ctx.fail(message)
+        return super().resolve_command(ctx, args)
 
-    def format_help(self, ctx: _click.Context, formatter: _click.HelpFormatter) -> None:
-        """The group's help, its command listing taken from the static table."""
-        self._listing = True
-        try:
-            super().format_help(ctx, formatter)
-        finally:
-            self._listing = False
+    def format_commands(self, ctx: Any, formatter: Any) -> None:
+        """The help's command listing, from the static table: no command imported."""
+        rows = [(name, short_help) for name, (_, short_help) in self.lazy_commands.items()]
+        rows += [
+            (name, cmd.get_short_help_str())
+            for name, cmd in self.commands.items()
+            if name not in self.lazy_commands and not cmd.hidden
+        ]
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
 
 
-def load_command(module: str, name: str) -> _click.Command:
-    """The click command typer builds from the ``app`` of ``module``, named ``name``."""
+def load_command(module: str, name: str) -> TyperCommand | TyperGroup:
+    """The command typer builds from the ``app`` of ``module``, named ``name``.
+
+    Raises:
+        TypeError: ``module``'s ``app`` does not make a typer command or group.
+    """
     from typer.main import get_command
 
     command = get_command(importlib.import_module(module).app)
+    if not isinstance(command, TyperCommand | TyperGroup):
+        raise TypeError(f"{module}.app makes a {type(command).__name__}, not a typer command")
     command.name = name
     return command

@@ -17,7 +17,6 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import typer
-from typer._click import exceptions as click_exceptions
 from typer.core import TyperGroup
 
 #: Importance samples of ``--method is`` at most.
@@ -73,16 +72,67 @@ def in_range(
     return check
 
 
-def _one_line(err: click_exceptions.ClickException) -> str:
+def table_rect_in_range(value: str | None) -> str | None:
+    """A typer callback for ``--table-rect``: coordinates and sides of a sane size.
+
+    Four numbers within ``[-R, R]`` metres (``R`` the largest table,
+    :data:`TABLE_RANGE_M`), each side at least the smallest; anything else that is
+    not four finite numbers with XMIN < XMAX and YMIN < YMAX is left to the outline's
+    own parser (:func:`perception.geometry.table.parse_table`), which names it.
+
+    Raises:
+        typer.BadParameter: a coordinate or a side out of range (the range named).
+    """
+    if value is None:
+        return None
+    try:
+        xmin, ymin, xmax, ymax = (float(p) for p in value.split(","))
+    except ValueError:  # not four numbers: parse_table says so
+        return value
+    lo, hi = TABLE_RANGE_M
+    for v in (xmin, ymin, xmax, ymax):
+        if math.isfinite(v) and not -hi <= v <= hi:
+            raise typer.BadParameter(f"{v:g} is outside the range [{-hi:g}, {hi:g}] m")
+    width, height = xmax - xmin, ymax - ymin
+    if 0 < width < lo or 0 < height < lo:
+        raise typer.BadParameter(
+            f"{width:g} m by {height:g} m: each side must be at least {lo:g} m"
+        )
+    return value
+
+
+def _one_line(err: typer.TyperException) -> str:
     return " ".join(err.format_message().split())
+
+
+def exit_code_for(err: typer.TyperException) -> int:
+    """The exit code of a command-line error: 1 a bad value, 2 a malformed command line.
+
+    A value that was given and is wrong (out of range, not a number, no such file)
+    is bad input, exit 1; an unknown option or command, an option without its value,
+    or a missing required option or argument (``Missing option '--out'.``) is a
+    usage error, exit 2; any other error of the command line exits with its own code.
+    """
+    if isinstance(err, typer.BadParameter) and not err.format_message().startswith("Missing "):
+        return 1
+    return err.exit_code
 
 
 class GlideGroup(TyperGroup):
     """The ``glide`` group: a usage error is one line ``glide: ...``.
 
     A bad option value (out of range, not a number) exits 1, like every other bad
-    input; a malformed command line (an unknown option, a missing argument) exits 2.
+    input; a malformed command line (an unknown option, a missing option or
+    argument) exits 2 (:func:`exit_code_for`). ``glide`` alone prints the help.
     """
+
+    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:
+        """The group's own options; no arguments at all: the help on stderr, exit 0."""
+        if not args and self.no_args_is_help and not ctx.resilient_parsing:
+            typer.echo(ctx.get_help(), err=True)
+            raise typer.Exit(0)
+        rest: list[str] = super().parse_args(ctx, args)
+        return rest
 
     def main(  # type: ignore[override]
         self,
@@ -97,19 +147,10 @@ class GlideGroup(TyperGroup):
             return super().main(args, prog_name, complete_var, standalone_mode, **extra)
         try:
             rv = super().main(args, prog_name, complete_var, False, **extra)
-        except click_exceptions.NoArgsIsHelpError as err:
-            err.show()
-            sys.exit(0)
-        except click_exceptions.BadParameter as err:  # a value: the input is wrong
-            typer.echo(f"glide: {_one_line(err)}", err=True)
-            sys.exit(1)
-        except click_exceptions.UsageError as err:  # the command line is malformed
-            typer.echo(f"glide: {_one_line(err)}", err=True)
-            sys.exit(2)
-        except click_exceptions.ClickException as err:
-            typer.echo(f"glide: {_one_line(err)}", err=True)
-            sys.exit(1)
         except typer.Abort:
             typer.echo("glide: aborted", err=True)
             sys.exit(1)
+        except typer.TyperException as err:
+            typer.echo(f"glide: {_one_line(err)}", err=True)
+            sys.exit(exit_code_for(err))
         sys.exit(rv if isinstance(rv, int) else 0)

@@ -27,12 +27,25 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 #: Exit codes: 0 done; 1 the input (a file, an option) is wrong, in one line on stderr;
 #: 2 the command line itself is malformed (an unknown option, a missing argument: one
-#: line too, see ``cli_options.GlideGroup``); 3 the robot failed a step (``glide
+#: line too, see :class:`glide_plan.cli.limits.GlideGroup`); 3 the robot failed a step (``glide
 #: execute``), the input was fine. An option value out of range is an input error (1).
 EXIT_INPUT_ERROR = 1
 EXIT_ROBOT_FAILED = 3
 
 Progress = Callable[[int, int], None]
+
+
+def command_app(**attrs: Any) -> typer.Typer:
+    """The typer app of one ``glide`` command or sub-group, its help in plain text.
+
+    Rich markup is off (as for the ``glide`` group), so an option's help shows square
+    brackets as written (``[tags]``, ``[colour]``: TOML tables) and a flag shows no
+    value placeholder; the shell-completion options are the group's alone.
+
+    Args:
+        attrs: further ``typer.Typer`` settings (``help=...``).
+    """
+    return typer.Typer(add_completion=False, rich_markup_mode=None, **attrs)
 
 
 def reports_errors(func: F) -> F:

@@ -8,11 +8,12 @@ from typing import Annotated
 import typer
 
 from glide_plan.cli.support import (
+    command_app,
     reports_errors,
 )
 from perception.errors import OptionError
 
-app = typer.Typer(add_completion=False)
+app = command_app()
 
 
 @app.command("domains")

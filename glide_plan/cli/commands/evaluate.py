@@ -13,13 +13,14 @@ from glide_plan.cli.support import (
     Method,
     MethodOpt,
     ParamsOpt,
+    command_app,
     params_model,
     progress_bar,
     reports_errors,
 )
 from perception.errors import OptionError
 
-app = typer.Typer(add_completion=False)
+app = command_app()
 
 
 @app.command("evaluate")

@@ -11,12 +11,13 @@ import typer
 from glide_plan.cli import limits as lim
 from glide_plan.cli.support import (
     EXIT_ROBOT_FAILED,
+    command_app,
     is_stdout,
     reports_errors,
     write_document,
 )
 
-app = typer.Typer(add_completion=False)
+app = command_app()
 
 
 class Backend(enum.StrEnum):

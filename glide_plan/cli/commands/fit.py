@@ -11,6 +11,7 @@ from glide_plan.cli.support import (
     Method,
     MethodOpt,
     ParamsOpt,
+    command_app,
     is_stdout,
     params_model,
     reports_errors,
@@ -18,7 +19,7 @@ from glide_plan.cli.support import (
 )
 from perception.errors import OptionError
 
-app = typer.Typer(add_completion=False)
+app = command_app()
 
 
 @app.command("fit")

@@ -20,6 +20,7 @@ from glide_plan.cli.support import (
     SlackOpt,
     TableRadiusOpt,
     TableRectOpt,
+    command_app,
     is_stdout,
     params_model,
     progress_bar,
@@ -30,7 +31,7 @@ from perception.errors import OptionError
 if TYPE_CHECKING:
     from perception.fixations.program import FixationProgram
 
-app = typer.Typer(add_completion=False)
+app = command_app()
 
 
 @app.command("ground")

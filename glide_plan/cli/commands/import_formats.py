@@ -23,6 +23,8 @@ from typing import Annotated
 
 import typer
 
+from glide_plan.cli.support import command_app, progress_bar, reports_errors
+
 SrcArg = Annotated[Path, typer.Argument(help="The export or recording folder (or file).")]
 OutOpt = Annotated[Path, typer.Option("--out", help="Demo folder to write (replaced as a unit).")]
 FixationsOpt = Annotated[
@@ -163,7 +165,6 @@ def _on_table(
     figure: bool,
 ) -> None:
     """``--markers``: map the recording onto the table, write the folder, report."""
-    from glide_plan.cli.support import progress_bar
     from perception.gaze3d.gaze_on_table import GazeOnTableOptions
     from perception.gaze3d.import_on_table import import_on_table
     from perception.recordings.recording import Recording
@@ -184,7 +185,6 @@ def _on_table(
 
 def register(import_app: typer.Typer) -> None:
     """Add the vendor import commands to the ``glide import`` sub-app."""
-    from glide_plan.cli.support import reports_errors
 
     @import_app.command("pupil-surface")
     @reports_errors
@@ -310,5 +310,5 @@ def register(import_app: typer.Typer) -> None:
 
 
 #: A stand-alone sub-app holding only these commands (``glide import`` registers them too).
-import_app = typer.Typer(help="Import eye-tracker recordings as GLIDE demo folders.")
+import_app = command_app(help="Import eye-tracker recordings as GLIDE demo folders.")
 register(import_app)

@@ -9,11 +9,9 @@ import typer
 
 from glide_plan.cli import limits as lim
 from glide_plan.cli.commands.import_formats import register as register_vendor_imports
-from glide_plan.cli.support import progress_bar, reports_errors
+from glide_plan.cli.support import command_app, progress_bar, reports_errors
 
-app = typer.Typer(
-    help="Import recordings of other formats as GLIDE demonstrations.", add_completion=False
-)
+app = command_app(help="Import recordings of other formats as GLIDE demonstrations.")
 register_vendor_imports(app)
 
 

@@ -7,12 +7,12 @@ from typing import Annotated
 
 import typer
 
+from glide_plan.cli.support import command_app, reports_errors
 from perception.errors import OptionError
 
 
 def register(app: typer.Typer) -> None:
     """Add ``glide learn`` to the ``glide`` app."""
-    from glide_plan.cli.support import reports_errors
 
     @app.command()
     @reports_errors
@@ -84,5 +84,5 @@ def register(app: typer.Typer) -> None:
 
 
 #: ``glide learn`` alone: the app the ``glide`` group loads when the command is invoked.
-app = typer.Typer(add_completion=False)
+app = command_app()
 register(app)

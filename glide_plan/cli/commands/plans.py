@@ -12,11 +12,12 @@ from glide_plan.cli.support import (
     ProblemOpt,
     RolesOpt,
     SlackOpt,
+    command_app,
     reports_errors,
 )
 from perception.errors import OptionError
 
-app = typer.Typer(add_completion=False)
+app = command_app()
 
 
 #: Plans listed without --limit at most; more must be asked for explicitly.

@@ -8,12 +8,13 @@ from typing import Annotated
 import typer
 
 from glide_plan.cli.support import (
+    command_app,
     reports_errors,
     write_document,
 )
 from perception.errors import OptionError
 
-app = typer.Typer(add_completion=False)
+app = command_app()
 
 
 #: The JSON documents GLIDE reads and writes: name -> (module, model class).

@@ -14,12 +14,13 @@ from glide_plan.cli.support import (
     RolesOpt,
     TableRadiusOpt,
     TableRectOpt,
+    command_app,
     progress_bar,
     reports_errors,
 )
 from perception.errors import OptionError
 
-app = typer.Typer(add_completion=False)
+app = command_app()
 
 
 @app.command("simulate")

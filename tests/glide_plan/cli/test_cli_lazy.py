@@ -77,9 +77,8 @@ def test_group_help_line_is_the_commands_own(name: str) -> None:
     assert command.name == name
     own = (command.help or "").strip().splitlines()[0]
     assert listed == own, f"COMMANDS['{name}'] says {listed!r}, the command says {own!r}"
-    assert any(
-        ln.split() and ln.split()[1:2] == [name] and listed in ln for ln in _help().splitlines()
-    )
+    commands = _help().split("\nCommands:\n", 1)[1]
+    assert f" {name} {listed} " in f" {' '.join(commands.split())} ", commands
 
 
 def _modules_after(*args: str) -> list[str]:
@@ -102,7 +101,7 @@ def _modules_after(*args: str) -> list[str]:
     return loaded
 
 
-SHARED = ["glide_plan.cli.coercion", "glide_plan.cli.lazy_group", "glide_plan.cli.limits"]
+SHARED = ["glide_plan.cli.lazy_group", "glide_plan.cli.limits"]
 
 
 def test_group_help_imports_no_command() -> None:

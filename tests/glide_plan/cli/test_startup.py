@@ -42,9 +42,24 @@ def test_plan_count_reads_pddl_without_unified_planning_or_matplotlib() -> None:
     assert "pyperplan" in got  # the fast reader did the work
 
 
-def test_plan_listing_loads_no_pydantic_nor_rich() -> None:
-    # pydantic's import and typer's per-option adapters were ~0.1 s of every plans run
-    probe = PROBE.format(heavy=("pydantic", "rich", "typer._adapters", "numpy"))
+def test_help_loads_no_rich_nor_pydantic() -> None:
+    # plain help: rich's import (markdown, syntax highlighting) was most of --help's time
+    probe = PROBE.format(heavy=("rich", "pydantic"))
+    done = subprocess.run(
+        [sys.executable, "-c", probe, "--help"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+    )
+    assert "Commands:" in done.stdout
+    assert json.loads(done.stderr.strip().splitlines()[-1]) == []
+
+
+def test_plan_listing_loads_no_rich_nor_numpy() -> None:
+    # typer converts option values through pydantic (its public API has no other way):
+    # pydantic is loaded; rich (help, progress bars) and numpy (sampling) are not
+    probe = PROBE.format(heavy=("rich", "numpy", "matplotlib"))
     done = subprocess.run(
         [
             sys.executable,
