@@ -1,8 +1,10 @@
-"""The distribution as a user gets it: the README's Python example, and a wheel installed
-non-editably into a fresh virtual environment running the main job from another folder."""
+"""The distribution as a user gets it: the README's Python example, its version, and a wheel
+installed non-editably into a fresh virtual environment running the main job from another
+folder."""
 
 from __future__ import annotations
 
+import importlib.metadata
 import re
 import subprocess
 import sys
@@ -37,6 +39,20 @@ def test_the_readme_python_example_runs_verbatim(tmp_path: Path) -> None:
     assert done.stdout.rstrip().endswith("10 targets, not executed")
     assert (tmp_path / "out" / "api" / "grounded.json").is_file()
     assert (tmp_path / "out" / "api" / "grounded.png").is_file()
+
+
+def test_glide_version_is_the_installed_distributions() -> None:
+    # one version source: glide_plan.__version__, which setuptools writes into the
+    # distribution's metadata (an environment installed before a version change needs
+    # the package installed again: pip install -e .)
+    done = subprocess.run(
+        [sys.executable, "-m", "glide_plan", "--version"],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=ROOT,
+    )
+    assert done.stdout == f"glide {importlib.metadata.version('glide')}\n"
 
 
 def test_a_wheel_installed_elsewhere_runs_the_main_job(tmp_path: Path) -> None:
@@ -108,6 +124,29 @@ def test_a_wheel_installed_elsewhere_runs_the_main_job(tmp_path: Path) -> None:
     )
     assert probe.returncode == 0, probe.stderr
     assert Path(probe.stdout.strip()).is_relative_to(site)  # the wheel, not the source tree
+    # the wheel's metadata carries the version glide --version prints
+    version = subprocess.run(
+        [
+            str(python),
+            "-c",
+            "import importlib.metadata as m, glide_plan; "
+            "print(m.version('glide'), glide_plan.__version__)",
+        ],
+        cwd=elsewhere,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
+    assert wheel.name.startswith(f"glide-{version[0]}-")
+    assert version[0] == version[1]
+    printed = subprocess.run(
+        [str(python), "-m", "glide_plan", "--version"],
+        cwd=elsewhere,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    assert printed == f"glide {version[0]}\n"
     domains = subprocess.run(
         [str(python), "-m", "glide_plan", "domains"],
         cwd=elsewhere,

@@ -101,7 +101,12 @@ TableRadiusOpt = Annotated[
     ),
 ]
 TableRectOpt = Annotated[
-    str | None, typer.Option("--table-rect", help="Rectangular table XMIN,YMIN,XMAX,YMAX (m).")
+    str | None,
+    typer.Option(
+        "--table-rect",
+        callback=lim.table_rect_in_range,
+        help="Rectangular table XMIN,YMIN,XMAX,YMAX (m).",
+    ),
 ]
 ParamsOpt = Annotated[
     Path | None, typer.Option("--params", help="Model parameters (JSON, from glide fit).")
