@@ -1,7 +1,8 @@
 """Start-up and long-recording benchmark: whole-process CPU of the commands users run.
 
 Run: ``python benchmarks/bench_startup.py`` (``--repeat N`` runs per figure, median;
-kstar needs ``pip install -e '.[bench]'``).
+kstar needs ``pip install -e '.[bench]'``). Every command runs the GLIDE of this
+source tree (``PYTHONPATH``), whichever copy is installed.
 
 Every figure is the CPU time (user + system) of a fresh process, from
 ``resource.getrusage(RUSAGE_CHILDREN)`` around one ``subprocess.run``, the median of
@@ -18,7 +19,9 @@ every run compiles them again, which part 1 measures too (``no bytecode cache``)
    ``glide plans`` listing sort-6 (peer: kstar), ``glide plans sort-12 --count``, the
    README's main job with and without ``--figure``, and ``glide ground`` on sort-11
    and sort-12 without ``--beam`` (refused; peer: ``glide plans --count`` of the same
-   task, the planning it needs); targets from issue 14.
+   task, the planning it needs). A target is CPU seconds, or a ratio to the peer
+   (``glide --help``: at most 2.5 times ``import typer``, both measured in this run).
+   ``--parts help``: only the help lines and their floors (no kstar needed).
 2. Listing every plan of sort-N and tower-free-N, GLIDE (``glide plans --limit``)
    against kstar's ``plan_topq`` (quality bound 1, whole process), both from the
    PDDL files, the two interleaved; the plan sets are compared (normalised grounded
@@ -36,6 +39,7 @@ import argparse
 import compileall
 import importlib.util
 import json
+import os
 import shutil
 import statistics
 import subprocess
@@ -87,10 +91,16 @@ _PROBE = (
 )
 
 
+#: The environment of every timed command: this source tree's packages first.
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+
+
 def _once(cmd: list[str], ok_codes: tuple[int, ...] = (0,)) -> tuple[float, float, str, str]:
     """One fresh process: CPU seconds, peak RSS (MB), stdout, stderr's tail."""
     # a child of a fresh wrapper, so that ru_maxrss is this command's own peak
-    done = subprocess.run([PY, "-c", _PROBE, *cmd], capture_output=True, text=True, cwd=ROOT)
+    done = subprocess.run(
+        [PY, "-c", _PROBE, *cmd], capture_output=True, text=True, cwd=ROOT, env=ENV
+    )
     seconds, rss, code, out, err = json.loads(done.stdout)
     if code not in ok_codes:
         raise SystemExit(f"{' '.join(cmd)} failed ({code}): {err}")
@@ -123,6 +133,59 @@ def cpu_paired(
             times[name].append(seconds)
             said[name] = (out, err)
     return {name: (statistics.median(t), *said[name]) for name, t in times.items()}
+
+
+#: The help lines of part 1 (name, command, exit codes, floor, target: a ratio to it).
+HELP_CASES: list[tuple[str, list[str], tuple[int, ...], str, float | str | None]] = [
+    ("glide --help", [*GLIDE, "--help"], (0,), "import typer", "2.5x"),
+    ("glide plans --help", [*GLIDE, "plans", "--help"], (0,), "import typer", None),
+]
+HELP_FLOORS = {"python -c pass": [PY, "-c", "pass"], "import typer": [PY, "-c", "import typer"]}
+
+
+def _met(seconds: float, peer_s: float, target: float | str | None) -> tuple[str, str]:
+    """The target as shown (``<= 1.0`` s, ``<= 2.5x`` the peer) and whether it is met."""
+    if target is None:
+        return "", ""
+    if isinstance(target, str):  # a ratio to the peer, "2.5x"
+        bound = float(target.removesuffix("x"))
+        return f"<= {bound}x peer", "met" if seconds <= bound * peer_s else "NOT MET"
+    return f"<= {target}", "met" if seconds <= target else "NOT MET"
+
+
+def part_help(repeat: int) -> None:
+    """The help lines alone, beside their floors (``--parts help``)."""
+    cmds = {name: (cmd, (0,)) for name, cmd in HELP_FLOORS.items()}
+    cmds.update({name: (cmd, ok) for name, cmd, ok, _, _ in HELP_CASES})
+    got = cpu_paired(cmds, repeat)
+    print(f"\nStart-up of the help: whole-process CPU seconds (median of {repeat}, interleaved)")
+    _print_rows(HELP_CASES, got, HELP_FLOORS)
+
+
+def _print_rows(
+    cases: list[tuple[str, list[str], tuple[int, ...], str, float | str | None]],
+    got: dict[str, tuple[float, str, str]],
+    floors: dict[str, list[str]],
+) -> None:
+    rows = []
+    for name, _, _, peer, target in cases:
+        seconds, _, said = got[name]
+        peer_s = got[peer][0]
+        shown, met = _met(seconds, peer_s, target)
+        if name.endswith("refused (no --beam)"):
+            met += (
+                "" if "--beam" in said and "partial-plan states" in said else " (NO --beam named)"
+            )
+        rows.append(
+            [name, f"{seconds:.3f}", peer, f"{peer_s:.3f}", f"{seconds / peer_s:.2f}", shown, met]
+        )
+    print(table(rows, ["command", "CPU s", "peer or floor", "peer s", "ratio", "target", ""]))
+    print("   floors: " + ", ".join(f"{n} {got[n][0]:.3f} s" for n in floors))
+    help_s, typer_s = got["glide --help"][0], got["import typer"][0]
+    print(
+        f"   glide --help {help_s:.3f} s / import typer {typer_s:.3f} s = "
+        f"{help_s / typer_s:.2f} (medians of this run; target <= 2.5)"
+    )
 
 
 def part1(repeat: int, out_dir: Path) -> None:
@@ -158,9 +221,8 @@ def part1(repeat: int, out_dir: Path) -> None:
             cwd=ROOT,
         )
     floors: dict[str, list[str]] = {
-        "python -c pass": [PY, "-c", "pass"],
+        **HELP_FLOORS,
         "import numpy": [PY, "-c", "import numpy"],
-        "import typer": [PY, "-c", "import typer"],
         "import numpy, matplotlib.pyplot": [PY, "-c", "import numpy, matplotlib.pyplot"],
         "UP PDDLReader() + parse tower-5 (the former read path)": [PY, "-c", reader],
         "kstar plan_topq sort-6 (every plan)": [
@@ -173,9 +235,8 @@ def part1(repeat: int, out_dir: Path) -> None:
     }
     out = str(out_dir / "g.json")
     # (name, command, exit codes, its peer or floor, target CPU s)
-    cases: list[tuple[str, list[str], tuple[int, ...], str, float | None]] = [
-        ("glide --help", [*GLIDE, "--help"], (0,), "import typer", 0.25),
-        ("glide plans --help", [*GLIDE, "plans", "--help"], (0,), "import typer", None),
+    cases: list[tuple[str, list[str], tuple[int, ...], str, float | str | None]] = [
+        *HELP_CASES,
         (
             "glide plans sort-6 (every plan listed)",
             [*GLIDE, "plans", "-p", str(sort6), "--limit", "1000000"],
@@ -229,29 +290,8 @@ def part1(repeat: int, out_dir: Path) -> None:
     cmds = {name: (cmd, ok_zero) for name, cmd in floors.items()}
     cmds.update({name: (cmd, ok) for name, cmd, ok, _, _ in cases})
     got = cpu_paired(cmds, repeat)
-    rows = []
-    for name, _, _, peer, target in cases:
-        seconds, _, said = got[name]
-        peer_s = got[peer][0]
-        met = "" if target is None else ("met" if seconds <= target else "NOT MET")
-        if name.endswith("refused (no --beam)"):
-            met += (
-                "" if "--beam" in said and "partial-plan states" in said else " (NO --beam named)"
-            )
-        rows.append(
-            [
-                name,
-                f"{seconds:.3f}",
-                peer,
-                f"{peer_s:.3f}",
-                f"{seconds / peer_s:.2f}",
-                "" if target is None else f"<= {target}",
-                met,
-            ]
-        )
     print(f"\n1. Start-up: whole-process CPU seconds (median of {repeat}, commands interleaved)")
-    print(table(rows, ["command", "CPU s", "peer or floor", "peer s", "ratio", "target", ""]))
-    print("   floors: " + ", ".join(f"{n} {got[n][0]:.3f} s" for n in floors))
+    _print_rows(cases, got, floors)
 
 
 def norm(action: str) -> str:
@@ -404,7 +444,9 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=5, help="runs per figure (median)")
     parser.add_argument("--timeout", type=int, default=60, help="kstar seconds per run")
     parser.add_argument("--quick", action="store_true", help="small sizes, 3 runs")
-    parser.add_argument("--parts", default="1,2,3", help="which parts to run (1,2,3)")
+    parser.add_argument(
+        "--parts", default="1,2,3", help="which parts to run (1,2,3; help: the help lines only)"
+    )
     args = parser.parse_args()
     parts = args.parts.split(",")
     repeat = 3 if args.quick else args.repeat
@@ -421,6 +463,8 @@ def main() -> None:
     for package in PACKAGES:
         compileall.compile_dir(ROOT / package, quiet=1)
     with tempfile.TemporaryDirectory() as tmp:
+        if "help" in parts and "1" not in parts:
+            part_help(repeat)
         if "1" in parts:
             part1(repeat, Path(tmp))
         if "2" in parts:
