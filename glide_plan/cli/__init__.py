@@ -1,4 +1,5 @@
-"""The ``glide`` command line: the app, lazy command loading, shared options, flags.
+"""The ``glide`` command line: its group with lazy command loading, option limits, flags.
 
-It parses options and prints results only; it may import every other part of glide_plan.
+It parses options and prints results only; it may import every layer (``glide_plan``,
+``grounding``, ``perception``) and typer's public API.
 """
