@@ -155,7 +155,8 @@ def _met(seconds: float, peer_s: float, target: float | str | None) -> tuple[str
 
 def part_help(repeat: int) -> None:
     """The help lines alone, beside their floors (``--parts help``)."""
-    cmds = {name: (cmd, (0,)) for name, cmd in HELP_FLOORS.items()}
+    ok_zero: tuple[int, ...] = (0,)
+    cmds = {name: (cmd, ok_zero) for name, cmd in HELP_FLOORS.items()}
     cmds.update({name: (cmd, ok) for name, cmd, ok, _, _ in HELP_CASES})
     got = cpu_paired(cmds, repeat)
     print(f"\nStart-up of the help: whole-process CPU seconds (median of {repeat}, interleaved)")

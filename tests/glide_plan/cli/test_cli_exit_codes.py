@@ -11,7 +11,8 @@ import json
 from pathlib import Path
 
 import pytest
-from conftest import DOMAINS, ROOT, CliRun, run_glide
+from support.cli import CliRun, run_glide
+from support.paths import DOMAINS, ROOT
 
 from glide_plan.execution import backends
 

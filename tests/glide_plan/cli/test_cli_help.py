@@ -12,7 +12,8 @@ import subprocess
 import sys
 
 import pytest
-from conftest import ROOT, run_glide
+from support.cli import run_glide
+from support.paths import ROOT
 
 from glide_plan.cli.app import COMMANDS
 from glide_plan.cli.lazy_group import load_command
