@@ -1,8 +1,8 @@
 """The fuzz cases: a seed corpus of known bad inputs, and seeded random mutations.
 
 Paths are relative to the work folder :func:`harness.build_template` makes. The seed
-corpus holds every reproducer of issue 15; the mutations change one thing of a valid
-input at random (a cell, a JSON field, a TOML value, a PDDL token, an option value).
+corpus holds every bad input once found to end in more than one line (a traceback, a
+half-written output); the mutations change one thing of a valid input at random (a cell, a JSON field, a TOML value, a PDDL token, an option value).
 """
 
 from __future__ import annotations
@@ -91,7 +91,7 @@ def _domain_with(old: str, new: str) -> bytes:
 
 
 def seed_cases() -> list[Case]:
-    """Every reproducer of issue 15, each a :class:`Case` that must end in one line."""
+    """Every known bad input, each a :class:`Case` that must end in one line."""
     cases: list[Case] = []
 
     def add(kind: str, name: str, argv: tuple[str, ...], **kw: object) -> None:

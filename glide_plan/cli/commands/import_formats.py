@@ -82,7 +82,7 @@ ViewingOpt = Annotated[
 ConfidenceOpt = Annotated[
     float, typer.Option("--min-confidence", help="Drop samples below this confidence (0..1).")
 ]
-# --markers and its companions: scene-camera gaze mapped onto the table (issue 16)
+# --markers and its companions: scene-camera gaze mapped onto the table
 MarkersOpt = Annotated[
     Path | None,
     typer.Option(

@@ -36,7 +36,7 @@ def register(app: typer.Typer) -> None:
             typer.Option(
                 "--frames",
                 help="Scene-frames folder: the eye tracker's frames with their head poses "
-                "(camera.toml, frames.csv; see the README).",
+                "(camera.toml, frames.csv; see docs/guide/appearance.md).",
             ),
         ] = None,
         fixations: Annotated[

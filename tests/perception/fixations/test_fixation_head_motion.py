@@ -181,7 +181,7 @@ def _agreement(rec: Recording, with_imu: bool = True) -> tuple[float, float]:
 
 
 def test_agreement_with_neon_companion_fixations() -> None:
-    # measured: F1 0.933, kappa 0.817 (0.851 / 0.736 without the IMU): issue 11's targets
+    # measured: F1 0.933, kappa 0.817 (0.851 / 0.736 without the IMU); the targets: F1 >= 0.9, kappa >= 0.8
     rec = read_neon_native(REC / "neon-native")
     f1, kappa = _agreement(rec)
     assert f1 >= 0.9 and kappa >= 0.8

@@ -79,7 +79,7 @@ def test_rays_are_visual_angles() -> None:
 
 
 def test_our_ivt_agrees_with_tobii_ivt() -> None:
-    """Tobii's I-VT defaults, nothing fitted: the targets of issue 11 on this export."""
+    """Tobii's I-VT defaults, nothing fitted: F1 >= 0.9 and kappa >= 0.8 on this export."""
     rec = read_pro_lab_tsv(TSV)
     assert rec.rays is not None and rec.vendor_fixations is not None
     ev = detect_ivt(rec.t_s, rec.rays, **IVT_PARAMETERS)
