@@ -25,14 +25,12 @@ import json
 import statistics
 import subprocess
 import sys
-import tarfile
 import tempfile
 import time
-from io import BytesIO
 from pathlib import Path
 from typing import Any
 
-from common import table
+from common import extract_tree, table
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -40,6 +38,8 @@ ROOT = Path(__file__).resolve().parent.parent
 BASELINE = "0d5dad1"
 EXAMPLES = ("tower-5", "sort-6")
 MODES = {"refined": True, "grounded only": False}
+#: The folders of a revision the executor needs.
+PACKAGES = ("glide_plan", "grounding", "perception")
 
 
 def _prepare(folder: Path, layouts: list[int]) -> list[dict[str, Any]]:
@@ -77,19 +77,6 @@ def _prepare(folder: Path, layouts: list[int]) -> list[dict[str, Any]]:
         (out / "scene.json").write_text((example / "scene.json").read_text())
         jobs.append({"name": name, "kind": "example", "folder": str(out)})
     return jobs
-
-
-def _extract(rev: str, into: Path, repo: Path) -> Path:
-    """The packages of git revision ``rev`` of ``repo``, extracted under ``into``."""
-    archive = subprocess.run(
-        ["git", "-C", str(repo), "archive", rev, "glide_plan", "grounding", "perception"],
-        check=True,
-        capture_output=True,
-    ).stdout
-    into.mkdir(parents=True)
-    with tarfile.open(fileobj=BytesIO(archive)) as tar:
-        tar.extractall(into, filter="data")
-    return into
 
 
 def _run_worker(root: Path, jobs: list[dict[str, Any]], modes: list[str]) -> list[dict[str, Any]]:
@@ -180,7 +167,7 @@ def main() -> None:
         jobs = _prepare(Path(tmp), layouts)
         versions = {"after": ROOT}
         if not args.no_baseline:
-            before = _extract(args.baseline, Path(tmp) / "baseline", args.repo)
+            before = extract_tree(args.baseline, Path(tmp) / "baseline", args.repo, PACKAGES)
             versions = {"before": before, **versions}
         runs = {version: _run_worker(root, jobs, modes) for version, root in versions.items()}
     for version, results in runs.items():
