@@ -1,7 +1,8 @@
 """Corpus benchmark: many demos serially, on a local Dask cluster, on a started one.
 
 Run: ``python benchmarks/bench_corpus.py`` (``--demos N``, default 16; ``--task sort-6``;
-``--is-samples N`` for part 2's heavy rows; ``--no-gaipat``; needs
+``--gaipat DIR``: a copy of the GAIPAT data set, for part 2; ``--is-samples N`` for part
+2's heavy rows; ``--no-gaipat``: skip part 2 even with ``--gaipat``; needs
 ``pip install -e '.[cluster]'``).
 
 Each workload runs three ways, each as a fresh process, wall-clock seconds (the
@@ -18,8 +19,8 @@ Workloads:
 
 1. ``glide evaluate DEMOS --json --grounded-dir OUT`` on N simulated demos (tasks of
    milliseconds: chunked, so the cluster's overhead is per chunk, not per demo).
-2. Leave-one-participant-out on the GAIPAT participants in
-   ``../shared/data/gaipat`` (imported first; skipped when absent):
+2. Leave-one-participant-out on the GAIPAT participants of ``--gaipat DIR``
+   (``DIR/participants``, imported first with ``DIR/setup``; skipped without it):
    :func:`glide_plan.jobs.corpus.leave_one_group_out`, one task per held-out participant
    (fit the model with the role prior on the others, then ground and score the held-out
    trials), scored with ``exact`` and with ``is`` (``--is-samples``): tasks of seconds.
@@ -187,17 +188,14 @@ def part1(tmp: Path, demos_n: int, task: str, cores: int) -> list[list[str]]:
     return rows
 
 
-def part2(tmp: Path, is_samples: int, cores: int) -> list[list[str]]:
+def part2(tmp: Path, gaipat: Path, is_samples: int, cores: int) -> list[list[str]]:
+    sys.path.insert(0, str(ROOT))
     from glide_plan.jobs.gaipat_trials import import_many
 
-    shared = ROOT.parent / "shared" / "data" / "gaipat"
-    if not (shared / "participants").is_dir():
-        print(f"part 2 skipped: no GAIPAT data in {shared}", file=sys.stderr)
-        return []
     groups = tmp / "gaipat"
-    for root in sorted((shared / "participants").iterdir()):
+    for root in sorted((gaipat / "participants").iterdir()):
         import_many(
-            root, shared / "setup", groups / root.name, ROOT / "domains" / "duplo" / "domain.pddl"
+            root, gaipat / "setup", groups / root.name, ROOT / "domains" / "duplo" / "domain.pddl"
         )
     n = len(list(groups.iterdir()))
     rows = []
@@ -226,18 +224,30 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--demos", type=int, default=16)
     parser.add_argument("--task", default="sort-6")
+    parser.add_argument(
+        "--gaipat",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="the GAIPAT data set, for part 2 (LOPO)",
+    )
     parser.add_argument("--is-samples", type=int, default=20_000, help="part 2's is rows")
     parser.add_argument("--no-gaipat", action="store_true", help="skip part 2")
     args = parser.parse_args()
     cores = os.cpu_count() or 1
+    gaipat = None if args.no_gaipat else args.gaipat
+    if gaipat is None:
+        print("part 2 (GAIPAT) skipped: no --gaipat DIR given", file=sys.stderr)
+    elif not (gaipat / "participants").is_dir():
+        sys.exit(f"--gaipat {gaipat}: no participants folder in it (a copy of the GAIPAT data)")
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         t_start, c_start, _ = run([PY, "-c", STARTUP])
         rows = [["cluster start-up (nothing run)", f"local cluster ({cores} workers)",
                  f"{t_start:.1f}", f"{c_start:.1f}", "", ""]]  # fmt: skip
         rows += part1(tmp, args.demos, args.task, cores)
-        if not args.no_gaipat:
-            rows += part2(tmp, args.is_samples, cores)
+        if gaipat is not None:
+            rows += part2(tmp, gaipat, args.is_samples, cores)
     print(f"\nCorpora as Dask tasks on this machine's {cores} cores (one run each)")
     print(table(rows, ["workload", "run", "wall s", "CPU s (tree)", "speed-up", "vs serial"]))
 

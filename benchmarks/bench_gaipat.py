@@ -1,10 +1,11 @@
 """Real-data benchmark: GAIPAT trials imported, grounded, and scored against the truth.
 
-Run: ``python benchmarks/bench_gaipat.py [PARTICIPANT_FOLDER ...] [--setup SETUP]``: every
-participant in ``../shared/data/gaipat/participants`` plus the given participant folders
+Run: ``python benchmarks/bench_gaipat.py --gaipat DIR [PARTICIPANT_FOLDER ...] [--setup
+SETUP]``, ``DIR`` being a copy of the GAIPAT data set (``participants/`` and ``setup/``
+inside): every participant in ``DIR/participants`` plus the given participant folders
 (or folders of them); each is scored with models fitted on all the others. The setup
-folder is ``../shared/data/gaipat/setup``, else found beside the given folders, or given
-with ``--setup``. With given folders, the figures for them alone are printed too.
+folder is ``DIR/setup`` unless given with ``--setup``. With given folders, the figures
+for them alone are printed too.
 
 The first rows are what ``glide import gaipat`` + ``glide ground`` do by default with the
 shipped model (``domains/duplo/params.json``), its fitted parts (role prior,
@@ -83,15 +84,6 @@ ROLES = "exact + role prior (fitted, other participants)"
 PLACES = ROLES + " + known places"
 OFFSET = PLACES + " + gaze offset"
 FUSION_KS = (1, 2, 3, 5)
-# ``shared/data/gaipat`` beside the repository (or beside a folder above it: a worktree)
-SHARED = next(
-    (
-        p / "shared" / "data" / "gaipat"
-        for p in ROOT.parents
-        if (p / "shared" / "data" / "gaipat" / "participants").is_dir()
-    ),
-    ROOT.parent / "shared" / "data" / "gaipat",
-)
 
 
 def pick_points(
@@ -303,6 +295,13 @@ def accuracy_tables(
         print(table(rows, header))
 
 
+def gaipat_folder(folder: Path) -> Path:
+    """``folder`` if it holds the GAIPAT data set (``participants/`` inside), else exit."""
+    if not (folder / "participants").is_dir():
+        sys.exit(f"--gaipat {folder}: no participants folder in it (a copy of the GAIPAT data)")
+    return folder
+
+
 def participant_folders(folder: Path) -> list[Path]:
     """``folder`` if it is one participant's (``<figure>/table`` inside), else the
     participant folders under it."""
@@ -319,7 +318,16 @@ def main() -> None:
         type=Path,
         help="more participant folders (or folders of them), scored with the development ones",
     )
-    parser.add_argument("--setup", type=Path, default=None, help="GAIPAT's setup folder")
+    parser.add_argument(
+        "--gaipat",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help="the GAIPAT data set (participants/ and setup/ inside)",
+    )
+    parser.add_argument(
+        "--setup", type=Path, default=None, help="GAIPAT's setup folder (default: DIR/setup)"
+    )
     parser.add_argument("--jobs", type=int, default=2, help="processes for the fusion part")
     parser.add_argument("--no-fusion", action="store_true", help="skip the fusion part")
     parser.add_argument(
@@ -331,16 +339,16 @@ def main() -> None:
         "--no-plan-check", action="store_true", help="skip the per-trial plan-posterior check"
     )
     args = parser.parse_args()
-    by_name = {p.name: p for p in participant_folders(SHARED / "participants")}
+    gaipat = gaipat_folder(args.gaipat)
+    by_name = {p.name: p for p in participant_folders(gaipat / "participants")}
     given = [p for folder in args.participants for p in participant_folders(folder)]
-    by_name.update({p.name: p for p in given})  # a given folder wins over the shared one
+    by_name.update({p.name: p for p in given})  # a given folder wins over the data set's
     roots = sorted(by_name.values(), key=lambda p: p.name)
     if not roots:
         sys.exit("no GAIPAT participant folders found")
-    setup = args.setup or next(
-        (s for s in (SHARED / "setup", roots[0].parent.parent / "setup") if s.is_dir()),
-        SHARED / "setup",
-    )
+    setup = args.setup or gaipat / "setup"
+    if not setup.is_dir():
+        sys.exit(f"--setup {setup}: no such folder (GAIPAT's setup)")
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         for root in roots:

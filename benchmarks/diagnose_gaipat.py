@@ -1,7 +1,9 @@
 """Where GAIPAT's gaze at the pick falls short, from the labels (offline diagnostic only).
 
-Run: ``python benchmarks/diagnose_gaipat.py [PARTICIPANT_FOLDER ...]`` (default: every
-participant in ``../shared/data/gaipat/participants``). Nothing here is used at
+Run: ``python benchmarks/diagnose_gaipat.py --gaipat DIR [PARTICIPANT_FOLDER ...]``,
+``DIR`` being a copy of the GAIPAT data set (``participants/`` and ``setup/`` inside);
+the given participant folders (or folders of them), by default every participant in
+``DIR/participants``, are imported with ``DIR/setup``. Nothing here is used at
 grounding time: it reads the grasp events to measure the headroom of ideas before
 they are built.
 
@@ -25,7 +27,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from bench_gaipat import DOMAIN, SHARED, grasp_times, participant_folders
+from bench_gaipat import DOMAIN, gaipat_folder, grasp_times, participant_folders
 from common import table
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -88,12 +90,25 @@ def trial_rows(d: Path) -> list[dict[str, float | bool]]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("participants", nargs="*", type=Path, help="participant folders")
-    args = parser.parse_args()
-    roots = [p for f in args.participants for p in participant_folders(f)] or participant_folders(
-        SHARED / "participants"
+    parser.add_argument(
+        "--gaipat",
+        type=Path,
+        required=True,
+        metavar="DIR",
+        help="the GAIPAT data set (participants/ and setup/ inside)",
     )
-    setup = SHARED / "setup"
+    parser.add_argument(
+        "participants",
+        nargs="*",
+        type=Path,
+        help="participant folders (default: every one in DIR/participants)",
+    )
+    args = parser.parse_args()
+    gaipat = gaipat_folder(args.gaipat)
+    roots = [p for f in args.participants for p in participant_folders(f)] or participant_folders(
+        gaipat / "participants"
+    )
+    setup = gaipat / "setup"
     by_who: dict[str, list[dict[str, float | bool]]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for root in roots:
