@@ -34,7 +34,8 @@ from common import extract_tree, table
 
 ROOT = Path(__file__).resolve().parent.parent
 
-#: The executor before the robustness work of wave 3 (sensed place, joint-limited IK).
+#: The pybullet executor without the sensed place (creep down until the support takes the
+#: weight, open slowly), the slow-closing pick and IK inside the Panda's joint limits.
 BASELINE = "0d5dad1"
 EXAMPLES = ("tower-5", "sort-6")
 MODES = {"refined": True, "grounded only": False}

@@ -22,13 +22,13 @@ simulate``'s demonstrator, 60 Hz, round table of radius 0.6 m):
    that stresses it.
 5. sort-8, sort-10 and sort-12 with the beam-search plan posterior (``--beam 10``;
    sort-10 and sort-12 are beyond the exact pass): accuracy, plan identification, time.
-6. Searching glances (issue 12): the hard simulator (before half of the picks one or
-   two looks of 0.2-0.45 s at cubes still on the table and at three distractors),
-   the model before this work (no resampling, no glance segments), session 4's
-   robust model (glance segments, no look durations) and GLIDE's robust model, also
+6. Searching glances: the hard simulator (before half of the picks one or two looks
+   of 0.2-0.45 s at cubes still on the table and at three distractors), the robust
+   model without glance segments (and without resampling), the robust model with plain
+   glance segments (no look durations, no jump term) and GLIDE's robust model, also
    with a soft minimum look (``item_rise``, off by default), at 60 and 200 Hz, on this
    run's seeds and on fresh ones.
-7. Any sample rate (issue 11): tower-5 within 10 cm at 30, 60, 120, 200 and 250 Hz,
+7. Any sample rate: tower-5 within 10 cm at 30, 60, 120, 200 and 250 Hz,
    paper-like and with hard glances, on two seed sets, and 60 Hz demos upsampled
    (linear interpolation) to 120 and 240 Hz. Paired: the simulator draws a demo's
    behaviour in continuous time before sampling it, so one seed is the same
@@ -305,10 +305,9 @@ def robustness(n: int) -> None:
     print(table(rows, ["switch", "stressed by", "robust model", "switch off"]))
 
 
-#: The robust model of session 4: glance segments and 60 Hz binning, but no look
-#: durations (rising stages), glances of mean 0.3 s everywhere, no jump term, no
-#: per-second weights.
-SESSION4 = with_values(
+#: The robust model with plain glance segments: 60 Hz binning, but no look durations
+#: (rising stages), glances of mean 0.3 s everywhere, no jump term, no per-second weights.
+PLAIN_GLANCES = with_values(
     ROBUST,
     {
         "segmentation.glances.mean_s": 0.3,
@@ -318,8 +317,8 @@ SESSION4 = with_values(
         "pair_weight_hz": None,
     },
 )
-#: The robust model as it was before searching glances and resampling (issue 12/11).
-BEFORE = with_values(SESSION4, {"segmentation.glances": None, "resample_hz": None})
+#: :data:`PLAIN_GLANCES` without glance segments and without resampling to 60 Hz.
+NO_GLANCES = with_values(PLAIN_GLANCES, {"segmentation.glances": None, "resample_hz": None})
 #: The robust model with lagged-pair terms in dwells (off by default: measured in part 7).
 LAGGED = with_values(ROBUST, {"segmentation.glances.lag_s": 0.1})
 #: The robust model with a soft minimum look (rising stages; off by default: part 6).
@@ -335,32 +334,32 @@ def glances(n: int) -> None:
         for rate in (60.0, 200.0):
             for setting, config in (("paper-like", SimConfig()), ("hard glances", HARD)):
                 cases = demos(graph, config.model_copy(update={"rate_hz": rate}), n, seed0)
-                old = run(exact_with(BEFORE), graph, cases)
-                mid = run(exact_with(SESSION4), graph, cases)
-                new = run(exact_with(ROBUST), graph, cases)
+                bare = run(exact_with(NO_GLANCES), graph, cases)
+                mid = run(exact_with(PLAIN_GLANCES), graph, cases)
+                robust = run(exact_with(ROBUST), graph, cases)
                 rise = run(exact_with(RISE), graph, cases)
                 rows.append(
                     [
                         setting,
                         f"{rate:g}",
                         f"{seeds} ({seed0 + SEED_OFFSET}..)",
-                        f"{old['within10']:.1%}",
+                        f"{bare['within10']:.1%}",
                         f"{mid['within10']:.1%}",
-                        f"{new['within10']:.1%}",
+                        f"{robust['within10']:.1%}",
                         f"{rise['within10']:.1%}",
-                        f"{old['within5']:.1%}",
-                        f"{new['within5']:.1%}",
-                        f"{old['ms']:.1f}",
-                        f"{new['ms']:.1f}",
+                        f"{bare['within5']:.1%}",
+                        f"{robust['within5']:.1%}",
+                        f"{bare['ms']:.1f}",
+                        f"{robust['ms']:.1f}",
                     ]
                 )
     print(
-        f"\n6. searching glances, tower-5, {n} demos per row: model before -> session 4 "
-        "-> robust model"
+        f"\n6. searching glances, tower-5, {n} demos per row: robust model without glance "
+        "segments (no glances) -> with plain glance segments (plain) -> GLIDE's robust model"
     )
-    header = ["setting", "Hz", "seeds", "<10 before", "<10 session 4", "<10 now", "<10 + rise"]
-    header.append("<5 before")
-    print(table(rows, [*header, "<5 now", "ms before", "ms now"]))
+    header = ["setting", "Hz", "seeds", "<10 no glances", "<10 plain", "<10 robust"]
+    header += ["<10 + rise", "<5 no glances"]
+    print(table(rows, [*header, "<5 robust", "ms no glances", "ms robust"]))
 
 
 def upsampled(

@@ -12,9 +12,8 @@ peak):
 1. **60 Hz**: the example's timeline stretched so that T samples at 60 Hz cover it
    (500,000 samples: 2.3 hours). The robust model's 60 Hz binning keeps every
    sample, so the segmentation runs over all T: the case the memory layout is for.
-2. **dense**: T samples over the example's own 11 s (45 kHz at 500,000), as the
-   previous session measured. The robust model bins it to 60 Hz (about 650
-   samples): reading the CSV dominates.
+2. **dense**: T samples over the example's own 11 s (45 kHz at 500,000). The robust
+   model bins it to 60 Hz (about 650 samples): reading the CSV dominates.
 3. **dense, paper model** (``--params`` with the paper's model: no binning, the
    plain segment chain over all T).
 
@@ -23,7 +22,7 @@ whole process), and the segmentation of each 60 Hz program, each in a fresh proc
 (in-process CPU of the pass, median of ``--repeat``; the process's peak RSS):
 GLIDE's pass (:mod:`grounding.segmentation.segment_graph`: blocked cumulative log-sum-exp
 (:mod:`grounding.segmentation.log_cumsum`), the prior count on scaled linear rows, checkpointed
-rows), the same pass with the former kernels (numpy's sequential
+rows), the same pass with sequential kernels (numpy's
 ``logaddexp.accumulate``, the count in the log domain), and a plain numpy forward +
 Viterbi over the same segment graph (``plain_forward_viterbi`` below: one sequential
 log-sum-exp and one max accumulate per node, every row kept, no minimum durations,
@@ -31,8 +30,8 @@ no prior count, no checkpoints): the floor of the arithmetic the MAP path needs 
 numpy's own accumulate. Last, what an event formulation would compress (runs where
 the gaze stays put, each run one state: approximate, since a step boundary could not
 fall inside a run), on the tower-5 example and on the longest 60 Hz recording: not
-built, since a real 60 Hz program hardly compresses. Targets (issue 14 item 3): T = 500,000 in <= 2.5 s CPU and
-<= 250 MB.
+built, since a real 60 Hz program hardly compresses. Targets: T = 500,000 in <= 2.5 s
+CPU and <= 250 MB.
 """
 
 from __future__ import annotations
@@ -187,7 +186,7 @@ def segmentation_child(path: Path, which: str, repeat: int) -> None:
     import grounding.segmentation.segment_graph as segment_graph
 
     t_len, nodes = _segment_graph(path)
-    if which == "glide-sequential":  # the kernels before issue 14 item 3's work
+    if which == "glide-sequential":  # numpy's accumulate, the count in the log domain
 
         def sequential(x: np.ndarray, out: np.ndarray) -> np.ndarray:
             return np.logaddexp.accumulate(x, out=out)
@@ -217,7 +216,7 @@ def segmentation_child(path: Path, which: str, repeat: int) -> None:
 
 
 def segmentation_vs_plain(path: Path, repeat: int) -> list[str]:
-    """GLIDE's segmentation of ``path`` (blocked and former kernels) and the plain passes.
+    """GLIDE's segmentation of ``path`` (blocked and sequential kernels) and the plain passes.
 
     Each in a fresh process: in-process CPU (median of ``repeat``) and the process's
     peak RSS (the program, its graph's score rows, and the pass's own rows).
@@ -306,7 +305,7 @@ def main() -> None:
     print(
         f"\n2. The segmentation alone (60 Hz recordings, in-process CPU, median of {repeat}; "
         "peak RSS of its process), against the plain numpy forward + Viterbi over the same "
-        "graph (peer: sequential logaddexp.accumulate, every row kept); 'former kernels': "
+        "graph (peer: sequential logaddexp.accumulate, every row kept); 'sequential kernels': "
         "GLIDE's pass with the sequential accumulate and the log-domain count"
     )
     print(
@@ -318,7 +317,7 @@ def main() -> None:
                 "graph nodes",
                 "GLIDE s",
                 "GLIDE MB",
-                "former kernels s",
+                "sequential kernels s",
                 "plain s",
                 "plain MB",
                 "GLIDE/plain",

@@ -433,10 +433,10 @@ class Side:
 
 def both(before: Side, after: Side, op: str, task: str, **job: Any) -> tuple[dict, dict]:
     """The same job on both sides: this checkout first (it simulates the demos)."""
-    now = after.ask(op, task, None, **job)
+    new = after.ask(op, task, None, **job)
     if not before.has(task):
         raise SystemExit(f"revision {before.label} has no {task_files(task)[1]}")
-    return before.ask(op, task, now["demos"], **job), now
+    return before.ask(op, task, new["demos"], **job), new
 
 
 def close(a: float, b: float) -> bool:

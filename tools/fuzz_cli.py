@@ -1,4 +1,4 @@
-"""Fuzz the ``glide`` CLI: the seed corpus of issue 15 plus seeded random mutations.
+"""Fuzz the ``glide`` CLI: the seed cases of ``tests/fuzz/corpus.py`` and seeded mutations.
 
 Each case runs ``python -m glide_plan`` as a subprocess in a fresh work folder with a
 timeout and is classified (see ``tests/fuzz/harness.py``); the counts per input kind
