@@ -31,7 +31,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests" / "perception"))
+sys.path.insert(0, str(ROOT / "tests" / "perception" / "gaze3d"))  # the tests' Neon renderer
 
 import render_neon  # noqa: E402
 

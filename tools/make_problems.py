@@ -6,6 +6,7 @@ committed; this script documents how they were made and regenerates them.
 
 from __future__ import annotations
 
+import argparse
 import itertools
 from pathlib import Path
 
@@ -65,7 +66,14 @@ def sort_problem(n: int) -> str:
 
 
 def main() -> None:
-    root = Path(__file__).resolve().parent.parent / "domains"
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument(
+        "--domains",
+        type=Path,
+        default=Path(__file__).resolve().parent.parent / "domains",
+        help="the domains folder to write into (default: the repository's)",
+    )
+    root = parser.parse_args().domains
     tower = root / "tower" / "problems"
     tower.mkdir(parents=True, exist_ok=True)
     (tower / "tower-5.pddl").write_text(tower_problem("tower-5", TOWER_5, True))
