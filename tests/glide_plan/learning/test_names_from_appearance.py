@@ -13,7 +13,7 @@ from grounding.demos.demo_folder import read_scene
 from grounding.methods.exact import ground_exact
 from grounding.model.instances import SegmentSummary
 from grounding.posterior.plan_posterior import InstanceEvidence, plan_posterior
-from perception.appearance.instance_learning import View
+from perception.appearance.instance_appearance import View
 from perception.geometry.table import CircleTable
 
 EXAMPLE = ROOT / "examples" / "sort-6"

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from grounding.priors.attributes import AppearanceEvidence, declared_colours
-from perception.appearance.instance_learning import COLOUR_CLASSES
+from perception.appearance.colour_classes import COLOUR_CLASSES
 
 
 def test_declared_colours_from_facts() -> None:

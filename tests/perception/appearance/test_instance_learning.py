@@ -9,13 +9,10 @@ import numpy as np
 import pytest
 
 from glide_plan.execution.backends.scene_render import Box, Lighting, oblique_camera, render_boxes
+from perception.appearance.colour_classes import COLOUR_CLASSES, colour_classes
 from perception.appearance.crops import AppearanceError
-from perception.appearance.instance_learning import (
-    COLOUR_CLASSES,
-    InstanceLearner,
-    View,
-    colour_classes,
-)
+from perception.appearance.instance_appearance import View
+from perception.appearance.instance_learning import InstanceLearner
 from perception.appearance.static_camera import camera_file_text, read_camera_file, read_image
 from perception.errors import InputFileError
 
