@@ -34,7 +34,7 @@ from grounding.methods.registry import MethodName
 from grounding.model.params import ModelParams, with_values
 from perception.errors import GlideError, InputFileError, OptionError
 from perception.fixations.program import read_labelled_fixations, write_fixations_csv
-from perception.io.files import staged_folder
+from perception.io.output_files import staged_folder
 
 Progress = Callable[[int, int], None]
 

@@ -25,7 +25,7 @@ from grounding.priors.known_places import places_for
 from grounding.report.grounded_plan import GeometryRecord, to_model
 from perception.errors import OptionError
 from perception.geometry.table import TableOutline
-from perception.io.files import atomic_write_text, staged_folder
+from perception.io.output_files import atomic_write_text, staged_folder
 
 logger = logging.getLogger(__name__)
 

@@ -18,7 +18,7 @@ from pathlib import Path
 from glide_plan.pddl.fast_reader import FastParse, NotFast, parse_fast
 from glide_plan.pddl.strips_subset import StripsError, check_strips_domain, check_strips_problem
 from perception.errors import GlideError, InputFileError
-from perception.io.files import MAX_PDDL_BYTES, read_input_text
+from perception.io.input_files import MAX_PDDL_BYTES, read_input_text
 
 logger = logging.getLogger(__name__)
 

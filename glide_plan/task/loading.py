@@ -217,7 +217,7 @@ def load_task(
     shipped = None
     if params_path.exists() or params_path.is_symlink():
         from grounding.model.params import ModelParams
-        from perception.io.files import read_json_model
+        from perception.io.json_toml import read_json_model
 
         logger.info("model parameters from %s", params_path)
         shipped = read_json_model(params_path, ModelParams, "parameter file")

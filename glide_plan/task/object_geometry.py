@@ -16,7 +16,7 @@ from typing import Any
 
 from glide_plan.task.loading import DEFAULT_OBJECT_SIZE_M, GEOMETRY_FILENAME
 from perception.errors import InputFileError
-from perception.io.files import load_toml
+from perception.io.json_toml import load_toml
 
 __all__ = ["GEOMETRY_FILENAME", "Geometry", "read_geometry"]
 

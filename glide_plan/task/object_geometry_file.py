@@ -14,7 +14,7 @@ from pydantic import BaseModel, Field, ValidationError, field_validator
 
 from glide_plan.task.loading import DEFAULT_OBJECT_SIZE_M
 from glide_plan.task.object_geometry import Geometry
-from perception.io.files import validation_message
+from perception.io.json_toml import validation_message
 from perception.io.validation import FILE_MODEL, ObjectSizeM
 
 

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from perception.errors import GlideError, InputFileError
-from perception.io.files import load_toml
+from perception.io.json_toml import load_toml
 
 ROLES_FILENAME = "roles.toml"
 

@@ -12,7 +12,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from glide_plan.task.roles import ActionRoles
-from perception.io.files import validation_message
+from perception.io.json_toml import validation_message
 from perception.io.validation import FILE_MODEL
 
 

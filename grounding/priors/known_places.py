@@ -35,7 +35,7 @@ from grounding.model.instances import SegmentSummary
 from grounding.model.plan_protocol import PlanSet
 from grounding.posterior.plan_posterior import GroupEvidence
 from perception.errors import InputFileError, OptionError
-from perception.io.files import load_toml
+from perception.io.json_toml import load_toml
 from perception.io.validation import MAX_COORD_M, CoordM, LengthM
 
 logger = logging.getLogger(__name__)

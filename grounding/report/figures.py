@@ -12,7 +12,7 @@ from grounding.methods.result import Grounding
 from grounding.model.instances import key_name
 from perception.appearance.colour_names import NAMED_RGBA, colour_in_name
 from perception.geometry.table import CircleTable
-from perception.io.files import atomic_write_bytes
+from perception.io.output_files import atomic_write_bytes
 
 
 def _figure_bytes(fig: object, tight: bool = True) -> bytes:

@@ -35,7 +35,7 @@ import numpy as np
 
 from perception.appearance.static_camera import StaticCamera, read_camera_file
 from perception.errors import InputFileError
-from perception.io.files import read_input_text
+from perception.io.input_files import read_input_text
 
 logger = logging.getLogger(__name__)
 

@@ -43,7 +43,7 @@ import numpy as np
 
 from perception.errors import InputFileError
 from perception.geometry.camera import PinholeCamera
-from perception.io.files import check_input_file
+from perception.io.input_files import check_input_file
 
 logger = logging.getLogger(__name__)
 
@@ -68,7 +68,10 @@ class StaticCamera:
 
 
 def _load(path: Path) -> dict[str, Any]:
-    from perception.io.files import load_json, load_toml  # regular files, limits, finite numbers
+    from perception.io.json_toml import (
+        load_json,
+        load_toml,
+    )  # regular files, limits, finite numbers
 
     data: Any = (
         load_json(path, "camera file")

@@ -94,7 +94,7 @@ def read_labelled_fixations(
             number, no usable sample, timestamps not increasing, or coordinates that
             look like the wrong unit (pixels, centimetres).
     """
-    from perception.io.files import MAX_CSV_BYTES, read_input_text
+    from perception.io.input_files import MAX_CSV_BYTES, read_input_text
 
     path = Path(path)
     text = read_input_text(path, "fixation file", MAX_CSV_BYTES)
@@ -358,7 +358,7 @@ def write_fixations_csv(
         table_xy_m: points, shape ``(T, 2)``, metres.
         labels: optional integer label per row, shape ``(T,)``.
     """
-    from perception.io.files import atomic_write_text
+    from perception.io.output_files import atomic_write_text
 
     lines = ["t,x,y" + (",label" if labels is not None else "")]
     lab = labels.tolist() if labels is not None else None

@@ -36,7 +36,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator, model_validator
 
 from perception.errors import InputFileError
-from perception.io.files import check_input_file
+from perception.io.input_files import check_input_file
 
 logger = logging.getLogger(__name__)
 

@@ -34,7 +34,7 @@ from scipy.spatial.transform import Rotation
 
 from perception.errors import InputFileError
 from perception.gaze3d.head_pose import FramePoses, GazePoses, interpolate_poses
-from perception.io.files import check_input_file
+from perception.io.input_files import check_input_file
 from perception.io.validation import MAX_COORD_M
 
 logger = logging.getLogger(__name__)

@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from perception.errors import InputFileError
-from perception.io.files import check_input_file
+from perception.io.input_files import check_input_file
 from perception.recordings.vendor_files import read_json_object
 
 logger = logging.getLogger(__name__)

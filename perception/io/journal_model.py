@@ -1,7 +1,7 @@
 """The commit journal's file model (pydantic), apart so reading an input needs no pydantic.
 
-:mod:`perception.io.files` writes one journal per multi-output commit and reads it back
-only when a killed run left one behind.
+:mod:`perception.io.commit_journal` writes one journal per multi-output commit and
+:mod:`perception.io.leftovers` reads it back only when a killed run left one behind.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 from pydantic import BaseModel, ConfigDict
 
 
-class _Journal(BaseModel):
+class CommitJournal(BaseModel):
     """What a commit of several outputs is about to do (the roll-forward record).
 
     Attributes:

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from perception.errors import InputFileError
-from perception.io.files import MAX_CSV_BYTES, read_input_text
+from perception.io.input_files import MAX_CSV_BYTES, read_input_text
 
 PLATE_M = (0.76, 0.38)
 TRIAL_FILES = ("gazepoints.csv", "pupil_info.csv", "events.csv")

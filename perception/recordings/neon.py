@@ -38,7 +38,7 @@ import numpy as np
 from perception.errors import InputFileError, OptionError
 from perception.fixations.imu import INVISIBLE_CAMERA_FROM_IMU, NEON_CAMERA_FROM_IMU, ImuSamples
 from perception.geometry.camera import CameraModel, read_neon_scene_camera
-from perception.io.files import check_input_file
+from perception.io.input_files import check_input_file
 from perception.recordings.recording import (
     Recording,
     SurfacePlacement,

@@ -42,7 +42,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict
 
 from perception.errors import InputFileError, OptionError
-from perception.io.files import atomic_write_bytes, atomic_write_text, staged_folder
+from perception.io.output_files import atomic_write_bytes, atomic_write_text, staged_folder
 
 if TYPE_CHECKING:
     from perception.fixations.detection import FixationEvents
@@ -459,7 +459,7 @@ def write_folder(out_dir: str | Path, files: Mapping[str, str | bytes]) -> None:
                 f"--out {out} exists and holds files an imported demo folder does not "
                 f"({', '.join(foreign[:3])}); choose a new folder"
             )
-    # a locked temporary sibling folder renamed into place (perception.io.files): a
+    # a locked temporary sibling folder renamed into place (perception.io.output_files): a
     # killed run's folder is removed by the next write beside it, whatever its pid
     with staged_folder(out, replaces=DEMO_FILES) as tmp:
         for name, text in files.items():

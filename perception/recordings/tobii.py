@@ -33,7 +33,7 @@ import numpy as np
 
 from perception.errors import InputFileError
 from perception.geometry.camera import CameraModel, read_tobii_g3_calibration
-from perception.io.files import check_input_file
+from perception.io.input_files import check_input_file
 from perception.recordings.recording import Recording, check_timestamps, keep_samples
 from perception.recordings.vendor_files import describe_folder, require_folder
 

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from perception.errors import InputFileError
-from perception.io.files import check_input_file
+from perception.io.input_files import check_input_file
 from perception.recordings.recording import (
     Recording,
     VendorFixations,

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from perception.errors import InputFileError
-from perception.io.files import check_input_file
+from perception.io.input_files import check_input_file
 
 
 def describe_folder(path: Path) -> str:

@@ -3,7 +3,9 @@
 ``glide import gaipat`` into a folder holding an earlier import, and ``glide ground
 --figure`` over an earlier grounded plan and figure, are killed at delays spread
 over their run; afterwards the outputs are compared with the old and the new
-complete results, and the next run leaves no temporary file behind.
+complete results, and the next run leaves no temporary file behind. A kill at each
+step of a commit of several outputs comes from a wrapper process
+(:mod:`fuzz.commit_faults`) that runs the command line with that step wrapped.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ import time
 from pathlib import Path
 
 import pytest
+
+from fuzz.commit_faults import COMMIT_STEPS, SCRIPT
 
 ROOT = Path(__file__).resolve().parents[2]
 GAIPAT = ROOT / "tests" / "data" / "gaipat"
@@ -124,10 +128,6 @@ def test_kill_during_ground_keeps_plan_and_figure_together(tmp_path: Path) -> No
     assert not _temporaries(tmp_path), _temporaries(tmp_path)
 
 
-#: The steps of a commit of several outputs (perception.io.files._commit) a kill can hit.
-COMMIT_STEPS = ["before-journal", "journal-written", "file-0", "file-1", "journal-removed"]
-
-
 def _ground_args(problem: str, fixations: Path | str) -> list[str]:
     d = str(ROOT / "domains" / "tower" / "domain.pddl")
     p = str(ROOT / "domains" / "tower" / "problems" / f"{problem}.pddl")
@@ -159,9 +159,8 @@ def test_kill_at_each_commit_step_leaves_old_or_new(tmp_path: Path, step: str) -
     old = both()
     assert old != new
     proc = subprocess.Popen(
-        [sys.executable, "-m", "glide_plan", *args_new],
+        [sys.executable, str(SCRIPT), step, *args_new],
         cwd=tmp_path,
-        env={**os.environ, "GLIDE_TEST_KILL_AT": step},
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )

@@ -173,7 +173,7 @@ _GROUNDED: list[dict[str, Any]] = []
 
 def _read_params(path: Path) -> Any:
     from grounding.model.params import ModelParams
-    from perception.io.files import read_json_model
+    from perception.io.json_toml import read_json_model
 
     return read_json_model(path, ModelParams, "parameter file")
 

@@ -68,7 +68,7 @@ def evaluate(
 
     from glide_plan.jobs.demo_jobs import evaluate as evaluate_demos
     from grounding.demos.scoring import DemoScore, summarise_scores
-    from perception.io.files import dumps_json
+    from perception.io.json_toml import dumps_json
 
     model_params = params_model(params)
     if method is Method.is_ and beam is not None:

@@ -119,7 +119,7 @@ def test_atomic_writes_get_the_usual_permissions(tmp_path: Path) -> None:
     import os
     import stat
 
-    from perception.io.files import atomic_write_text
+    from perception.io.output_files import atomic_write_text
 
     mask = os.umask(0o022)
     try:

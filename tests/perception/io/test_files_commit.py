@@ -15,14 +15,11 @@ from pathlib import Path
 import pytest
 
 from perception.errors import OutputFileError
-from perception.io.files import (
-    _Journal,
-    atomic_write_text,
-    clean_stale_temporaries,
-    output_transaction,
-    read_input_text,
-    recover_commits,
-)
+from perception.io.input_files import read_input_text
+from perception.io.journal_model import CommitJournal
+from perception.io.leftovers import clean_stale_temporaries, recover_commits
+from perception.io.output_files import atomic_write_text
+from perception.io.transaction import output_transaction
 
 
 def _age(path: Path, seconds: float) -> None:
@@ -86,7 +83,7 @@ def test_an_old_folder_cut_off_from_its_place_is_put_back(tmp_path: Path) -> Non
 
 def _journal(tmp_path: Path, files: list[tuple[Path, Path]]) -> Path:
     name = tmp_path / ".glide-commit-0123abcd.journal"
-    journal = _Journal(
+    journal = CommitJournal(
         files=[(str(a), str(b)) for a, b in files],
         folders=[],
         journals=[str(name)],

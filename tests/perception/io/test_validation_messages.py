@@ -9,7 +9,7 @@ import pytest
 from pydantic import BaseModel, ConfigDict
 
 from perception.errors import InputFileError
-from perception.io.files import read_json_model
+from perception.io.json_toml import read_json_model
 
 
 class _Table(BaseModel):
