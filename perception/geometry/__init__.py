@@ -1,1 +1,4 @@
-"""TODO perception.geometry."""
+"""Geometry of the scene: camera models, the table's outline, rays cast onto the table plane.
+
+May import ``perception.errors`` and ``perception.io`` only.
+"""

@@ -23,7 +23,7 @@ import numpy as np
 
 from perception.errors import InputFileError
 from perception.io.input_files import check_input_file
-from perception.recordings.vendor_files import read_json_object
+from perception.io.json_toml import read_json_object
 
 logger = logging.getLogger(__name__)
 

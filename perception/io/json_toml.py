@@ -15,7 +15,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from perception.errors import InputFileError
-from perception.io.input_files import MAX_JSON_BYTES, MAX_TOML_BYTES, read_input_text
+from perception.io.input_files import (
+    MAX_JSON_BYTES,
+    MAX_TOML_BYTES,
+    check_input_file,
+    read_input_text,
+)
 
 if TYPE_CHECKING:  # pydantic loads only where a model is validated (not to read a PDDL file)
     from pydantic import BaseModel, ValidationError
@@ -104,6 +109,29 @@ def load_toml(path: str | Path, what: str, max_bytes: int = MAX_TOML_BYTES) -> d
     if _nesting(raw) > MAX_NESTING:
         raise InputFileError(f"{what} is nested more than {MAX_NESTING} levels deep", path)
     return raw
+
+
+def read_json_object(path: Path) -> dict[str, Any]:
+    """A small JSON file holding an object (a vendor's ``info.json``, a camera file).
+
+    Read without :func:`load_json`'s size and nesting limits, for the files of
+    vendors and calibration tools, which name their problems their own way.
+
+    Raises:
+        InputFileError: missing, unreadable, not JSON, or not an object.
+    """
+    check_input_file(path, "file")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError as err:
+        raise InputFileError("file not found", path) from err
+    except (OSError, UnicodeDecodeError) as err:
+        raise InputFileError(f"cannot read ({err})", path) from err
+    except json.JSONDecodeError as err:
+        raise InputFileError(f"not valid JSON ({err.msg}, line {err.lineno})", path) from err
+    if not isinstance(data, dict):
+        raise InputFileError("expected a JSON object", path)
+    return data
 
 
 def _loc_part(part: object, max_chars: int = 60) -> str:

@@ -39,6 +39,7 @@ from perception.errors import InputFileError, OptionError
 from perception.fixations.imu import INVISIBLE_CAMERA_FROM_IMU, NEON_CAMERA_FROM_IMU, ImuSamples
 from perception.geometry.camera import CameraModel, read_neon_scene_camera
 from perception.io.input_files import check_input_file
+from perception.io.json_toml import read_json_object
 from perception.recordings.recording import (
     Recording,
     SurfacePlacement,
@@ -52,7 +53,6 @@ from perception.recordings.vendor_files import (
     float_column,
     int_column,
     read_csv_table,
-    read_json_object,
     require_file,
     require_folder,
 )

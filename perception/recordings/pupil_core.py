@@ -28,6 +28,7 @@ import numpy as np
 
 from perception.errors import InputFileError
 from perception.geometry.camera import CameraModel, read_pupil_intrinsics
+from perception.io.json_toml import read_json_object
 from perception.recordings.recording import (
     Recording,
     SurfacePlacement,
@@ -40,7 +41,6 @@ from perception.recordings.vendor_files import (
     describe_folder,
     float_column,
     read_csv_table,
-    read_json_object,
     require_file,
     require_folder,
 )

@@ -9,16 +9,13 @@ naming the file and the problem.
 from __future__ import annotations
 
 import csv
-import json
 import math
 import unicodedata
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from perception.errors import InputFileError
-from perception.io.input_files import check_input_file
 
 
 def describe_folder(path: Path) -> str:
@@ -85,26 +82,6 @@ def require_file(path: Path, folder_expected: str) -> None:
     if not path.is_file():
         found = describe_folder(path.parent)
         raise InputFileError(f"missing: expected {folder_expected}, found {found}", path)
-
-
-def read_json_object(path: Path) -> dict[str, Any]:
-    """A JSON file holding an object (``info.json``, ``info.player.json``).
-
-    Raises:
-        InputFileError: missing, unreadable, not JSON, or not an object.
-    """
-    check_input_file(path, "file")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError as err:
-        raise InputFileError("file not found", path) from err
-    except (OSError, UnicodeDecodeError) as err:
-        raise InputFileError(f"cannot read ({err})", path) from err
-    except json.JSONDecodeError as err:
-        raise InputFileError(f"not valid JSON ({err.msg}, line {err.lineno})", path) from err
-    if not isinstance(data, dict):
-        raise InputFileError("expected a JSON object", path)
-    return data
 
 
 def _tsv_header(path: Path) -> list[str]:
