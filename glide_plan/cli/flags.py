@@ -11,7 +11,25 @@ from __future__ import annotations
 from perception.errors import GlideError
 
 # Parameters of perception's API, by the option that sets them.
-_PERCEPTION: dict[str, str] = {}
+_PERCEPTION: dict[str, str] = {
+    # the table outline (perception.geometry.table.parse_table; a table= argument)
+    "table": "--table-radius R (metres) or --table-rect XMIN,YMIN,XMAX,YMAX",
+    "table_radius_m": "--table-radius",
+    "table_rect": "--table-rect",
+    # importing a recording (perception.recordings, perception.gaze3d.import_on_table)
+    "out_dir": "--out",
+    "fixations": "--fixations",
+    "viewing_distance_m": "--viewing-distance",
+    "surface_size": "--surface-size W,H",
+    "surface_origin": "--surface-origin X,Y",
+    "surface_angle_deg": "--surface-angle",
+    "surface_name": "--surface",
+    "section": "--section",
+    "intrinsics": "--intrinsics",
+    "markers": "--markers",
+    "max_gap_frames": "--max-gap-frames",
+    "max_reproj_px": "--max-reproj-px",
+}
 
 # Parameters of grounding's API, by the option that sets them.
 _GROUNDING: dict[str, str] = {}

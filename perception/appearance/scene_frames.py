@@ -1,7 +1,7 @@
 """A folder of eye-tracker scene frames with their head poses, for instance learning.
 
 The eye tracker's scene camera moves with the head; each frame is an image of the
-table from the head pose at its time. ``glide learn --frames DIR`` reads::
+table from the head pose at its time. A frames folder (``glide learn``'s frames) reads::
 
     DIR/
       camera.toml     # the scene camera's [intrinsics] (static_camera's format; a

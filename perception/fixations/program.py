@@ -214,11 +214,13 @@ def _program(
                 f"centre is {spread:g} but the table ({table.describe()}) spans "
                 f"{table.d_max_m:g} m; x,y must be metres (pixels or centimetres?)",
                 path,
+                parameter=table.parameter,
             )
         if not on.any():
             raise InputFileError(
                 f"none of the {int(valid.sum())} samples lies on the table ({table.describe()})",
                 path,
+                parameter=table.parameter,
             )
     program = FixationProgram(
         t_s=t_s[on],  # boolean indexing copies: the program owns its arrays

@@ -1,10 +1,10 @@
-"""Import a scene-camera recording onto the table: ``glide import ... --markers``.
+"""Import a scene-camera recording onto the table by the tags in its scene video (``markers=``).
 
 For a recording read by a vendor reader (gaze in scene pixels), this finds its scene
 video and per-frame timestamps, maps every gaze sample to the table frame
 (:func:`perception.gaze3d.gaze_on_table.gaze_on_table_from_video`), keeps the samples placed on
 the table, detects fixations on them (angles from the camera rays, as without
-``--markers``) and writes the demo folder with ``fixations.csv`` in table metres, the
+markers) and writes the demo folder with ``fixations.csv`` in table metres, the
 per-sample diagnostics (:data:`perception.gaze3d.gaze_on_table.DIAGNOSTICS_FILE`) and, if asked,
 a figure of the gaze on the table with the tags drawn.
 
@@ -72,7 +72,9 @@ def _one_video(folder: Path, names: tuple[str, ...] = ()) -> Path:
             return folder / name
     videos = sorted(p for p in folder.glob("*.mp4") if not p.name.startswith("."))
     if not videos:
-        raise InputFileError("no scene video (.mp4) in the folder; --markers needs it", folder)
+        raise InputFileError(
+            "no scene video (.mp4) in the folder; {param} needs it", folder, parameter="markers"
+        )
     if len(videos) > 1:
         listed = ", ".join(p.name for p in videos[:3])
         raise InputFileError(f"several .mp4 files ({listed}); keep only the scene video", folder)
@@ -90,7 +92,9 @@ def locate_scene_video(recording: Recording, src: str | Path) -> SceneVideoSourc
     if fmt == "neon":
         ts_path = root / "world_timestamps.csv"
         if not ts_path.is_file():
-            raise InputFileError("no world_timestamps.csv; --markers needs it", root)
+            raise InputFileError(
+                "no world_timestamps.csv; {param} needs it", root, parameter="markers"
+            )
         ts_ns = read_neon_world_timestamps(ts_path)
         start = recording.start_unix_ns if recording.start_unix_ns is not None else int(ts_ns[0])
         return SceneVideoSource(_one_video(root), (ts_ns - start) / 1e9, ts_path)
@@ -104,12 +108,15 @@ def locate_scene_video(recording: Recording, src: str | Path) -> SceneVideoSourc
         video = _one_video(folder, ("scenevideo.mp4",))
         if "Glasses 2" in recording.device:
             raise InputFileError(
-                "--markers supports Tobii Glasses 3 recordings (Glasses 2 gaze is synchronised "
+                "{param} supports Tobii Glasses 3 recordings (Glasses 2 gaze is synchronised "
                 "to its video by vts packets, not read here)",
                 folder,
+                parameter="markers",
             )
         return SceneVideoSource(video, video_frame_times_s(video), video)
-    raise OptionError(f"--markers is for scene-camera recordings, not {fmt} exports")
+    raise OptionError(
+        f"{{param}} is for scene-camera recordings, not {fmt} exports", parameter="markers"
+    )
 
 
 def _pupil_t0(recording: Recording, root: Path, world_ts: np.ndarray) -> float:
@@ -207,7 +214,7 @@ class TableImportResult:
         files: the files in it.
         n_samples: samples read (before mapping to the table).
         n_placed: samples placed on the table.
-        n_fixations: fixations written (None with ``--fixations none``).
+        n_fixations: fixations written (None with ``fixations="none"``).
         counts: the mapping's counts (samples per status, frames with a pose, ...).
     """
 
@@ -255,13 +262,18 @@ def import_on_table(
 
     opts = options or GazeOnTableOptions()
     if opts.max_gap_frames < 0:
-        raise OptionError(f"--max-gap-frames must be 0 or more, got {opts.max_gap_frames}")
+        raise OptionError(
+            f"{{param}} must be 0 or more, got {opts.max_gap_frames}", parameter="max_gap_frames"
+        )
     if not opts.max_reproj_px > 0:
-        raise OptionError(f"--max-reproj-px must be positive, got {opts.max_reproj_px}")
+        raise OptionError(
+            f"{{param}} must be positive, got {opts.max_reproj_px}", parameter="max_reproj_px"
+        )
     if recording.gaze_px is None or recording.camera is None:
         raise OptionError(
-            f"--markers needs gaze in scene-camera pixels; this {recording.source_format} "
-            "recording has none"
+            f"{{param}} needs gaze in scene-camera pixels; this {recording.source_format} "
+            "recording has none",
+            parameter="markers",
         )
     layout = read_markers(markers)
     source = locate_scene_video(recording, src)
@@ -287,9 +299,10 @@ def import_on_table(
     events, detector = detect_fixations(placed, fixations)
     if events is not None and len(events) == 0:
         raise InputFileError(
-            f"no fixation found in the {len(placed)} samples on the table by --fixations "
-            f"{fixations}; try another detector or --fixations none",
+            f"no fixation found in the {len(placed)} samples on the table by {{param}} "
+            f"{fixations}; try another detector or {{param}} none",
             recording.source,
+            parameter="fixations",
         )
     files: dict[str, str | bytes] = dict(demo_files(placed, events, detector))
     files[DIAGNOSTICS_FILE] = table.diagnostics_csv()

@@ -223,7 +223,9 @@ def read_pupil_world_timestamps(folder: str | Path) -> tuple[np.ndarray, Path]:
         except (OSError, ValueError) as err:
             raise InputFileError(f"cannot read ({err})", npy_path) from err
     else:
-        raise InputFileError("no world_timestamps.csv or .npy; --markers needs them", folder)
+        raise InputFileError(
+            "no world_timestamps.csv or .npy; {param} needs them", folder, parameter="markers"
+        )
     if ts.shape[0] == 0 or not np.all(np.isfinite(ts)) or np.any(np.diff(ts) <= 0):
         raise InputFileError("frame times are missing, not numbers or not increasing", path)
     return ts, path

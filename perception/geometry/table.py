@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import numpy as np
 
@@ -97,9 +97,15 @@ class CircleTable:
         with np.errstate(invalid="ignore", over="ignore"):  # inf: off the table
             return np.asarray(x * x + y * y <= self.radius_m**2)
 
+    #: The parameter a message about this outline names (``{param}``, see :meth:`describe`).
+    parameter: ClassVar[str] = "table_radius_m"
+
     def describe(self) -> str:
-        """``--table-radius R``."""
-        return f"--table-radius {self.radius_m:g}"
+        """The outline as given, ``{param} R``.
+
+        For a message with ``parameter=self.parameter``.
+        """
+        return f"{{param}} {self.radius_m:g}"
 
 
 @dataclass(frozen=True)
@@ -154,40 +160,58 @@ class RectTable:
         with np.errstate(invalid="ignore"):
             return np.asarray((x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax))
 
+    #: The parameter a message about this outline names (``{param}``, see :meth:`describe`).
+    parameter: ClassVar[str] = "table_rect"
+
     def describe(self) -> str:
-        """``--table-rect XMIN,YMIN,XMAX,YMAX``."""
-        return "--table-rect " + ",".join(f"{v:g}" for v in self.rect_m)
+        """The outline as given, ``{param} XMIN,YMIN,XMAX,YMAX``.
+
+        For a message with ``parameter=self.parameter``.
+        """
+        return "{param} " + ",".join(f"{v:g}" for v in self.rect_m)
 
 
 #: A table outline: a circle or a rectangle.
 TableOutline = CircleTable | RectTable
 
 
-def parse_table(radius_m: float | None, rect: str | None) -> TableOutline:
-    """The table outline from ``--table-radius R`` or ``--table-rect XMIN,YMIN,XMAX,YMAX``.
+def parse_table(table_radius_m: float | None, table_rect: str | None) -> TableOutline:
+    """The table outline from a radius or a rectangle ``"XMIN,YMIN,XMAX,YMAX"``.
+
+    Args:
+        table_radius_m: a round table's radius (metres), or None.
+        table_rect: a rectangular table's corners ``"XMIN,YMIN,XMAX,YMAX"`` (metres), or None.
 
     Raises:
-        OptionError: neither or both given, or a malformed or empty outline.
+        OptionError: neither or both given (``parameter="table"``), or a malformed or
+            empty outline (``parameter`` the one that is).
     """
-    if radius_m is None and rect is None:
-        raise OptionError(
-            "no table outline: give --table-radius R (metres) or --table-rect XMIN,YMIN,XMAX,YMAX"
-        )
-    if radius_m is not None and rect is not None:
-        raise OptionError("give either --table-radius or --table-rect, not both")
-    if radius_m is not None:
-        if not math.isfinite(radius_m) or radius_m <= 0:
-            raise OptionError(f"--table-radius must be a positive number of metres, got {radius_m}")
-        return CircleTable(float(radius_m))
-    assert rect is not None
+    if table_radius_m is None and table_rect is None:
+        raise OptionError("no table outline: give {param}", parameter="table")
+    if table_radius_m is not None and table_rect is not None:
+        raise OptionError("two table outlines: give only one, {param}", parameter="table")
+    if table_radius_m is not None:
+        if not math.isfinite(table_radius_m) or table_radius_m <= 0:
+            raise OptionError(
+                f"{{param}} must be a positive number of metres, got {table_radius_m}",
+                parameter="table_radius_m",
+            )
+        return CircleTable(float(table_radius_m))
+    assert table_rect is not None
+    rect = table_rect
     parts = rect.split(",")
     try:
         values = tuple(float(p) for p in parts)
     except ValueError:
         values = ()
     if len(values) != 4 or not all(math.isfinite(v) for v in values):
-        raise OptionError(f"--table-rect must be four numbers XMIN,YMIN,XMAX,YMAX, got '{rect}'")
+        raise OptionError(
+            f"{{param}} must be four numbers XMIN,YMIN,XMAX,YMAX, got '{rect}'",
+            parameter="table_rect",
+        )
     xmin, ymin, xmax, ymax = values
     if xmax <= xmin or ymax <= ymin:
-        raise OptionError(f"--table-rect needs XMIN < XMAX and YMIN < YMAX, got '{rect}'")
+        raise OptionError(
+            f"{{param}} needs XMIN < XMAX and YMIN < YMAX, got '{rect}'", parameter="table_rect"
+        )
     return RectTable((xmin, ymin, xmax, ymax))

@@ -70,7 +70,7 @@ def _content_kind(head: bytes) -> str:
 def _refuse_other_kind(target: Path, data: bytes) -> None:
     """Refuse to replace an existing file whose content is of another kind.
 
-    ``--out`` naming a CSV, a PDDL file or a figure by mistake would destroy it; a
+    An output path naming a CSV, a PDDL file or a figure by mistake would destroy it; a
     file of the kind being written (an older result) is replaced.
     """
     try:
@@ -81,7 +81,7 @@ def _refuse_other_kind(target: Path, data: bytes) -> None:
     old, new = _content_kind(head), _content_kind(data[:64])
     if old not in ("empty", new):
         raise OutputFileError(
-            f"output path holds {old}; refusing to replace it with {new} (another --out?)",
+            f"output path holds {old}; refusing to replace it with {new} (the wrong output?)",
             target,
         )
 

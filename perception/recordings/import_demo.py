@@ -66,7 +66,7 @@ class ImportResult:
         out_dir: the demo folder.
         files: the files in it.
         n_samples: samples kept.
-        n_fixations: fixations written (None with ``--fixations none``).
+        n_fixations: fixations written (None with ``fixations="none"``).
         dropped: samples dropped, by reason.
     """
 
@@ -95,7 +95,8 @@ def detect_fixations(
     """
     if method not in FIXATION_METHODS:
         raise OptionError(
-            f"--fixations must be one of {', '.join(FIXATION_METHODS)}, got '{method}'"
+            f"{{param}} must be one of {', '.join(FIXATION_METHODS)}, got '{method}'",
+            parameter="fixations",
         )
     params: dict[str, float | str]
     if method == "none":
@@ -124,8 +125,9 @@ def detect_fixations(
         vendor = recording.vendor_fixations
         if vendor is None:
             raise OptionError(
-                f"--fixations vendor: this {recording.source_format} export holds no fixations "
-                "of the tracker's software; use idt or ivt"
+                f"{{param}} vendor: this {recording.source_format} export holds no fixations "
+                "of the tracker's software; use idt or ivt",
+                parameter="fixations",
             )
         events = events_from_intervals(recording.t_s, rays, vendor.start_t_s, vendor.end_t_s)
         params = {"vendor_detector": vendor.detector}
@@ -147,9 +149,10 @@ def _vendor_like(recording: Recording) -> tuple[str, FixationEvents | None]:
         return "idt", None
     if recording.gaze_px is None or recording.camera is None:
         raise OptionError(
-            f"--fixations vendor-like needs scene-camera gaze in pixels; this "
+            f"{{param}} vendor-like needs scene-camera gaze in pixels; this "
             f"{recording.source_format} export has gaze on a surface only (use vendor: the "
-            "export's own fixations, idt or ivt)"
+            "export's own fixations, idt or ivt)",
+            parameter="fixations",
         )
     events = detect_ivat(
         recording.t_s,
@@ -207,15 +210,19 @@ def import_recording(
         InputFileError: no fixation found in the recording.
     """
     if not viewing_distance_m > 0:
-        raise OptionError(f"--viewing-distance must be positive metres, got {viewing_distance_m}")
+        raise OptionError(
+            f"{{param}} must be positive metres, got {viewing_distance_m}",
+            parameter="viewing_distance_m",
+        )
     if recording.table_xy_m is not None:
         recording = replace(recording, viewing_distance_m=viewing_distance_m)
     events, detector = detect_fixations(recording, fixations)
     if events is not None and len(events) == 0:
         raise InputFileError(
-            f"no fixation found in {len(recording)} samples by --fixations {fixations}; "
-            "try another detector or --fixations none",
+            f"no fixation found in {len(recording)} samples by {{param}} {fixations}; "
+            "try another detector or {param} none",
             recording.source,
+            parameter="fixations",
         )
     files = write_demo_folder(out_dir, recording, events, detector, surface)
     return ImportResult(

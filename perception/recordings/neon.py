@@ -244,20 +244,24 @@ def _section_rows(cols: dict[str, list[str]], section: str | None, path: Path) -
     ids = cols.get("section id")
     if ids is None:
         if section is not None:
-            raise OptionError(f"--section {section}: {path} has no 'section id' column")
+            raise OptionError(
+                f"{{param}} {section}: {path} has no 'section id' column", parameter="section"
+            )
         return np.arange(n)
     unique = list(dict.fromkeys(ids))
     if section is None:
         if len(unique) > 1:
             raise OptionError(
                 f"{path} holds {len(unique)} sections ({', '.join(unique[:4])}"
-                f"{', ...' if len(unique) > 4 else ''}): choose one with --section ID"
+                f"{', ...' if len(unique) > 4 else ''}): choose one with {{param}} ID",
+                parameter="section",
             )
         return np.arange(n)
     if section not in unique:
         raise OptionError(
-            f"--section {section} is not in {path} (sections: {', '.join(unique[:4])}"
-            f"{', ...' if len(unique) > 4 else ''})"
+            f"{{param}} {section} is not in {path} (sections: {', '.join(unique[:4])}"
+            f"{', ...' if len(unique) > 4 else ''})",
+            parameter="section",
         )
     return np.array([i for i, v in enumerate(ids) if v == section], dtype=np.int64)
 

@@ -6,7 +6,8 @@ Two exports, each read into a :class:`~perception.recordings.recording.Recording
   ``world_timestamp``, ``world_index``, ``gaze_timestamp``, ``x_norm``, ``y_norm``,
   ``x_scaled``, ``y_scaled``, ``on_surf``, ``confidence``; surface coordinates are
   normalised with the origin at the surface's bottom-left corner, y up. The surface's
-  size and placement on the table come from the user (``--surface-size`` and friends).
+  size and placement on the table come from the user (``surface=``, a
+  :class:`~perception.recordings.recording.SurfacePlacement`).
 - **Raw data** export, ``exports/<n>/gaze_positions.csv``: ``gaze_timestamp``,
   ``confidence``, ``norm_pos_x``, ``norm_pos_y`` (normalised scene image coordinates,
   origin bottom-left, y up), and where 3D gaze was mapped ``gaze_point_3d_x/y/z`` (mm,
@@ -73,7 +74,9 @@ def _surface_csv(path: Path, surface_name: str | None) -> Path:
         return found[names.index(surface_name)]
     if len(found) > 1:
         raise InputFileError(
-            f"{len(found)} surfaces ({', '.join(names)}): choose one with --surface NAME", folder
+            f"{len(found)} surfaces ({', '.join(names)}): choose one with {{param}} NAME",
+            folder,
+            parameter="surface_name",
         )
     return found[0]
 
@@ -201,8 +204,9 @@ def _find_intrinsics(export: Path, intrinsics: Path | None) -> CameraModel:
             return read_pupil_intrinsics(c)
     raise InputFileError(
         "no world.intrinsics here or in the recording folder two levels up "
-        "(give the scene camera with --intrinsics PATH)",
+        "(give the scene camera with {param} PATH)",
         export,
+        parameter="intrinsics",
     )
 
 

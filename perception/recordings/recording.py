@@ -13,7 +13,7 @@ counted per reason in ``dropped``; they never reach the arrays.
 :func:`write_demo_folder` writes the folder ``glide ground`` reads:
 
 ``fixations.csv``
-    ``t,x,y,duration``: one row per fixation (or per sample with ``--fixations none``),
+    ``t,x,y,duration``: one row per fixation (or per sample with ``fixations="none"``),
     ``t`` the fixation's start in seconds from the recording's start, ``x,y`` its mean
     position in metres in the table frame, ``duration`` in seconds (0 for samples).
     Written only when the gaze is on the table (surface exports).
@@ -57,7 +57,7 @@ DEMO_FILES = (
     "fixations.csv",
     "gaze_camera.csv",
     "fixations_camera.csv",
-    # imports onto the table with --markers (perception.gaze3d.import_on_table)
+    # imports onto the table by markers (perception.gaze3d.import_on_table)
     "gaze_table_diagnostics.csv",
     "gaze_table.png",
 )
@@ -114,29 +114,43 @@ class SurfacePlacement:
 
 
 def parse_surface_placement(
-    size: str, origin: str = "0,0", angle_deg: float = 0.0
+    surface_size: str, surface_origin: str = "0,0", surface_angle_deg: float = 0.0
 ) -> SurfacePlacement:
-    """A :class:`SurfacePlacement` from ``--surface-size W,H`` and ``--surface-origin X,Y``.
+    """A :class:`SurfacePlacement` from its size and origin as text ``"W,H"``, ``"X,Y"``.
+
+    Args:
+        surface_size: the surface's width and height, ``"W,H"`` (metres).
+        surface_origin: where its bottom-left corner lies on the table, ``"X,Y"`` (metres).
+        surface_angle_deg: its rotation about the table's z axis (degrees).
 
     Raises:
-        OptionError: not two numbers, or a size that is not positive.
+        OptionError: not two numbers, or a size that is not positive (``parameter`` the
+            one that is wrong).
     """
 
-    def pair(text: str, option: str) -> tuple[float, float]:
+    def pair(text: str, parameter: str) -> tuple[float, float]:
         try:
             values = [float(v) for v in text.split(",")]
         except ValueError:
             values = []
         if len(values) != 2 or not all(math.isfinite(v) for v in values):
-            raise OptionError(f"{option} must be two numbers in metres, got '{text}'")
+            raise OptionError(
+                f"{{param}} must be two numbers in metres, got '{text}'", parameter=parameter
+            )
         return values[0], values[1]
 
-    w, h = pair(size, "--surface-size W,H")
+    w, h = pair(surface_size, "surface_size")
     if w <= 0 or h <= 0:
-        raise OptionError(f"--surface-size W,H must be positive metres, got '{size}'")
-    if not math.isfinite(angle_deg):
-        raise OptionError(f"--surface-angle must be a number of degrees, got {angle_deg}")
-    return SurfacePlacement(w, h, pair(origin, "--surface-origin X,Y"), float(angle_deg))
+        raise OptionError(
+            f"{{param}} must be positive metres, got '{surface_size}'", parameter="surface_size"
+        )
+    if not math.isfinite(surface_angle_deg):
+        raise OptionError(
+            f"{{param}} must be a number of degrees, got {surface_angle_deg}",
+            parameter="surface_angle_deg",
+        )
+    origin = pair(surface_origin, "surface_origin")
+    return SurfacePlacement(w, h, origin, float(surface_angle_deg))
 
 
 @dataclass(frozen=True)
@@ -167,7 +181,7 @@ class Recording:
         viewing_distance_m: for surface gaze, the eye's assumed distance from the
             surface's centre, used to turn surface distances into angles.
         imu: the glasses' gyroscope on the same clock, if the recording has it (for
-            the head-motion-compensated detector, ``--fixations vendor-like``).
+            the head-motion-compensated detector, ``fixations="vendor-like"``).
     """
 
     t_s: np.ndarray
@@ -347,7 +361,7 @@ def demo_files(
 
     Args:
         recording: the samples.
-        events: fixations over the recording's samples (None: ``--fixations none``).
+        events: fixations over the recording's samples (None: ``fixations="none"``).
         detector: the detector and its parameters, for ``recording.json``.
         surface: the surface placement (surface imports), for ``recording.json``.
 
@@ -451,13 +465,14 @@ def write_folder(out_dir: str | Path, files: Mapping[str, str | bytes]) -> None:
     """
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
-        raise OptionError(f"--out {out} is a file, not a folder")
+        raise OptionError(f"{{param}} {out} is a file, not a folder", parameter="out_dir")
     if out.is_dir():
         foreign = sorted(p.name for p in out.iterdir() if p.name not in DEMO_FILES)
         if foreign:
             raise OptionError(
-                f"--out {out} exists and holds files an imported demo folder does not "
-                f"({', '.join(foreign[:3])}); choose a new folder"
+                f"{{param}} {out} exists and holds files an imported demo folder does not "
+                f"({', '.join(foreign[:3])}); choose a new folder",
+                parameter="out_dir",
             )
     # a locked temporary sibling folder renamed into place (perception.io.output_files): a
     # killed run's folder is removed by the next write beside it, whatever its pid
@@ -481,7 +496,7 @@ def write_demo_folder(
     Args:
         out_dir: the folder to write (replaced as a unit if it is an earlier import).
         recording: the samples.
-        events: fixations over the samples (None: ``--fixations none``).
+        events: fixations over the samples (None: ``fixations="none"``).
         detector: the detector and its parameters, for ``recording.json``.
         surface: the surface placement (surface imports).
 

@@ -262,9 +262,15 @@ def _ground(tmp_path: Path, fixations: Path, *extra: str) -> tuple[CliRun, Path]
         (
             "t,x,y\n0,20,30\n0.1,21,30\n",
             ["--table-radius", "0.6"],
-            "coordinates look like the wrong unit",
+            "the table (--table-radius 0.6) spans 1.2 m; x,y must be metres",
         ),
         ("t,x,y\n0,0,0\n", [], "no table outline: give --table-radius R"),
+        (
+            "t,x,y\n0,0,0\n",
+            ["--table-radius", "0.6", "--table-rect", "0,0,1,1"],
+            "two table outlines: give only one, --table-radius R (metres) or --table-rect "
+            "XMIN,YMIN,XMAX,YMAX",
+        ),
         ("t,x,y\n0,0,0\n", ["--table-rect", "0,0,1"], "--table-rect must be four numbers"),
     ],
     ids=[
@@ -275,6 +281,7 @@ def _ground(tmp_path: Path, fixations: Path, *extra: str) -> tuple[CliRun, Path]
         "too-few",
         "wrong-unit",
         "no-table",
+        "two-tables",
         "bad-rect",
     ],
 )

@@ -62,7 +62,7 @@ def test_rect_table(tmp_path: Path) -> None:
         ("t,x,y\n0,0.1,0.1\n0.1,abc,0.1\n", r"fix\.csv: row 3: 'abc' is not a number"),
         (
             "t,x,y\n0,12.0,30.0\n0.1,13.0,31.0\n0.2,12.5,30.5\n",
-            r"fix\.csv: coordinates look like the wrong unit: median distance from the table centre is \S+ but the table \(--table-radius 0\.6\) spans 1\.2 m",
+            r"fix\.csv: coordinates look like the wrong unit: median distance from the table centre is \S+ but the table \(table_radius_m= 0\.6\) spans 1\.2 m",
         ),
         ("t,x,y\n0,640,480\n0.1,641,480\n", r"wrong unit"),
         (
@@ -71,7 +71,7 @@ def test_rect_table(tmp_path: Path) -> None:
         ),
         (
             "t,x,y\n0,0.7,0.0\n0.1,0.0,0.9\n",
-            r"fix\.csv: none of the 2 samples lies on the table \(--table-radius 0\.6\)",
+            r"fix\.csv: none of the 2 samples lies on the table \(table_radius_m= 0\.6\)",
         ),
     ],
     ids=[
@@ -102,12 +102,12 @@ def test_missing_file(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("radius", "rect", "message"),
     [
-        (None, None, "no table outline: give --table-radius R"),
-        (0.5, "0,0,1,1", "either --table-radius or --table-rect, not both"),
-        (-1.0, None, "--table-radius must be a positive number of metres, got -1.0"),
-        (None, "0,0,1", "--table-rect must be four numbers XMIN,YMIN,XMAX,YMAX, got '0,0,1'"),
-        (None, "1,0,0,1", "--table-rect needs XMIN < XMAX and YMIN < YMAX"),
-        (None, "a,b,c,d", "--table-rect must be four numbers"),
+        (None, None, "no table outline: give table="),
+        (0.5, "0,0,1,1", "two table outlines: give only one, table="),
+        (-1.0, None, "table_radius_m= must be a positive number of metres, got -1.0"),
+        (None, "0,0,1", "table_rect= must be four numbers XMIN,YMIN,XMAX,YMAX, got '0,0,1'"),
+        (None, "1,0,0,1", "table_rect= needs XMIN < XMAX and YMIN < YMAX"),
+        (None, "a,b,c,d", "table_rect= must be four numbers"),
     ],
 )
 def test_table_options(radius: float | None, rect: str | None, message: str) -> None:

@@ -199,6 +199,26 @@ def test_negative_gap_is_refused(
     assert code == 1 and "--max-gap-frames must be 0 or more" in output
 
 
+def test_api_errors_name_the_parameter_not_the_option(markers: Path, tmp_path: Path) -> None:
+    from perception.errors import OptionError
+    from perception.gaze3d.gaze_on_table import GazeOnTableOptions
+    from perception.gaze3d.import_on_table import import_on_table
+    from perception.recordings.tobii import read_tobii
+
+    src = REC / "tobii-glasses3"
+    recording = read_tobii(src)
+    bad_gap = GazeOnTableOptions(max_gap_frames=-1)
+    with pytest.raises(OptionError) as caught:
+        import_on_table(recording, src, tmp_path / "demo", markers, options=bad_gap)
+    assert caught.value.parameter == "max_gap_frames"
+    assert str(caught.value) == "max_gap_frames= must be 0 or more, got -1"
+    with pytest.raises(OptionError) as caught:
+        import_on_table(recording, src, tmp_path / "demo", markers)
+    assert caught.value.parameter == "markers"
+    assert str(caught.value).startswith("markers= needs gaze in scene-camera pixels")
+    assert not (tmp_path / "demo").exists()
+
+
 REC = Path(__file__).resolve().parents[2] / "data" / "recordings"
 
 

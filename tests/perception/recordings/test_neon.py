@@ -215,14 +215,14 @@ def test_marker_mapper_with_several_sections(tmp_path: Path) -> None:
     _edit_csv(d / "gaze.csv", second_section)
     with pytest.raises(
         OptionError,
-        match=r"holds 2 sections \(f04c7b44-5076-4f28-a28d-7b7863f63221, other-section\): choose one with --section ID",
+        match=r"holds 2 sections \(f04c7b44-5076-4f28-a28d-7b7863f63221, other-section\): choose one with section= ID",
     ):
         read_marker_mapper(d, SURFACE)
     first = read_marker_mapper(d, SURFACE, "f04c7b44-5076-4f28-a28d-7b7863f63221")
     other = read_marker_mapper(d, SURFACE, "other-section")
     assert len(first) == len(other) == len(read_marker_mapper(MAPPER, SURFACE))
     assert other.vendor_fixations is not None and len(other.vendor_fixations.start_t_s) == 0
-    with pytest.raises(OptionError, match=r"--section nope is not in"):
+    with pytest.raises(OptionError, match=r"section= nope is not in"):
         read_marker_mapper(d, SURFACE, "nope")
 
 

@@ -136,7 +136,7 @@ def test_surface_header_of_another_version(tmp_path: Path) -> None:
 def test_missing_intrinsics(tmp_path: Path) -> None:
     d = _copy(PLAYER, tmp_path)
     (d / "world.intrinsics").unlink()
-    with pytest.raises(InputFileError, match=r"no world.intrinsics here .*--intrinsics PATH"):
+    with pytest.raises(InputFileError, match=r"no world.intrinsics here .*intrinsics= PATH"):
         read_player_export(d)
 
 

@@ -107,7 +107,7 @@ def test_vendor_fixations_required_for_vendor(tmp_path: Path) -> None:
     from perception.recordings.tobii import read_tobii
 
     with pytest.raises(
-        OptionError, match=r"--fixations vendor: this tobii export holds no fixations"
+        OptionError, match=r"fixations= vendor: this tobii export holds no fixations"
     ):
         import_recording(read_tobii(REC / "tobii-glasses2"), tmp_path / "d", "vendor")
     assert not (tmp_path / "d").exists()
@@ -119,7 +119,7 @@ def test_no_fixation_found_is_an_error(tmp_path: Path) -> None:
     short = replace(
         rec, t_s=rec.t_s[:5], confidence=rec.confidence[:5], table_xy_m=rec.table_xy_m[:5]
     )
-    with pytest.raises(InputFileError, match=r"no fixation found in 5 samples by --fixations idt"):
+    with pytest.raises(InputFileError, match=r"no fixation found in 5 samples by fixations= idt"):
         import_recording(short, tmp_path / "d", "idt", SURFACE)
     assert not (tmp_path / "d").exists()
 
@@ -127,9 +127,9 @@ def test_no_fixation_found_is_an_error(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("size", "origin", "message"),
     [
-        ("0.5", "0,0", r"--surface-size W,H must be two numbers"),
-        ("0.5,-1", "0,0", r"--surface-size W,H must be positive"),
-        ("0.5,0.5", "a,b", r"--surface-origin X,Y must be two numbers"),
+        ("0.5", "0,0", r"surface_size= must be two numbers"),
+        ("0.5,-1", "0,0", r"surface_size= must be positive"),
+        ("0.5,0.5", "a,b", r"surface_origin= must be two numbers"),
     ],
 )
 def test_surface_options(size: str, origin: str, message: str) -> None:
