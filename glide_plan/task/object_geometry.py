@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from perception.errors import InputFileError
-from perception.io.files import load_toml
+from perception.io.json_toml import load_toml
 
 __all__ = ["DEFAULT_OBJECT_SIZE_M", "GEOMETRY_FILENAME", "Geometry", "read_geometry"]
 

@@ -1,6 +1,4 @@
-"""Appearance from camera images.
+"""Images to appearances: colour classes, the table background, cube fits, instance learning.
 
-Colour classes and names, crops, static cameras, scene frames, instance learning.
-
-It may import perception's errors, io and geometry.
+May import ``perception.errors``, ``perception.io`` and ``perception.geometry``, nothing above.
 """

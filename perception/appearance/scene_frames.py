@@ -1,7 +1,7 @@
 """A folder of eye-tracker scene frames with their head poses, for instance learning.
 
 The eye tracker's scene camera moves with the head; each frame is an image of the
-table from the head pose at its time. ``glide learn --frames DIR`` reads::
+table from the head pose at its time. A frames folder (``glide learn``'s frames) reads::
 
     DIR/
       camera.toml     # the scene camera's [intrinsics] (static_camera's format; a
@@ -35,7 +35,7 @@ import numpy as np
 
 from perception.appearance.static_camera import StaticCamera, read_camera_file
 from perception.errors import InputFileError
-from perception.io.files import read_input_text
+from perception.io.input_files import read_input_text
 
 logger = logging.getLogger(__name__)
 

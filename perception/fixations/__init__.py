@@ -1,6 +1,4 @@
-"""Fixation programs.
+"""Fixations: the fixation program (table-frame points in time), detectors, labels, agreement.
 
-The file format, labels, fixation detection, agreement, head motion and IMU data.
-
-It may import perception's errors, io and geometry.
+May import ``perception.errors``, ``perception.io`` and ``perception.geometry``.
 """

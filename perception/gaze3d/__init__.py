@@ -1,4 +1,5 @@
-"""Gaze in 3D: tags (markers), scene video, head pose, SLAM poses, and gaze rays onto the table.
+"""Gaze in 3-D: head poses (markers, SLAM), the scene video, gaze rays met with the table.
 
-It may import perception's errors, io, geometry, fixations and recordings.
+The top of ``perception``: may import ``errors``, ``io``, ``geometry``, ``fixations`` and
+``recordings``.
 """

@@ -1,4 +1,4 @@
-"""Geometry of the scene: cameras, the table outline and ray casting onto it.
+"""Geometry of the scene: camera models, the table's outline, rays cast onto the table plane.
 
-It may import perception's errors and io.
+May import ``perception.errors`` and ``perception.io`` only.
 """

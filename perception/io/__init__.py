@@ -1,6 +1,4 @@
-"""Reading and writing files safely.
+"""Files in and out: checked reads, JSON and TOML, atomic writes, one commit per command.
 
-Size limits, JSON/TOML loading, atomic outputs and their journal, validation.
-
-The bottom of perception: it imports only perception.errors.
+The bottom of ``perception``: may import ``perception.errors`` only (and pydantic, lazily).
 """

@@ -1,6 +1,4 @@
-"""Recordings from eye trackers.
+"""Eye-tracker recordings: one reader per vendor, GAIPAT trials, demo folders written from them.
 
-Each vendor's files (Neon, Pupil Core, Tobii, Tobii Pro Lab, GAIPAT) to a demo.
-
-It may import perception's errors, io, geometry and fixations.
+May import ``perception.errors``, ``io``, ``geometry`` and ``fixations``, not ``gaze3d``.
 """

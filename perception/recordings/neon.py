@@ -38,7 +38,8 @@ import numpy as np
 from perception.errors import InputFileError, OptionError
 from perception.fixations.imu import INVISIBLE_CAMERA_FROM_IMU, NEON_CAMERA_FROM_IMU, ImuSamples
 from perception.geometry.camera import CameraModel, read_neon_scene_camera
-from perception.io.files import check_input_file
+from perception.io.input_files import check_input_file
+from perception.io.json_toml import read_json_object
 from perception.recordings.recording import (
     Recording,
     SurfacePlacement,
@@ -52,7 +53,6 @@ from perception.recordings.vendor_files import (
     float_column,
     int_column,
     read_csv_table,
-    read_json_object,
     require_file,
     require_folder,
 )
@@ -244,20 +244,24 @@ def _section_rows(cols: dict[str, list[str]], section: str | None, path: Path) -
     ids = cols.get("section id")
     if ids is None:
         if section is not None:
-            raise OptionError(f"--section {section}: {path} has no 'section id' column")
+            raise OptionError(
+                f"{{param}} {section}: {path} has no 'section id' column", parameter="section"
+            )
         return np.arange(n)
     unique = list(dict.fromkeys(ids))
     if section is None:
         if len(unique) > 1:
             raise OptionError(
                 f"{path} holds {len(unique)} sections ({', '.join(unique[:4])}"
-                f"{', ...' if len(unique) > 4 else ''}): choose one with --section ID"
+                f"{', ...' if len(unique) > 4 else ''}): choose one with {{param}} ID",
+                parameter="section",
             )
         return np.arange(n)
     if section not in unique:
         raise OptionError(
-            f"--section {section} is not in {path} (sections: {', '.join(unique[:4])}"
-            f"{', ...' if len(unique) > 4 else ''})"
+            f"{{param}} {section} is not in {path} (sections: {', '.join(unique[:4])}"
+            f"{', ...' if len(unique) > 4 else ''})",
+            parameter="section",
         )
     return np.array([i for i, v in enumerate(ids) if v == section], dtype=np.int64)
 
