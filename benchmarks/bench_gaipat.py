@@ -55,8 +55,8 @@ from glide_plan.jobs.ground_demo import ground  # noqa: E402
 from glide_plan.task.loading import load_task  # noqa: E402
 from grounding.demos.demo_folder import DemoTruth, read_truth  # noqa: E402
 from grounding.methods.fusion import fuse_instances, ground_with_others, refine  # noqa: E402
-from grounding.methods.result import Grounding  # noqa: E402
 from grounding.model.params import PAPER, ROBUST, ModelParams, value_at, with_values  # noqa: E402
+from grounding.posterior.grounding_result import Grounding  # noqa: E402
 from grounding.priors.known_places import PLACES_FILENAME, read_places  # noqa: E402
 from perception.fixations.program import read_fixations  # noqa: E402
 from perception.recordings.gaipat import participant_quality  # noqa: E402

@@ -59,9 +59,9 @@ from grounding.demos.scoring import partition  # noqa: E402
 from grounding.demos.simulator import SimConfig, SimulatedDemo, simulate  # noqa: E402
 from grounding.methods.exact import ground_exact  # noqa: E402
 from grounding.methods.importance_sampling import ground_is  # noqa: E402
-from grounding.methods.result import Grounding  # noqa: E402
 from grounding.model.params import PAPER, ROBUST, ModelParams, with_values  # noqa: E402
 from grounding.model.plan_protocol import PlanSet, Step  # noqa: E402
+from grounding.posterior.grounding_result import Grounding  # noqa: E402
 from perception.fixations.program import FixationProgram  # noqa: E402
 from perception.geometry.table import CircleTable  # noqa: E402
 

@@ -134,9 +134,9 @@ def _segment_graph(path: Path) -> tuple[int, list[Any]]:
     import grounding.segmentation.glances as glances
     from glide_plan.task.loading import load_task
     from grounding.methods.exact import _segment, roles_by_step
-    from grounding.methods.result import prepare
     from grounding.model.likelihood import pair_loglik, per_second
     from grounding.model.params import ROBUST
+    from grounding.model.preparation import prepare
     from perception.fixations.program import read_fixations
     from perception.geometry.table import CircleTable
 

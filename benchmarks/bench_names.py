@@ -52,7 +52,7 @@ from glide_plan.task.loading import Task, load_task  # noqa: E402
 from grounding.demos.demo_folder import read_scene, read_truth  # noqa: E402
 from grounding.demos.simulator import SimConfig  # noqa: E402
 from grounding.methods.exact import ground_exact  # noqa: E402
-from grounding.methods.result import Grounding  # noqa: E402
+from grounding.posterior.grounding_result import Grounding  # noqa: E402
 from perception.appearance.instance_learning import View  # noqa: E402
 from perception.appearance.static_camera import camera_file_text  # noqa: E402
 from perception.geometry.table import CircleTable  # noqa: E402

@@ -21,8 +21,8 @@ from glide_plan.task.loading import Task
 from grounding.demos.demo_folder import relative_to, resolve
 from grounding.methods.exact import Estimate
 from grounding.methods.registry import METHODS, MethodName
-from grounding.methods.result import Grounding
 from grounding.model.params import ModelParams
+from grounding.posterior.grounding_result import Grounding
 from grounding.priors.known_places import KnownPlaces, places_for
 from grounding.report.grounded_plan import GeometryRecord, GroundedPlan, TaskRecord, to_model
 from perception.errors import OptionError

@@ -8,9 +8,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from grounding.demos.demo_folder import DemoTruth
-from grounding.methods.result import Grounding
 from grounding.model.instances import instance_keys
 from grounding.model.plan_protocol import Step
+from grounding.posterior.grounding_result import Grounding
 
 
 @dataclass(frozen=True)

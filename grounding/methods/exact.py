@@ -17,13 +17,6 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from grounding.errors import GroundingError, InfeasibleSegmentation
-from grounding.methods.result import (
-    Grounding,
-    Progress,
-    item_weights,
-    labels_from_bounds,
-    prepare,
-)
 from grounding.model.instances import (
     InstanceBelief,
     InstanceKey,
@@ -35,6 +28,8 @@ from grounding.model.instances import (
 from grounding.model.likelihood import PairLogLik, pair_loglik, per_second, per_second_weight
 from grounding.model.params import ROBUST, ModelParams, PickLooks
 from grounding.model.plan_protocol import LinearPlan, PlanSet, Step
+from grounding.model.preparation import prepare
+from grounding.posterior.grounding_result import Grounding, Progress
 from grounding.posterior.plan_posterior import (
     DEFAULT_MAX_STATES,
     InstanceEvidence,
@@ -47,6 +42,7 @@ from grounding.posterior.symmetry import DEFAULT_TIE_CAP as TIE_CAP
 from grounding.posterior.symmetry import map_ties
 from grounding.segmentation.feasibility import check_length
 from grounding.segmentation.glances import LagTerms, segment_with_glances
+from grounding.segmentation.segment_bounds import item_weights, labels_from_bounds
 from grounding.segmentation.segment_chain import Segmentation, segment
 from perception.fixations.program import FixationProgram
 

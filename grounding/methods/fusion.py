@@ -31,10 +31,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from grounding.methods.exact import ground_exact
-from grounding.methods.result import Grounding
 from grounding.model.instances import InstanceKey, instance_keys
 from grounding.model.params import ROBUST, ModelParams
 from grounding.model.plan_protocol import LinearPlan, PlanSet
+from grounding.posterior.grounding_result import Grounding
 from grounding.posterior.plan_posterior import GroupEvidence, PlanScore
 from grounding.priors.calibration import place_offset, shifted
 from grounding.priors.known_places import (

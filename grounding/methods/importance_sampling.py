@@ -11,19 +11,15 @@ import math
 
 import numpy as np
 
-from grounding.methods.result import (
-    Grounding,
-    Progress,
-    item_weights,
-    labels_from_bounds,
-    prepare,
-)
 from grounding.model.instances import beliefs, instance_keys, summarise
 from grounding.model.likelihood import pair_loglik
 from grounding.model.params import PAPER, ModelParams
 from grounding.model.plan_protocol import PlanSet, Step
+from grounding.model.preparation import prepare
+from grounding.posterior.grounding_result import Grounding, Progress
 from grounding.posterior.plan_posterior import PlanScore
 from grounding.segmentation.feasibility import check_length
+from grounding.segmentation.segment_bounds import item_weights, labels_from_bounds
 from perception.fixations.program import FixationProgram
 
 

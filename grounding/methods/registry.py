@@ -7,8 +7,8 @@ from typing import cast
 
 from grounding.methods.exact import ground_exact
 from grounding.methods.importance_sampling import ground_is
-from grounding.methods.result import Grounding, MethodName
 from grounding.model.params import PAPER, ROBUST, ModelParams
+from grounding.posterior.grounding_result import Grounding, MethodName
 from perception.errors import OptionError
 
 #: Inference methods by name (the CLI's ``--method`` choices).

@@ -1,1 +1,4 @@
-"""TODO grounding.priors."""
+"""Priors beyond gaze: known places, step durations, appearance, calibration, self-refinement.
+
+May import perception, grounding.errors, model, segmentation, posterior; never methods.
+"""

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from grounding.methods.result import Grounding
+from grounding.posterior.grounding_result import Grounding
 from grounding.priors.known_places import KnownPlaces
 from perception.fixations.program import FixationProgram
 

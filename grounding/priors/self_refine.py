@@ -22,9 +22,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from grounding.methods.result import Grounding
 from grounding.model.instances import instance_keys
 from grounding.model.params import SelfRefine
+from grounding.posterior.grounding_result import Grounding
 from grounding.priors.known_places import KnownPlace, KnownPlaces, look_log_ratio
 
 logger = logging.getLogger(__name__)

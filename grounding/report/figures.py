@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from grounding.methods.result import Grounding
 from grounding.model.instances import key_name
+from grounding.posterior.grounding_result import Grounding
 from perception.appearance.colour_names import NAMED_RGBA, colour_in_name
 from perception.geometry.table import CircleTable
 from perception.io.files import atomic_write_bytes

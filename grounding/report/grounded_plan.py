@@ -12,8 +12,8 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, Field, model_validator
 
-from grounding.methods.result import Grounding
 from grounding.model.instances import key_name
+from grounding.posterior.grounding_result import Grounding
 from perception.geometry.table import CircleTable
 from perception.io.validation import (
     FILE_MODEL,

@@ -1,7 +1,7 @@
 """Whether a fixation program is long enough to be segmented against a plan.
 
-Kept apart from :mod:`grounding.methods.result` (which imports the model's parameters and
-the segmentation) so that ``glide ground`` can make this check before it refuses a
+Kept apart from the inference methods (:mod:`grounding.methods`, which import the model's
+parameters and the segmentation) so that ``glide ground`` can make this check before it refuses a
 too-large plan posterior, without loading the grounding stack.
 """
 

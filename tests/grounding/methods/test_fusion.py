@@ -10,7 +10,7 @@ from grounding.demos.simulator import SimConfig, SimulatedDemo, random_layout, s
 from grounding.demos.simulator import symbols_needing_places as symbols
 from grounding.methods.exact import ground_exact
 from grounding.methods.fusion import fuse_instances, ground_demos
-from grounding.methods.result import Grounding
+from grounding.posterior.grounding_result import Grounding
 from grounding.priors.known_places import KnownPlace, KnownPlaces
 from perception.fixations.program import FixationProgram
 from perception.geometry.table import CircleTable

@@ -12,8 +12,8 @@ from glide_plan.jobs.gaipat_trials import import_trial
 from glide_plan.jobs.ground_demo import ground
 from glide_plan.task.loading import load_task
 from grounding.demos.demo_folder import read_truth
-from grounding.methods.result import Grounding
 from grounding.model.params import SelfRefine, with_values
+from grounding.posterior.grounding_result import Grounding
 from grounding.priors.known_places import KnownPlace, KnownPlaces
 from grounding.priors.self_refine import look_priors
 from perception.fixations.program import read_fixations

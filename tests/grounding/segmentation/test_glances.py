@@ -402,8 +402,8 @@ def test_rising_stages_make_a_glance_long_look_an_unlikely_item() -> None:
 
 def test_despiking_removes_a_burst_longer_than_half_its_window() -> None:
     """A 4-sample burst (5/60 s) inside a dwell: one round leaves its edges, rounds don't."""
-    from grounding.methods.result import prepare
     from grounding.model.despike import spike_mask
+    from grounding.model.preparation import prepare
 
     rng = np.random.default_rng(3)
     xy = rng.normal(0.0, 0.003, (40, 2))
