@@ -38,12 +38,17 @@ from grounding.errors import GroundingError, InfeasibleSegmentation
 from grounding.model.likelihood import PairLogLik
 from grounding.model.params import Durations
 from grounding.segmentation.segment_chain import Segmentation
+from grounding.segmentation.segment_options import SegmentationOptions
 
 logger = logging.getLogger(__name__)
 
 _NEG = -np.inf
 #: Shortest interval the outlier component of the prior spans (s).
 MIN_INTERVAL_S = 0.05
+
+
+#: The duration prior's default constraints: free ends, nothing else.
+FREE_ENDS = SegmentationOptions(free_ends=True)
 
 
 def tempo_s(t_s: np.ndarray, bounds: np.ndarray) -> float | None:
@@ -99,12 +104,7 @@ def segment_with_durations(
     tempo: float,
     roles: Sequence[str] | None,
     params: Durations,
-    free_ends: bool = True,
-    min_item_s: float = 0.0,
-    item_bonus: Sequence[np.ndarray] | None = None,
-    trans_bonus: np.ndarray | None = None,
-    min_head_s: float = 0.0,
-    t0_s: float | None = None,
+    options: SegmentationOptions = FREE_ENDS,
 ) -> Segmentation:
     """The MAP segmentation and evidence of the segment chain with a step-duration prior.
 
@@ -116,19 +116,17 @@ def segment_with_durations(
         roles: what each step looks at (``"object"``, ``"location"``), L entries;
             ``None``: every interval takes the object prior.
         params: the duration prior.
-        free_ends: a look-around before the first and after the last item.
-        min_item_s: an item segment lasts at least this long (s).
-        item_bonus: per-step, per-fixation log bonuses inside item segments (L
-            arrays of shape ``(T,)``).
-        trans_bonus: the same inside transitions, shape ``(T,)``.
-        min_head_s: with ``free_ends``, the first item starts at least this long
-            after ``t0_s``.
-        t0_s: when the recording started (default: the first fixation), s.
+        options: free ends, minimum durations, per-fixation bonuses
+            (:class:`~grounding.segmentation.segment_options.SegmentationOptions`;
+            default: free ends, nothing else).
 
     Raises:
         InfeasibleSegmentation: no segmentation meets the constraints (too few
             fixations, an interval longer than ``max_ratio`` tempos).
     """
+    free_ends, min_item_s = options.free_ends, options.min_item_s
+    min_head_s, t0_s = options.min_head_s, options.t0_s
+    item_bonus, trans_bonus = options.item_bonus, options.trans_bonus
     if not (tempo > 0 and math.isfinite(tempo)):
         raise InfeasibleSegmentation(f"tempo {tempo!r} s is not a positive duration")
     t_len = pairs.item.shape[0] + 1
@@ -324,14 +322,11 @@ def with_durations(
     num_steps: int,
     t_s: np.ndarray,
     roles: Sequence[str] | None,
-    free_ends: bool,
-    min_item_s: float,
-    item_bonus: Sequence[np.ndarray] | None,
-    trans_bonus: np.ndarray | None,
-    min_head_s: float,
-    t0_s: float | None,
+    options: SegmentationOptions,
 ) -> Segmentation:
     """Segment again with the duration prior, the tempo taken from ``first``'s MAP.
+
+    ``options``: those ``first`` was segmented with.
 
     ``params.iterations`` rounds, each re-estimating the tempo from the last MAP
     segmentation (unsupervised, from the gaze). Falls back to ``first`` when the
@@ -350,12 +345,7 @@ def with_durations(
                 tempo,
                 roles,
                 params,
-                free_ends=free_ends,
-                min_item_s=min_item_s,
-                item_bonus=item_bonus,
-                trans_bonus=trans_bonus,
-                min_head_s=min_head_s,
-                t0_s=t0_s,
+                options,
             )
         except InfeasibleSegmentation as err:
             logger.warning("step durations: %s; the segmentation without them is kept", err)

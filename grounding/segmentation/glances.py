@@ -39,6 +39,7 @@ from grounding.errors import InfeasibleSegmentation
 from grounding.model.likelihood import PairLogLik
 from grounding.segmentation.segment_chain import Segmentation
 from grounding.segmentation.segment_graph import GraphNode, GraphPass
+from grounding.segmentation.segment_options import SegmentationOptions
 
 logger = logging.getLogger(__name__)
 
@@ -209,15 +210,10 @@ def segment_with_glances(
     pairs: PairLogLik,
     num_steps: int,
     t_s: np.ndarray,
+    options: SegmentationOptions | None = None,
     max_glances: int = 2,
     glance_prob: float = 0.2,
     glance_mean_s: float = 0.3,
-    free_ends: bool = False,
-    min_item_s: float = 0.0,
-    item_bonus: Sequence[np.ndarray] | None = None,
-    trans_bonus: np.ndarray | None = None,
-    min_head_s: float = 0.0,
-    t0_s: float | None = None,
     lag: LagTerms | None = None,
     table_xy_m: np.ndarray | None = None,
     glance_min_s: float = 0.0,
@@ -231,19 +227,14 @@ def segment_with_glances(
         pairs: per-pair log-likelihoods of a program of T fixations.
         num_steps: L, the number of plan steps.
         t_s: sample times, shape ``(T,)``, seconds.
+        options: free ends, minimum durations, per-fixation bonuses
+            (:class:`~grounding.segmentation.segment_options.SegmentationOptions`;
+            default: the paper's chain); ``min_item_s`` bounds an item's main look
+            (after its rising stages, if any), ``trans_bonus`` applies inside glances too.
         max_glances: most glances in one transition.
         glance_prob: prior factor of each glance (entering one costs its log).
         glance_mean_s: mean duration of a glance (s): each pair inside one costs
             ``dt / glance_mean_s``.
-        free_ends: allow a look-around before the first and after the last item.
-        min_item_s: an item's main look lasts at least this long (first to last
-            fixation; after its rising stages, if any).
-        item_bonus: optional per-fixation log-likelihood added inside each step's
-            item segment, L arrays of shape ``(T,)``.
-        trans_bonus: the same inside transitions and glances, shape ``(T,)``.
-        min_head_s: with ``free_ends``, the first item starts at least this long
-            after ``t0_s``.
-        t0_s: when the recording started, seconds (default: the first fixation).
         lag: optional lagged-pair terms of dwells (:class:`LagTerms`); glances and
             items' main stages then last at least ``lag.lag_s``.
         table_xy_m: the fixations, shape ``(T, 2)``, metres (needed with ``lag``).
@@ -268,6 +259,10 @@ def segment_with_glances(
         InfeasibleSegmentation: fewer fixations than segments, or no split meets the
             minimum durations.
     """
+    opts = options if options is not None else SegmentationOptions()
+    free_ends, min_item_s = opts.free_ends, opts.min_item_s
+    min_head_s, t0_s = opts.min_head_s, opts.t0_s
+    item_bonus, trans_bonus = opts.item_bonus, opts.trans_bonus
     n_pairs = pairs.item.shape[0]
     t_len = n_pairs + 1
     k_len = 2 * num_steps - 1

@@ -23,6 +23,7 @@ import numpy as np
 
 from grounding.errors import InfeasibleSegmentation
 from grounding.model.likelihood import PairLogLik
+from grounding.segmentation.segment_options import SegmentationOptions
 
 _NEG = -np.inf
 
@@ -79,32 +80,22 @@ class Segmentation:
 def segment(
     pairs: PairLogLik,
     num_steps: int,
-    free_ends: bool = False,
     t_s: np.ndarray | None = None,
-    min_item_s: float = 0.0,
+    options: SegmentationOptions | None = None,
     normalise: bool = True,
-    item_bonus: Sequence[np.ndarray] | None = None,
-    trans_bonus: np.ndarray | None = None,
-    min_head_s: float = 0.0,
-    t0_s: float | None = None,
 ) -> Segmentation:
     """The exact posterior over the 2L-1 segments of a fixation program.
 
     Args:
         pairs: per-pair log-likelihoods of a program of T fixations.
         num_steps: L, the number of plan steps.
-        free_ends: allow a look-around before the first and after the last item.
-        t_s: sample times, shape ``(T,)``, seconds (needed with ``min_item_s``).
-        min_item_s: an item segment lasts at least this long (first to last
-            fixation); shorter looks can only be glances inside a transition.
+        t_s: sample times, shape ``(T,)``, seconds (needed with ``options.min_item_s``
+            or ``options.min_head_s``).
+        options: free ends, minimum durations, per-fixation bonuses
+            (:class:`~grounding.segmentation.segment_options.SegmentationOptions`;
+            default: the paper's chain).
         normalise: divide by the number of admissible segmentations (the uniform
             prior); with ``False`` the evidence is the plain sum.
-        item_bonus: optional per-fixation log-likelihood added inside each step's
-            item segment, L arrays of shape ``(T,)`` (a role prior).
-        trans_bonus: the same inside transitions, shape ``(T,)``.
-        min_head_s: with ``free_ends``, the first item starts at least this long
-            after ``t0_s`` (needs ``t_s``).
-        t0_s: when the recording started, seconds (default: the first fixation).
 
     Returns:
         The :class:`Segmentation`.
@@ -113,6 +104,10 @@ def segment(
         InfeasibleSegmentation: fewer fixations than segments, or no split meets the
             minimum durations.
     """
+    opts = options if options is not None else SegmentationOptions()
+    free_ends, min_item_s = opts.free_ends, opts.min_item_s
+    min_head_s, t0_s = opts.min_head_s, opts.t0_s
+    item_bonus, trans_bonus = opts.item_bonus, opts.trans_bonus
     n_pairs = pairs.item.shape[0]
     t_len = n_pairs + 1
     k_len = 2 * num_steps - 1

@@ -14,6 +14,7 @@ import pytest
 from conftest import DOMAINS, ROOT
 
 import grounding.methods.exact as exact
+import grounding.methods.exact_pass as exact_pass
 from glide_plan.task.loading import load_task
 from grounding.demos.scoring import partition
 from grounding.demos.simulator import SimConfig, simulate
@@ -209,8 +210,8 @@ def test_ground_exact_refuses_before_segmenting(monkeypatch: pytest.MonkeyPatch)
     def no_segmentation(*args: object, **kwargs: object) -> None:
         raise AssertionError("segmented before refusing")
 
-    monkeypatch.setattr(exact, "DEFAULT_MAX_STATES", 100)
-    monkeypatch.setattr(exact, "_segment", no_segmentation)
+    monkeypatch.setattr(exact_pass, "DEFAULT_MAX_STATES", 100)
+    monkeypatch.setattr(exact_pass, "segment_length", no_segmentation)
     with pytest.raises(exact.GroundingError, match=r"demo\.csv: .*--beam N"):
         exact.ground_exact(program, graph)
 

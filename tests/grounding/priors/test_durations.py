@@ -35,6 +35,7 @@ from grounding.priors.durations import (
     tempo_s,
 )
 from grounding.segmentation.segment_chain import segment
+from grounding.segmentation.segment_options import SegmentationOptions
 from perception.fixations.program import read_fixations
 
 STEP = LikelihoodParams(kind="step", outlier_weight=0.01)
@@ -125,11 +126,14 @@ def test_exact_against_brute_force(seed: int) -> None:
         1.2,
         roles,
         params,
-        min_item_s=0.3,
-        min_head_s=0.5,
-        t0_s=float(t_s[0]),
-        item_bonus=item_bonus,
-        trans_bonus=trans_bonus,
+        SegmentationOptions(
+            free_ends=True,
+            min_item_s=0.3,
+            min_head_s=0.5,
+            t0_s=float(t_s[0]),
+            item_bonus=item_bonus,
+            trans_bonus=trans_bonus,
+        ),
     )
     evidence, bounds = _brute(pairs, t_s, 3, 1.2, roles, params, 0.3, 0.5, item_bonus, trans_bonus)
     assert seg.log_evidence == pytest.approx(evidence, abs=1e-9)
@@ -141,8 +145,9 @@ def test_flat_prior_is_the_plain_chain() -> None:
     t_s, xy = _program(4, 40)
     pairs = pair_loglik(xy, 0.8, STEP)
     flat = Durations(weight=0.0, max_ratio=1000.0)
-    seg = segment_with_durations(pairs, 4, t_s, 1.0, None, flat, min_item_s=0.3)
-    plain = segment(pairs, 4, free_ends=True, t_s=t_s, min_item_s=0.3)
+    options = SegmentationOptions(free_ends=True, min_item_s=0.3)
+    seg = segment_with_durations(pairs, 4, t_s, 1.0, None, flat, options)
+    plain = segment(pairs, 4, t_s, options)
     assert seg.log_evidence == pytest.approx(plain.log_evidence, abs=1e-9)
     np.testing.assert_array_equal(seg.map_bounds, plain.map_bounds)
 
@@ -156,7 +161,7 @@ def test_prior_restores_the_rhythm() -> None:
         xy[i] = place[min(int(t // 2), 5)] + 0.004 * np.sin(7 * i)
     pairs = pair_loglik(xy, 0.8, STEP)
     seg = segment_with_durations(
-        pairs, 6, t_s, 2.0, None, Durations(object_log_sd=0.1), min_item_s=0.3
+        pairs, 6, t_s, 2.0, None, Durations(object_log_sd=0.1), SegmentationOptions(True, 0.3)
     )
     ends = t_s[seg.map_bounds[0::2, 1]]
     assert tempo_s(t_s, seg.map_bounds) == pytest.approx(2.0, abs=0.15)

@@ -25,6 +25,7 @@ from grounding.model.params import ROBUST, with_values
 from grounding.model.resample import bin_medians, resample
 from grounding.segmentation.glances import LagTerms, segment_with_glances
 from grounding.segmentation.segment_chain import segment
+from grounding.segmentation.segment_options import SegmentationOptions
 from perception.fixations.labels import FixationLabel
 from perception.fixations.program import FixationProgram
 from perception.geometry.table import CircleTable
@@ -145,8 +146,8 @@ def _brute_force(
 def test_glance_segmentation_equals_brute_force(free_ends: bool, min_item_s: float) -> None:
     pl, t_s, _ = _program(3, 9)
     got = segment_with_glances(
-        pl, 2, t_s, max_glances=1, glance_prob=0.3, glance_mean_s=0.05,
-        free_ends=free_ends, min_item_s=min_item_s,
+        pl, 2, t_s, SegmentationOptions(free_ends, min_item_s),
+        max_glances=1, glance_prob=0.3, glance_mean_s=0.05,
     )  # fmt: skip
     evidence, bounds, member, end_prob = _brute_force(
         pl, t_s, 2, 1, 0.3, 0.05, free_ends, min_item_s
@@ -165,10 +166,10 @@ def test_no_glances_is_the_plain_chain(
     free_ends: bool, min_item_s: float, min_head_s: float
 ) -> None:
     pl, t_s, _ = _program(5, 40)
-    chain = segment(pl, 3, free_ends, t_s, min_item_s, min_head_s=min_head_s)
+    options = SegmentationOptions(free_ends, min_item_s, min_head_s=min_head_s)
+    chain = segment(pl, 3, t_s, options)
     graph = segment_with_glances(
-        pl, 3, t_s, max_glances=0, free_ends=free_ends, min_item_s=min_item_s,
-        min_head_s=min_head_s,
+        pl, 3, t_s, options, max_glances=0,
     )  # fmt: skip
     assert graph.log_evidence == pytest.approx(chain.log_evidence, abs=1e-9)
     np.testing.assert_array_equal(graph.map_bounds, chain.map_bounds)
@@ -180,8 +181,8 @@ def test_lagged_dwell_terms_equal_brute_force(free_ends: bool) -> None:
     pl, t_s, xy = _program(7, 9)
     terms = LagTerms(lag_s=0.03, same_m=0.015, apart_m=0.1, outlier_weight=0.005, d_max_m=1.2)
     got = segment_with_glances(
-        pl, 2, t_s, max_glances=1, glance_prob=0.3, glance_mean_s=0.05,
-        free_ends=free_ends, min_item_s=0.02, lag=terms, table_xy_m=xy,
+        pl, 2, t_s, SegmentationOptions(free_ends, 0.02),
+        max_glances=1, glance_prob=0.3, glance_mean_s=0.05, lag=terms, table_xy_m=xy,
     )  # fmt: skip
     evidence, bounds, member, end_prob = _brute_force(
         pl, t_s, 2, 1, 0.3, 0.05, free_ends, 0.02, lag=(terms, xy)
@@ -363,8 +364,8 @@ def test_rising_item_stages_equal_brute_force(free_ends: bool, stages: int) -> N
     """Rising stages (a soft minimum look), glance priors by step and a shortest glance."""
     pl, t_s, _ = _program(11, 8)
     got = segment_with_glances(
-        pl, 2, t_s, max_glances=1, glance_prob=0.3, glance_mean_s=0.05,
-        free_ends=free_ends, min_item_s=0.02, glance_min_s=0.01,
+        pl, 2, t_s, SegmentationOptions(free_ends, 0.02),
+        max_glances=1, glance_prob=0.3, glance_mean_s=0.05, glance_min_s=0.01,
         item_rise_s=0.03, item_rise_stages=stages, glance_prob_before=[0.5, 0.1],
     )  # fmt: skip
     evidence, bounds, member = _staged_brute_force(
@@ -385,19 +386,15 @@ def test_rising_stages_make_a_glance_long_look_an_unlikely_item() -> None:
     xy[n_short + 3 :, 0] = 0.2
     xy += rng.normal(0.0, 0.003, xy.shape)
     pl = pair_loglik(xy, 1.2, ROBUST.likelihood)
-    shared = {"max_glances": 1, "glance_mean_s": 0.3, "free_ends": True}
-    plain = segment_with_glances(pl, 1, t_s, **shared).membership()[0]  # type: ignore[arg-type]
+    free = SegmentationOptions(free_ends=True)
+    plain = segment_with_glances(pl, 1, t_s, free, max_glances=1, glance_mean_s=0.3)
     risen = segment_with_glances(
-        pl,
-        1,
-        t_s,
-        item_rise_s=0.1,
-        item_rise_stages=3,
-        **shared,  # type: ignore[arg-type]
-    ).membership()[0]
+        pl, 1, t_s, free, max_glances=1, glance_mean_s=0.3, item_rise_s=0.1, item_rise_stages=3
+    )
+    plain_item, risen_item = plain.membership()[0], risen.membership()[0]
     # without the soft minimum the short look is the item in about one path in five
-    assert plain[n_short // 2] > 0.15 and risen[n_short // 2] < 0.05
-    assert risen[-5] > 0.9
+    assert plain_item[n_short // 2] > 0.15 and risen_item[n_short // 2] < 0.05
+    assert risen_item[-5] > 0.9
 
 
 def test_despiking_removes_a_burst_longer_than_half_its_window() -> None:

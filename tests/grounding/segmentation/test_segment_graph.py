@@ -20,6 +20,7 @@ from grounding.model.params import ROBUST
 from grounding.segmentation.glances import LagTerms, segment_with_glances
 from grounding.segmentation.segment_chain import Segmentation
 from grounding.segmentation.segment_graph import GraphNode, GraphPass, _crossing, _cuts
+from grounding.segmentation.segment_options import SegmentationOptions
 
 
 def _demo(seed: int, t_len: int) -> tuple[np.ndarray, np.ndarray]:
@@ -38,8 +39,8 @@ def _ground(
     monkeypatch.setattr(glances, "GraphPass", functools.partial(GraphPass, block=block))
     pairs = pair_loglik(xy, 1.2, ROBUST.likelihood)
     return segment_with_glances(
-        pairs, 4, t_s, max_glances=2, glance_prob=0.2, glance_mean_s=0.1,
-        free_ends=free_ends, min_item_s=0.08, min_head_s=0.2 if free_ends else 0.0,
+        pairs, 4, t_s, SegmentationOptions(free_ends, 0.08, min_head_s=0.2 if free_ends else 0.0),
+        max_glances=2, glance_prob=0.2, glance_mean_s=0.1,
         lag=LagTerms(0.05, 0.01, 0.2, 0.005, 1.2), table_xy_m=xy,
     )  # fmt: skip
 
@@ -111,8 +112,8 @@ def test_blocked_kernels_equal_the_sequential_ones_on_a_long_program(
 
     def run() -> Segmentation:
         return segment_with_glances(
-            pairs, 5, t_s, max_glances=2, glance_prob=0.2, glance_mean_s=0.1,
-            free_ends=True, min_item_s=0.08, min_head_s=0.2,
+            pairs, 5, t_s, SegmentationOptions(True, 0.08, min_head_s=0.2),
+            max_glances=2, glance_prob=0.2, glance_mean_s=0.1,
         )  # fmt: skip
 
     got = run()
@@ -140,7 +141,7 @@ def test_linear_count_equals_the_log_domain_count(monkeypatch: pytest.MonkeyPatc
     monkeypatch.setattr(GraphPass, "__init__", keep)
     for linear in (True, False):
         monkeypatch.setattr(GraphPass, "_count_is_linear", lambda self, v=linear: v)
-        segment_with_glances(pairs, 60, t_s, max_glances=2, free_ends=True, min_item_s=0.1)
+        segment_with_glances(pairs, 60, t_s, SegmentationOptions(True, 0.1), max_glances=2)
     assert got[0] == pytest.approx(got[1], rel=1e-12)
     assert got[0] > 710
 

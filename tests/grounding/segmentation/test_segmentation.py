@@ -12,6 +12,7 @@ from grounding.errors import InfeasibleSegmentation
 from grounding.model.likelihood import PairLogLik, pair_loglik
 from grounding.model.params import PAPER, ROBUST, LikelihoodParams
 from grounding.segmentation.segment_chain import segment
+from grounding.segmentation.segment_options import SegmentationOptions
 
 
 def score_of(pl: PairLogLik, bounds: list[list[int]], t_len: int) -> float:
@@ -96,7 +97,7 @@ def test_matches_brute_force(
     )
     t_s = np.cumsum(rng.uniform(0.01, 0.05, xy.shape[0]))
     pl = pair_loglik(xy, 1.2, params)
-    seg = segment(pl, steps, free_ends=free, t_s=t_s, min_item_s=min_item_s)
+    seg = segment(pl, steps, t_s, SegmentationOptions(free_ends=free, min_item_s=min_item_s))
     log_ev, best, member = brute_force(pl, t_s, 2 * steps - 1, free, min_item_s)
     assert seg.log_evidence == pytest.approx(log_ev, abs=1e-9)
     # the MAP may differ from brute force's only where two segmentations tie
@@ -158,7 +159,7 @@ def test_late_first_look_matches_brute_force(min_item_s: float, min_head_s: floa
     xy = np.concatenate([xy, rng.normal([0.3, 0.3], 0.005, (5, 2))])
     t_s = np.cumsum(rng.uniform(0.01, 0.05, xy.shape[0]))
     pl = pair_loglik(xy, 1.2, ROBUST.likelihood)
-    seg = segment(pl, 2, free_ends=True, t_s=t_s, min_item_s=min_item_s, min_head_s=min_head_s)
+    seg = segment(pl, 2, t_s, SegmentationOptions(True, min_item_s, min_head_s=min_head_s))
     log_ev, best, _ = brute_force(pl, t_s, 3, True, min_item_s, min_head_s)
     assert seg.log_evidence == pytest.approx(log_ev, abs=1e-9)
     assert t_s[seg.map_bounds[0][0]] - t_s[0] >= min_head_s
@@ -168,8 +169,8 @@ def test_late_first_look_matches_brute_force(min_item_s: float, min_head_s: floa
     with pytest.raises(
         InfeasibleSegmentation, match="no way to split 12 fixations into 3 segments"
     ):
-        segment(pl, 2, free_ends=True, t_s=t_s, min_item_s=0.2, min_head_s=min_head_s)
+        segment(pl, 2, t_s, SegmentationOptions(True, 0.2, min_head_s=min_head_s))
     with pytest.raises(InfeasibleSegmentation, match="no 3 segments fit after the first 10 s"):
-        segment(pl, 2, free_ends=True, t_s=t_s, min_head_s=10.0)
+        segment(pl, 2, t_s, SegmentationOptions(True, min_head_s=10.0))
     with pytest.raises(ValueError, match="min_head_s needs t_s and free_ends"):
-        segment(pl, 2, free_ends=False, t_s=t_s, min_head_s=0.1)
+        segment(pl, 2, t_s, SegmentationOptions(False, min_head_s=0.1))
