@@ -133,10 +133,11 @@ def _segment_graph(path: Path) -> tuple[int, list[Any]]:
     """The 60 Hz program of ``path`` as ``glide ground`` segments it: T and its graph."""
     import grounding.segmentation.glances as glances
     from glide_plan.task.loading import load_task
-    from grounding.methods.exact import _segment, roles_by_step
+    from grounding.methods.step_segments import roles_by_step, segment_for
     from grounding.model.likelihood import pair_loglik, per_second
     from grounding.model.params import ROBUST
     from grounding.model.preparation import prepare
+    from grounding.segmentation.segment_options import SegmentationOptions
     from perception.fixations.program import read_fixations
     from perception.geometry.table import CircleTable
 
@@ -163,11 +164,13 @@ def _segment_graph(path: Path) -> tuple[int, list[Any]]:
     real = glances.GraphPass
     glances.GraphPass = Capture  # type: ignore[assignment, misc]
     try:
-        _segment(
-            params, pairs, length, free_ends=True, t_s=program.t_s,
-            min_item_s=params.segmentation.min_item_s, item_bonus=None, trans_bonus=None,
-            min_head_s=free.min_head_s, t0_s=program.t0_s, table_xy_m=xy,
-            d_max_m=program.table.d_max_m, roles=roles_by_step(task.plan_set, length),
+        options = SegmentationOptions(
+            free_ends=True, min_item_s=params.segmentation.min_item_s, item_bonus=None,
+            trans_bonus=None, min_head_s=free.min_head_s, t0_s=program.t0_s,
+        )  # fmt: skip
+        segment_for(
+            params, pairs, length, program.t_s, options, xy, program.table.d_max_m,
+            roles_by_step(task.plan_set, length),
         )  # fmt: skip
     except _Captured:
         pass

@@ -49,6 +49,7 @@ sys.path.insert(0, str(ROOT))
 import plan_posterior_before as before  # noqa: E402
 
 import grounding.methods.exact as exact  # noqa: E402
+import grounding.methods.exact_pass as exact_pass  # noqa: E402
 from glide_plan.task.loading import load_task  # noqa: E402
 from grounding.demos.scoring import partition  # noqa: E402
 from grounding.demos.simulator import SimConfig, simulate  # noqa: E402
@@ -104,18 +105,18 @@ def posterior_calls(graph: Any, program: FixationProgram) -> list[tuple[tuple, d
     The lattice ground_exact hands in is left out: each pass here starts cold.
     """
     calls: list[tuple[tuple, dict]] = []
-    real = exact.plan_posterior
+    real = exact_pass.plan_posterior
 
     def record(*args: Any, **kwargs: Any) -> Any:
         kept = {k: v for k, v in kwargs.items() if k not in ("lattice", "progress")}
         calls.append((args, kept))
         return real(*args, **kwargs)
 
-    exact.plan_posterior = record
+    exact_pass.plan_posterior = record
     try:
         exact.ground_exact(program, graph)
     finally:
-        exact.plan_posterior = real
+        exact_pass.plan_posterior = real
     return calls
 
 
@@ -235,7 +236,7 @@ def part2(tasks: list[str], n_demos: int, repeat: int) -> None:
         for seed in range(n_demos):
             program = program_of(graph, seed)
             calls = posterior_calls(graph, program)
-            real, real_check = exact.plan_posterior, exact.state_lattice
+            real, real_check = exact_pass.plan_posterior, exact_pass.state_lattice
             for label, func in (("before", former), ("now", real)):
 
                 def passes(f: Any = func, c: Any = calls) -> None:
@@ -243,9 +244,9 @@ def part2(tasks: list[str], n_demos: int, repeat: int) -> None:
                         f(*args, **kwargs)
 
                 _, t_pass = cpu(passes, repeat)
-                exact.plan_posterior = func
+                exact_pass.plan_posterior = func
                 if label == "before":
-                    exact.state_lattice = lambda *a, **k: None
+                    exact_pass.state_lattice = lambda *a, **k: None
                 try:
                     out, t_whole = cpu(lambda p=program, g=graph: cold(p, g), repeat)
                     if label == "now":  # a later demo of the task: the lattice is kept
@@ -253,7 +254,7 @@ def part2(tasks: list[str], n_demos: int, repeat: int) -> None:
                         _, t_warm = cpu(lambda p=program, g=graph: exact.ground_exact(p, g), repeat)
                         cells["now warm"].append(t_warm)
                 finally:
-                    exact.plan_posterior, exact.state_lattice = real, real_check
+                    exact_pass.plan_posterior, exact_pass.state_lattice = real, real_check
                 cells[label].append(t_pass)
                 cells[f"{label} all"].append(t_whole)
                 groundings.append(out)
@@ -337,13 +338,13 @@ def part3(repeat: int, old_too: bool) -> None:
         if old_too:
             graph = graph_of("sort-10")
             program = program_of(graph, 0)
-            real, real_check = exact.plan_posterior, exact.state_lattice
-            exact.plan_posterior = former
-            exact.state_lattice = lambda *a, **k: None
+            real, real_check = exact_pass.plan_posterior, exact_pass.state_lattice
+            exact_pass.plan_posterior = former
+            exact_pass.state_lattice = lambda *a, **k: None
             try:
                 _, t_old = cpu(lambda: refuse(graph, program))
             finally:
-                exact.plan_posterior, exact.state_lattice = real, real_check
+                exact_pass.plan_posterior, exact_pass.state_lattice = real, real_check
             rows.append(["sort-10, former pass (peer)", "-", f"{t_old:.2f}", "after its pass"])
     print(f"\n3. Refusing without --beam: CPU s (median of {repeat}; target: <= 1 s whole process)")
     print(table(rows, ["task", "glide ground, whole process", "ground_exact", "message says"]))
