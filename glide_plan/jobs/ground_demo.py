@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -19,8 +19,9 @@ import numpy as np
 
 from glide_plan.task.loading import Task
 from grounding.demos.demo_folder import relative_to, resolve
-from grounding.methods.exact import Estimate
-from grounding.methods.registry import METHODS, MethodName
+from grounding.methods.exact_options import Estimate, ExactOptions
+from grounding.methods.importance_sampling import ISOptions
+from grounding.methods.registry import METHODS, MethodName, options_taking
 from grounding.model.params import ModelParams
 from grounding.posterior.grounding_result import Grounding
 from grounding.priors.known_places import KnownPlaces, places_for
@@ -98,6 +99,10 @@ def task_record(task: Task, used_params: bool) -> TaskRecord:
     )
 
 
+#: The keywords of :func:`ground` that set a method's options, by the field they set.
+_OPTION_KEYWORDS = {"estimate": "estimate", "beam": "beam", "samples": "n_samples", "seed": "seed"}
+
+
 def ground(
     task: Task,
     fixations: Fixations,
@@ -114,6 +119,7 @@ def ground(
     use_places: bool = True,
     appearance: str | Path | None = None,
     attributes: str | Path | None = None,
+    options: ExactOptions | ISOptions | None = None,
 ) -> GroundResult:
     """Ground a demonstration: bind every plan symbol of ``task`` to an instance.
 
@@ -121,7 +127,8 @@ def ground(
         task: the task (:func:`~glide_plan.task.loading.load_task`).
         fixations: the fixation program (see :data:`Fixations`).
         table: the table outline (not needed for a :class:`FixationProgram`).
-        method: ``"exact"`` (GLIDE's) or ``"is"`` (the paper's Algorithm 1).
+        method: ``"exact"`` (GLIDE's) or ``"is"`` (the paper's Algorithm 1); any name
+            of :data:`~grounding.methods.registry.METHODS`.
         params: the model (default: the task's shipped ``params.json`` for
             ``exact``, else the method's defaults).
         estimate: ``exact``: instances from the ``"map"`` segmentation or weighted by
@@ -140,6 +147,12 @@ def ground(
             the plan posterior (:mod:`glide_plan.learning.names_from_appearance`).
         attributes: declared colours of symbols (TOML, ``[colour]``), with
             ``appearance``.
+        options: the method's options as one object
+            (:class:`~grounding.methods.exact_options.ExactOptions` for ``exact``,
+            :class:`~grounding.methods.importance_sampling.ISOptions` for ``is``), instead
+            of ``estimate``, ``beam``, ``samples`` and ``seed``; the fields it leaves
+            ``None`` (known places, the task's symmetry, appearance evidence) are
+            filled from the task as without it.
 
     The plans tied with the MAP plan are counted, and counted up to renaming the
     task's interchangeable objects (:mod:`glide_plan.task.interchangeable`): ``posterior.map_ties``
@@ -150,42 +163,94 @@ def ground(
             program that cannot be grounded against the task.
     """
     if method not in METHODS:
-        raise OptionError(f"unknown method '{method}' (choose from {', '.join(METHODS)})")
-    options: dict[str, Any]
-    if method == "is":
-        if beam is not None:
-            raise OptionError("--beam applies to --method exact")
-        options = {"n_samples": samples, "seed": seed}
-    else:
-        if estimate not in ("map", "posterior"):
-            raise OptionError(f"--estimate must be 'map' or 'posterior', got '{estimate}'")
-        options = {"estimate": estimate, "beam": beam}
+        raise OptionError(
+            f"{{param}} must be one of {', '.join(METHODS)}, got '{method}'", parameter="method"
+        )
+    entry = METHODS[method]
+    if beam is not None and not entry.takes("beam"):
+        raise OptionError(_applies_to("beam"), parameter="beam")
+    given = {"estimate": estimate, "beam": beam, "samples": samples, "seed": seed}
+    keywords = {
+        _OPTION_KEYWORDS[k]: v for k, v in given.items() if entry.takes(_OPTION_KEYWORDS[k])
+    }
+    run_options = _method_options(method, keywords, options, given)
+    # the options the grounded plan records: those the keywords set
+    record: dict[str, Any] = {k: getattr(run_options, k) for k in keywords}
     task.require_steps()
     model_params = params if params is not None else task.params_for(method)
     program = load_fixations(fixations, table)
     if places is not None and not use_places:
         raise OptionError("--places and --no-places contradict each other")
-    known = places_for(task.files.problem, task.plan_set, places, method) if use_places else None
-    run = {**options, **({"places": known} if known is not None else {})}
-    if method == "exact":
-        run.update(_names_options(task, known, appearance, attributes))
+    if places is not None and use_places and not entry.takes("places"):
+        raise OptionError(_applies_to("places"), parameter="places")
+    known = None
+    if use_places:
+        known = places_for(task.files.problem, task.plan_set, places, entry.takes("places"))
+    from_task: dict[str, Any] = {"places": known} if known is not None else {}
+    if entry.takes("evidence_with") and entry.takes("symmetry"):
+        from_task.update(_names_options(task, known, appearance, attributes))
         if appearance is not None:
-            options["appearance"] = str(appearance)
+            record["appearance"] = str(appearance)
     elif appearance is not None or attributes is not None:
-        raise OptionError("--appearance and --attributes apply to --method exact")
-    grounding = METHODS[method](program, task.plan_set, model_params, progress=progress, **run)
+        raise OptionError(
+            f"--appearance and --attributes apply to --method {_methods_taking('evidence_with')}"
+        )
+    unset = {k: v for k, v in from_task.items() if getattr(run_options, k) is None}
+    run_options = replace(run_options, **unset)
+    grounding = entry.ground(program, task.plan_set, model_params, run_options, progress)
     geometry = task.geometry
     model = to_model(
         grounding,
-        task=task_record(task, used_params=params is None and method == "exact"),
+        task=task_record(task, used_params=params is None and model_params is task.shipped_params),
         geometry=GeometryRecord(default_size_m=geometry.default_size_m, sizes_m=geometry.sizes_m),
         original_rows=program.n_rows,
         n_missing=program.n_missing,
         n_off_table=program.n_off_table,
         n_before_despike=len(program),
-        options=options,
+        options=record,
     )
     return GroundResult(grounding, model, task)
+
+
+def _methods_taking(field: str) -> str:
+    """The methods whose options have ``field``, as the CLI spells the choice."""
+    return ", ".join(options_taking(field))
+
+
+def _applies_to(field: str) -> str:
+    """The message for a keyword given to a method whose options lack it."""
+    return f"{{param}} applies to --method {_methods_taking(field)}"
+
+
+def _method_options(
+    method: MethodName,
+    keywords: dict[str, Any],
+    options: ExactOptions | ISOptions | None,
+    given: dict[str, Any],
+) -> ExactOptions | ISOptions:
+    """The method's options: from ``keywords`` (its fields), or ``options`` as given.
+
+    Raises:
+        OptionError: ``options`` of another method's type, or beside keywords that
+            set options too (``given``: those keywords, left at their defaults or not).
+    """
+    entry = METHODS[method]
+    if options is None:
+        built: ExactOptions | ISOptions = entry.options(**keywords)
+        return built
+    if not isinstance(options, entry.options):
+        raise OptionError(
+            f"{{param}} must be {entry.options.__name__} for method '{method}', "
+            f"got {type(options).__name__}",
+            parameter="options",
+        )
+    defaults = {"estimate": "map", "beam": None, "samples": 10_000, "seed": 0}
+    if any(given[k] != defaults[k] for k in defaults):
+        raise OptionError(
+            "{param} replaces estimate, beam, samples and seed: give them in it",
+            parameter="options",
+        )
+    return options
 
 
 def _names_options(

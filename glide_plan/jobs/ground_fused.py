@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from glide_plan.jobs.ground_demo import GroundResult, load_fixations, task_record, write_grounded
 from glide_plan.task.loading import Task
-from grounding.methods.fusion import FusedGrounding, ground_demos
+from grounding.methods.fusion import FusedGrounding, FusionOptions, ground_demos
 from grounding.model.instances import key_name
 from grounding.model.params import ModelParams
 from grounding.priors.known_places import places_for
@@ -93,9 +93,8 @@ def ground_several(
     programs = [load_fixations(f, table) for f in fixations]
     # with known places, each demo's gaze offset against them is removed (it aligns
     # the demos' frames: bench_gaipat, fusion with and without it)
-    fused = ground_demos(
-        programs, [task.plan_set], model_params, known, beam=beam, calibrate=known is not None
-    )
+    options = FusionOptions(places=known, beam=beam, calibrate=known is not None)
+    fused = ground_demos(programs, [task.plan_set], model_params, options)
     geometry = GeometryRecord(
         default_size_m=task.geometry.default_size_m, sizes_m=task.geometry.sizes_m
     )

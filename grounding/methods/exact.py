@@ -66,6 +66,7 @@ def ground_exact(
         symmetry: see :class:`ExactOptions`.
 
     Raises:
+        OptionError: ``estimate`` is neither ``"map"`` nor ``"posterior"``.
         GroundingError: fewer usable fixations than segments, no split of them
             meets the minimum durations (``min_item_s``, ``min_head_s``), or the
             exact plan posterior needs too many states (use ``beam``).
@@ -84,11 +85,8 @@ def run_exact(
     """:func:`ground_exact` with its options as one :class:`ExactOptions`.
 
     Raises:
-        ValueError: ``options.estimate`` is neither ``"map"`` nor ``"posterior"``.
         GroundingError: as :func:`ground_exact`.
     """
-    if options.estimate not in ("map", "posterior"):
-        raise ValueError("estimate must be 'map' or 'posterior'")
     from grounding.priors.known_places import as_seen
 
     given = options.places

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Literal
 
 from grounding.model.instances import SegmentSummary
 from grounding.posterior.plan_posterior import InstanceEvidence
+from perception.errors import OptionError
 
 if TYPE_CHECKING:
     from grounding.methods.step_segments import LookPrior
@@ -25,6 +26,9 @@ EvidenceHook = Callable[[InstanceEvidence, SegmentSummary], InstanceEvidence]
 @dataclass(frozen=True, eq=False)
 class ExactOptions:
     """The exact method's options (:func:`~grounding.methods.exact.ground_exact`: as keywords).
+
+    Raises:
+        OptionError: ``estimate`` is neither ``"map"`` nor ``"posterior"``.
 
     Attributes:
         estimate: ``"map"`` (instances from the MAP segmentation) or
@@ -59,3 +63,10 @@ class ExactOptions:
     places: KnownPlaces | None = None
     look_prior: LookPrior | None = None
     symmetry: ObjectSymmetry | None = None
+
+    def __post_init__(self) -> None:
+        if self.estimate not in ("map", "posterior"):
+            raise OptionError(
+                f"{{param}} must be 'map' or 'posterior', got '{self.estimate}'",
+                parameter="estimate",
+            )

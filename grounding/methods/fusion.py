@@ -289,16 +289,34 @@ class FusedGrounding:
     rounds: int
 
 
+@dataclass(frozen=True, eq=False)
+class FusionOptions:
+    """How several demonstrations of one scene are grounded jointly (:func:`ground_demos`).
+
+    Attributes:
+        places: the task's known places.
+        joint: ground each demonstration again given the others (``False``: the
+            separate groundings, fused).
+        look_sigma_m: spread of a look's fixations about its place (m).
+        look_weight: share of a look's fixations near its place.
+        beam: as :class:`~grounding.methods.exact_options.ExactOptions`.
+        calibrate: measure and remove each demonstration's gaze offset against the
+            known places (:func:`refine`).
+    """
+
+    places: KnownPlaces | None = None
+    joint: bool = True
+    look_sigma_m: float = LOOK_SIGMA_M
+    look_weight: float = LOOK_WEIGHT
+    beam: int | None = None
+    calibrate: bool = False
+
+
 def ground_demos(
     programs: Sequence[FixationProgram],
     plan_sets: Sequence[PlanSet],
     params: ModelParams = ROBUST,
-    places: KnownPlaces | None = None,
-    joint: bool = True,
-    look_sigma_m: float = LOOK_SIGMA_M,
-    look_weight: float = LOOK_WEIGHT,
-    beam: int | None = None,
-    calibrate: bool = False,
+    options: FusionOptions | None = None,
 ) -> FusedGrounding:
     """Ground several demonstrations of one task in one scene jointly.
 
@@ -307,19 +325,16 @@ def ground_demos(
         plan_sets: each demonstration's P_T (the same task: one plan set may be
             given for all, or one per demonstration).
         params: the model.
-        places: the task's known places.
-        joint: ground each demonstration again given the others (``False``: the
-            separate groundings, fused).
-        look_sigma_m: spread of a look's fixations about its place (m).
-        look_weight: share of a look's fixations near its place.
-        beam: as :func:`~grounding.methods.exact.ground_exact`.
-        calibrate: measure and remove each demonstration's gaze offset against the
-            known places (:func:`refine`).
+        options: known places, joint or separate, look priors, beam, calibration
+            (:class:`FusionOptions`; default: joint, no known places).
 
     Raises:
         ValueError: no programs, or a number of plan sets that is neither 1 nor one
             per program.
     """
+    opts = options if options is not None else FusionOptions()
+    places, look_sigma_m, look_weight = opts.places, opts.look_sigma_m, opts.look_weight
+    beam, calibrate = opts.beam, opts.calibrate
     if not programs:
         raise ValueError("no demonstrations to ground")
     if len(plan_sets) not in (1, len(programs)):
@@ -331,7 +346,7 @@ def ground_demos(
     ]
     groundings = alone
     done = 0
-    if joint and len(programs) > 1:
+    if opts.joint and len(programs) > 1:
         groundings = [
             ground_with_others(
                 program,

@@ -8,6 +8,7 @@ boundaries, then a Gaussian with diagonal covariance per item of interest.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -21,6 +22,21 @@ from grounding.posterior.plan_posterior import PlanScore
 from grounding.segmentation.feasibility import check_length
 from grounding.segmentation.segment_bounds import item_weights, labels_from_bounds
 from perception.fixations.program import FixationProgram
+
+
+@dataclass(frozen=True)
+class ISOptions:
+    """The importance-sampling method's options (:func:`ground_is` takes them as keywords).
+
+    Attributes:
+        n_samples: N_samples, the number of importance samples.
+        seed: seed of the sampler.
+        top_k: plans kept in the posterior summary (by summed weight).
+    """
+
+    n_samples: int = 10_000
+    seed: int = 0
+    top_k: int = 5
 
 
 def ground_is(
@@ -38,14 +54,30 @@ def ground_is(
         program: the fixation program.
         plan_set: P_T.
         params: the likelihood (default: the paper's).
-        n_samples: N_samples.
-        seed: seed of the sampler.
-        top_k: plans kept in the posterior summary (by summed weight).
+        n_samples: see :class:`ISOptions`.
+        seed: see :class:`ISOptions`.
+        top_k: see :class:`ISOptions`.
         progress: called as ``progress(done, total)`` every chunk of samples.
 
     Raises:
         GroundingError: fewer usable fixations than segments.
     """
+    return run_is(program, plan_set, params, ISOptions(n_samples, seed, top_k), progress)
+
+
+def run_is(
+    program: FixationProgram,
+    plan_set: PlanSet,
+    params: ModelParams,
+    options: ISOptions,
+    progress: Progress | None = None,
+) -> Grounding:
+    """:func:`ground_is` with its options as one :class:`ISOptions` (as the registry calls it).
+
+    Raises:
+        GroundingError: fewer usable fixations than segments.
+    """
+    n_samples, seed, top_k = options.n_samples, options.seed, options.top_k
     rng = np.random.default_rng(seed)
     check_length(program, max(plan_set.plan_lengths()))
     program = prepare(program, params)

@@ -216,7 +216,7 @@ def places_for(
     problem: str | Path,
     plan_set: PlanSet,
     places: str | Path | None = None,
-    method: str = "exact",
+    used: bool = True,
 ) -> KnownPlaces | None:
     """The known places a grounding of ``problem`` uses: ``places``, else the problem's own.
 
@@ -225,18 +225,20 @@ def places_for(
             :func:`places_path`).
         plan_set: its P_T (the places are checked against it).
         places: a known-places file to use instead.
-        method: the inference method (only ``exact`` uses known places).
+        used: whether the inference method grounds with known places (the exact
+            method does); ``False``: none are read, and a file the problem has is
+            named in a warning.
 
     Raises:
         InputFileError: a bad known-places file (one line naming it).
-        OptionError: ``places`` given with a method other than ``exact``.
+        OptionError: ``places`` given while ``used`` is ``False``.
     """
     path = Path(places) if places is not None else places_path(problem)
     if path is None:
         return None
-    if method != "exact":
+    if not used:
         if places is not None:
-            raise OptionError("--places applies to --method exact")
+            raise OptionError("{param} is not used by this method", parameter="places")
         logger.warning("%s: known places are used by the exact method only", path)
         return None
     known = read_places(path)

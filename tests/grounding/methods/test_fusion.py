@@ -9,7 +9,7 @@ from glide_plan.task.loading import load_task
 from grounding.demos.simulator import SimConfig, SimulatedDemo, random_layout, simulate
 from grounding.demos.simulator import symbols_needing_places as symbols
 from grounding.methods.exact import ground_exact
-from grounding.methods.fusion import fuse_instances, ground_demos
+from grounding.methods.fusion import FusionOptions, fuse_instances, ground_demos
 from grounding.posterior.grounding_result import Grounding
 from grounding.priors.known_places import KnownPlace, KnownPlaces
 from perception.fixations.program import FixationProgram
@@ -80,7 +80,7 @@ def test_a_look_one_demo_cannot_place_is_placed_by_the_other() -> None:
     plan_set = task.plan_set
     alone = ground_exact(a, plan_set, places=places)
     assert np.linalg.norm(pick_of(alone, "red-1") - layout["red-1"]) > 0.10
-    fused = ground_demos([a, b], [plan_set], places=places)
+    fused = ground_demos([a, b], [plan_set], options=FusionOptions(places=places))
     assert fused.rounds == 1 and len(fused.groundings) == 2
     red = np.asarray(fused.instances[("red-1", 0)].xy_m)
     assert np.linalg.norm(red - layout["red-1"]) < 0.10
