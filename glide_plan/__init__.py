@@ -59,7 +59,7 @@ _API = {
     "ground": "glide_plan.jobs.ground_demo",
     "load_fixations": "glide_plan.jobs.ground_demo",
     "write_grounded": "glide_plan.jobs.ground_demo",
-    "read_grounded": "glide_plan.jobs.ground_demo",
+    "read_grounded": "grounding.report.grounded_plan",
     "simulate_demo": "glide_plan.jobs.demo_jobs",
     "evaluate": "glide_plan.jobs.demo_jobs",
     "fit": "glide_plan.jobs.demo_jobs",
@@ -121,19 +121,13 @@ if TYPE_CHECKING:
     from glide_plan.execution.backends import ExecutionReport, execute
     from glide_plan.execution.targets import TargetPlan, make_targets
     from glide_plan.jobs.demo_jobs import evaluate, fit, simulate_demo
-    from glide_plan.jobs.ground_demo import (
-        GroundResult,
-        ground,
-        load_fixations,
-        read_grounded,
-        write_grounded,
-    )
+    from glide_plan.jobs.ground_demo import GroundResult, ground, load_fixations, write_grounded
     from glide_plan.learning.appearance_job import learn_appearances, write_learnt
     from glide_plan.task.loading import Task, load_task
     from glide_plan.task.object_geometry import Geometry
     from grounding.demos.simulator import SimConfig
     from grounding.model.params import ModelParams
-    from grounding.report.grounded_plan import GroundedPlan
+    from grounding.report.grounded_plan import GroundedPlan, read_grounded
     from perception.errors import GlideError
     from perception.fixations.program import FixationProgram
     from perception.geometry.table import CircleTable, RectTable

@@ -4,7 +4,8 @@
 arrays, or a :class:`~perception.fixations.program.FixationProgram`), runs an inference
 method and returns the in-memory result with the file model the CLI writes.
 :func:`write_grounded` writes that file (its task paths relative to the file's
-folder, so the pair can move together) and, with it, the figure.
+folder, so the pair can move together) and, with it, the figure;
+:func:`~grounding.report.grounded_plan.read_grounded` reads it back.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from typing import Any, Literal
 import numpy as np
 
 from glide_plan.task.loading import Task
-from grounding.demos.demo_folder import relative_to, resolve
+from grounding.demos.demo_folder import relative_to
 from grounding.methods.exact_options import Estimate, ExactOptions
 from grounding.methods.importance_sampling import ISOptions
 from grounding.methods.registry import METHODS, MethodName, options_taking
@@ -29,7 +30,7 @@ from grounding.report.grounded_plan import GeometryRecord, GroundedPlan, TaskRec
 from perception.errors import OptionError
 from perception.fixations.program import FixationProgram, fixations_from_arrays, read_fixations
 from perception.geometry.table import TableOutline
-from perception.io.files import atomic_write_bytes, atomic_write_text, read_json_model
+from perception.io.files import atomic_write_bytes, atomic_write_text
 
 Progress = Callable[[int, int], None]
 
@@ -349,26 +350,3 @@ def write_grounded(
                 Path(figure).unlink(missing_ok=True)
             raise
     return text
-
-
-def read_grounded(path: str | Path) -> GroundedPlan:
-    """Read a grounded-plan file, its task paths resolved against the file's folder.
-
-    Raises:
-        InputFileError: missing, not JSON, or not a grounded plan.
-    """
-    model = read_json_model(path, GroundedPlan, "grounded plan")
-    folder = Path(path).resolve().parent
-    t = model.task
-
-    def absolute(p: str | None) -> str | None:
-        return None if p is None else str(resolve(p, folder))
-
-    record = TaskRecord(
-        domain=str(resolve(t.domain, folder)),
-        problem=str(resolve(t.problem, folder)),
-        roles=str(resolve(t.roles, folder)),
-        geometry=absolute(t.geometry),
-        params=absolute(t.params),
-    )
-    return model.model_copy(update={"task": record})

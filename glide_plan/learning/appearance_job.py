@@ -33,8 +33,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from glide_plan.execution.targets import make_targets, sizes_of
-from glide_plan.jobs.ground_demo import read_grounded
-from grounding.report.grounded_plan import GroundedPlan
+from grounding.report.grounded_plan import GroundedPlan, read_grounded
 from perception.appearance.crops import AppearanceError
 from perception.appearance.instance_learning import (
     COLOUR_CLASSES,

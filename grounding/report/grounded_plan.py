@@ -1,20 +1,24 @@
 """The grounded-plan file: a pydantic model with a published JSON schema.
 
-``glide ground`` writes it; ``glide execute`` (the robot side) reads it. Lengths are
+``glide ground`` writes it; ``glide execute`` (the robot side) reads it with
+:func:`read_grounded` (its task paths resolved against the file's folder). Lengths are
 metres and times seconds in the table frame of the fixation program.
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, Field, model_validator
 
+from grounding.demos.demo_folder import resolve
 from grounding.model.instances import key_name
 from grounding.posterior.grounding_result import Grounding
 from perception.geometry.table import CircleTable
+from perception.io.files import read_json_model
 from perception.io.validation import (
     FILE_MODEL,
     MAX_COORD_M,
@@ -313,3 +317,26 @@ def _jsonable(details: dict[str, Any]) -> dict[str, Any]:
     for k, v in details.items():
         out[k] = v.tolist() if isinstance(v, np.ndarray) else v
     return out
+
+
+def read_grounded(path: str | Path) -> GroundedPlan:
+    """Read a grounded-plan file, its task paths resolved against the file's folder.
+
+    Raises:
+        InputFileError: missing, not JSON, or not a grounded plan.
+    """
+    model = read_json_model(path, GroundedPlan, "grounded plan")
+    folder = Path(path).resolve().parent
+    t = model.task
+
+    def absolute(p: str | None) -> str | None:
+        return None if p is None else str(resolve(p, folder))
+
+    record = TaskRecord(
+        domain=str(resolve(t.domain, folder)),
+        problem=str(resolve(t.problem, folder)),
+        roles=str(resolve(t.roles, folder)),
+        geometry=absolute(t.geometry),
+        params=absolute(t.params),
+    )
+    return model.model_copy(update={"task": record})

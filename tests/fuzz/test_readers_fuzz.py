@@ -191,7 +191,7 @@ def _read_scene(path: Path) -> Any:
 
 
 def _read_grounded(path: Path) -> Any:
-    from glide_plan.jobs.ground_demo import read_grounded
+    from grounding.report.grounded_plan import read_grounded
 
     return read_grounded(path)
 

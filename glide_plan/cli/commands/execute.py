@@ -76,8 +76,8 @@ def execute(
 
     from glide_plan.execution.backends import execute as run_targets
     from glide_plan.execution.targets import make_targets, parse_table_pose, sizes_of
-    from glide_plan.jobs.ground_demo import read_grounded
     from grounding.demos.demo_folder import read_scene
+    from grounding.report.grounded_plan import read_grounded
 
     plan_file = read_grounded(grounded)
     targets = make_targets(

@@ -13,11 +13,11 @@ from glide_plan.cli.app import app
 from glide_plan.execution.backends import get_backend
 from glide_plan.execution.targets import ExecutorError, make_targets, parse_table_pose
 from glide_plan.jobs.demo_jobs import simulate_demo
-from glide_plan.jobs.ground_demo import ground, read_grounded
+from glide_plan.jobs.ground_demo import ground
 from glide_plan.task.loading import load_task
 from grounding.demos.demo_folder import read_scene
 from grounding.demos.simulator import SimConfig
-from grounding.report.grounded_plan import GroundedPlan
+from grounding.report.grounded_plan import GroundedPlan, read_grounded
 from perception.geometry.table import CircleTable
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
