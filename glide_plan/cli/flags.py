@@ -14,7 +14,12 @@ from perception.errors import GlideError
 _PERCEPTION: dict[str, str] = {}
 
 # Parameters of grounding's API, by the option that sets them.
-_GROUNDING: dict[str, str] = {}
+_GROUNDING: dict[str, str] = {
+    "beam": "--beam N",
+    "estimate": "--estimate",
+    "method": "--method",
+    "places": "--places",
+}
 
 # Parameters of glide_plan's jobs and task loading, by the option that sets them.
 _GLIDE_PLAN: dict[str, str] = {}

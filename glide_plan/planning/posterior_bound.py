@@ -50,7 +50,7 @@ def refuse_if_too_large(
 
     Raises:
         GroundingError: the exact plan posterior needs more than its bound of merged
-            states (the message names ``--beam``).
+            states (the message names ``beam``, which the CLI shows as ``--beam``).
         InfeasibleSegmentation: fewer fixations than the shortest plan has segments.
         OptionError: ``--places`` with ``--no-places``.
         UnsolvableError: the task's plan has no steps.
@@ -78,5 +78,5 @@ def refuse_if_too_large(
     try:
         state_lattice(plan_set, shortest, DEFAULT_MAX_STATES)
     except PosteriorTooLarge as err:
-        raise GroundingError(err.message, program.source) from err
+        raise GroundingError(err.template, program.source, parameter=err.parameter) from err
     return program

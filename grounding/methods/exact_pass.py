@@ -105,7 +105,7 @@ def ground_once(
                 lattice=lattices[length],
             )
         except PosteriorTooLarge as err:
-            raise GroundingError(err.message, program.source) from err
+            raise GroundingError(err.template, program.source, parameter=err.parameter) from err
         per_length.append((seg, summary, post))
         if progress is not None:
             progress((i + 1) * 1000 // len(lengths), 1000)
@@ -143,7 +143,7 @@ def _lattices(
                     plan_set, length, DEFAULT_MAX_STATES if beam is None else None
                 )
             except PosteriorTooLarge as err:
-                raise GroundingError(err.message, program.source) from err
+                raise GroundingError(err.template, program.source, parameter=err.parameter) from err
     return lattices
 
 

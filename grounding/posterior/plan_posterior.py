@@ -150,18 +150,22 @@ class PlanPosterior:
 _NONE = -1
 
 
-def _too_large(num_plans: int, max_states: int, counted: StateCount | None = None) -> str:
+def _too_large(
+    num_plans: int, max_states: int, counted: StateCount | None = None
+) -> PosteriorTooLarge:
+    """The refusal of a pass past ``max_states``: it names ``beam``, which makes one fit."""
     where = ""
     if counted is not None:
         where = (
             f"counted on the plan graph before any evidence: {counted.states:,} by step "
             f"{counted.depth} of {counted.length}; "
         )
-    return (
+    return PosteriorTooLarge(
         f"the posterior over {num_plans:,} plans needs more than "
         f"{max_states:,} partial-plan states ({where}steps share instances in too many "
-        "ways); ground with --beam N (approximate, e.g. 10), --method is, or a task with "
-        "fewer shared locations"
+        "ways); ground with {param} (approximate, e.g. 10), the 'is' method, or a task "
+        "with fewer shared locations",
+        parameter="beam",
     )
 
 
@@ -210,7 +214,7 @@ def state_lattice(
     Raises:
         PosteriorTooLarge: the exact pass would visit more than ``max_states``
             merged states, counted on the plan graph alone (the message names
-            ``--beam`` and the count so far).
+            ``beam`` and the count so far).
 
     Returns:
         The lattice to hand to :func:`plan_posterior` (``lattice=``), which then does
@@ -224,7 +228,7 @@ def state_lattice(
     if max_states is not None:
         counted = lattice.count_states(max_states)
         if not counted.complete:
-            raise PosteriorTooLarge(_too_large(plan_set.count(), max_states, counted))
+            raise _too_large(plan_set.count(), max_states, counted)
     return lattice
 
 
@@ -297,7 +301,7 @@ def plan_posterior(
     if beam is None and wanted is None:
         counted = lattice.count_states(max_states)
         if not counted.complete:
-            raise PosteriorTooLarge(_too_large(plan_set.count(), max_states, counted))
+            raise _too_large(plan_set.count(), max_states, counted)
         found = lattice.exact_transitions()
         exact = None if found is None else found[0]
     elif beam is None and wanted is not None:  # the MAP class: from the counted lattice
@@ -324,7 +328,7 @@ def plan_posterior(
                 pruned = True
         num_states += pass_.num_states
         if beam is None and num_states > max_states:
-            raise PosteriorTooLarge(_too_large(plan_set.count(), max_states))
+            raise _too_large(plan_set.count(), max_states)
         if pass_.num_states == 0:
             break
     if progress is not None:

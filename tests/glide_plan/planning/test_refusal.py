@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 from conftest import DOMAINS, ROOT, run_glide
 
+from glide_plan.cli.flags import message_for
 from glide_plan.task.loading import load_task
 from grounding.methods import exact
 from grounding.posterior.state_lattice import forget_lattices
@@ -37,12 +38,12 @@ def test_refusal_names_beam_and_the_count_and_writes_nothing(demo10: Path, tmp_p
     assert "needs more than 300,000 partial-plan states (counted on the plan graph" in line
     assert "by step" in line and "ground with --beam N" in line
     assert not out.exists()
-    # word for word what the exact pass itself says
+    # word for word what the exact pass itself says, its parameter shown as the option
     task = load_task(None, SORT10)
     forget_lattices()
     with pytest.raises(exact.GroundingError) as err:
         exact.ground_exact(read_fixations(demo10, CircleTable(0.6)), task.plan_set)
-    assert line == f"glide: {err.value}"
+    assert line == f"glide: {message_for(err.value)}"
 
 
 def test_refusal_comes_before_the_grounding_stack_is_loaded(demo10: Path, tmp_path: Path) -> None:

@@ -298,7 +298,7 @@ def test_posterior_too_large_is_a_clear_error() -> None:
     with pytest.raises(
         PosteriorTooLarge,
         match=r"the posterior over 720 plans needs more than 10 partial-plan states .*"
-        r"--beam N \(approximate, e\.g\. 10\), --method is",
+        r"beam= \(approximate, e\.g\. 10\), the 'is' method",
     ):
         plan_posterior(graph, 12, GroupEvidence(summary, 0.02, TABLE.area_m2), max_states=10)
 

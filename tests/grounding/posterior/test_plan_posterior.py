@@ -188,7 +188,7 @@ def test_a_pass_past_its_bound_refuses_before_any_evidence() -> None:
         PosteriorTooLarge,
         match=r"^the posterior over 720 plans needs more than 100 partial-plan states \("
         r"counted on the plan graph before any evidence: [0-9,]+ by step \d+ of 12; .*"
-        r"ground with --beam N \(approximate, e\.g\. 10\)",
+        r"ground with beam= \(approximate, e\.g\. 10\)",
     ):
         plan_posterior(graph, 12, evidence, max_states=100)
     assert evidence.calls == 0
@@ -212,7 +212,7 @@ def test_ground_exact_refuses_before_segmenting(monkeypatch: pytest.MonkeyPatch)
 
     monkeypatch.setattr(exact_pass, "DEFAULT_MAX_STATES", 100)
     monkeypatch.setattr(exact_pass, "segment_length", no_segmentation)
-    with pytest.raises(exact.GroundingError, match=r"demo\.csv: .*--beam N"):
+    with pytest.raises(exact.GroundingError, match=r"demo\.csv: .*ground with beam= "):
         exact.ground_exact(program, graph)
 
 
