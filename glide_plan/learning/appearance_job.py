@@ -30,7 +30,6 @@ import numpy as np
 
 from glide_plan.errors import LearnError
 from glide_plan.execution.targets import make_targets, sizes_of
-from glide_plan.jobs.ground_demo import read_grounded
 from glide_plan.learning.learnt_file import (
     APPEARANCES_FILENAME,
     GoalObject,
@@ -39,7 +38,7 @@ from glide_plan.learning.learnt_file import (
     LearntAppearances,
     LearntInstance,
 )
-from grounding.report.grounded_plan import GroundedPlan
+from grounding.report.grounded_plan import GroundedPlan, read_grounded
 from perception.appearance.crops import AppearanceError
 from perception.appearance.instance_learning import (
     COLOUR_CLASSES,

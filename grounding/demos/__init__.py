@@ -1,4 +1,4 @@
-"""Simulated demonstrations, demo folders, scoring, and fitting the model to labelled demos.
+"""Demonstration folders: the simulator, reading truth, scoring and fitting the model to demos.
 
-It may import every grounding part but report.
+May import perception and every grounding subpackage but report.
 """

@@ -1,5 +1,4 @@
-"""The grounding methods, their registry and the result they return.
+"""The inference methods (exact, importance sampling, fusion of demonstrations) and their registry.
 
-Exact, importance sampling and fusion, each with its options. It may import grounding's errors,
-model, segmentation, posterior and priors.
+May import perception, grounding.errors, model, segmentation, posterior and priors.
 """

@@ -1,6 +1,4 @@
-"""The fixation model.
+"""The generative model: parameters, likelihood, instances, the plan-set protocol, preparation.
 
-Its parameters, likelihoods, resampling, despiking, instances, the plan protocol.
-
-The bottom of grounding: it imports only grounding.errors and perception.
+May import perception and grounding.errors only.
 """

@@ -1,6 +1,4 @@
-"""The exact plan posterior over P_T.
+"""The posterior over plans given the segments, task symmetry, and the Grounding result.
 
-The merged-state lattice and the symmetry of interchangeable objects.
-
-It may import grounding's errors and model.
+May import perception, grounding.errors, model and segmentation (never priors or methods).
 """

@@ -1,6 +1,4 @@
-"""Priors beyond the paper.
+"""Priors beyond gaze: known places, step durations, appearance, calibration, self-refinement.
 
-Known places, declared attributes, calibration, pick looks, durations, self-refinement.
-
-It may import grounding's errors, model, segmentation and posterior.
+May import perception, grounding.errors, model, segmentation, posterior; never methods.
 """

@@ -1,4 +1,4 @@
-"""The grounded plan's file (write and read) and its figures.
+"""What a grounding is written as: the grounded-plan file model and its figure.
 
-The top of grounding: it may import every other grounding part.
+May import perception and every other grounding subpackage.
 """

@@ -1,6 +1,4 @@
-"""Splitting a fixation program into segments.
+"""Segment boundaries: the segment chain, glances within transitions, bounds to labels/weights.
 
-The segment chain and graph, searching glances, feasibility checks.
-
-It may import grounding's errors and model.
+May import perception, grounding.errors and grounding.model (never a later subpackage).
 """

@@ -14,6 +14,7 @@ import pytest
 from support.paths import DOMAINS, ROOT
 
 import grounding.methods.exact as exact
+import grounding.methods.exact_pass as exact_pass
 from glide_plan.task.loading import load_task
 from grounding.demos.scoring import partition
 from grounding.demos.simulator import SimConfig, simulate
@@ -187,7 +188,7 @@ def test_a_pass_past_its_bound_refuses_before_any_evidence() -> None:
         PosteriorTooLarge,
         match=r"^the posterior over 720 plans needs more than 100 partial-plan states \("
         r"counted on the plan graph before any evidence: [0-9,]+ by step \d+ of 12; .*"
-        r"ground with --beam N \(approximate, e\.g\. 10\)",
+        r"ground with beam= \(approximate, e\.g\. 10\)",
     ):
         plan_posterior(graph, 12, evidence, max_states=100)
     assert evidence.calls == 0
@@ -209,9 +210,9 @@ def test_ground_exact_refuses_before_segmenting(monkeypatch: pytest.MonkeyPatch)
     def no_segmentation(*args: object, **kwargs: object) -> None:
         raise AssertionError("segmented before refusing")
 
-    monkeypatch.setattr(exact, "DEFAULT_MAX_STATES", 100)
-    monkeypatch.setattr(exact, "_segment", no_segmentation)
-    with pytest.raises(exact.GroundingError, match=r"demo\.csv: .*--beam N"):
+    monkeypatch.setattr(exact_pass, "DEFAULT_MAX_STATES", 100)
+    monkeypatch.setattr(exact_pass, "segment_length", no_segmentation)
+    with pytest.raises(exact.GroundingError, match=r"demo\.csv: .*ground with beam= "):
         exact.ground_exact(program, graph)
 
 
