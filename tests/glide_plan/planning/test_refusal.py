@@ -56,8 +56,9 @@ def test_refusal_comes_before_the_grounding_stack_is_loaded(demo10: Path, tmp_pa
         "except SystemExit:\n"
         "    pass\n"
         "print(json.dumps(sorted(m for m in ('glide_plan.jobs.ground_demo', 'grounding.methods.exact', "
-        "'grounding.segmentation.segment_chain', 'pydantic') if m in sys.modules)), file=sys.stderr)\n"
+        "'grounding.segmentation.segment_chain') if m in sys.modules)), file=sys.stderr)\n"
     )
+    # (pydantic is not in the list: typer's own option conversion imports it)
     args = ["ground", str(demo10), "-p", str(SORT10), "--table-radius", "0.6"]
     args += ["--out", str(tmp_path / "g.json")]
     done = subprocess.run(

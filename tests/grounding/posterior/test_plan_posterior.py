@@ -1,17 +1,15 @@
-"""The layered plan posterior against the former pass, kept in ``benchmarks/``."""
+"""The layered plan posterior against the reference pass of ``tests/support``."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
 from collections.abc import Sequence
-from types import ModuleType
 from typing import Any
 
 import numpy as np
 import pytest
-from support.paths import DOMAINS, ROOT
+from support import reference_posterior as REFERENCE
+from support.paths import DOMAINS
 
 import grounding.methods.exact as exact
 import grounding.methods.exact_pass as exact_pass
@@ -34,18 +32,6 @@ from perception.geometry.table import CircleTable
 
 TABLE = CircleTable(0.6)
 
-
-def _former() -> ModuleType:
-    path = ROOT / "benchmarks" / "plan_posterior_before.py"
-    spec = importlib.util.spec_from_file_location("plan_posterior_before", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up
-    spec.loader.exec_module(module)
-    return module
-
-
-BEFORE = _former()
 
 TASKS = [
     "sort:sort-3",
@@ -86,11 +72,11 @@ def _score(evidence: GroupEvidence, steps: Sequence[Step]) -> float:
 
 
 def _assert_same(
-    old: PlanPosterior, new: PlanPosterior, every: dict[tuple[Step, ...], tuple[float, int]]
+    old: REFERENCE.PlanPosterior, new: PlanPosterior, every: dict[tuple[Step, ...], tuple[float, int]]
 ) -> None:
     """``new`` equals ``old``; its best plans are the best of ``every`` plan.
 
-    ``every``: each plan's score (from the former pass) and its place in the plan
+    ``every``: each plan's score (from the reference pass) and its place in the plan
     graph's order. Ties of equal score go to the plan listed first.
     """
     assert new.num_plans == old.num_plans
@@ -106,42 +92,42 @@ def _assert_same(
 
 
 def _every(graph, length, evidence, **kwargs) -> dict[tuple[Step, ...], tuple[float, int]]:  # type: ignore[no-untyped-def]
-    """Every plan's score from the former pass, and its index in the plan graph's order."""
+    """Every plan's score from the reference pass, and its index in the plan graph's order."""
     order = {tuple(p): i for i, p in enumerate(graph.iter_plans())}
-    listed = BEFORE.plan_posterior(graph, length, evidence, top_k=len(order) + 1, **kwargs)
+    listed = REFERENCE.plan_posterior(graph, length, evidence, top_k=len(order) + 1, **kwargs)
     return {p.steps: (p.score, order[p.steps]) for p in listed.top}
 
 
 @pytest.mark.parametrize("name", TASKS)
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_the_pass_equals_the_former_pass(name: str, seed: int) -> None:
+def test_the_pass_equals_the_reference_pass(name: str, seed: int) -> None:
     graph = _graph(name)
     length = graph.plan_lengths()[0]
     evidence = _evidence(length, seed)
     every = _every(graph, length, evidence)
     for top_k in (1, 5, 40):
-        old = BEFORE.plan_posterior(graph, length, evidence, top_k=top_k)
+        old = REFERENCE.plan_posterior(graph, length, evidence, top_k=top_k)
         new = plan_posterior(graph, length, evidence, top_k=top_k)
         _assert_same(old, new, every)
     # the MAP plan's class, as ground_exact asks for it
     plan = new.top[0].steps
-    old = BEFORE.plan_posterior(graph, length, evidence, top_k=1, same_groups_as=plan)
+    old = REFERENCE.plan_posterior(graph, length, evidence, top_k=1, same_groups_as=plan)
     new = plan_posterior(graph, length, evidence, top_k=1, same_groups_as=plan)
     _assert_same(old, new, _every(graph, length, evidence, same_groups_as=plan))
     assert new.num_plans >= 1
 
 
 @pytest.mark.parametrize("seed", [0, 1])
-def test_known_places_and_filters_equal_the_former_pass(seed: int) -> None:
+def test_known_places_and_filters_equal_the_reference_pass(seed: int) -> None:
     graph = _graph("sort:sort-5")
     evidence = _evidence(10, seed, known=True)
     for accept in (None, lambda j, s: not (j == 1 and s.location == "red-bin")):
-        old = BEFORE.plan_posterior(graph, 10, evidence, accept=accept)
+        old = REFERENCE.plan_posterior(graph, 10, evidence, accept=accept)
         new = plan_posterior(graph, 10, evidence, accept=accept)
         _assert_same(old, new, _every(graph, 10, evidence, accept=accept))
     # a wide beam prunes nothing and is the exact pass
     wide = plan_posterior(graph, 10, evidence, beam=10_000)
-    old = BEFORE.plan_posterior(graph, 10, evidence, beam=10_000)
+    old = REFERENCE.plan_posterior(graph, 10, evidence, beam=10_000)
     _assert_same(old, wide, _every(graph, 10, evidence))
 
 
@@ -164,7 +150,9 @@ def test_the_state_count_on_the_graph_is_the_pass_s() -> None:
     assert counted.complete and counted.depth == 14
     post = plan_posterior(graph, 14, evidence, lattice=lattice)
     assert (
-        counted.states == post.num_states == BEFORE.plan_posterior(graph, 14, evidence).num_states
+        counted.states
+        == post.num_states
+        == REFERENCE.plan_posterior(graph, 14, evidence).num_states
     )
     with pytest.raises(ValueError, match="the lattice is for 14 steps, not 12"):
         plan_posterior(graph, 12, evidence, lattice=lattice)
@@ -350,7 +338,7 @@ def test_the_map_class_from_a_counted_lattice_equals_expanding_again(name: str) 
     for plan in (best, next(iter(graph.iter_plans()))):
         counted = plan_posterior(graph, length, evidence, same_groups_as=plan, lattice=lattice)
         expanded = plan_posterior(graph, length, evidence, same_groups_as=plan)
-        old = BEFORE.plan_posterior(graph, length, evidence, same_groups_as=plan)
+        old = REFERENCE.plan_posterior(graph, length, evidence, same_groups_as=plan)
         for post in (counted, expanded):
             assert (post.num_plans, post.num_states) == (old.num_plans, old.num_states)
             assert post.log_z == pytest.approx(old.log_z, abs=1e-12)
