@@ -86,10 +86,11 @@ def _check_domain(domain: Any) -> None:
         claim(p, "predicate")
         if not all(_NAME.match(name[1:]) for name, _ in predicate.signature):
             raise NotFast(f"predicate {p}: a parameter is not a PDDL name")
-    for a in domain.actions:
-        claim(a, "action")
     for c in domain.constants:
         claim(c, "object")
+    for a in domain.actions:  # actions have a namespace of their own
+        if not _NAME.match(a):
+            raise NotFast(f"action name {a!r} is not a PDDL name")
     for action in domain.actions.values():
         params = {}
         for name, types in action.signature:
@@ -111,7 +112,7 @@ def _check_domain(domain: Any) -> None:
 
 
 def _check_problem(domain: Any, problem: Any) -> None:
-    taken = {n.lower() for n in (*domain.types, *domain.predicates, *domain.actions)}
+    taken = {n.lower() for n in (*domain.types, *domain.predicates)}
     for name in problem.objects:
         if not _NAME.match(name):
             raise NotFast(f"object name {name!r} is not a PDDL name")

@@ -1,10 +1,20 @@
 """Read a PDDL domain and problem into a validated task.
 
-pyperplan's reader with GLIDE's own checks reads them first (fast,
-:mod:`glide_plan.pddl.fast_reader`); whenever it declines, unified-planning reads them and its
-messages name the fault. Every problem a user can put in the files ends in
+A plain STRIPS task is read by pyperplan's reader with GLIDE's own checks (fast,
+:mod:`glide_plan.pddl.fast_reader`); any other task, and any task that reader declines,
+is read by unified-planning, whose messages name the fault. The ``:requirements`` line
+is not a gate: what the files use decides. unified-planning reads STRIPS, typing,
+negative, disjunctive, existential and universal preconditions, equality, conditional
+effects and action costs; what it reads beyond those (numeric fluents, durative actions,
+timed initial literals) is refused in one line naming the feature
+(:data:`SUPPORTED_FEATURES`). Every problem a user can put in the files ends in
 :class:`PDDLError` with one line naming the file and, for syntax errors, the line and
 column.
+
+Names: types, predicates and objects (constants included) need distinct names, as
+unified-planning requires of the names of a problem; an action's name may also be a
+predicate's, a type's or an object's (PDDL never writes an action where those go), so
+actions are read in a namespace of their own.
 """
 
 from __future__ import annotations
@@ -14,17 +24,56 @@ import logging
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from glide_plan.errors import PDDLError, StripsError
 from glide_plan.pddl.fast_reader import FastParse, NotFast, parse_fast
-from glide_plan.pddl.strips_subset import check_strips_domain, check_strips_problem
+from glide_plan.pddl.strips_subset import (
+    NotStrips,
+    check_strips_domain,
+    check_strips_problem,
+    rewrite_either,
+)
 from perception.errors import InputFileError
 from perception.io.files import MAX_PDDL_BYTES, read_input_text
 
 logger = logging.getLogger(__name__)
 
-#: Requirements the planner grounds (pyperplan handles STRIPS with types).
-SUPPORTED_REQUIREMENTS = frozenset({":strips", ":typing"})
+#: The features of unified-planning's problem kind that GLIDE grounds.
+SUPPORTED_FEATURES = frozenset(
+    {
+        "ACTION_BASED",
+        "FLAT_TYPING",
+        "HIERARCHICAL_TYPING",
+        "NEGATIVE_CONDITIONS",
+        "DISJUNCTIVE_CONDITIONS",
+        "EQUALITIES",
+        "EXISTENTIAL_CONDITIONS",
+        "UNIVERSAL_CONDITIONS",
+        "CONDITIONAL_EFFECTS",
+        "FORALL_EFFECTS",
+        "ACTIONS_COST",
+        "INT_NUMBERS_IN_ACTIONS_COST",
+        "REAL_NUMBERS_IN_ACTIONS_COST",
+        "STATIC_FLUENTS_IN_ACTIONS_COST",
+        "UNDEFINED_INITIAL_NUMERIC",
+    }
+)
+#: How a refused feature is named (unified-planning's feature -> PDDL words).
+_FEATURE_WORDS = {
+    "CONTINUOUS_TIME": "durative actions (:durative-action)",
+    "DISCRETE_TIME": "durative actions (:durative-action)",
+    "TIMED_EFFECTS": "timed initial literals",
+    "TIMED_GOALS": "timed goals",
+    "INT_FLUENTS": "numeric fluents ((:functions ...) beyond (total-cost))",
+    "REAL_FLUENTS": "numeric fluents ((:functions ...) beyond (total-cost))",
+    "NUMERIC_FLUENTS": "numeric fluents ((:functions ...) beyond (total-cost))",
+    "FLUENTS_IN_ACTIONS_COST": "action costs that change during a plan",
+    "TRAJECTORY_CONSTRAINTS": "trajectory constraints (:constraints)",
+    "STATE_INVARIANTS": "state invariants",
+    "PROCESSES": "processes",
+    "EVENTS": "events",
+}
 
 _COMMENT = re.compile(r";[^\n]*")
 _LINE_COL = re.compile(r"line:?\s*(\d+),\s*col:?\s*(\d+)")
@@ -42,6 +91,9 @@ class PddlTask:
         parameters: each action's parameter names (without ``?``) in declaration order.
         fast: pyperplan's parse of the files, when its reader and checks accepted them
             (:mod:`glide_plan.pddl.fast_reader`); ``None`` when unified-planning read them.
+        either: the types each action parameter of an ``(either ...)`` type takes, by
+            ``(action, parameter)`` in lower case
+            (:func:`glide_plan.pddl.strips_subset.rewrite_either`).
 
     """
 
@@ -51,6 +103,9 @@ class PddlTask:
     problem_name: str
     parameters: dict[str, list[str]] = field(hash=False)
     fast: FastParse | None = field(default=None, hash=False, compare=False)
+    either: dict[tuple[str, str], tuple[str, ...]] = field(
+        default_factory=dict, hash=False, compare=False
+    )
 
     @functools.cached_property
     def up_problem(self) -> object:
@@ -77,11 +132,6 @@ def _header_name(text: str, keyword: str) -> str | None:
     return match.group(1).lower() if match else None
 
 
-def _requirements(text: str) -> list[str]:
-    match = re.search(r"\(\s*:requirements([^()]*)\)", _COMMENT.sub("", text), re.I)
-    return match.group(1).lower().split() if match else []
-
-
 def _syntax_message(err: Exception) -> str:
     """One line out of a pyparsing or unified-planning parse error."""
     lineno = getattr(err, "lineno", None)
@@ -100,7 +150,14 @@ def _syntax_message(err: Exception) -> str:
 
 
 def _parse(domain_path: Path, problem_path: Path | None) -> object:
-    """Run unified-planning's reader; map its errors to one line on the right file."""
+    """Run unified-planning's reader; map its errors to one line on the right file.
+
+    Raises:
+        PDDLError: the files cannot be read, use a feature GLIDE does not ground
+            (:data:`SUPPORTED_FEATURES`), or reuse a name.
+    """
+    import warnings
+
     import pyparsing
     from unified_planning.exceptions import UPException
     from unified_planning.io import PDDLReader
@@ -108,11 +165,13 @@ def _parse(domain_path: Path, problem_path: Path | None) -> object:
     from glide_plan.pddl.up_environment import reader_environment
 
     blamed = domain_path if problem_path is None else problem_path
+    domain_text, _ = rewrite_either(_read_text(domain_path, "domain"), domain_path)
+    problem_text = None if problem_path is None else _read_text(problem_path, "problem")
     try:
         reader = PDDLReader(reader_environment())
-        if problem_path is None:
-            return reader.parse_problem(str(domain_path))
-        return reader.parse_problem(str(domain_path), str(problem_path))
+        with warnings.catch_warnings():  # a name shared with an action: checked below
+            warnings.filterwarnings("ignore", message="Name .* already defined")
+            problem = reader.parse_problem_string(domain_text, problem_text)
     except pyparsing.ParseBaseException as err:
         raise PDDLError(f"syntax error at {_syntax_message(err)}", blamed) from err
     except SyntaxError as err:
@@ -125,8 +184,9 @@ def _parse(domain_path: Path, problem_path: Path | None) -> object:
         twice = re.match(r"Name (\S+) already defined!", first)
         if twice:
             first = (
-                f"name '{twice.group(1)}' is defined twice "
-                "(types, objects and predicates need distinct names)"
+                f"name '{twice.group(1)}' is defined twice (two types, two predicates, two "
+                "objects or two actions of one name: unified-planning's rule that the "
+                "elements of one kind have distinct names)"
             )
         raise PDDLError(first, blamed) from err
     except (AssertionError, IndexError, TypeError, AttributeError, ValueError) as err:
@@ -135,6 +195,47 @@ def _parse(domain_path: Path, problem_path: Path | None) -> object:
             f"unified-planning cannot read the file ({type(err).__name__}); check its syntax",
             blamed,
         ) from err
+    _check_names(problem, domain_path)
+    if problem_path is not None:
+        _check_features(problem, domain_path)
+    return problem
+
+
+def _check_names(problem: Any, path: Path) -> None:
+    """Refuse a name given to two of a type, a predicate and an object (not an action's)."""
+    kinds: dict[str, str] = {}
+    named = [
+        *((t.name, "type") for t in problem.user_types),
+        *((f.name, "predicate") for f in problem.fluents),
+        *((o.name, "object") for o in problem.all_objects),
+    ]
+    for name, kind in named:
+        key = name.lower()
+        if key in kinds and kinds[key] != kind:
+            raise PDDLError(
+                f"name '{name}' is both a {kinds[key]} and a {kind}: types, predicates and "
+                "objects need distinct names (unified-planning's rule for the names of a "
+                "problem; only an action may share a name)",
+                path,
+            )
+        kinds[key] = kind
+
+
+def _check_features(problem: Any, path: Path) -> None:
+    """Refuse what unified-planning read but GLIDE does not ground, naming the feature."""
+    features = set(problem.kind.features)
+    if any(type(a).__name__ != "InstantaneousAction" for a in problem.actions):
+        features.add("CONTINUOUS_TIME")
+    unsupported = sorted(features - SUPPORTED_FEATURES)
+    if unsupported:
+        words = [_FEATURE_WORDS.get(f, f.lower().replace("_", " ")) for f in unsupported]
+        named = [w for f, w in zip(unsupported, words, strict=True) if f in _FEATURE_WORDS]
+        first = (named or words)[0]
+        raise PDDLError(
+            f"{first} are not supported: GLIDE enumerates sequential plans of instantaneous "
+            "actions over true/false facts (see docs/guide/tasks.md)",
+            path,
+        )
 
 
 def read_task(domain_path: str | Path, problem_path: str | Path) -> PddlTask:
@@ -149,8 +250,8 @@ def read_task(domain_path: str | Path, problem_path: str | Path) -> PddlTask:
 
     Raises:
         PDDLError: a missing or empty file, a syntax error (with line and column),
-            an undefined name, a ``:domain`` that does not match, or an unsupported
-            requirement.
+            an undefined name, a ``:domain`` that does not match, a reused name, or a
+            feature GLIDE does not ground (named).
 
     """
     domain_path, problem_path = Path(domain_path), Path(problem_path)
@@ -162,13 +263,6 @@ def read_task(domain_path: str | Path, problem_path: str | Path) -> PddlTask:
     problem_name = _header_name(problem_text, "problem")
     if problem_name is None:
         raise PDDLError("not a PDDL problem: no '(define (problem NAME)' header", problem_path)
-    unsupported = [r for r in _requirements(domain_text) if r not in SUPPORTED_REQUIREMENTS]
-    if unsupported:
-        raise PDDLError(
-            f"unsupported requirement {unsupported[0]} (supported: "
-            f"{' '.join(sorted(SUPPORTED_REQUIREMENTS))})",
-            domain_path,
-        )
     wanted = _header_name(problem_text, ":domain")
     if wanted is None:
         raise PDDLError("problem has no '(:domain NAME)'", problem_path)
@@ -177,20 +271,29 @@ def read_task(domain_path: str | Path, problem_path: str | Path) -> PddlTask:
             f"problem is for domain '{wanted}' but {domain_path.name} defines '{domain_name}'",
             problem_path,
         )
-    try:  # what pyperplan cannot ground is named before either reader sees it
+    plain = True
+    try:  # plain STRIPS takes the fast path; faults of any PDDL are named here
         check_strips_domain(domain_text, domain_path)
         check_strips_problem(problem_text, problem_path)
     except StripsError as err:
         raise PDDLError(err.message, err.path) from err
+    except NotStrips as why:
+        logger.debug("not plain STRIPS (%s): reading with unified-planning", why)
+        plain = False
+    if plain:
+        try:
+            fast = parse_fast(domain_text, problem_text)
+        except NotFast as why:
+            logger.debug("pyperplan's reader declined (%s): reading with unified-planning", why)
+        else:
+            logger.debug("read %s / %s with pyperplan", domain_path, problem_path)
+            return PddlTask(
+                domain_path, problem_path, domain_name, problem_name, fast.action_parameters, fast
+            )
     try:
-        fast = parse_fast(domain_text, problem_text)
-    except NotFast as why:
-        logger.debug("pyperplan's reader declined (%s): reading with unified-planning", why)
-    else:
-        logger.debug("read %s / %s with pyperplan", domain_path, problem_path)
-        return PddlTask(
-            domain_path, problem_path, domain_name, problem_name, fast.action_parameters, fast
-        )
+        _, either = rewrite_either(domain_text, domain_path)
+    except StripsError as err:
+        raise PDDLError(err.message, err.path) from err
     try:
         up_problem = _parse(domain_path, problem_path)
     except PDDLError:
@@ -201,6 +304,6 @@ def read_task(domain_path: str | Path, problem_path: str | Path) -> PddlTask:
         action.name: [p.name for p in action.parameters]
         for action in up_problem.actions  # type: ignore[attr-defined]
     }
-    task = PddlTask(domain_path, problem_path, domain_name, problem_name, parameters)
+    task = PddlTask(domain_path, problem_path, domain_name, problem_name, parameters, either=either)
     object.__setattr__(task, "up_problem", up_problem)  # the cached property's value
     return task

@@ -14,21 +14,41 @@ The roles file is a small TOML file a person writes beside ``domain.pddl``
     location = "a"
     looks-at = "location"   # ... and at the destination while placing it
     moves = true            # optional: the action changes where the object is (default)
+
+    [put-down]              # an action with one parameter
+    object = "x"
+    location = { constant = "table" }        # a fixed symbol, not a parameter
+    looks-at = "location"
+
+    [pick]
+    object = "b"
+    location = { precondition = "at-robby" } # the argument of its precondition (at-robby ?r)
+    looks-at = "object"
+
+A role is a parameter name, a ``{ constant = NAME }`` table or a ``{ precondition =
+PREDICATE }`` table; ``location`` may be left out (the step has no location, and the
+person looks at the object).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 from glide_plan.errors import RolesError
+from grounding.model.plan_protocol import Step
 from perception.errors import InputFileError
 from perception.io.files import load_toml
 
 ROLES_FILENAME = "roles.toml"
+#: Where a role's symbol comes from: a parameter, a fixed symbol, a precondition fact.
+RoleKind = Literal["parameter", "constant", "precondition"]
+_REF_KEYS = ("constant", "precondition")
+_PDDL_NAME = re.compile(r"[A-Za-z][-\w]*\Z")
 
 
 @dataclass(frozen=True)
@@ -36,18 +56,26 @@ class ActionRoles:
     """The roles of one action's parameters.
 
     Attributes:
-        object: the parameter naming the object the action handles.
-        location: the parameter naming the location the action uses.
+        object: the parameter naming the object the action handles (or, with
+            ``object_kind``, a fixed symbol or a precondition's predicate).
+        location: the parameter naming the location the action uses, likewise;
+            ``None``: the action has no location.
         looks_at: which of the two the person looks at.
         label: how the step is shown (no spaces or parentheses; ``None``: the action name).
         moves: the action changes where the object is.
+        object_kind: what ``object`` names: a ``"parameter"``, a ``"constant"`` symbol,
+            or a ``"precondition"`` predicate whose fact in the step's precondition
+            gives the symbol (its first argument that is not the object).
+        location_kind: what ``location`` names, likewise.
     """
 
     object: str
-    location: str
+    location: str | None
     looks_at: Literal["object", "location"]
     label: str | None = None
     moves: bool = True
+    object_kind: RoleKind = "parameter"
+    location_kind: RoleKind = "parameter"
 
 
 @dataclass(frozen=True)
@@ -80,11 +108,13 @@ def _plain_entry(entry: dict[str, Any]) -> ActionRoles | None:
     boolean ``moves``; ``tests/glide_plan/test_roles.py`` compares the two), so the
     file model, and its messages, decide every other entry.
     """
-    if not (set(entry) <= _KEYS and {"object", "location", "looks-at"} <= set(entry)):
+    if not (set(entry) <= _KEYS and {"object", "looks-at"} <= set(entry)):
         return None
-    obj, loc, looks = entry["object"], entry["location"], entry["looks-at"]
+    obj, loc, looks = entry["object"], entry.get("location"), entry["looks-at"]
     label, moves = entry.get("label"), entry.get("moves", True)
-    if type(obj) is not str or type(loc) is not str or looks not in ("object", "location"):
+    if type(obj) is not str or looks not in ("object", "location"):
+        return None
+    if (loc is not None and type(loc) is not str) or (loc is None and looks == "location"):
         return None
     if type(looks) is not str or type(moves) is not bool:
         return None
@@ -93,19 +123,46 @@ def _plain_entry(entry: dict[str, Any]) -> ActionRoles | None:
     return ActionRoles(obj, loc, "object" if looks == "object" else "location", label, moves)
 
 
+def _role_ref(role: str, value: dict[str, Any]) -> tuple[RoleKind, str]:
+    """A ``{ constant = NAME }`` or ``{ precondition = PREDICATE }`` table as its kind and name.
+
+    Raises:
+        ValueError: not one of the two, or not a PDDL name.
+    """
+    if len(value) != 1 or next(iter(value)) not in _REF_KEYS:
+        raise ValueError(
+            f"{role}: a table names one of constant = NAME or precondition = PREDICATE"
+        )
+    key, name = next(iter(value.items()))
+    if type(name) is not str or not _PDDL_NAME.match(name):
+        raise ValueError(f"{role}.{key}: {name!r} is not a PDDL name")
+    return ("constant" if key == "constant" else "precondition"), name.lower()
+
+
 def action_roles(entry: dict[str, Any]) -> ActionRoles:
     """One action's table of a roles file as its roles.
 
     Raises:
         ValueError: not valid: ``field: problem`` (one line, from the file model).
     """
+    kinds: dict[str, RoleKind] = {}
+    names: dict[str, str] = {}
+    for role in ("object", "location"):
+        value = entry.get(role)
+        if isinstance(value, dict):
+            kinds[role], names[role] = _role_ref(role, value)
+            entry = {**entry, role: names[role]}
     plain = _plain_entry(entry)
-    if plain is not None:
-        return plain
-    from glide_plan.pddl.roles_file import validate_action_roles  # pydantic: only here
+    if plain is None:
+        from glide_plan.pddl.roles_file import validate_action_roles  # pydantic: only here
 
-    model = validate_action_roles(entry)
-    return ActionRoles(model.object, model.location, model.looks_at, model.label, model.moves)
+        model = validate_action_roles(entry)
+        plain = ActionRoles(model.object, model.location, model.looks_at, model.label, model.moves)
+    return dataclasses.replace(
+        plain,
+        object_kind=kinds.get("object", "parameter"),
+        location_kind=kinds.get("location", "parameter"),
+    )
 
 
 def default_roles_path(domain_path: str | Path) -> Path:
@@ -164,9 +221,13 @@ def read_roles(path: str | Path, action_parameters: dict[str, list[str]]) -> Rol
         except ValueError as err:
             raise RolesError(f"action '{action}': {err}", path) from err
         params = action_parameters[name]
-        fixed: dict[str, str] = {}
+        fixed: dict[str, str | None] = {}
         for role in ("object", "location"):
             given = getattr(roles, role)
+            kind = getattr(roles, f"{role}_kind")
+            if given is None or kind != "parameter":
+                fixed[role] = given
+                continue
             param = given.removeprefix("?").lower()
             if not param or param.startswith("?"):
                 raise RolesError(
@@ -177,22 +238,89 @@ def read_roles(path: str | Path, action_parameters: dict[str, list[str]]) -> Rol
             params_lower = {p.lower(): p for p in params}
             param = params_lower.get(param, param)
             if param not in params:
+                where = " ".join("?" + p for p in params) or "none"
                 raise RolesError(
                     f"action '{action}': {role} parameter '?{param}' is not a parameter "
-                    f"of the action (parameters: {' '.join('?' + p for p in params)})",
+                    f"of the action (parameters: {where})",
                     path,
                 )
             fixed[role] = param
-        if fixed["object"] == fixed["location"]:
+        if (
+            roles.object_kind == roles.location_kind == "parameter"
+            and fixed["object"] == fixed["location"]
+        ):
             raise RolesError(
                 f"action '{action}': object and location are the same parameter "
-                f"'?{fixed['object']}'",
+                f"'?{fixed['object']}' (leave location out, or write "
+                "location = { constant = NAME } or { precondition = PREDICATE })",
                 path,
             )
         entries[name] = dataclasses.replace(
-            roles, object=fixed["object"], location=fixed["location"]
+            roles, object=fixed["object"] or roles.object, location=fixed["location"]
         )
     missing = [name for name in action_parameters if name not in entries]
     if missing:
         raise RolesError(f"no entry for action '{missing[0]}'", path)
     return Roles(actions=entries, parameters=action_parameters)
+
+
+def _fact_args(fact: str) -> tuple[str, list[str]]:
+    name, *args = fact.strip("()").split()
+    return name.lower(), args
+
+
+def step_of(name: str, roles: Roles | None, precondition: Iterable[str] = ()) -> Step:
+    """The plan step a grounded action shows as.
+
+    Args:
+        name: the grounded PDDL action, ``(pick blue-1 table)``.
+        roles: the domain's roles; ``None``: the step is the action itself (its first
+            argument the object, its second the location), for listing plans only.
+        precondition: the ground action's precondition facts (``(at-robby rooma)``),
+            for a role read from a precondition.
+
+    Raises:
+        RolesError: a role read from a precondition that has no fact of that predicate.
+    """
+    action, args = _fact_args(name)
+    if roles is None:
+        return Step(
+            action=action,
+            object=args[0] if args else "",
+            location=args[1] if len(args) > 1 else "",
+            looks_at="object",
+            moves=False,
+            pddl=name,
+        )
+    action = next(a for a in roles.actions if a.lower() == action)
+    entry = roles.actions[action]
+    binding = dict(zip(roles.parameters[action], args, strict=True))
+
+    def symbol(value: str | None, kind: RoleKind, other: str = "") -> str:
+        if value is None:
+            return ""
+        if kind == "parameter":
+            return binding[value]
+        if kind == "constant":
+            return value
+        facts = [_fact_args(f)[1] for f in precondition if _fact_args(f)[0] == value]
+        for fact_args in facts:
+            for arg in fact_args:
+                if arg != other:
+                    return arg
+        raise RolesError(
+            f"action '{action}': the step {name} has no precondition fact ({value} ...) "
+            "with an argument to take as its symbol (a role's precondition names a "
+            "predicate some action changes)",
+            None,
+        )
+
+    obj = symbol(entry.object, entry.object_kind)
+    return Step(
+        action=roles.label(action),
+        object=obj,
+        location=symbol(entry.location, entry.location_kind, obj),
+        looks_at=entry.looks_at,
+        moves=entry.moves,
+        pddl=name,
+    )

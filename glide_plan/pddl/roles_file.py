@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from perception.io.files import validation_message
 from perception.io.validation import FILE_MODEL
@@ -21,7 +21,9 @@ class ActionRolesFile(BaseModel):
     model_config = ConfigDict(**FILE_MODEL, populate_by_name=True)
 
     object: str = Field(description="parameter naming the object the action handles")
-    location: str = Field(description="parameter naming the location the action uses")
+    location: str | None = Field(
+        default=None, description="parameter naming the location the action uses (none: none)"
+    )
     looks_at: Literal["object", "location"] = Field(
         alias="looks-at", description="which of the two the person looks at"
     )
@@ -33,6 +35,12 @@ class ActionRolesFile(BaseModel):
         description="how the step is shown (no spaces or parentheses)",
     )
     moves: bool = Field(default=True, description="the action changes where the object is")
+
+    @model_validator(mode="after")
+    def _looks_at_a_role_it_has(self) -> ActionRolesFile:
+        if self.location is None and self.looks_at == "location":
+            raise ValueError("looks-at: 'location' needs a location (this entry has none)")
+        return self
 
 
 def validate_action_roles(entry: dict[str, Any]) -> ActionRolesFile:

@@ -1,7 +1,16 @@
-"""Ground a PDDL task to STRIPS (through pyperplan) with bitmask states.
+"""Ground a PDDL task to STRIPS with bitmask states.
 
 States are Python integers: bit ``i`` set means fact ``facts[i]`` holds. Each
-operator keeps the :class:`~grounding.model.plan_protocol.Step` it shows as, from the roles file.
+operator keeps the :class:`~grounding.model.plan_protocol.Step` it shows as, from the
+roles file (or, without one, the grounded action itself).
+
+A plain STRIPS task is grounded by pyperplan. Any other task (negative or disjunctive
+preconditions, equality, quantifiers, conditional effects, action costs) is grounded
+from unified-planning's reading by :mod:`glide_plan.pddl.adl`: its operators may also
+require facts to be false (``neg``), carry conditional effects evaluated in the state
+they apply to (``effects``), and a ground action whose precondition is a disjunction is
+one operator per disjunct, of the same name; the planner takes at most one operator of a
+name per state, so each ground action is one edge whatever disjuncts hold.
 """
 
 from __future__ import annotations
@@ -9,118 +18,41 @@ from __future__ import annotations
 import contextlib
 import io
 import logging
-from dataclasses import dataclass
 
 from glide_plan.errors import PDDLError
+from glide_plan.pddl.operators import CondEffect, Operator, StripsTask
 from glide_plan.pddl.prune import prune_objects
 from glide_plan.pddl.reader import PddlTask
-from glide_plan.pddl.roles import Roles
-from grounding.model.plan_protocol import Step
+from glide_plan.pddl.roles import Roles, step_of
+
+__all__ = ["CondEffect", "Operator", "StripsTask", "ground"]
 
 logger = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
-class Operator:
-    """A ground action as bitmasks over the task's facts.
+def ground(task: PddlTask, roles: Roles | None) -> StripsTask:
+    """Ground ``task`` and attach each operator's plan step.
 
-    Attributes:
-        name: the grounded PDDL action, e.g. ``(pick blue-1 table)``.
-        pre: facts that must hold.
-        add: facts it makes true.
-        delete: facts it makes false.
-        step: how it shows as a plan step.
-
-    """
-
-    name: str
-    pre: int
-    add: int
-    delete: int
-    step: Step
-
-    def applicable(self, state: int) -> bool:
-        """Whether the operator can be applied in ``state``."""
-        return state & self.pre == self.pre
-
-    def apply(self, state: int) -> int:
-        """The state after applying the operator (a new integer)."""
-        return (state & ~self.delete) | self.add
-
-
-@dataclass(frozen=True)
-class StripsTask:
-    """A grounded STRIPS task.
-
-    Attributes:
-        facts: fact names; bit ``i`` of a state is ``facts[i]``.
-        initial: the initial state.
-        goal: the facts the goal requires.
-        operators: ground operators, sorted by name.
-
-    """
-
-    facts: tuple[str, ...]
-    initial: int
-    goal: int
-    operators: tuple[Operator, ...]
-
-    def is_goal(self, state: int) -> bool:
-        """Whether ``state`` satisfies the goal."""
-        return state & self.goal == self.goal
-
-    def relevant_mask(self) -> int:
-        """Facts that some precondition or the goal tests."""
-        mask = self.goal
-        for op in self.operators:
-            mask |= op.pre
-        return mask
-
-    def projected(self) -> StripsTask:
-        """The task with facts that nothing tests removed from states.
-
-        Such a fact cannot change which operators apply or whether the goal holds, so
-        every operator sequence keeps its validity; states that differ only in those
-        facts become one. An operator that only changes them can be in no shortest
-        plan (dropping it gives a shorter one), so the shortest plans are the same.
-        """
-        keep = self.relevant_mask()
-        if keep == (1 << len(self.facts)) - 1:
-            return self
-        ops = tuple(
-            Operator(op.name, op.pre, op.add & keep, op.delete & keep, op.step)
-            for op in self.operators
-        )
-        return StripsTask(self.facts, self.initial & keep, self.goal, ops)
-
-
-def _step(name: str, roles: Roles) -> Step:
-    parts = name.strip("()").split()
-    action, args = parts[0], parts[1:]
-    entry = roles.actions[action]
-    params = roles.parameters[action]
-    binding = dict(zip(params, args, strict=True))
-    return Step(
-        action=roles.label(action),
-        object=binding[entry.object],
-        location=binding[entry.location],
-        looks_at=entry.looks_at,
-        moves=entry.moves,
-        pddl=name,
-    )
-
-
-def ground(task: PddlTask, roles: Roles) -> StripsTask:
-    """Ground ``task`` with pyperplan and attach each operator's plan step.
+    A plain STRIPS task (read by pyperplan's reader) is grounded by pyperplan; any
+    other by :func:`glide_plan.pddl.adl.ground_adl` from unified-planning's reading.
 
     Args:
         task: a task read by :func:`glide_plan.pddl.reader.read_task`.
-        roles: the domain's roles.
+        roles: the domain's roles; ``None``: each step is its grounded action (for
+            listing and counting plans).
 
     Returns:
         The :class:`StripsTask`.
 
+    Raises:
+        PDDLError: the task cannot be grounded.
+        RolesError: a role read from a precondition finds no fact.
+
     """
+    if task.fast is None:
+        from glide_plan.pddl.adl import ground_adl
+
+        return ground_adl(task, roles)
     from pyperplan import grounding as pp_grounding
     from pyperplan.pddl.errors import ParseError
     from pyperplan.pddl.parser import Parser
@@ -162,7 +94,7 @@ def ground(task: PddlTask, roles: Roles) -> StripsTask:
             pre=mask(op.preconditions),
             add=mask(op.add_effects),
             delete=mask(op.del_effects - op.add_effects),
-            step=_step(op.name, roles),
+            step=step_of(op.name, roles, op.preconditions),
         )
         for op in sorted(pp_task.operators, key=lambda o: o.name)
     )

@@ -1,11 +1,13 @@
 """The PDDL that pyperplan grounds, checked on the files' s-expressions before grounding.
 
 unified-planning reads more PDDL than pyperplan grounds: ``(or ...)``, ``(not ...)``
-in a precondition or goal, nested ``(and (and ...))``, ``()`` as an atom, a duplicate
-parameter, cyclic or undeclared types. Such a task would fail deep inside pyperplan
-with a traceback; :func:`check_strips` names the construct, its line and where it
-stands (the action's precondition, the goal) as one :class:`~glide_plan.pddl.reader.PDDLError`
-line instead.
+in a precondition or goal, nested ``(and (and ...))``, quantifiers, conditional effects,
+numbers. :func:`check_strips_domain` and :func:`check_strips_problem` tell such a task
+(:class:`NotStrips`: it is read by unified-planning and grounded by
+:mod:`glide_plan.pddl.adl`) from plain STRIPS (the fast path), and name what is wrong
+in any PDDL (``()`` as an atom, a duplicate parameter, cyclic or undeclared types)
+with its line. :func:`rewrite_either` writes ``(either ...)`` types, which
+unified-planning does not read, as a type it does.
 """
 
 from __future__ import annotations
@@ -30,6 +32,14 @@ _CONNECTIVES = {
     "=": "an equality (= ...)",
     "either": "(either ...)",
 }
+
+
+class NotStrips(Exception):
+    """The text uses PDDL beyond STRIPS with types (its message says what and where).
+
+    Not a user error: such a task is read by unified-planning and grounded by
+    :mod:`glide_plan.pddl.adl`.
+    """
 
 
 class _Unbalanced(Exception):
@@ -94,9 +104,7 @@ def _typed_names(items: list[_Node], path: Path) -> list[tuple[str, str, int]]:
         if n.symbol == "-" and i + 1 < len(items):
             parent = items[i + 1]
             if parent.symbol is None:
-                raise StripsError(
-                    f"line {parent.line}: {_CONNECTIVES['either']} types are not STRIPS", path
-                )
+                raise NotStrips(f"line {parent.line}: {_CONNECTIVES['either']} types")
             out += [(p.symbol or "", parent.symbol.lower(), p.line) for p in pending]
             pending = []
             i += 2
@@ -152,20 +160,12 @@ def _atom(node: _Node, where: str, path: Path, negated_ok: bool, variables_ok: b
         _atom(inner[0], where, path, negated_ok=False, variables_ok=variables_ok)
         return
     if head == "and":
-        raise StripsError(
-            f"line {node.line}: a nested (and ...) in {where}; pyperplan grounds one flat "
-            "(and atom ...)",
-            path,
-        )
+        raise NotStrips(f"line {node.line}: a nested (and ...) in {where}")
     if head in _CONNECTIVES:
-        raise StripsError(
-            f"line {node.line}: {_CONNECTIVES[head]} in {where}; pyperplan grounds STRIPS "
-            "only (a conjunction of atoms)",
-            path,
-        )
+        raise NotStrips(f"line {node.line}: {_CONNECTIVES[head]} in {where}")
     for arg in (node.items or [])[1:]:
         if arg.symbol is None:
-            raise StripsError(f"line {arg.line}: a list as an argument in {where}", path)
+            raise NotStrips(f"line {arg.line}: a list as an argument in {where}")
         if not variables_ok and arg.symbol.startswith("?"):
             raise StripsError(
                 f"line {arg.line}: the variable '{arg.symbol}' in {where} (a problem names "
@@ -225,11 +225,36 @@ def _define(nodes: list[_Node]) -> _Node | None:
     return None
 
 
+#: Sections of a domain or problem that pyperplan's reader takes.
+_STRIPS_SECTIONS = {
+    "domain",
+    ":requirements",
+    ":types",
+    ":constants",
+    ":predicates",
+    ":action",
+    "problem",
+    ":domain",
+    ":objects",
+    ":init",
+    ":goal",
+}
+
+
+def _sections_plain(define: _Node) -> None:
+    for n in (define.items or [])[1:]:
+        head = n.head()
+        if head is not None and head not in _STRIPS_SECTIONS:
+            raise NotStrips(f"line {n.line}: a ({head} ...) section")
+
+
 def check_strips_domain(text: str, path: Path) -> None:
     """Check a domain's types and actions are in pyperplan's subset.
 
     Raises:
-        StripsError: the construct and its line.
+        StripsError: a fault in any PDDL (cyclic or undeclared types, a duplicate
+            parameter, an empty atom), with its line.
+        NotStrips: PDDL beyond STRIPS with types (read by unified-planning instead).
     """
     try:
         define = _define(parse_sexpr(text, path))
@@ -239,13 +264,15 @@ def check_strips_domain(text: str, path: Path) -> None:
         return  # the reader reports a missing header
     _check_types(define, path)
     _check_actions(define, path)
+    _sections_plain(define)
 
 
 def check_strips_problem(text: str, path: Path) -> None:
     """Check a problem's init and goal are in pyperplan's subset.
 
     Raises:
-        StripsError: the construct and its line.
+        StripsError: a fault in any PDDL (a variable in the initial state or the goal).
+        NotStrips: PDDL beyond STRIPS with types (read by unified-planning instead).
     """
     try:
         define = _define(parse_sexpr(text, path))
@@ -259,3 +286,125 @@ def check_strips_problem(text: str, path: Path) -> None:
     for goal in _section(define, ":goal"):
         for g in (goal.items or [])[1:]:
             _conjunction(g, "the goal", path, negated_ok=False, variables_ok=False)
+    _sections_plain(define)
+
+
+_EITHER = re.compile(r"\(\s*either\s+([^()]*)\)", re.I)
+
+
+def _blank_comments(text: str) -> str:
+    return re.sub(r";[^\n]*", lambda m: " " * len(m.group(0)), text)
+
+
+def _type_parents(define: _Node, path: Path) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for sec in _section(define, ":types"):
+        items = (sec.items or [])[1:]
+        if any(n.symbol is None for n in items):
+            n = next(n for n in items if n.symbol is None)
+            raise StripsError(
+                f"line {n.line}: (either ...) as a parent in (:types ...) is not supported "
+                "(an action's or a predicate's parameter may be of (either ...) types)",
+                path,
+            )
+        out.update({name: parent for name, parent, _ in _typed_names(items, path)})
+    return out
+
+
+def _common_type(types: list[str], parents: dict[str, str]) -> str:
+    def chain(t: str) -> list[str]:
+        out = [t]
+        while out[-1] in parents and parents[out[-1]] not in out and len(out) < 1000:
+            out.append(parents[out[-1]])
+        return [*out, "object"]
+
+    chains = [chain(t) for t in types]
+    for t in chains[0]:
+        if all(t in c for c in chains[1:]):
+            return t
+    return "object"
+
+
+def rewrite_either(text: str, path: Path) -> tuple[str, dict[tuple[str, str], tuple[str, ...]]]:
+    """A domain with ``(either ...)`` types, as unified-planning can read it (it reads none).
+
+    Each ``(either t1 t2 ...)`` of an action's or a predicate's parameter becomes the
+    nearest type all of ``t1 t2 ...`` are of (``object`` at worst), written in its place
+    with the same line breaks (so unified-planning's line and column numbers still
+    point into the file). The grounder then gives each such action parameter only the
+    objects of ``t1 t2 ...``.
+
+    Args:
+        text: the domain file's text.
+        path: the domain file (for messages).
+
+    Returns:
+        The text to read, and per ``(action, parameter)`` (lower case, no ``?``) the
+        types the parameter takes; both unchanged when there is no ``(either ...)``.
+
+    Raises:
+        StripsError: an ``(either ...)`` elsewhere (a type's parent, a constant, a
+            quantified variable), with its line.
+    """
+    if not _EITHER.search(_blank_comments(text)):
+        return text, {}
+    try:
+        define = _define(parse_sexpr(text, path))
+    except _Unbalanced:
+        return text, {}  # unified-planning reports the syntax error
+    if define is None:
+        return text, {}
+    parents = _type_parents(define, path)
+    allowed: dict[tuple[str, str], tuple[str, ...]] = {}
+    ok_lines: set[int] = set()
+
+    def eithers(nodes: list[_Node]) -> list[tuple[int, _Node]]:
+        return [(i, n) for i, n in enumerate(nodes) if n.head() == "either"]
+
+    for n in (define.items or [])[1:]:
+        head = n.head()
+        if head == ":action":
+            items = n.items or []
+            name = (items[1].symbol or "?").lower() if len(items) > 1 else "?"
+            params = _keyword_values(items[2:]).get(":parameters")
+            if params is None or params.items is None:
+                continue
+            pending: list[str] = []
+            nodes = params.items
+            i = 0
+            while i < len(nodes):
+                if nodes[i].symbol == "-" and i + 1 < len(nodes):
+                    kind = nodes[i + 1]
+                    if kind.head() == "either":
+                        types = tuple(t.symbol.lower() for t in (kind.items or [])[1:] if t.symbol)
+                        allowed.update({(name, param): types for param in pending})
+                        ok_lines.add(kind.line)
+                    pending = []
+                    i += 2
+                    continue
+                symbol = nodes[i].symbol
+                if symbol is not None:
+                    pending.append(symbol.lstrip("?").lower())
+                i += 1
+        elif head in (":predicates", ":functions"):
+            for pred in (n.items or [])[1:]:
+                for _, e in eithers(pred.items or []):
+                    ok_lines.add(e.line)
+    blanked = _blank_comments(text)
+    out = []
+    last = 0
+    for match in _EITHER.finditer(blanked):
+        line = text.count("\n", 0, match.start()) + 1
+        if line not in ok_lines:
+            raise StripsError(
+                f"line {line}: (either ...) is supported for the parameters of actions and "
+                "predicates only (not for a constant, a type or a quantified variable)",
+                path,
+            )
+        common = _common_type(match.group(1).lower().split(), parents)
+        span = text[match.start() : match.end()]
+        pad = "".join("\n" if c == "\n" else " " for c in span[len(common) :])
+        out += [text[last : match.start()], common, pad]
+        last = match.end()
+    out.append(text[last:])
+    return "".join(out), allowed

@@ -43,7 +43,9 @@ def _lazy_environment_class() -> type:
             self._free_vars_extractor = unified_planning.model.walkers.FreeVarsExtractor()
             self._names_extractor = unified_planning.model.walkers.NamesExtractor()
             self._credits_stream = sys.stdout
-            self._error_used_name = True
+            # names shared across kinds (an action named like a predicate) are allowed;
+            # the reader refuses the rest (glide_plan.pddl.reader._check_names)
+            self._error_used_name = False
 
         @property
         def factory(self) -> Any:
@@ -71,4 +73,6 @@ def reader_environment() -> Any:
 
     if up_environment.GLOBAL_ENVIRONMENT is None:
         up_environment.GLOBAL_ENVIRONMENT = _lazy_environment_class()()
-    return up_environment.GLOBAL_ENVIRONMENT
+    env = up_environment.GLOBAL_ENVIRONMENT
+    env.error_used_name = False
+    return env

@@ -10,25 +10,39 @@ from grounding.model.plan_protocol import Step
 
 
 class StepModel(BaseModel):
-    """One step ``(action object location)``, with the symbol looked at."""
+    """One step ``(action object location)``, with the symbol looked at.
+
+    Listed without a roles file, ``object``, ``location`` and ``item`` are ``null``
+    and ``pddl`` is the step.
+    """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     action: str
-    object: str
-    location: str
-    item: str
+    object: str | None
+    location: str | None
+    item: str | None
     pddl: str
+    cost: float | None = None
 
     @classmethod
-    def of(cls, step: Step) -> StepModel:
-        """The model of a plan step."""
+    def of(cls, step: Step, roles: bool = True, cost: float | None = None) -> StepModel:
+        """The model of a plan step.
+
+        ``roles``: the task has a roles file; ``cost``: the action's cost, when the
+        domain has ``:action-costs``.
+        """
+        if not roles:
+            return cls(
+                action=step.action, object=None, location=None, item=None, pddl=step.pddl, cost=cost
+            )
         return cls(
             action=step.action,
             object=step.object,
-            location=step.location,
-            item=step.item,
+            location=step.location or None,
+            item=step.item or None,
             pddl=step.pddl,
+            cost=cost,
         )
 
 
@@ -46,3 +60,6 @@ class PlanListModel(BaseModel):
     status: Literal["complete", "truncated"]
     seed: int | None = None
     plans: list[list[StepModel]]
+    #: Each plan's cost (the sum of its actions' costs), when the domain has
+    #: ``:action-costs``; the plan set itself is the shortest plans in steps (plus slack).
+    costs: list[float] | None = None

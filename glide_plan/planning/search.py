@@ -123,7 +123,8 @@ def _relaxed_alive(task: StripsTask) -> Callable[[int], bool]:
     """
     num_ops = len(task.operators)
     need = [op.pre.bit_count() for op in task.operators]
-    adds = [_bits(op.add) for op in task.operators]
+    # negative literals and effect conditions are ignored: still optimistic
+    adds = [_bits(op.max_add) for op in task.operators]
     users: dict[int, list[int]] = {}
     for i, op in enumerate(task.operators):
         for b in _bits(op.pre):
@@ -240,7 +241,7 @@ def build_plan_graph(
         # StripsTask.projected); with slack, the full states are kept because "no
         # state repeated" is judged on them.
         task = task.projected()
-    bound = plan_length_bound(task.initial, task.goal, [op.add for op in task.operators])
+    bound = plan_length_bound(task.initial, task.goal, [op.max_add for op in task.operators])
     budget = SearchBudget(max_states, time_limit_s, min_layers=bound + slack, options=options)
     if prune == "auto":
         # the first pass stops at its own state bound or time share, or when predicted
@@ -277,6 +278,9 @@ def _expander(task: StripsTask) -> Callable[[int], list[tuple[int, int]]]:
         else:
             always.append(i)
 
+    if not task.plain:
+        return _general_expander(task, by_fact, always)
+
     def expand(state: int) -> list[tuple[int, int]]:
         cand = list(always)
         rest = state
@@ -294,6 +298,42 @@ def _expander(task: StripsTask) -> Callable[[int], list[tuple[int, int]]]:
                 nxt = (state & ~op.delete) | op.add
                 if nxt != state:
                     out.append((i, nxt))
+        return out
+
+    return expand
+
+
+def _general_expander(
+    task: StripsTask, by_fact: dict[int, list[int]], always: list[int]
+) -> Callable[[int], list[tuple[int, int]]]:
+    """The expander of a task beyond STRIPS.
+
+    Negative literals and conditional effects are tested in the state, and the
+    disjuncts of one ground action (operators of one name) are taken once per state.
+    """
+    ops = task.operators
+    names = [op.name for op in ops]
+
+    def expand(state: int) -> list[tuple[int, int]]:
+        cand = list(always)
+        rest = state
+        while rest:
+            low = rest & -rest
+            found = by_fact.get(low.bit_length() - 1)
+            if found:
+                cand.extend(found)
+            rest ^= low
+        cand.sort()
+        out = []
+        taken = ""
+        for i in cand:
+            op = ops[i]
+            if names[i] == taken or not op.applicable(state):
+                continue
+            taken = names[i]  # the first disjunct that holds stands for the action
+            nxt = op.apply(state)
+            if nxt != state:
+                out.append((i, nxt))
         return out
 
     return expand
@@ -421,11 +461,12 @@ def _build_shortest(
 ) -> PlanningResult:
     """The ``slack = 0`` case: a DAG over states, edges from layer d to layer d+1."""
     goal = task.goal
+    is_goal = (lambda s: s & goal == goal) if not task.goal_any else task.is_goal
     dead: set[int] = set()
     g = {task.initial: 0}
     layers = [[task.initial]]
     layer_succ: dict[int, list[tuple[int, int]]] = {}
-    found = task.initial & goal == goal
+    found = is_goal(task.initial)
     while not found:
         layer, depth = layers[-1], len(layers) - 1
         nxt: list[int] = []
@@ -446,7 +487,7 @@ def _build_shortest(
                             continue
                     g[t] = depth + 1
                     nxt.append(t)
-                    if t & goal == goal:
+                    if is_goal(t):
                         found = True
                     out.append((op, t))
                 elif gt == depth + 1:
@@ -458,7 +499,7 @@ def _build_shortest(
         layers.append(nxt)
     shortest = len(layers) - 1
     # Backward over the layers: count paths to a goal state of the last layer.
-    count: dict[int, int] = {s: 1 for s in layers[-1] if s & goal == goal}
+    count: dict[int, int] = {s: 1 for s in layers[-1] if is_goal(s)}
     for layer in reversed(layers[:-1]):
         for s in layer:
             c = 0

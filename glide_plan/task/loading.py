@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from glide_plan.errors import UnsolvableError
+from glide_plan.errors import RolesError, UnsolvableError
 from glide_plan.pddl.reader import PddlTask, read_task
 from glide_plan.pddl.roles import ROLES_FILENAME, Roles, read_roles
 from glide_plan.pddl.strips import StripsTask, ground
@@ -57,14 +57,14 @@ class TaskFiles:
     Attributes:
         domain: the PDDL domain.
         problem: the PDDL problem.
-        roles: the roles file.
+        roles: the roles file (``None``: a plan set listed without one).
         geometry: ``geometry.toml`` beside the domain, if there is one.
         params: ``params.json`` beside the domain, if there is one.
     """
 
     domain: Path
     problem: Path
-    roles: Path
+    roles: Path | None
     geometry: Path | None
     params: Path | None
 
@@ -79,7 +79,8 @@ class PlanSetTask:
     Attributes:
         files: where it was read from (``geometry`` and ``params`` are ``None``: not read).
         pddl: the PDDL task.
-        roles: the domain's plan-symbol roles.
+        roles: the domain's plan-symbol roles (``None``: listed without a roles file;
+            each step is its grounded action).
         strips: the grounded STRIPS task.
         graph: the plan graph of P_T.
         slack: plans up to this many steps longer than the shortest are in P_T.
@@ -87,7 +88,7 @@ class PlanSetTask:
 
     files: TaskFiles
     pddl: PddlTask
-    roles: Roles
+    roles: Roles | None
     strips: StripsTask
     graph: PlanGraph
     slack: int
@@ -211,7 +212,7 @@ def load_task(
         UnsolvableError: the goal is unreachable, or a bound of the search (states,
             memory, time) was hit or predicted to be.
     """
-    pddl, roles_path, task_roles = _read_pddl_and_roles(domain, problem, roles)
+    pddl, roles_path, task_roles = _read_pddl_and_roles(domain, problem, roles, required=True)
     geometry_path, geometry = _read_geometry(pddl.domain_path)
     params_path, shipped = _read_shipped_params(pddl.domain_path)
     planned = _plan(pddl, roles_path, task_roles, slack, max_states, time_limit_s, options)
@@ -257,6 +258,9 @@ def load_plan_set(
 ) -> PlanSetTask:
     """Read, ground and plan a task, without its geometry and model (see :func:`load_task`).
 
+    The roles file is optional here: without ``roles`` and without ``roles.toml``
+    beside the domain, each step is its grounded action (``(pick-up a)``).
+
     Raises:
         PDDLError, RolesError, InputFileError: bad input files.
         UnsolvableError: the goal is unreachable, or a bound of the search was hit.
@@ -266,20 +270,39 @@ def load_plan_set(
 
 
 def _read_pddl_and_roles(
-    domain: str | Path | None, problem: str | Path, roles: str | Path | None
-) -> tuple[PddlTask, Path, Roles]:
-    """The PDDL task, the roles file's path and its roles."""
+    domain: str | Path | None,
+    problem: str | Path,
+    roles: str | Path | None,
+    required: bool = False,
+) -> tuple[PddlTask, Path | None, Roles | None]:
+    """The PDDL task, the roles file's path and its roles.
+
+    Both are ``None`` when not ``required`` and no roles file is given or beside the
+    domain.
+
+    Raises:
+        RolesError: ``required`` and no roles file, or a bad roles file.
+    """
     domain_path = Path(domain) if domain is not None else domain_beside(problem)
     pddl = read_task(domain_path, problem)
     folder = pddl.domain_path.resolve().parent
     roles_path = Path(roles) if roles is not None else folder / ROLES_FILENAME
+    if roles is None and not (roles_path.exists() or roles_path.is_symlink()):
+        if not required:
+            return pddl, None, None
+        raise RolesError(
+            "no roles file (which parameter of each action is the object, the location "
+            f"and the one looked at): write a draft with 'glide roles suggest -d "
+            f"{pddl.domain_path} -o {roles_path}' and check it",
+            roles_path,
+        )
     return pddl, roles_path, read_roles(roles_path, pddl.action_parameters())
 
 
 def _plan(
     pddl: PddlTask,
-    roles_path: Path,
-    roles: Roles,
+    roles_path: Path | None,
+    roles: Roles | None,
     slack: int,
     max_states: int,
     time_limit_s: float | None,
@@ -299,7 +322,7 @@ def _plan(
     files = TaskFiles(
         domain=pddl.domain_path.resolve(),
         problem=pddl.problem_path.resolve(),
-        roles=roles_path.resolve(),
+        roles=roles_path.resolve() if roles_path is not None else None,
         geometry=None,
         params=None,
     )

@@ -23,7 +23,8 @@ class Step:
     Attributes:
         action: the step's label (the PDDL action name, or the label its roles give).
         object: the symbol of the object the action handles.
-        location: the symbol of the location the action uses.
+        location: the symbol of the location the action uses (``""``: the action
+            has none; the step then shows as ``(action object)``).
         looks_at: which of the two the person looks at while doing it.
         moves: whether the action changes where ``object`` is.
         pddl: the grounded PDDL action, e.g. ``(stack red-1 blue-1 building-area)``.
@@ -43,7 +44,8 @@ class Step:
         return self.object if self.looks_at == "object" else self.location
 
     def __str__(self) -> str:
-        return f"({self.action} {self.object} {self.location})"
+        symbols = " ".join(s for s in (self.object, self.location) if s)
+        return f"({self.action} {symbols})" if symbols else f"({self.action})"
 
 
 class PlanSet(Protocol):

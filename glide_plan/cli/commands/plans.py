@@ -58,7 +58,11 @@ def plans(
         ),
     ] = DEFAULT_MAX_STATES,
 ) -> None:
-    """List the plan set P_T of a task as (action object location) steps."""
+    """List the plan set P_T of a task as (action object location) steps.
+
+    Without a roles file (none given, none beside the domain) each step is its
+    grounded PDDL action.
+    """
     from glide_plan.task.loading import load_plan_set
 
     task = load_plan_set(
@@ -66,6 +70,10 @@ def plans(
     )
     graph = task.graph
     total = graph.count()
+    has_roles = task.roles is not None
+    costs: list[float | None] | None = None
+    if task.strips.has_costs:
+        costs = [op.cost for op in graph.task.operators]
     if count:
         typer.echo(f"{total}")
         return
@@ -82,7 +90,7 @@ def plans(
                 problem,
             )
         if not as_json:  # text: operator indices to cached step texts, one write
-            _echo_plans(graph, limit, total)
+            _echo_plans(graph, limit, total, has_roles, costs)
             return
         listed = graph.list_plans(limit)
         chosen = listed.plans
@@ -91,6 +99,10 @@ def plans(
     if as_json:
         from glide_plan.planning.plan_list import PlanListModel, StepModel
 
+        cost_of = {op.name: op.cost for op in graph.task.operators}
+        plan_costs = None
+        if costs is not None:
+            plan_costs = [sum(cost_of[s.pddl] or 0.0 for s in plan) for plan in chosen]
         model = PlanListModel(
             domain=str(task.files.domain),
             problem=str(task.files.problem),
@@ -100,12 +112,17 @@ def plans(
             selection=selection,
             status=status,
             seed=seed if sample is not None else None,
-            plans=[[StepModel.of(s) for s in plan] for plan in chosen],
+            plans=[[StepModel.of(s, has_roles, cost_of[s.pddl]) for s in plan] for plan in chosen],
+            costs=plan_costs,
         )
         typer.echo(model.model_dump_json(indent=2))
         return
     for plan in chosen:
-        typer.echo(" ".join(str(s) for s in plan))
+        text = " ".join(str(s) if has_roles else s.pddl for s in plan)
+        if costs is not None:
+            costed = {op.name: float(op.cost or 0.0) for op in graph.task.operators}
+            text += f"  ; cost {_number(sum(costed[s.pddl] for s in plan))}"
+        typer.echo(text)
     what = "sampled uniformly" if sample is not None else status
     typer.echo(
         f"# {len(chosen)} of {total:,} plans ({what}); shortest plan {graph.shortest_length} steps",
@@ -113,18 +130,33 @@ def plans(
     )
 
 
-def _echo_plans(graph: Any, limit: int | None, total: int) -> None:
+def _number(value: float) -> str:
+    return str(int(value)) if float(value).is_integer() else f"{value:g}"
+
+
+def _echo_plans(
+    graph: Any,
+    limit: int | None,
+    total: int,
+    has_roles: bool = True,
+    costs: list[float | None] | None = None,
+) -> None:
     """Print up to ``limit`` plans of a plan graph, one per line, and the summary line.
 
     Each operator's step text is formatted once and the plans are written in one go
-    (formatting every step of every plan was most of the listing's time).
+    (formatting every step of every plan was most of the listing's time). Without
+    roles a step is its grounded action; with ``costs`` (per operator) each line ends
+    with ``; cost C``.
     """
-    texts = [str(op.step) for op in graph.task.operators]
+    texts = [str(op.step) if has_roles else op.name for op in graph.task.operators]
     lines: list[str] = []
     for ops in graph.iter_plan_ops():
         if limit is not None and len(lines) >= limit:
             break
-        lines.append(" ".join([texts[i] for i in ops]))
+        line = " ".join([texts[i] for i in ops])
+        if costs is not None:
+            line += f"  ; cost {_number(sum(costs[i] or 0.0 for i in ops))}"
+        lines.append(line)
     if lines:
         typer.echo("\n".join(lines))
     status = "complete" if len(lines) == total else "truncated"

@@ -69,12 +69,9 @@ def test_domain_mismatch(tmp_path: Path) -> None:
         read_task(TOWER, bad)
 
 
-def test_unsupported_requirement(tmp_path: Path) -> None:
+def test_a_declared_but_unused_requirement_keeps_the_fast_path(tmp_path: Path) -> None:
     bad = _edit(tmp_path, TOWER, ":strips :typing", ":strips :typing :conditional-effects")
-    with pytest.raises(
-        PDDLError, match=r"domain\.pddl: unsupported requirement :conditional-effects"
-    ):
-        read_task(bad, TOWER5)
+    assert read_task(bad, TOWER5).fast is not None
 
 
 def test_missing_and_empty_files(tmp_path: Path) -> None:

@@ -1,0 +1,5 @@
+(define (problem doors-2)
+  (:domain doors)
+  (:objects d1 d2 - door)
+  (:init (open d2))
+  (:goal (and (open d1) (open d2))))

@@ -1,0 +1,5 @@
+(define (problem timed-1)
+  (:domain timed)
+  (:objects s1 s2 - spot)
+  (:init (at s1))
+  (:goal (at s2)))

@@ -1,0 +1,5 @@
+(define (problem lamps-3)
+  (:domain lamps)
+  (:objects l1 l2 l3 - lamp)
+  (:init (switched l3) (lit l3))
+  (:goal (and (lit l1) (lit l2) (not (lit l3)))))

@@ -1,0 +1,5 @@
+(define (problem fuel-1)
+  (:domain fuel)
+  (:objects s1 s2 - spot)
+  (:init (at s1) (= (fuel) 3))
+  (:goal (at s2)))

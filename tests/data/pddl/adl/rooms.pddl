@@ -1,0 +1,5 @@
+(define (problem rooms-3)
+  (:domain rooms)
+  (:objects b1 b2 - box r1 r2 r3 - room)
+  (:init (in b1 r1) (in b2 r2) (door r1 r2) (door r2 r3))
+  (:goal (and (sealed r3) (sealed r1))))

@@ -1,0 +1,5 @@
+(define (problem set-table-2)
+  (:domain set-table)
+  (:objects cup-1 - cup plate-1 - plate seat-1 seat-2 - place)
+  (:init (at cup-1 tray) (at plate-1 seat-1) (occupied tray) (occupied seat-1))
+  (:goal (and (at cup-1 seat-1) (at plate-1 seat-2))))

@@ -1,0 +1,5 @@
+(define (problem unused-2)
+  (:domain unused)
+  (:objects i1 i2 - item s1 s2 - spot)
+  (:init (at i1 s1) (at i2 s1))
+  (:goal (and (at i1 s2) (at i2 s2))))
