@@ -64,6 +64,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "glide_plan.cli.commands.learn",
         "Learn what each grounded instance looks like: colour, size, mean crop, Fig. 8.",
     ),
+    "roles": (
+        "glide_plan.cli.commands.roles",
+        "Write a draft roles.toml for a domain: which parameter moves, where to.",
+    ),
     "import": (
         "glide_plan.cli.commands.import_group",
         "Import recordings of other formats as GLIDE demonstrations.",

@@ -238,6 +238,15 @@ def _check_features(problem: Any, path: Path) -> None:
         )
 
 
+def read_domain(domain_path: str | Path) -> object:
+    """Read a domain alone with unified-planning (its ``Problem`` without objects or goal).
+
+    Raises:
+        PDDLError: the domain cannot be read (see :func:`read_task`).
+    """
+    return _parse(Path(domain_path), None)
+
+
 def read_task(domain_path: str | Path, problem_path: str | Path) -> PddlTask:
     """Read and validate a PDDL domain and problem.
 

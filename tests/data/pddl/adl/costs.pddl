@@ -5,6 +5,7 @@
          (road c1 c2) (road c2 c3) (road c1 c3) (road c2 c1) (road c3 c2) (road c3 c1)
          (= (road-length c1 c2) 2) (= (road-length c2 c3) 3) (= (road-length c1 c3) 7)
          (= (road-length c2 c1) 2) (= (road-length c3 c2) 3) (= (road-length c3 c1) 7)
+         (= (road-length c1 c1) 0) (= (road-length c2 c2) 0) (= (road-length c3 c3) 0)
          (= (total-cost) 0))
   (:goal (pkg-at p1 c3))
   (:metric minimize (total-cost)))
