@@ -65,7 +65,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "Learn what each grounded instance looks like: colour, size, mean crop, Fig. 8.",
     ),
     "roles": (
-        "glide_plan.cli.commands.roles",
+        "glide_plan.cli.commands.roles_group",
         "Write a draft roles.toml for a domain: which parameter moves, where to.",
     ),
     "import": (

@@ -32,9 +32,10 @@ class StepModel(BaseModel):
         ``roles``: the task has a roles file; ``cost``: the action's cost, when the
         domain has ``:action-costs``.
         """
+        costed = {} if cost is None else {"cost": cost}  # no key without costs
         if not roles:
             return cls(
-                action=step.action, object=None, location=None, item=None, pddl=step.pddl, cost=cost
+                action=step.action, object=None, location=None, item=None, pddl=step.pddl, **costed
             )
         return cls(
             action=step.action,
@@ -42,7 +43,7 @@ class StepModel(BaseModel):
             location=step.location or None,
             item=step.item or None,
             pddl=step.pddl,
-            cost=cost,
+            **costed,
         )
 
 

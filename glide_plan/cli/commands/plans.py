@@ -113,9 +113,9 @@ def plans(
             status=status,
             seed=seed if sample is not None else None,
             plans=[[StepModel.of(s, has_roles, cost_of[s.pddl]) for s in plan] for plan in chosen],
-            costs=plan_costs,
+            **({} if plan_costs is None else {"costs": plan_costs}),
         )
-        typer.echo(model.model_dump_json(indent=2))
+        typer.echo(model.model_dump_json(indent=2, exclude_unset=True))
         return
     for plan in chosen:
         text = " ".join(str(s) if has_roles else s.pddl for s in plan)
