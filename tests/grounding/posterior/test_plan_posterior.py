@@ -72,7 +72,9 @@ def _score(evidence: GroupEvidence, steps: Sequence[Step]) -> float:
 
 
 def _assert_same(
-    old: REFERENCE.PlanPosterior, new: PlanPosterior, every: dict[tuple[Step, ...], tuple[float, int]]
+    old: REFERENCE.PlanPosterior,
+    new: PlanPosterior,
+    every: dict[tuple[Step, ...], tuple[float, int]],
 ) -> None:
     """``new`` equals ``old``; its best plans are the best of ``every`` plan.
 
