@@ -17,10 +17,13 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+ROOT = Path(__file__).resolve().parents[1]
+# the repository before tests/: tests/grounding and its peers mirror the packages' names
+sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT))
 
-from fuzz.corpus import mutation_cases, quick_cases, seed_cases
-from fuzz.harness import GOOD, Result, run_cases, summarise
+from fuzz.corpus import mutation_cases, quick_cases, seed_cases  # noqa: E402
+from fuzz.harness import GOOD, Result, run_cases, summarise  # noqa: E402
 
 
 def _row(r: Result) -> dict[str, object]:

@@ -174,6 +174,13 @@ def _parse(domain_path: Path, problem_path: Path | None) -> object:
             problem = reader.parse_problem_string(domain_text, problem_text)
     except pyparsing.ParseBaseException as err:
         raise PDDLError(f"syntax error at {_syntax_message(err)}", blamed) from err
+    except RecursionError as err:
+        # pyparsing recurses a few dozen frames per level of parentheses
+        raise PDDLError(
+            "expressions nested too deeply for unified-planning's reader "
+            "(flatten nested (and ...) or (or ...))",
+            blamed,
+        ) from err
     except SyntaxError as err:
         raise PDDLError(_syntax_message(err), blamed) from err
     except KeyError as err:

@@ -21,6 +21,8 @@ from fuzz.harness import DEV_FULL, DEV_ZERO, DIR, FIFO, READ_ONLY_DIR, ROOT, Cas
 
 D = "domains/tower/domain.pddl"
 P = "domains/tower/problems/tower-5.pddl"
+#: Domain edits of the seed corpus that are valid PDDL GLIDE plans with.
+VALID_PDDL = {"or in a precondition", "nested and"}
 P3 = "domains/tower/problems/tower-3.pddl"
 G = ("--domain", D, "--problem", P, "--table-radius", "0.6")
 GROUND = ("ground", "fix.csv", *G, "--out", "out/g.json")
@@ -247,7 +249,7 @@ def seed_cases() -> list[Case]:
         outputs=GROUND_OUT,
         invalid=False,
     )
-    # --- PDDL pyperplan cannot ground
+    # --- PDDL beyond what the fast reader takes: refused, or read by unified-planning
     pddl_domain = [
         (
             "or in a precondition",
@@ -286,6 +288,8 @@ def seed_cases() -> list[Case]:
             name,
             ("plans", "--domain", "d.pddl", "--problem", P, "--count"),
             files={"d.pddl": _domain_with(old, new)},
+            # PDDL that GLIDE plans with (unified-planning reads it)
+            invalid=name not in VALID_PDDL,
         )
         add(
             "pddl",
@@ -296,12 +300,14 @@ def seed_cases() -> list[Case]:
                 "roles.toml": _text("domains/tower/roles.toml").encode(),
             },
             outputs=GROUND_OUT,
+            invalid=name not in VALID_PDDL,
         )
     add(
         "pddl",
         "not in a goal",
         ("plans", "--domain", D, "--problem", "p.pddl", "--count"),
         files={"p.pddl": _problem(PROBLEM_OBJECTS, PROBLEM_INIT, "(and (not (hand-empty)))")},
+        invalid=False,  # a negative goal: read by unified-planning
     )
     add(
         "pddl",
@@ -314,6 +320,7 @@ def seed_cases() -> list[Case]:
                 "(or (on-area blue-1 building-area) (on-area red-1 building-area))",
             )
         },
+        invalid=False,  # a disjunctive goal: read by unified-planning
     )
     add(
         "pddl",
