@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
-from glide_plan.jobs.demo_jobs import TaskCache, demo_dirs
+from glide_plan.jobs.demo_jobs import TaskCache, demo_dirs, evaluate_demo
 from grounding.demos.scoring import DemoScore
 from grounding.methods.registry import MethodName
 from grounding.model.params import ModelParams
@@ -70,27 +70,14 @@ def evaluate_one(
     folder: Path, method: MethodName, params: ModelParams | None, beam: int | None, samples: int
 ) -> DemoOutcome:
     """Ground and score one demo (the task a worker runs); a GlideError is its outcome."""
-    from glide_plan.jobs.ground_demo import ground, grounded_for
-    from grounding.demos.demo_folder import read_truth
-    from grounding.demos.scoring import score_demo
+    from glide_plan.jobs.ground_demo import grounded_for
 
     try:
-        truth = read_truth(folder / "truth.json")
-        task = _TASKS.of(truth, folder)
-        result = ground(
-            task,
-            folder / "fixations.csv",
-            truth.table.outline(),
-            method,
-            params,
-            beam=beam,
-            samples=samples,
-        )
-        score = score_demo(result.grounding, truth, task.steps_of(truth.plan))
+        done = evaluate_demo(folder, _TASKS, method, params, beam=beam, samples=samples)
     except GlideError as err:
         return DemoOutcome(folder, None, None, str(err))
-    text = grounded_for(result.model, None).model_dump_json(indent=2) + "\n"
-    return DemoOutcome(folder, score, text)
+    text = grounded_for(done.result.model, None).model_dump_json(indent=2) + "\n"
+    return DemoOutcome(folder, done.score, text)
 
 
 def _client(scheduler: str, workers: int | None) -> Any:

@@ -220,22 +220,47 @@ def evaluate(
     tasks = TaskCache()
     out = []
     for i, d in enumerate(dirs):
-        truth = read_truth(d / "truth.json")
-        task = tasks.of(truth, d)
-        result = ground(
-            task,
-            d / "fixations.csv",
-            truth.table.outline(),
-            method,
-            params,
-            beam=beam,
-            samples=samples,
-        )
-        score = score_demo(result.grounding, truth, task.steps_of(truth.plan))
-        out.append(DemoResult(d, score, result))
+        out.append(evaluate_demo(d, tasks, method, params, beam=beam, samples=samples))
         if progress is not None:
             progress(i + 1, len(dirs))
     return out
+
+
+def evaluate_demo(
+    folder: Path,
+    tasks: TaskCache,
+    method: MethodName = "exact",
+    params: ModelParams | None = None,
+    *,
+    beam: int | None = None,
+    samples: int = 10_000,
+) -> DemoResult:
+    """Ground one demo folder (``fixations.csv``, ``truth.json``) and score it.
+
+    Args:
+        folder: the demo folder.
+        tasks: the tasks loaded so far (each demo's task is loaded once).
+        method: the inference method.
+        params: the model (default: the task's, see :meth:`Task.params_for`).
+        beam: ``exact``: the plan posterior's beam width.
+        samples: ``is``: importance samples.
+
+    Raises:
+        GlideError: the folder's files cannot be read, or the demo cannot be grounded.
+    """
+    truth = read_truth(folder / "truth.json")
+    task = tasks.of(truth, folder)
+    result = ground(
+        task,
+        folder / "fixations.csv",
+        truth.table.outline(),
+        method,
+        params,
+        beam=beam,
+        samples=samples,
+    )
+    score = score_demo(result.grounding, truth, task.steps_of(truth.plan))
+    return DemoResult(folder, score, result)
 
 
 def fit(folder: str | Path | list[Path], base: ModelParams, role_prior: bool = False) -> FitReport:
