@@ -37,7 +37,7 @@ import numpy as np
 
 from grounding.errors import InfeasibleSegmentation
 from grounding.model.likelihood import PairLogLik
-from grounding.segmentation.segment_chain import Segmentation
+from grounding.segmentation.segment_chain import Segmentation, chain_size
 from grounding.segmentation.segment_graph import GraphNode, GraphPass
 from grounding.segmentation.segment_options import SegmentationOptions
 
@@ -263,11 +263,7 @@ def segment_with_glances(
     free_ends, min_item_s = opts.free_ends, opts.min_item_s
     min_head_s, t0_s = opts.min_head_s, opts.t0_s
     item_bonus, trans_bonus = opts.item_bonus, opts.trans_bonus
-    n_pairs = pairs.item.shape[0]
-    t_len = n_pairs + 1
-    k_len = 2 * num_steps - 1
-    if t_len < k_len:
-        raise InfeasibleSegmentation(f"{t_len} fixations cannot fill {k_len} segments")
+    t_len, k_len = chain_size(pairs, num_steps)
     if min_head_s > 0 and not free_ends:
         raise ValueError("min_head_s needs free_ends")
     if not 0 < glance_prob <= 1 or glance_mean_s <= 0 or max_glances < 0:

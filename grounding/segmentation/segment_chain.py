@@ -77,6 +77,19 @@ class Segmentation:
         return np.clip(started - after, 0.0, 1.0)
 
 
+def chain_size(pairs: PairLogLik, num_steps: int) -> tuple[int, int]:
+    """``(T, K)``: the program's fixations and the chain's 2L-1 segments.
+
+    Raises:
+        InfeasibleSegmentation: fewer fixations than segments.
+    """
+    t_len = pairs.item.shape[0] + 1
+    k_len = 2 * num_steps - 1
+    if t_len < k_len:
+        raise InfeasibleSegmentation(f"{t_len} fixations cannot fill {k_len} segments")
+    return t_len, k_len
+
+
 def segment(
     pairs: PairLogLik,
     num_steps: int,
@@ -108,11 +121,7 @@ def segment(
     free_ends, min_item_s = opts.free_ends, opts.min_item_s
     min_head_s, t0_s = opts.min_head_s, opts.t0_s
     item_bonus, trans_bonus = opts.item_bonus, opts.trans_bonus
-    n_pairs = pairs.item.shape[0]
-    t_len = n_pairs + 1
-    k_len = 2 * num_steps - 1
-    if t_len < k_len:
-        raise InfeasibleSegmentation(f"{t_len} fixations cannot fill {k_len} segments")
+    t_len, k_len = chain_size(pairs, num_steps)
     if min_head_s > 0 and (t_s is None or not free_ends):
         raise ValueError("min_head_s needs t_s and free_ends")
     # Per segment type (0: item, 1: transition): W = cumulative within-pair score,
