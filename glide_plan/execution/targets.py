@@ -31,7 +31,7 @@ from glide_plan.execution.poses import (
     top_down_rotation,
     transform,
 )
-from grounding.report.grounded_plan import GroundedPlan
+from grounding.report.grounded_plan import GroundedPlan, GroundedStep
 from perception.errors import OptionError
 from perception.io.validation import MAX_COORD_M
 
@@ -228,75 +228,87 @@ def make_targets(
                     f"to act on (1-sigma {sigma * 100:.1f} cm > {limit * 100:.1f} cm; {{param}})",
                     parameter="max_sigma_m",
                 )
-        if step.kind == "pick":
-            kind: Literal["pick", "place"] = "pick"
-            if held is not None:
-                raise ExecutorError(
-                    f"step {step.index} {text}: picks '{step.object}' while '{held}' is held"
+        # A place step whose object is not in the hand and that moves it from a known
+        # source, (move cup-1 tray seat-1), is a pick at the source, then the place.
+        kinds: list[Literal["pick", "place"]] = [step.kind]
+        if step.kind == "place" and held is None and step.moves and step.source:
+            kinds = ["pick", "place"]
+        for kind in kinds:
+            if kind == "pick":
+                if held is not None:
+                    raise ExecutorError(
+                        f"step {step.index} {text}: picks '{step.object}' while '{held}' is held"
+                    )
+                if step.object in state.xy_m:  # grounded, or where the robot put it
+                    xy = np.asarray(state.xy_m[step.object])
+                elif step.kind == "pick":
+                    xy = np.asarray(inst.mean)
+                else:
+                    xy = _source_xy(grounded, state, step, text)
+                level = state.level.get(step.object, 0)
+                support = None
+                others = [np.asarray(v) for k, v in state.xy_m.items() if k != step.object]
+                state = state.picked(step.object)
+                held = step.object
+            else:  # a place: on top of what lies at the location
+                if held != step.object:
+                    raise ExecutorError(
+                        f"step {step.index} {text}: places '{step.object}', which is not held"
+                    )
+                top = state.top_of(step.location)
+                if top is not None:
+                    xy = np.asarray(state.xy_m[top])
+                    level = state.level[top] + 1
+                else:
+                    xy = np.asarray(inst.mean)
+                    level = 0
+                support = top
+                others = [
+                    np.asarray(v) for k, v in state.xy_m.items() if k not in (step.object, top)
+                ]
+                state = state.placed(
+                    step.object, top or step.location, (float(xy[0]), float(xy[1])), level
                 )
-            if step.object in state.level and state.level[step.object] > 0:
-                xy = np.asarray(state.xy_m[step.object])  # where the robot put it
-            else:
-                xy = np.asarray(inst.mean)
-            level = state.level.get(step.object, 0)
-            support = None
-            others = [np.asarray(v) for k, v in state.xy_m.items() if k != step.object]
-            state = state.picked(step.object)
-            held = step.object
-        else:  # a place: on top of what lies at the location
-            kind = "place"
-            if held != step.object:
-                raise ExecutorError(
-                    f"step {step.index} {text}: places '{step.object}', which is not held"
-                )
-            top = state.top_of(step.location)
-            if top is not None:
-                xy = np.asarray(state.xy_m[top])
-                level = state.level[top] + 1
-            else:
-                xy = np.asarray(inst.mean)
-                level = 0
-            support = top
-            others = [np.asarray(v) for k, v in state.xy_m.items() if k not in (step.object, top)]
-            state = state.placed(
-                step.object, top or step.location, (float(xy[0]), float(xy[1])), level
+                held = None
+            below = (
+                sum(size_of(o) for o in _stack_below(state, step.location, level))
+                if kind == "place"
+                else level * obj_size
             )
-            held = None
-        below = (
-            sum(size_of(o) for o in _stack_below(state, step.location, level))
-            if kind == "place"
-            else level * obj_size
-        )
-        z_table = below + obj_size / 2
-        world = rot @ np.array([xy[0], xy[1], z_table]) + world_from_table[:3, 3]
-        yaw = _grasp_yaw(xy, others, world_from_table)
-        q = quaternion_xyzw(top_down_rotation(yaw))
-        targets.append(
-            Target(
-                step=step.index,
-                step_text=text,
-                kind=kind,
-                object=step.object,
-                location=step.location,
-                instance=step.instance,
-                pose=PoseStamped(
-                    header=header,
-                    pose=Pose(
-                        position=Point(x=float(world[0]), y=float(world[1]), z=float(world[2])),
-                        orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]),
+            z_table = below + obj_size / 2
+            world = rot @ np.array([xy[0], xy[1], z_table]) + world_from_table[:3, 3]
+            yaw = _grasp_yaw(xy, others, world_from_table)
+            q = quaternion_xyzw(top_down_rotation(yaw))
+            targets.append(
+                Target(
+                    step=step.index,
+                    step_text=text,
+                    kind=kind,
+                    object=step.object,
+                    location=step.source
+                    if kind == "pick" and step.kind == "place"
+                    else step.location,
+                    instance=step.instance,
+                    pose=PoseStamped(
+                        header=header,
+                        pose=Pose(
+                            position=Point(x=float(world[0]), y=float(world[1]), z=float(world[2])),
+                            orientation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]),
+                        ),
                     ),
-                ),
-                approach=GripperTranslation(
-                    direction=down, desired_distance=0.12, min_distance=0.06
-                ),
-                retreat=GripperTranslation(direction=up, desired_distance=0.15, min_distance=0.08),
-                yaw_rad=yaw,
-                level=level,
-                support=support,
-                sigma_m=sigma,
-                uncertain=uncertain,
+                    approach=GripperTranslation(
+                        direction=down, desired_distance=0.12, min_distance=0.06
+                    ),
+                    retreat=GripperTranslation(
+                        direction=up, desired_distance=0.15, min_distance=0.08
+                    ),
+                    yaw_rad=yaw,
+                    level=level,
+                    support=support,
+                    sigma_m=sigma,
+                    uncertain=uncertain,
+                )
             )
-        )
     return TargetPlan(
         frame_id=frame_id,
         world_from_table=world_from_table.tolist(),
@@ -306,6 +318,26 @@ def make_targets(
         targets=targets,
         uncertain_steps=flagged,
     )
+
+
+def _source_xy(
+    grounded: GroundedPlan, state: WorldState, step: GroundedStep, text: str
+) -> np.ndarray:
+    """Where a moving step's object lies before it: on top of its source, in the table frame.
+
+    Raises:
+        ExecutorError: neither the object nor its source was grounded.
+    """
+    source = step.source
+    if source in state.xy_m:  # the source is an object, or holds one the robot put there
+        return np.asarray(state.xy_m[source])
+    start = grounded.instances.get(source)
+    if start is None:
+        raise ExecutorError(
+            f"step {step.index} {text}: where '{step.object}' lies before the step is "
+            f"unknown: the person looked at neither it nor its source '{source}'"
+        )
+    return np.asarray(start.mean)
 
 
 def _stack_below(state: WorldState, location: str, level: int) -> list[str]:

@@ -326,11 +326,15 @@ def ground_adl(task: PddlTask, roles: Roles | None) -> StripsTask:
     operators: list[Operator] = []
     for name, (pos, neg), effects, cost in sorted(raw, key=lambda r: r[0]):
         add = delete = 0
+        always_add: list[str] = []
+        always_delete: list[str] = []
         conditional: list[CondEffect] = []
         for cond, (adds, dels) in effects:
             if cond == _TRUE:
                 add |= g.mask(adds)
                 delete |= g.mask(dels)
+                always_add += [_fact(a) for a in adds]
+                always_delete += [_fact(a) for a in dels]
             else:
                 conditional += [
                     CondEffect(g.mask(p), g.mask(n), g.mask(adds), g.mask(dels)) for p, n in cond
@@ -341,7 +345,7 @@ def ground_adl(task: PddlTask, roles: Roles | None) -> StripsTask:
                 pre=g.mask(pos),
                 add=add,
                 delete=delete & ~add,
-                step=step_of(name, roles, [_fact(a) for a in pos]),
+                step=step_of(name, roles, [_fact(a) for a in pos], always_add, always_delete),
                 neg=g.mask(neg),
                 effects=tuple(conditional),
                 cost=cost,

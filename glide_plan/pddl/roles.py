@@ -269,7 +269,13 @@ def _fact_args(fact: str) -> tuple[str, list[str]]:
     return name.lower(), args
 
 
-def step_of(name: str, roles: Roles | None, precondition: Iterable[str] = ()) -> Step:
+def step_of(
+    name: str,
+    roles: Roles | None,
+    precondition: Iterable[str] = (),
+    add: Iterable[str] = (),
+    delete: Iterable[str] = (),
+) -> Step:
     """The plan step a grounded action shows as.
 
     Args:
@@ -278,6 +284,8 @@ def step_of(name: str, roles: Roles | None, precondition: Iterable[str] = ()) ->
             argument the object, its second the location), for listing plans only.
         precondition: the ground action's precondition facts (``(at-robby rooma)``),
             for a role read from a precondition.
+        add: the facts it always makes true, for the step's source (:attr:`Step.source`).
+        delete: the facts it always makes false, likewise.
 
     Raises:
         RolesError: a role read from a precondition that has no fact of that predicate.
@@ -316,11 +324,37 @@ def step_of(name: str, roles: Roles | None, precondition: Iterable[str] = ()) ->
         )
 
     obj = symbol(entry.object, entry.object_kind)
+    location = symbol(entry.location, entry.location_kind, obj)
     return Step(
         action=roles.label(action),
         object=obj,
-        location=symbol(entry.location, entry.location_kind, obj),
+        location=location,
         looks_at=entry.looks_at,
         moves=entry.moves,
         pddl=name,
+        source=source_of(obj, location, add, delete) if entry.moves and location else "",
     )
+
+
+def source_of(obj: str, location: str, add: Iterable[str], delete: Iterable[str]) -> str:
+    """Where a moving step takes ``obj`` from: ``""`` when its effects do not say.
+
+    The step adds a fact naming both ``obj`` and ``location`` (``(at cup-1 seat-1)``);
+    the fact of that predicate it deletes with ``obj`` in the same place names the
+    source in the place of ``location`` (``(at cup-1 tray)``: ``tray``).
+    """
+    deleted = [_fact_args(f) for f in delete]
+    for fact in add:
+        predicate, args = _fact_args(fact)
+        if obj not in args or location not in args:
+            continue
+        i_obj, i_loc = args.index(obj), args.index(location)
+        for other, other_args in deleted:
+            if (
+                other == predicate
+                and len(other_args) == len(args)
+                and other_args[i_obj] == obj
+                and other_args[i_loc] != location
+            ):
+                return other_args[i_loc]
+    return ""

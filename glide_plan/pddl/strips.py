@@ -94,7 +94,7 @@ def ground(task: PddlTask, roles: Roles | None) -> StripsTask:
             pre=mask(op.preconditions),
             add=mask(op.add_effects),
             delete=mask(op.del_effects - op.add_effects),
-            step=step_of(op.name, roles, op.preconditions),
+            step=step_of(op.name, roles, op.preconditions, op.add_effects, op.del_effects),
         )
         for op in sorted(pp_task.operators, key=lambda o: o.name)
     )

@@ -28,6 +28,10 @@ class Step:
         looks_at: which of the two the person looks at while doing it.
         moves: whether the action changes where ``object`` is.
         pddl: the grounded PDDL action, e.g. ``(stack red-1 blue-1 building-area)``.
+        source: where ``object`` is before a moving step, when the action says so (the
+            symbol its deleted fact names where its added fact names ``location``: a
+            ``(move cup-1 tray seat-1)`` that deletes ``(at cup-1 tray)`` has source
+            ``tray``); ``""``: the action does not say.
 
     """
 
@@ -37,6 +41,7 @@ class Step:
     looks_at: LooksAt
     moves: bool
     pddl: str
+    source: str = ""
 
     @property
     def item(self) -> str:

@@ -45,6 +45,12 @@ class GroundedStep(BaseModel):
         description="pick: the person looks at the object; place: at the location"
     )
     moves: bool = Field(description="the step changes where the object is")
+    source: str = Field(
+        "",
+        description="where the object is before a moving step, when the action says so "
+        "(the symbol in its deleted fact, e.g. 'tray' for (move cup-1 tray seat-1)); '': "
+        "the action does not say",
+    )
     item: str = Field(description="the symbol looked at during the step")
     instance: str = Field(description="key of the item's instance in `instances`")
     pddl: str
@@ -238,6 +244,7 @@ def to_model(
                 location=step.location,
                 kind="pick" if step.looks_at == "object" else "place",
                 moves=step.moves,
+                source=step.source,
                 item=step.item,
                 instance=key_name(grounding.step_keys[j]),
                 pddl=step.pddl,
