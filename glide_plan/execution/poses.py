@@ -18,10 +18,20 @@ class _Msg(BaseModel):
 
 
 class Time(_Msg):
-    """``builtin_interfaces/Time``."""
+    """``builtin_interfaces/Time``: seconds and nanoseconds on the demo clock."""
 
     sec: int = 0
     nanosec: int = 0
+
+    @classmethod
+    def from_s(cls, t_s: float) -> Time:
+        """The stamp of ``t_s`` seconds (to the nanosecond; ``nanosec`` in ``[0, 1e9)``)."""
+        ns = round(t_s * 1e9)
+        return cls(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+    def to_ns(self) -> int:
+        """The stamp in nanoseconds."""
+        return self.sec * 1_000_000_000 + self.nanosec
 
 
 class Header(_Msg):

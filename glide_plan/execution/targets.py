@@ -5,7 +5,8 @@ what stands on each location, so a place goes on top of what lies there (stack
 heights from the objects' sizes) and an object moved earlier is picked where the
 robot put it. Poses are top-down grasps with a yaw on the cube's faces, chosen to
 keep the fingers away from the nearest neighbour, and MoveIt-style approach and
-retreat motions.
+retreat motions. Each pose is stamped with its step's start on the demo clock (seconds
+since the demonstration's start, the grounded plan's ``t_start_s``).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from glide_plan.execution.poses import (
     Pose,
     PoseStamped,
     Quaternion,
+    Time,
     Vector3,
     Vector3Stamped,
     quaternion_xyzw,
@@ -43,6 +45,10 @@ class Target(BaseModel):
 
     step: int
     step_text: str = Field(description="(action object location)")
+    t_s: float = Field(
+        description="when the step begins, on the demo clock (seconds since the "
+        "demonstration's start: the grounded plan's t_start_s); the poses' header.stamp"
+    )
     kind: Literal["pick", "place"]
     object: str
     location: str
@@ -66,6 +72,11 @@ class TargetPlan(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     frame_id: str = Field(description="the world frame the poses are in (--frame-id)")
+    table_frame_id: str = Field(
+        "table",
+        description="the table frame's name (world_from_table places it in frame_id); the "
+        "grounded plan's positions are in it",
+    )
     pose_point: Literal["object-centre"] = Field(
         "object-centre",
         description="the point each pose positions: the object's geometric centre (for a "
@@ -191,7 +202,6 @@ def make_targets(
         world_from_table = transform((0.0, 0.0, 0.0), 0.0)
     if sizes is None:
         sizes = sizes_of(grounded)
-    header = Header(frame_id=frame_id)
     rot = world_from_table[:3, :3]
     table_z = float(world_from_table[2, 3])
 
@@ -206,11 +216,12 @@ def make_targets(
             )
     targets: list[Target] = []
     flagged: list[int] = []
-    down = Vector3Stamped(header=header, vector=Vector3(x=0.0, y=0.0, z=-1.0))
-    up = Vector3Stamped(header=header, vector=Vector3(x=0.0, y=0.0, z=1.0))
     held: str | None = None
     for step in grounded.plan.steps:
         text = f"({step.action} {step.object} {step.location})"
+        header = Header(frame_id=frame_id, stamp=Time.from_s(step.t_start_s))
+        down = Vector3Stamped(header=header, vector=Vector3(x=0.0, y=0.0, z=-1.0))
+        up = Vector3Stamped(header=header, vector=Vector3(x=0.0, y=0.0, z=1.0))
         inst = grounded.instances.get(step.instance)
         if inst is None:
             raise ExecutorError(
@@ -275,6 +286,7 @@ def make_targets(
             Target(
                 step=step.index,
                 step_text=text,
+                t_s=step.t_start_s,
                 kind=kind,
                 object=step.object,
                 location=step.location,
