@@ -12,7 +12,8 @@ it as one line and exits 1); this layer's, with the modules that raise them::
     │   └── PlanSetTooLarge        too many plans to list for a walk of P_T
     ├── ValidatorUnavailable       the VAL binary asked for is not installed
     ├── LearnError                 instance-learning inputs that do not fit together
-    └── ExecutorError              a grounded plan that cannot become robot targets
+    ├── ExecutorError              a grounded plan that cannot become robot targets
+    └── ExportError                a grounded plan that cannot be exported (a ROS 2 bag)
 
 The grounding layer's (``GroundingError`` and its subclasses) are in
 :mod:`grounding.errors`; the file and option errors every layer raises in
@@ -25,6 +26,7 @@ from perception.errors import GlideError
 
 __all__ = [
     "ExecutorError",
+    "ExportError",
     "LearnError",
     "PDDLError",
     "PlanSetTooLarge",
@@ -70,3 +72,7 @@ class LearnError(GlideError):
 
 class ExecutorError(GlideError):
     """A grounded plan that cannot be turned into robot targets or executed."""
+
+
+class ExportError(GlideError):
+    """A grounded plan that cannot be exported, or an export whose extra is not installed."""

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 from hypothesis import settings
@@ -23,3 +24,20 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         if "slow" in item.keywords:
             item.add_marker(skip)
+
+
+@pytest.fixture(scope="session")
+def grounded_tower5(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``grounded.json`` of the README's first command (tower-5, a 0.6 m round table)."""
+    from support.cli import run_glide
+    from support.paths import DOMAINS, ROOT
+
+    out = tmp_path_factory.mktemp("tower5") / "grounded.json"
+    done = run_glide(
+        "ground", ROOT / "examples" / "tower-5" / "fixations.csv",
+        "--domain", DOMAINS / "tower" / "domain.pddl",
+        "--problem", DOMAINS / "tower" / "problems" / "tower-5.pddl",
+        "--table-radius", "0.6", "--out", out,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    return out

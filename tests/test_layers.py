@@ -34,7 +34,8 @@ ORDER = {
         "errors", "model", "segmentation", "posterior", "priors", "methods", "demos", "report",
     ),
     "glide_plan": (
-        "errors", "pddl", "planning", "task", "execution", "learning", "jobs", "cli", "__main__",
+        "errors", "pddl", "planning", "task", "execution", "learning", "jobs", "export", "cli",
+        "__main__",
     ),
 }  # fmt: skip
 

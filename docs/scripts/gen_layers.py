@@ -30,7 +30,16 @@ ORDER = {
         "demos",
         "report",
     ),
-    "glide_plan": ("pddl", "planning", "task", "execution", "learning", "jobs", "cli"),
+    "glide_plan": (
+        "pddl",
+        "planning",
+        "task",
+        "execution",
+        "learning",
+        "jobs",
+        "export",
+        "cli",
+    ),
 }
 
 

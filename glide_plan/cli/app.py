@@ -56,6 +56,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "glide_plan.cli.commands.execute",
         "Turn a grounded plan into robot pick/place targets and execute them.",
     ),
+    "export": (
+        "glide_plan.cli.commands.export",
+        "Export a grounded plan for other tools (a ROS 2 bag).",
+    ),
     "domains": (
         "glide_plan.cli.commands.domains",
         "List the bundled tasks and examples, or copy them out to edit.",

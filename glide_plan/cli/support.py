@@ -122,6 +122,30 @@ BeamOpt = Annotated[
     ),
 ]
 
+# The targets' options, shared by the commands that make targets (execute, export ros2)
+MaxSigmaOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--max-sigma",
+        callback=lim.in_range(0.0, lim.TABLE_RANGE_M[1], unit="m"),
+        help="Grasp threshold on an instance's 1-sigma (m) (default: half the object size).",
+    ),
+]
+TablePoseOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--table-pose",
+        help="Table frame in the robot's world: X,Y,Z,YAW_DEG (default: 0,0,0,0).",
+    ),
+]
+FrameIdOpt = Annotated[str, typer.Option("--frame-id", help="The world frame's name in the poses.")]
+ObjectSizeOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--object-size", help="Object size (m) (default: the sizes the grounded plan records)."
+    ),
+]
+
 
 class Method(enum.StrEnum):
     """Inference methods."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import traceback
 from dataclasses import dataclass
+from pathlib import Path
 
 
 @dataclass(frozen=True)
@@ -15,7 +16,7 @@ class CliRun:
     stderr: str
 
 
-def run_glide(*args: str) -> CliRun:
+def run_glide(*args: str | Path) -> CliRun:
     """Run ``glide ARGS`` in this process (the CLI's real code, without a new interpreter).
 
     An exception that escaped the CLI (a bug: a traceback for the user) is returned as

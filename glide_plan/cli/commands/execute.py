@@ -8,9 +8,12 @@ from typing import Annotated
 
 import typer
 
-from glide_plan.cli import limits as lim
 from glide_plan.cli.support import (
     EXIT_ROBOT_FAILED,
+    FrameIdOpt,
+    MaxSigmaOpt,
+    ObjectSizeOpt,
+    TablePoseOpt,
     command_app,
     is_stdout,
     reports_errors,
@@ -41,30 +44,10 @@ def execute(
     strict: Annotated[
         bool, typer.Option("--strict", help="Refuse steps whose instance is too uncertain.")
     ] = False,
-    max_sigma: Annotated[
-        float | None,
-        typer.Option(
-            "--max-sigma",
-            callback=lim.in_range(0.0, lim.TABLE_RANGE_M[1], unit="m"),
-            help="Grasp threshold on an instance's 1-sigma (m) (default: half the object size).",
-        ),
-    ] = None,
-    table_pose: Annotated[
-        str | None,
-        typer.Option(
-            "--table-pose",
-            help="Table frame in the robot's world: X,Y,Z,YAW_DEG (default: 0,0,0,0).",
-        ),
-    ] = None,
-    frame_id: Annotated[
-        str, typer.Option("--frame-id", help="The world frame's name in the poses.")
-    ] = "world",
-    object_size: Annotated[
-        float | None,
-        typer.Option(
-            "--object-size", help="Object size (m) (default: the sizes the grounded plan records)."
-        ),
-    ] = None,
+    max_sigma: MaxSigmaOpt = None,
+    table_pose: TablePoseOpt = None,
+    frame_id: FrameIdOpt = "world",
+    object_size: ObjectSizeOpt = None,
     no_refine: Annotated[
         bool, typer.Option("--no-refine", help="pybullet: act on the grounded positions only.")
     ] = False,
