@@ -80,6 +80,7 @@ nav:
       - 3D gaze from the scene video: guide/gaze3d.md
       - Learning appearance: guide/appearance.md
       - Execution on a robot: guide/execution.md
+      - ROS 2 and MoveIt: guide/ros2.md
       - Evaluation and fitting: guide/evaluation.md
       - The Python API: guide/python-api.md
   - Reference:

@@ -69,6 +69,7 @@ _API = {
     "TargetPlan": "glide_plan.execution.targets",
     "execute": "glide_plan.execution.backends",
     "ExecutionReport": "glide_plan.execution.backends",
+    "write_ros2_bag": "glide_plan.export.rosbag_writer",
     "GroundedPlan": "grounding.report.grounded_plan",
     "ModelParams": "grounding.model.params",
     "SimConfig": "grounding.demos.simulator",
@@ -104,6 +105,7 @@ __all__ = [
     "simulate_demo",
     "write_grounded",
     "write_learnt",
+    "write_ros2_bag",
 ]
 
 
