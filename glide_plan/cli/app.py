@@ -60,6 +60,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "glide_plan.cli.commands.export",
         "Export a grounded plan for other tools (a ROS 2 bag).",
     ),
+    "view": (
+        "glide_plan.cli.commands.view",
+        "Write a demonstration as an MCAP file for Foxglove: gaze, steps, instances, targets.",
+    ),
     "domains": (
         "glide_plan.cli.commands.domains",
         "List the bundled tasks and examples, or copy them out to edit.",
