@@ -67,13 +67,23 @@ _TASKS = TaskCache()
 
 
 def evaluate_one(
-    folder: Path, method: MethodName, params: ModelParams | None, beam: int | None, samples: int
+    folder: Path,
+    method: MethodName,
+    params: ModelParams | None,
+    beam: int | None,
+    samples: int,
+    places: Path | None = None,
 ) -> DemoOutcome:
-    """Ground and score one demo (the task a worker runs); a GlideError is its outcome."""
+    """Ground and score one demo (the task a worker runs); a GlideError is its outcome.
+
+    ``places``: a known-places file (default: the problem's own, if it has one).
+    """
     from glide_plan.jobs.ground_demo import grounded_for
 
     try:
-        done = evaluate_demo(folder, _TASKS, method, params, beam=beam, samples=samples)
+        done = evaluate_demo(
+            folder, _TASKS, method, params, beam=beam, samples=samples, places=places
+        )
     except GlideError as err:
         return DemoOutcome(folder, None, None, str(err))
     text = grounded_for(done.result.model, None).model_dump_json(indent=2) + "\n"
@@ -224,6 +234,7 @@ def evaluate_corpus(
     scheduler: str = SERIAL,
     workers: int | None = None,
     progress: Progress | None = None,
+    places: str | Path | None = None,
 ) -> list[DemoOutcome]:
     """Ground and score every demonstration under ``folder`` as independent tasks.
 
@@ -237,6 +248,7 @@ def evaluate_corpus(
             (:func:`run_tasks`).
         workers: local-cluster size (default: one per core).
         progress: called as ``progress(done, total)``.
+        places: a known-places file for every demo (default: each problem's own).
 
     Returns:
         One :class:`DemoOutcome` per demo, in folder order (failed demos included).
@@ -247,7 +259,12 @@ def evaluate_corpus(
     """
     dirs = demo_dirs(folder)
     return run_tasks(
-        evaluate_one, dirs, (method, params, beam, samples), scheduler, workers, progress
+        evaluate_one,
+        dirs,
+        (method, params, beam, samples, None if places is None else Path(places)),
+        scheduler,
+        workers,
+        progress,
     )
 
 

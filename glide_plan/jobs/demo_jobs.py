@@ -7,7 +7,7 @@ A demo folder holds ``fixations.csv`` (with a ``label`` column), ``truth.json`` 
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -16,6 +16,7 @@ import numpy as np
 from glide_plan.execution.palette import assign_colours
 from glide_plan.jobs.ground_demo import GroundResult, ground
 from glide_plan.task.loading import Task, load_task
+from glide_plan.task.start_places import fixed_locations, start_places
 from grounding.demos.demo_folder import (
     DemoTruth,
     Scene,
@@ -29,18 +30,22 @@ from grounding.demos.demo_folder import (
 )
 from grounding.demos.fitting import FitReport, LabelledProgram, fit_params
 from grounding.demos.scoring import DemoScore, score_demo
-from grounding.demos.simulator import LayoutError, SimConfig, simulate
+from grounding.demos.simulator import LayoutError, SimConfig, StartPlace, simulate
 from grounding.methods.registry import MethodName
 from grounding.model.params import ModelParams, with_values
+from grounding.priors.known_places import PLACES_FILENAME, KnownPlace, KnownPlaces
 from perception.errors import GlideError, InputFileError, OptionError
 from perception.fixations.program import read_labelled_fixations, write_fixations_csv
-from perception.io.output_files import staged_folder
+from perception.io.output_files import atomic_write_text, staged_folder
 
 Progress = Callable[[int, int], None]
 
 
 #: The files of a demo folder (an existing demo folder holding only these is replaced).
-DEMO_FILES = ("fixations.csv", "scene.json", "truth.json", "problem.pddl")
+DEMO_FILES = ("fixations.csv", "scene.json", "truth.json", "problem.pddl", PLACES_FILENAME)
+
+#: The standard deviation per axis of a simulated fixed location's known place (m).
+SIMULATED_PLACE_SIGMA_M = 0.01
 
 
 def simulate_demo(
@@ -49,8 +54,16 @@ def simulate_demo(
     config: SimConfig,
     seed: int,
     plan_index: int | None = None,
+    *,
+    starts: Mapping[str, StartPlace] | None = None,
+    fixed: Mapping[str, tuple[float, float]] | None = None,
+    places_text: Callable[[DemoTruth], str | None] | None = None,
 ) -> DemoTruth:
     """Simulate a demonstration and write ``fixations.csv``, ``truth.json``, ``scene.json``.
+
+    Objects start where the problem's initial state puts them (at a location, on
+    another object, in a container: :mod:`glide_plan.task.start_places`); the other
+    symbols are drawn on the table.
 
     Args:
         task: the task.
@@ -59,11 +72,19 @@ def simulate_demo(
         seed: the seed of everything random.
         plan_index: execute the plan of this index in the planner's fixed order
             (default: one drawn uniformly).
+        starts: where the initial state puts objects (default: computed from
+            ``task``; :func:`~glide_plan.task.start_places.start_places`).
+        fixed: positions already decided (table frame, metres), such as the fixed
+            locations of an earlier demo of the same run; the rest is drawn around them.
+        places_text: given the demo's truth, the text of a ``places.toml`` to write in
+            the demo folder with its other files (``None``: none).
 
     Raises:
         OptionError: a plan index out of range, or objects that do not fit the table.
     """
     task.require_steps()
+    if starts is None:
+        starts = start_places(task.strips)
     graph = task.graph
     rng = np.random.default_rng(seed)
     if plan_index is None:
@@ -76,7 +97,8 @@ def simulate_demo(
             )
         plan = graph.plan_at(plan_index)
     try:
-        demo = simulate(plan, config, rng)
+        at = None if fixed is None else {k: np.asarray(v, dtype=float) for k, v in fixed.items()}
+        demo = simulate(plan, config, rng, starts=starts, fixed=at)
     except LayoutError as err:
         raise OptionError(
             f"{err}: {len({s.item for s in plan} | {s.object for s in plan})} symbols do not fit "
@@ -125,7 +147,99 @@ def simulate_demo(
         write_fixations_csv(folder / "fixations.csv", demo.t_s, demo.table_xy_m, demo.labels)
         write_model(folder / "scene.json", scene)
         write_model(folder / "truth.json", truth)
+        text = places_text(truth) if places_text is not None else None
+        if text is not None:
+            atomic_write_text(folder / PLACES_FILENAME, text)
     return truth
+
+
+@dataclass(frozen=True)
+class SimulatedRun:
+    """What :func:`simulate_demos` wrote.
+
+    Attributes:
+        folders: the demo folders, in seed order.
+        places: the known places of the fixed locations (``None``: not written).
+        places_path: the ``places.toml`` written (``None``: none).
+    """
+
+    folders: list[Path]
+    places: KnownPlaces | None
+    places_path: Path | None
+
+
+def simulate_demos(
+    task: Task,
+    out: str | Path,
+    config: SimConfig,
+    seed: int = 0,
+    count: int = 1,
+    plan_index: int | None = None,
+    *,
+    places: bool = False,
+    progress: Progress | None = None,
+) -> SimulatedRun:
+    """Simulate ``count`` demonstrations of ``task`` (seeds ``seed..seed+count-1``).
+
+    One demo is written to ``out`` itself, several to ``out/demo-SEED`` (four digits).
+    With ``places``, the task's fixed locations (those some step puts things at and no
+    step moves: :func:`~glide_plan.task.start_places.fixed_locations`) are placed once,
+    where the first demo that uses each draws it, and reused by every later demo; their
+    known places (table frame, metres, ``sigma_m`` 1 cm) are written to
+    ``out/places.toml`` (the format :mod:`grounding.priors.known_places` reads), for
+    ``glide evaluate --places``. Without it, each demo draws its own layout.
+
+    Args:
+        task: the task.
+        out: the demo folder, or the folder of the demo folders.
+        config: the synthetic demonstrator.
+        seed: the first demo's seed.
+        count: how many demos.
+        plan_index: execute this plan (default: one drawn per demo).
+        places: share the fixed locations and write their known places.
+        progress: called as ``progress(done, total)`` per demo.
+
+    Raises:
+        OptionError: a plan index out of range, or objects that do not fit the table.
+        OutputFileError: a folder or file cannot be written.
+    """
+    root = Path(out)
+    starts = start_places(task.strips)
+    fixed_names = fixed_locations(task.plan_set) if places else []
+    fixed: dict[str, tuple[float, float]] = {}
+    header = f"glide simulate: the fixed locations of {task.name}, seed {seed}"
+
+    def known() -> KnownPlaces:
+        return KnownPlaces(
+            places={
+                n: KnownPlace(xy_m=xy, sigma_m=SIMULATED_PLACE_SIGMA_M) for n, xy in fixed.items()
+            }
+        )
+
+    def share(truth: DemoTruth) -> str | None:
+        """Keep the demo's newly placed fixed locations; one demo: its places.toml text."""
+        for name in fixed_names:
+            if name not in fixed and name in truth.positions_m:
+                fixed[name] = truth.positions_m[name]
+        return known().to_toml(header) if count == 1 and fixed else None
+
+    folders = []
+    for i in range(count):
+        folder = root if count == 1 else root / f"demo-{seed + i:04d}"
+        shared = dict(fixed) if places else None
+        simulate_demo(
+            task, folder, config, seed + i, plan_index, starts=starts, fixed=shared,
+            places_text=share if places else None,
+        )  # fmt: skip
+        folders.append(folder)
+        if progress is not None:
+            progress(i + 1, count)
+    if not places or not fixed:
+        return SimulatedRun(folders, None, None)
+    path = root / PLACES_FILENAME
+    if count > 1:
+        atomic_write_text(path, known().to_toml(header))
+    return SimulatedRun(folders, known(), path)
 
 
 def demo_dirs(folder: str | Path) -> list[Path]:
@@ -205,6 +319,7 @@ def evaluate(
     beam: int | None = None,
     samples: int = 10_000,
     progress: Progress | None = None,
+    places: str | Path | None = None,
 ) -> list[DemoResult]:
     """Ground every demonstration under ``folder`` and score it against its truth.
 
@@ -215,12 +330,16 @@ def evaluate(
         beam: ``exact``: the plan posterior's beam width.
         samples: ``is``: importance samples.
         progress: called as ``progress(done, total)`` per demo.
+        places: a known-places file for every demo (default: each problem's own,
+            if it has one; :mod:`grounding.priors.known_places`).
     """
     dirs = demo_dirs(folder)
     tasks = TaskCache()
     out = []
     for i, d in enumerate(dirs):
-        out.append(evaluate_demo(d, tasks, method, params, beam=beam, samples=samples))
+        out.append(
+            evaluate_demo(d, tasks, method, params, beam=beam, samples=samples, places=places)
+        )
         if progress is not None:
             progress(i + 1, len(dirs))
     return out
@@ -234,6 +353,7 @@ def evaluate_demo(
     *,
     beam: int | None = None,
     samples: int = 10_000,
+    places: str | Path | None = None,
 ) -> DemoResult:
     """Ground one demo folder (``fixations.csv``, ``truth.json``) and score it.
 
@@ -244,6 +364,7 @@ def evaluate_demo(
         params: the model (default: the task's, see :meth:`Task.params_for`).
         beam: ``exact``: the plan posterior's beam width.
         samples: ``is``: importance samples.
+        places: a known-places file (default: the problem's own, if it has one).
 
     Raises:
         GlideError: the folder's files cannot be read, or the demo cannot be grounded.
@@ -258,6 +379,7 @@ def evaluate_demo(
         params,
         beam=beam,
         samples=samples,
+        places=places,
     )
     score = score_demo(result.grounding, truth, task.steps_of(truth.plan))
     return DemoResult(folder, score, result)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -28,6 +28,12 @@ class DemoScore:
             or bins that swap names leave the fixations the same).
         boundary_error_s: median absolute error of the item segments' start and
             end times against the labelled ones (seconds).
+        object_symbol_errors_m: per object symbol the grounding binds (its first
+            instance, where it was when first looked at): the distance from that
+            instance's mean to where the truth puts the symbol at the start (metres,
+            table frame). By name: a grounding that swaps two cubes' names scores
+            their distance apart, where ``object_errors_m`` (up to renaming) does not.
+        location_symbol_errors_m: the same per location symbol (a bin, a coaster).
     """
 
     object_errors_m: list[float]
@@ -35,6 +41,8 @@ class DemoScore:
     plan_exact: bool
     plan_equivalent: bool
     boundary_error_s: float
+    object_symbol_errors_m: dict[str, float] = field(default_factory=dict)
+    location_symbol_errors_m: dict[str, float] = field(default_factory=dict)
 
 
 def partition(steps: Sequence[Step]) -> frozenset[frozenset[int]]:
@@ -78,8 +86,21 @@ def score_demo(grounding: Grounding, truth: DemoTruth, executed: Sequence[Step])
         if seg.step < len(grounding.step_bounds):
             a, b = grounding.step_bounds[seg.step]
             errs += [abs(float(t[int(a)]) - seg.t_start_s), abs(float(t[int(b)]) - seg.t_end_s)]
+    objects = {s.object for s in executed}
+    by_name: dict[str, dict[str, float]] = {"object": {}, "location": {}}
+    for (symbol, version), instance in grounding.instances.items():
+        if version != 0 or symbol not in truth.positions_m:
+            continue
+        error = float(np.linalg.norm(instance.mean_m - np.asarray(truth.positions_m[symbol])))
+        by_name["object" if symbol in objects else "location"][symbol] = error
     return DemoScore(
-        obj_err, loc_err, exact, equivalent, float(np.median(errs)) if errs else float("nan")
+        obj_err,
+        loc_err,
+        exact,
+        equivalent,
+        float(np.median(errs)) if errs else float("nan"),
+        dict(sorted(by_name["object"].items())),
+        dict(sorted(by_name["location"].items())),
     )
 
 
@@ -96,12 +117,25 @@ class Summary:
     plan_equivalent_rate: float
     median_boundary_error_s: float
     errors_m: list[float]
+    n_object_symbols: int = 0
+    object_symbol_within_10cm: float = float("nan")
+    object_symbol_median_error_m: float = float("nan")
+    n_location_symbols: int = 0
+    location_symbol_within_10cm: float = float("nan")
+    location_symbol_median_error_m: float = float("nan")
 
 
 def summarise_scores(scores: Sequence[DemoScore]) -> Summary:
-    """Pool per-demo scores."""
+    """Pool per-demo scores.
+
+    The object figures without a prefix (``within_10cm``, ``median_error_m``) are up
+    to renaming (the k-th pick against the k-th true pick); the ``*_symbol_*`` ones
+    are by name, for objects and locations (errors in metres).
+    """
     errors = [e for s in scores for e in s.object_errors_m]
     e = np.asarray(errors)
+    obj = np.asarray([v for s in scores for v in s.object_symbol_errors_m.values()])
+    loc = np.asarray([v for s in scores for v in s.location_symbol_errors_m.values()])
     return Summary(
         n_demos=len(scores),
         n_objects=len(errors),
@@ -112,4 +146,10 @@ def summarise_scores(scores: Sequence[DemoScore]) -> Summary:
         plan_equivalent_rate=float(np.mean([s.plan_equivalent for s in scores])),
         median_boundary_error_s=float(np.nanmedian([s.boundary_error_s for s in scores])),
         errors_m=errors,
+        n_object_symbols=int(obj.size),
+        object_symbol_within_10cm=float(np.mean(obj < 0.10)) if obj.size else float("nan"),
+        object_symbol_median_error_m=float(np.median(obj)) if obj.size else float("nan"),
+        n_location_symbols=int(loc.size),
+        location_symbol_within_10cm=float(np.mean(loc < 0.10)) if loc.size else float("nan"),
+        location_symbol_median_error_m=float(np.median(loc)) if loc.size else float("nan"),
     )

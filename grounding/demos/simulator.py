@@ -21,7 +21,7 @@ seeded generator.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,6 +122,82 @@ def destinations(plan: Sequence[Step]) -> list[str]:
     return out
 
 
+@dataclass(frozen=True)
+class StartPlace:
+    """Where the problem's initial state puts an object.
+
+    Attributes:
+        support: the symbol it starts at, on or in: a location (a coaster, a slot,
+            a bin) or another object (a plate).
+        level: its stack level there (0: on the table or the location; 1: on an
+            object that stands on the table; ...).
+    """
+
+    support: str
+    level: int = 0
+
+
+def start_root(symbol: str, starts: Mapping[str, StartPlace]) -> str:
+    """The symbol at the bottom of ``symbol``'s chain of supports (itself without one)."""
+    seen = {symbol}
+    while symbol in starts and starts[symbol].support not in seen:
+        symbol = starts[symbol].support
+        seen.add(symbol)
+    return symbol
+
+
+def start_layout(
+    names: Sequence[str],
+    config: SimConfig,
+    rng: np.random.Generator,
+    near: Sequence[str] = (),
+    starts: Mapping[str, StartPlace] | None = None,
+    fixed: Mapping[str, np.ndarray] | None = None,
+) -> dict[str, np.ndarray]:
+    """Start positions of ``names``: drawn, except where the initial state puts them.
+
+    An object with a :class:`StartPlace` starts where its support does, so a location
+    is placed once and everything starting at, on or in it shares its position. One
+    position is drawn per chain of supports, in the order of ``names``; without
+    ``starts`` the draws are :func:`random_layout`'s.
+
+    Args:
+        names: the symbols that need a position, in drawing order.
+        config: the demonstrator (table radius, spacing, keep-out; metres).
+        rng: the random generator.
+        near: symbols to place on the person's half of the table (destinations).
+        starts: where the initial state puts objects (object -> its start place).
+        fixed: positions already decided (fixed locations shared by several demos;
+            table frame, metres).
+
+    Returns:
+        Each of ``names``, of their supports and of ``fixed``: its start position,
+        shape ``(2,)``, table frame, metres.
+
+    Raises:
+        LayoutError: they do not fit on the table.
+    """
+    if not starts:
+        return random_layout(names, config, rng, near=near, fixed=fixed)
+    roots: list[str] = []
+    for name in names:
+        root = start_root(name, starts)
+        if root not in roots:
+            roots.append(root)
+    placed = random_layout(
+        roots, config, rng, near=[start_root(s, starts) for s in near], fixed=fixed
+    )
+    out = dict(placed)
+    for name in names:
+        symbol = name
+        while True:
+            out[symbol] = placed[start_root(symbol, starts)]
+            if symbol not in starts or starts[symbol].support in out:
+                break
+            symbol = starts[symbol].support
+    return out
+
+
 class LayoutError(ValueError):
     """The objects do not fit on the table (its radius, the keep-out, their spacing)."""
 
@@ -131,19 +207,35 @@ def random_layout(
     config: SimConfig,
     rng: np.random.Generator,
     near: Sequence[str] = (),
+    fixed: Mapping[str, np.ndarray] | None = None,
 ) -> dict[str, np.ndarray]:
     """Positions on the table at least ``min_separation_m`` apart (uniform by area).
 
     Symbols in ``near`` (destinations: where the person builds) are placed on the
     half of the table nearer the person, so a growing tower's drift stays on it.
 
+    Args:
+        symbols: the symbols to place.
+        config: the demonstrator (table radius, spacing, keep-out; metres).
+        rng: the random generator.
+        near: symbols to place on the person's half of the table.
+        fixed: positions already decided (table frame, metres): kept, not drawn, and
+            kept apart from as the drawn ones are (without them, the draws are those
+            of the same call without ``fixed``).
+
+    Returns:
+        Every symbol of ``symbols`` and of ``fixed``: its position, shape ``(2,)``,
+        table frame, metres.
+
     Raises:
         LayoutError: they do not fit, even with the spacing relaxed.
     """
     usable = config.table_radius_m - config.cube_size_m
     towards = np.asarray(config.person_xy_m) / max(np.linalg.norm(config.person_xy_m), 1e-9)
+    given = {k: np.asarray(v, dtype=float) for k, v in (fixed or {}).items()}
+    symbols = [s for s in symbols if s not in given]
     for separation in (config.min_separation_m, config.min_separation_m * 0.7, 0.0):
-        placed: dict[str, np.ndarray] = {}
+        placed: dict[str, np.ndarray] = dict(given)
         for symbol in symbols:
             for _ in range(500):
                 r = usable * math.sqrt(rng.random())
@@ -158,7 +250,7 @@ def random_layout(
                     break
             else:
                 break
-        if len(placed) == len(symbols):
+        if len(placed) == len(symbols) + len(given):
             return placed
     raise LayoutError("cannot place the objects on the table")
 
@@ -262,6 +354,9 @@ def draw_behaviour(
     config: SimConfig,
     rng: np.random.Generator,
     layout: dict[str, np.ndarray] | None = None,
+    *,
+    starts: Mapping[str, StartPlace] | None = None,
+    fixed: Mapping[str, np.ndarray] | None = None,
 ) -> Behaviour:
     """Draw what the person does while carrying out ``plan``, in continuous time.
 
@@ -272,22 +367,49 @@ def draw_behaviour(
         plan: the plan to execute.
         config: the demonstrator (its ``rate_hz`` is not used).
         rng: the random generator.
-        layout: where each symbol is at the start (default: a random layout).
+        layout: where each symbol is at the start (default: :func:`start_layout`).
+        starts: where the problem's initial state puts objects (at a location, on
+            another object, in a container): they start at their support's position,
+            at their level (default: every object drawn on its own).
+        fixed: positions already decided, table frame, metres (the fixed locations
+            of several demos of one task); the rest is drawn around them.
 
     Raises:
         LayoutError: the objects do not fit on the table.
     """
+    starts = starts or {}
     symbols = symbols_needing_places(plan)
     names = [*symbols, *(f"distractor-{i + 1}" for i in range(config.distractors))]
     places = (
-        layout if layout is not None else random_layout(names, config, rng, near=destinations(plan))
+        layout
+        if layout is not None
+        else start_layout(names, config, rng, destinations(plan), starts, fixed)
     )
     distractors = {n: places[n] for n in names if n.startswith("distractor-")}
-    positions = {s: places[s].copy() for s in symbols}
+    supports = [
+        s
+        for s in places
+        if s not in symbols and s not in distractors and s in _chained(symbols, starts)
+    ]
+    positions = {s: places[s].copy() for s in [*symbols, *supports]}
     where = dict(positions)  # current position of each symbol
-    level: dict[str, int] = {s: 0 for s in symbols}  # stack level of each object
+    level: dict[str, int] = {s: 0 for s in positions}  # stack level of each object
     height_at: dict[str, int] = {}  # objects placed on each location
+    at_place: dict[str, str] = {}  # the location each object stands at
+    for s, start in starts.items():
+        if s in level:
+            level[s] = start.level
+            root = start_root(s, starts)
+            at_place[s] = root
+            height_at[root] = max(height_at.get(root, 0), start.level + 1)
     objects = [s for s in symbols if any(st.object == s for st in plan)]
+
+    def height(location: str) -> int:
+        """The stack level of what is put at ``location`` now."""
+        if location in height_at:
+            return height_at[location]
+        return level[location] + 1 if location in objects else 0
+
     picked: set[str] = set()  # objects picked up so far (no longer on the table)
     looks: list[Look] = []
     saccades: list[Saccade] = []
@@ -325,7 +447,7 @@ def draw_behaviour(
             found = where.get(item, positions.get(item))
             assert found is not None
             target = found
-            look_height = height_at.get(item, 0) * config.cube_size_m
+            look_height = height(item) * config.cube_size_m
         targets.append(np.asarray(target, dtype=float).copy())
         if step.looks_at == "object" and config.glances > 0:
             # cubes still on the table (those picked later too) and the distractors
@@ -361,8 +483,13 @@ def draw_behaviour(
             dest = where.get(step.location, positions.get(step.location))
             assert dest is not None
             where[step.object] = np.asarray(dest, dtype=float).copy()
-            level[step.object] = height_at.get(step.location, 0)
-            height_at[step.location] = height_at.get(step.location, 0) + 1
+            base = height(step.location)
+            left = at_place.pop(step.object, None)
+            if left is not None and left != step.location:
+                height_at[left] = max(height_at.get(left, 1) - 1, 0)
+            level[step.object] = base
+            height_at[step.location] = base + 1
+            at_place[step.object] = step.location
     return Behaviour(
         looks=tuple(looks),
         saccades=tuple(saccades),
@@ -375,6 +502,16 @@ def draw_behaviour(
         segments=segments,
         noise_seed=int(rng.integers(2**62)),
     )
+
+
+def _chained(symbols: Sequence[str], starts: Mapping[str, StartPlace]) -> set[str]:
+    """The supports of ``symbols``' start places, down to the bottom of each chain."""
+    out: set[str] = set()
+    for symbol in symbols:
+        while symbol in starts and starts[symbol].support not in out:
+            symbol = starts[symbol].support
+            out.add(symbol)
+    return out
 
 
 def sample_behaviour(behaviour: Behaviour, config: SimConfig) -> SimulatedDemo:
@@ -446,6 +583,9 @@ def simulate(
     config: SimConfig,
     rng: np.random.Generator,
     layout: dict[str, np.ndarray] | None = None,
+    *,
+    starts: Mapping[str, StartPlace] | None = None,
+    fixed: Mapping[str, np.ndarray] | None = None,
 ) -> SimulatedDemo:
     """Simulate a person carrying out ``plan`` while wearing eye-tracking glasses.
 
@@ -458,8 +598,11 @@ def simulate(
         config: the demonstrator.
         rng: the random generator.
         layout: where each symbol is at the start (default: a random layout).
+        starts: where the initial state puts objects (see :func:`draw_behaviour`).
+        fixed: positions already decided (table frame, metres).
 
     Raises:
         LayoutError: the objects do not fit on the table.
     """
-    return sample_behaviour(draw_behaviour(plan, config, rng, layout), config)
+    behaviour = draw_behaviour(plan, config, rng, layout, starts=starts, fixed=fixed)
+    return sample_behaviour(behaviour, config)

@@ -63,6 +63,13 @@ def evaluate(
     role_prior: Annotated[
         bool, typer.Option("--role-prior", help="--leave-one-out: also fit the role prior.")
     ] = False,
+    places: Annotated[
+        Path | None,
+        typer.Option(
+            "--places",
+            help="Known places for every demo (TOML; glide simulate --places writes one).",
+        ),
+    ] = None,
 ) -> None:
     """Ground every demonstration in FOLDER and score it against its ground truth."""
     from dataclasses import asdict
@@ -78,6 +85,8 @@ def evaluate(
     n_failed = 0
     if role_prior and not leave_one_out:
         raise OptionError("--role-prior applies to --leave-one-out")
+    if places is not None and leave_one_out:
+        raise OptionError("--places does not apply to --leave-one-out")
     if dask or scheduler is not None or grounded_dir is not None or leave_one_out:
         from glide_plan.jobs.corpus import LOCAL, SERIAL, evaluate_corpus, write_grounded_dir
 
@@ -97,6 +106,7 @@ def evaluate(
                     scheduler=where,
                     workers=workers,
                     progress=progress,
+                    places=places,
                 )
         for o in outcomes:
             if o.error is not None:
@@ -117,6 +127,7 @@ def evaluate(
                 beam=beam,
                 samples=samples,
                 progress=progress,
+                places=places,
             )
         scored = [(r.folder, r.score) for r in results]
     summary = summarise_scores([s for _, s in scored])
@@ -132,8 +143,23 @@ def evaluate(
             raise typer.Exit(1)
         return
     typer.echo(f"demos: {summary.n_demos}   objects: {summary.n_objects}   method: {method.value}")
-    typer.echo(f"within 10 cm: {summary.within_10cm:.1%}   within 5 cm: {summary.within_5cm:.1%}")
-    typer.echo(f"median error: {summary.median_error_m * 100:.2f} cm")
+    typer.echo(
+        f"objects up to renaming (k-th pick vs k-th true pick): within 10 cm: "
+        f"{summary.within_10cm:.1%}   within 5 cm: {summary.within_5cm:.1%}   "
+        f"median error: {summary.median_error_m * 100:.2f} cm"
+    )
+    for what, n, within, median in (
+        ("objects", summary.n_object_symbols, summary.object_symbol_within_10cm,
+         summary.object_symbol_median_error_m),
+        ("locations", summary.n_location_symbols, summary.location_symbol_within_10cm,
+         summary.location_symbol_median_error_m),
+    ):  # fmt: skip
+        typer.echo(
+            f"{what} by name (symbol error, {n} symbols): within 10 cm: {within:.1%}   "
+            f"median error: {median * 100:.2f} cm"
+            if n
+            else f"{what} by name (symbol error): none grounded"
+        )
     typer.echo(
         f"plan identified: {summary.plan_exact_rate:.1%} exactly, "
         f"{summary.plan_equivalent_rate:.1%} up to gaze-indistinguishable renamings"

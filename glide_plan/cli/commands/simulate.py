@@ -74,11 +74,23 @@ def simulate(
         ),
     ] = 0.25,
     roles: RolesOpt = None,
+    places: Annotated[
+        bool,
+        typer.Option(
+            "--places",
+            help="Place the fixed locations once for all demos and write their known "
+            "places to OUT/places.toml (for glide evaluate --places).",
+        ),
+    ] = False,
 ) -> None:
-    """Simulate a demonstration: fixations.csv, truth.json and scene.json in OUT."""
+    """Simulate a demonstration: fixations.csv, truth.json and scene.json in OUT.
+
+    Objects start where the problem's initial state puts them (at a location, on
+    another object, in a container).
+    """
     import math
 
-    from glide_plan.jobs.demo_jobs import simulate_demo
+    from glide_plan.jobs.demo_jobs import simulate_demos
     from glide_plan.task.loading import load_task
     from grounding.demos.simulator import SimConfig
     from perception.geometry.table import CircleTable, parse_table
@@ -100,9 +112,15 @@ def simulate(
     )
     task = load_task(domain, problem, roles)
     with progress_bar("simulating", enabled=count > 1) as progress:
-        for i in range(count):
-            folder = out if count == 1 else out / f"demo-{seed + i:04d}"
-            simulate_demo(task, folder, config, seed + i, plan_index)
-            if progress is not None:
-                progress(i + 1, count)
+        run = simulate_demos(
+            task, out, config, seed, count, plan_index, places=places, progress=progress
+        )
     typer.echo(f"wrote {count} demo{'s' if count > 1 else ''} to {out}", err=True)
+    if places:
+        if run.places_path is None:
+            typer.echo("no fixed locations: no known places written", err=True)
+        else:
+            n = len(run.places.places) if run.places is not None else 0
+            typer.echo(
+                f"wrote the known places of {n} fixed locations to {run.places_path}", err=True
+            )
