@@ -93,4 +93,5 @@ nav:
       - Inference: design/inference.md
       - Reliability: design/reliability.md
   - Benchmarks: benchmarks.md
+  - Coverage of the classical domains: coverage.md
   - Changes: changelog.md
