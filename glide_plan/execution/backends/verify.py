@@ -50,9 +50,17 @@ def stacks_of(
 
 
 def stacks_as_planned(plan: TargetPlan, stacks: dict[str, list[str]]) -> bool:
-    """Whether every placed location holds the objects the plan put there, in order."""
+    """Whether every placed location holds the objects the plan left there, in order.
+
+    An object the plan places and later picks up again (a swap through a free place)
+    is no longer expected where it was put; a location the plan emptied must be empty.
+    """
     planned: dict[str, list[str]] = {}
     for t in plan.targets:
         if t.kind == "place":
             planned.setdefault(t.location, []).append(t.object)
-    return all(stacks.get(loc) == objs for loc, objs in planned.items() if len(objs) > 0)
+        else:
+            for objs in planned.values():
+                if t.object in objs:
+                    objs.remove(t.object)
+    return all(stacks.get(loc, []) == objs for loc, objs in planned.items())

@@ -83,3 +83,17 @@ def test_a_move_from_a_place_nobody_looked_at_is_refused(tmp_path: Path) -> None
         f"'{tray['object']}' lies before the step is unknown: the person looked at neither "
         "it nor its source 'tray'"
     )
+
+
+@pytest.mark.slow
+def test_pybullet_swaps_the_dishes_through_the_free_seat(tmp_path: Path) -> None:
+    grounded = _grounded(tmp_path, "swap-table", seed=3)
+    done = run_glide(
+        "execute", str(grounded), "--backend", "pybullet",
+        "--scene", str(tmp_path / "demos" / "scene.json"),
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    assert result["success"], result
+    # the free seat is empty again; each dish stands where the goal puts it
+    assert result["stacks"] == {"seat-1": ["plate-1"], "seat-2": ["cup-1"], "seat-3": []}
