@@ -147,6 +147,8 @@ def evaluate(
         f"objects up to renaming (k-th pick vs k-th true pick): within 10 cm: "
         f"{summary.within_10cm:.1%}   within 5 cm: {summary.within_5cm:.1%}   "
         f"median error: {summary.median_error_m * 100:.2f} cm"
+        if summary.n_objects
+        else "objects up to renaming: no pick steps (the person looks at no object)"
     )
     for what, n, within, median in (
         ("objects", summary.n_object_symbols, summary.object_symbol_within_10cm,

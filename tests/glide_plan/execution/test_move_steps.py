@@ -97,3 +97,13 @@ def test_pybullet_swaps_the_dishes_through_the_free_seat(tmp_path: Path) -> None
     assert result["success"], result
     # the free seat is empty again; each dish stands where the goal puts it
     assert result["stacks"] == {"seat-1": ["plate-1"], "seat-2": ["cup-1"], "seat-3": []}
+
+
+def test_evaluate_says_a_task_without_picks_has_no_pick_figure(tmp_path: Path) -> None:
+    _grounded(tmp_path, "swap-table", seed=3)
+    done = run_glide("evaluate", str(tmp_path / "demos"))
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert "objects up to renaming: no pick steps (the person looks at no object)" in lines
+    assert any(line.startswith("locations by name (symbol error, 3 symbols)") for line in lines)
+    assert "nan" not in done.stdout
