@@ -76,6 +76,8 @@ _FEATURE_WORDS = {
 }
 
 _COMMENT = re.compile(r";[^\n]*")
+_DERIVED = re.compile(r"\(\s*:derived\b(?!-)", re.I)
+_DERIVED_REQUIREMENT = re.compile(r":derived-predicates\b", re.I)
 _LINE_COL = re.compile(r"line:?\s*(\d+),\s*col:?\s*(\d+)")
 
 
@@ -165,7 +167,18 @@ def _parse(domain_path: Path, problem_path: Path | None) -> object:
     from glide_plan.pddl.up_environment import reader_environment
 
     blamed = domain_path if problem_path is None else problem_path
-    domain_text, _ = rewrite_either(_read_text(domain_path, "domain"), domain_path)
+    raw_domain = _read_text(domain_path, "domain")
+    if _DERIVED.search(_COMMENT.sub("", raw_domain)):
+        # unified-planning's grammar has neither (:derived ...) nor its requirement
+        raise PDDLError(
+            "derived predicates (:derived) are not supported: GLIDE "
+            "enumerates sequential plans of instantaneous actions over true/false facts "
+            "(see docs/guide/tasks.md)",
+            domain_path,
+        )
+    # a requirement declared but not used refuses nothing: blanked, columns kept
+    raw_domain = _DERIVED_REQUIREMENT.sub(lambda m: " " * len(m.group()), raw_domain)
+    domain_text, _ = rewrite_either(raw_domain, domain_path)
     problem_text = None if problem_path is None else _read_text(problem_path, "problem")
     try:
         reader = PDDLReader(reader_environment())

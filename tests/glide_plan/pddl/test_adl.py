@@ -163,6 +163,12 @@ def test_ground_without_roles_names_roles_suggest(tmp_path: Path) -> None:
             "facts (see docs/guide/tasks.md)",
         ),
         (
+            "derived",
+            "derived-domain.pddl: derived predicates (:derived) are not supported: GLIDE "
+            "enumerates sequential plans of instantaneous actions over true/false facts "
+            "(see docs/guide/tasks.md)",
+        ),
+        (
             "numeric",
             "numeric-domain.pddl: numeric fluents ((:functions ...) beyond (total-cost)) are "
             "not supported: GLIDE enumerates sequential plans of instantaneous actions over "
@@ -191,3 +197,14 @@ def test_a_type_and_a_predicate_of_one_name_are_refused(tmp_path: Path) -> None:
         "need distinct names (unified-planning's rule for the names of a problem; only an "
         "action may share a name)"
     )
+
+
+def test_a_derived_predicates_requirement_alone_refuses_nothing(tmp_path: Path) -> None:
+    domain, problem = files("derived")
+    plain = tmp_path / "domain.pddl"
+    text = domain.read_text()
+    plain.write_text(text.replace("  (:derived (reachable ?s - spot) (at ?s))\n", ""))
+    assert ":derived-predicates" in plain.read_text()
+    done = run_glide("plans", "-d", str(plain), "-p", str(problem), "--count")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "1"

@@ -1,0 +1,5 @@
+(define (problem paths-1)
+  (:domain paths)
+  (:objects s1 s2 - spot)
+  (:init (at s1) (link s1 s2))
+  (:goal (at s2)))
