@@ -52,6 +52,7 @@ _GLIDE_PLAN: dict[str, str] = {
     "scheduler": "--scheduler",
     "slack": "--slack",
     "table_pose": "--table-pose",
+    "time_limit_s": "glide --time-limit SECONDS",
 }
 
 FLAG_FOR_PARAMETER: dict[str, str] = {**_PERCEPTION, **_GROUNDING, **_GLIDE_PLAN}

@@ -27,6 +27,7 @@ from fractions import Fraction
 from typing import Any
 
 from glide_plan.errors import PDDLError
+from glide_plan.pddl.ground_budget import GroundingBudget
 from glide_plan.pddl.operators import CondEffect, Operator, StripsTask
 from glide_plan.pddl.reader import PddlTask
 from glide_plan.pddl.roles import Roles, step_of
@@ -231,7 +232,9 @@ def _static(node: Any, changed: set[str]) -> bool:
     return True
 
 
-def _bindings(g: _Grounder, action: Any, conjuncts: list[Any]) -> Iterator[dict[str, str]]:
+def _bindings(
+    g: _Grounder, action: Any, conjuncts: list[Any], budget: GroundingBudget
+) -> Iterator[dict[str, str]]:
     """The parameter bindings of ``action`` whose static conjuncts hold, by backtracking."""
     params = list(action.parameters)
     names = [p.name for p in params]
@@ -263,6 +266,7 @@ def _bindings(g: _Grounder, action: Any, conjuncts: list[Any]) -> Iterator[dict[
             return
         for obj in domains[depth]:
             binding[names[depth]] = obj
+            budget.tick()
             if ok(depth + 1):
                 yield from walk(depth + 1)
         binding.pop(names[depth], None)
@@ -271,12 +275,15 @@ def _bindings(g: _Grounder, action: Any, conjuncts: list[Any]) -> Iterator[dict[
         yield from walk(0)
 
 
-def ground_adl(task: PddlTask, roles: Roles | None) -> StripsTask:
+def ground_adl(
+    task: PddlTask, roles: Roles | None, budget: GroundingBudget | None = None
+) -> StripsTask:
     """Ground a task read by unified-planning into bitmask operators (see the module).
 
     Args:
         task: the task (``task.fast`` is ``None``: unified-planning read it).
         roles: the domain's roles; ``None``: steps are the grounded actions.
+        budget: the time limit and progress report (default: the default time limit).
 
     Returns:
         The grounded :class:`~glide_plan.pddl.operators.StripsTask`: facts are the atoms
@@ -287,7 +294,9 @@ def ground_adl(task: PddlTask, roles: Roles | None) -> StripsTask:
     Raises:
         PDDLError: a condition that grounds to too many alternatives, or an action
             cost without a value.
+        UnsolvableError: grounding passed the time limit.
     """
+    budget = GroundingBudget(path=task.problem_path) if budget is None else budget
     g = _Grounder(task)
     costs = None
     for metric in g.problem.quality_metrics:
@@ -297,7 +306,7 @@ def ground_adl(task: PddlTask, roles: Roles | None) -> StripsTask:
     for action in g.problem.actions:
         conjuncts = [c for pre in action.preconditions for c in _conjuncts(pre)]
         dynamic = [c for c in conjuncts if not _static(c, g.changed)]
-        for binding in _bindings(g, action, conjuncts):
+        for binding in _bindings(g, action, conjuncts, budget):
             pre = g._product(g.dnf(c, binding) for c in dynamic)
             if not pre:
                 continue
@@ -307,6 +316,7 @@ def ground_adl(task: PddlTask, roles: Roles | None) -> StripsTask:
                 variables = list(effect.forall)
                 combos = itertools.product(*(g.of_type(v.type) for v in variables))
                 for combo in combos:
+                    budget.tick(len(raw), len(raw))
                     b = {**binding, **dict(zip((v.name for v in variables), combo, strict=True))}
                     cond = g.dnf(effect.condition, b)
                     if not cond:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import enum
 import logging
+import math
 import random
 import time
 from collections.abc import Callable, Collection
@@ -21,6 +22,7 @@ from typing import Literal
 from glide_plan.pddl.strips import StripsTask
 from glide_plan.planning.budget import SearchBudget, plan_length_bound
 from glide_plan.planning.plan_set import PlanGraph
+from glide_plan.planning.relevance import restricted, shortest_bounds
 
 logger = logging.getLogger(__name__)
 
@@ -351,7 +353,6 @@ def _build(
 def _search(
     task: StripsTask, slack: int, budget: SearchBudget, alive: Callable[[int], bool] | None
 ) -> PlanningResult:
-    expand = _expander(task)
     if alive is not None and not alive(task.initial):
         return PlanningResult(
             PlanningStatus.UNSOLVABLE,
@@ -360,7 +361,8 @@ def _search(
             1,
         )
     if slack == 0:
-        return _build_shortest(task, expand, budget, alive)
+        return _build_shortest_pruned(task, budget, alive)
+    expand = _expander(task)
 
     def live(t: int) -> bool:  # the dead-end test, within the budget (a test can take 10 ms)
         assert alive is not None
@@ -453,13 +455,50 @@ def _search(
     return _solved(graph, len(g))
 
 
+def _build_shortest_pruned(
+    task: StripsTask, budget: SearchBudget, alive: Callable[[int], bool] | None
+) -> PlanningResult:
+    """The ``slack = 0`` case, without the operators that can be on no shortest plan.
+
+    :mod:`glide_plan.planning.relevance` bounds the length of the plans each operator
+    can be in. A pass keeps the operators whose bound is at most ``L`` (at first the
+    lower bound on the plan length) and searches to the depth below the next larger
+    bound: every operator of a plan of that many steps is kept, so a goal found
+    there gives exactly the shortest plans. A pass that finds none shows the plans
+    are longer, and the next keeps the operators of the next bound.
+    """
+    bounds = shortest_bounds(task)
+    values = sorted({b for b in bounds.length if b != math.inf and b > bounds.lower})
+    length: float = bounds.lower
+    while True:
+        larger = [v for v in values if v > length]
+        max_depth = int(larger[0]) - 1 if larger else None
+        sub = restricted(task, bounds.kept(length)).projected()
+        logger.info(
+            "%d of %d operators can be on a plan of %s steps",
+            len(sub.operators),
+            len(task.operators),
+            f"{length:g} to {max_depth}" if max_depth is not None else f"{length:g} or more",
+        )
+        result = _build_shortest(sub, _expander(sub), budget, alive, max_depth)
+        if result is not None:
+            return result
+        assert larger, "a search without a depth limit returns a result"
+        length = larger[0]
+
+
 def _build_shortest(
     task: StripsTask,
     expand_fn: Callable[[int], list[tuple[int, int]]],
     budget: SearchBudget,
     alive: Callable[[int], bool] | None,
-) -> PlanningResult:
-    """The ``slack = 0`` case: a DAG over states, edges from layer d to layer d+1."""
+    max_depth: int | None = None,
+) -> PlanningResult | None:
+    """The ``slack = 0`` case: a DAG over states, edges from layer d to layer d+1.
+
+    ``max_depth``: ``None`` when no goal state is within that many steps (or the
+    states run out before); without it, the search goes on until the goal or the end.
+    """
     goal = task.goal
     is_goal = (lambda s: s & goal == goal) if not task.goal_any else task.is_goal
     dead: set[int] = set()
@@ -469,6 +508,8 @@ def _build_shortest(
     found = is_goal(task.initial)
     while not found:
         layer, depth = layers[-1], len(layers) - 1
+        if max_depth is not None and depth >= max_depth:
+            return None
         nxt: list[int] = []
         budget.start_layer(depth, len(layer))
         logger.debug("layer %d: %d states, %.2f s", depth, len(layer), budget.elapsed_s())
@@ -495,7 +536,7 @@ def _build_shortest(
             layer_succ[s] = out
             _check(budget, len(g), expanded)
         if not nxt:
-            return _unsolvable(len(g))
+            return _unsolvable(len(g)) if max_depth is None else None
         layers.append(nxt)
     shortest = len(layers) - 1
     # Backward over the layers: count paths to a goal state of the last layer.
