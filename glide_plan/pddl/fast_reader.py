@@ -19,6 +19,7 @@ import contextlib
 import io
 import logging
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -133,6 +134,71 @@ def _check_problem(domain: Any, problem: Any) -> None:
                 raise NotFast(f"{arg} has the wrong type for {atom.name}")
 
 
+def _type_helper(iter: Any, type_class: Any) -> list[Any]:
+    """The object and variable lists of pyperplan, read in linear time (it inserts at the front).
+
+    The same list in the same order: names are kept in the order read and given the
+    type that follows them (a list of ``(either ...)`` types, or none: untyped). It
+    reads the iterator's items directly (a problem of 10**6 objects: about a second).
+    """
+    from pyperplan.pddl.lisp_iterators import LispIterator
+    from pyperplan.pddl.parser import (
+        Variable,
+        _parse_string_helper,
+        parse_list_template,
+        reserved,
+    )
+
+    items = iter.contents
+    if not isinstance(items, list):
+        raise ValueError("a list of names is expected")
+    variable = type_class == Variable
+    result: list[Any] = []
+    pending: list[str] = []
+    k = iter.position
+    while k < len(items):
+        var = items[k]
+        k += 1
+        if not isinstance(var, str):
+            raise ValueError("a name is expected, not a list")
+        if not variable and var and var[0] in reserved:
+            raise ValueError("Error type must not begin with reserved char!")
+        if var == "-":
+            if k >= len(items):
+                raise ValueError("a type is expected after '-'")
+            kind = items[k]
+            k += 1
+            if isinstance(kind, list):
+                types_iter = LispIterator(kind)
+                if not types_iter.try_match("either"):
+                    raise ValueError('Error multiple parent definition must start with "either"')
+                either = parse_list_template(_parse_string_helper, types_iter)
+                result += [type_class(name, either) for name in pending]
+            else:
+                result += [type_class(name, [kind] if variable else kind) for name in pending]
+            pending = []
+        elif var:
+            if variable and var[0] != "?":
+                raise ValueError('Error variables must start with a "?"')
+            pending.append(var)
+    iter.position = len(items)
+    result += [type_class(name, None) for name in pending]
+    return result
+
+
+@contextlib.contextmanager
+def _linear_type_lists() -> Iterator[None]:
+    """The parser of pyperplan with :func:`_type_helper` (10**6 objects read in about a second)."""
+    import pyperplan.pddl.parser as pp_parser
+
+    original = pp_parser._parse_type_helper
+    pp_parser._parse_type_helper = _type_helper
+    try:
+        yield
+    finally:
+        pp_parser._parse_type_helper = original
+
+
 def parse_fast(domain_text: str, problem_text: str) -> FastParse:
     """Parse a domain and problem with pyperplan and check them.
 
@@ -155,7 +221,7 @@ def parse_fast(domain_text: str, problem_text: str) -> FastParse:
     parser.domInput = domain_text
     parser.probInput = problem_text
     try:
-        with contextlib.redirect_stdout(io.StringIO()):
+        with contextlib.redirect_stdout(io.StringIO()), _linear_type_lists():
             domain = parser.parse_domain(read_from_file=False)
             problem = parser.parse_problem(domain, read_from_file=False)
         _check_domain(domain)

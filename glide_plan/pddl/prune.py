@@ -51,13 +51,16 @@ def prunable_objects(domain: Any, problem: Any) -> set[str]:
             if name not in in_pre:
                 uncovered.append({str(t.name) for t in types})
     out = set()
+    takes: dict[int, bool] = {}  # by type: whether a parameter no precondition covers takes it
     for obj, obj_type in problem.objects.items():
         if obj in mentioned:
             continue
-        kinds = _ancestors(obj_type)
-        if any(kinds & types for types in uncovered):
-            continue
-        out.add(obj)
+        key = id(obj_type)
+        if key not in takes:
+            kinds = _ancestors(obj_type)
+            takes[key] = any(kinds & types for types in uncovered)
+        if not takes[key]:
+            out.add(obj)
     return out
 
 

@@ -209,6 +209,7 @@ def build_plan_graph(
     prune: Prune = "auto",
     time_limit_s: float | None = None,
     options: Collection[str] = (),
+    started_s: float | None = None,
 ) -> PlanningResult:
     """Build the plan set P_T of ``task`` as a :class:`PlanGraph`.
 
@@ -226,6 +227,8 @@ def build_plan_graph(
             take longer is stopped early (:class:`~glide_plan.planning.budget.SearchBudget`).
         options: the command-line options its messages may advise (``--max-states``,
             ``--slack``: those the running command has; default none).
+        started_s: when the work began on this process's CPU clock (seconds; default
+            now), so that grounding and the search share ``time_limit_s``.
 
     Returns:
         A :class:`PlanningResult`; its graph is set only when ``SOLVED``.
@@ -244,7 +247,9 @@ def build_plan_graph(
         # state repeated" is judged on them.
         task = task.projected()
     bound = plan_length_bound(task.initial, task.goal, [op.max_add for op in task.operators])
-    budget = SearchBudget(max_states, time_limit_s, min_layers=bound + slack, options=options)
+    budget = SearchBudget(
+        max_states, time_limit_s, min_layers=bound + slack, options=options, started_s=started_s
+    )
     if prune == "auto":
         # the first pass stops at its own state bound or time share, or when predicted
         # to pass them; the pruned pass then goes on within the same time limit

@@ -21,15 +21,18 @@ from __future__ import annotations
 import dataclasses
 import functools
 import logging
+import time
 from collections.abc import Collection
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from glide_plan.errors import RolesError, UnsolvableError
+from glide_plan.pddl.ground_budget import Progress
 from glide_plan.pddl.reader import PddlTask, read_task
 from glide_plan.pddl.roles import ROLES_FILENAME, Roles, read_roles
 from glide_plan.pddl.strips import StripsTask, ground
+from glide_plan.planning.budget import default_time_limit_s
 from glide_plan.planning.plan_set import PlanGraph, PlanTrie
 from glide_plan.planning.search import DEFAULT_MAX_STATES, PlanningStatus, build_plan_graph
 from glide_plan.task.object_geometry import (
@@ -191,6 +194,7 @@ def load_task(
     max_states: int = DEFAULT_MAX_STATES,
     time_limit_s: float | None = None,
     options: Collection[str] = (),
+    progress: Progress | None = None,
 ) -> Task:
     """Read, ground and plan a task.
 
@@ -201,11 +205,14 @@ def load_task(
         roles: the roles file (default: ``roles.toml`` beside the domain).
         slack: admit plans up to this many steps longer than the shortest.
         max_states: give up after this many distinct states.
-        time_limit_s: give up on the plan-set search after this many seconds, or
-            as soon as it is predicted to take longer (default
-            :func:`glide_plan.planning.budget.default_time_limit_s`, ``glide --time-limit``).
+        time_limit_s: CPU seconds grounding the PDDL and the plan-set search may take
+            together; the search also gives up as soon as it is predicted to take
+            longer (default :func:`glide_plan.planning.budget.default_time_limit_s`,
+            ``glide --time-limit``).
         options: the command-line options of the running command that a refusal may
             advise (``--max-states``, ``--slack``; default none).
+        progress: called with ``(done, total)`` work units while grounding the PDDL
+            takes longer than a second (the CLI's progress bar); default none.
 
     Raises:
         PDDLError, RolesError, InputFileError: bad input files.
@@ -215,7 +222,9 @@ def load_task(
     pddl, roles_path, task_roles = _read_pddl_and_roles(domain, problem, roles, required=True)
     geometry_path, geometry = _read_geometry(pddl.domain_path)
     params_path, shipped = _read_shipped_params(pddl.domain_path)
-    planned = _plan(pddl, roles_path, task_roles, slack, max_states, time_limit_s, options)
+    planned = _plan(
+        pddl, roles_path, task_roles, slack, max_states, time_limit_s, options, progress
+    )
     files = dataclasses.replace(planned.files, geometry=geometry_path, params=params_path)
     fields = {f.name: getattr(planned, f.name) for f in dataclasses.fields(PlanSetTask)}
     return Task(**{**fields, "files": files}, geometry=geometry, shipped_params=shipped)
@@ -255,6 +264,7 @@ def load_plan_set(
     max_states: int = DEFAULT_MAX_STATES,
     time_limit_s: float | None = None,
     options: Collection[str] = (),
+    progress: Progress | None = None,
 ) -> PlanSetTask:
     """Read, ground and plan a task, without its geometry and model (see :func:`load_task`).
 
@@ -266,7 +276,7 @@ def load_plan_set(
         UnsolvableError: the goal is unreachable, or a bound of the search was hit.
     """
     pddl, roles_path, task_roles = _read_pddl_and_roles(domain, problem, roles)
-    return _plan(pddl, roles_path, task_roles, slack, max_states, time_limit_s, options)
+    return _plan(pddl, roles_path, task_roles, slack, max_states, time_limit_s, options, progress)
 
 
 def _read_pddl_and_roles(
@@ -307,15 +317,24 @@ def _plan(
     max_states: int,
     time_limit_s: float | None,
     options: Collection[str],
+    progress: Progress | None = None,
 ) -> PlanSetTask:
-    """Ground the task and build its plan graph.
+    """Ground the task and build its plan graph, within one time limit.
 
     Raises:
-        UnsolvableError: the goal is unreachable, or a bound of the search was hit.
+        UnsolvableError: the goal is unreachable, grounding passed the time limit, or
+            a bound of the search was hit.
     """
-    strips = ground(pddl, roles)
+    limit_s = default_time_limit_s() if time_limit_s is None else time_limit_s
+    started_s = time.process_time()
+    strips = ground(pddl, roles, time_limit_s=limit_s, progress=progress, started_s=started_s)
     result = build_plan_graph(
-        strips, slack=slack, max_states=max_states, time_limit_s=time_limit_s, options=options
+        strips,
+        slack=slack,
+        max_states=max_states,
+        time_limit_s=limit_s,
+        options=options,
+        started_s=started_s,
     )
     if result.status is not PlanningStatus.SOLVED or result.graph is None:
         raise UnsolvableError(result.message, pddl.problem_path)

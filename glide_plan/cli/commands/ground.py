@@ -98,7 +98,10 @@ def ground(
     model_params = params_model(params)
     if method is Method.is_ and beam is not None:
         raise OptionError("--beam applies to --method exact")
-    task = load_task(domain, problem, roles, slack=slack, options=("--slack",))
+    with progress_bar("grounding the PDDL task") as pddl_progress:
+        task = load_task(
+            domain, problem, roles, slack=slack, options=("--slack",), progress=pddl_progress
+        )
     if len(fixations) > 1:
         from glide_plan.jobs.ground_fused import ground_several
 

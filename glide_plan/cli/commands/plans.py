@@ -13,6 +13,7 @@ from glide_plan.cli.support import (
     RolesOpt,
     SlackOpt,
     command_app,
+    progress_bar,
     reports_errors,
 )
 from perception.errors import OptionError
@@ -65,9 +66,16 @@ def plans(
     """
     from glide_plan.task.loading import load_plan_set
 
-    task = load_plan_set(
-        domain, problem, roles, slack=slack, max_states=max_states, options=PLANS_OPTIONS
-    )
+    with progress_bar("grounding the PDDL task") as progress:
+        task = load_plan_set(
+            domain,
+            problem,
+            roles,
+            slack=slack,
+            max_states=max_states,
+            options=PLANS_OPTIONS,
+            progress=progress,
+        )
     graph = task.graph
     total = graph.count()
     has_roles = task.roles is not None

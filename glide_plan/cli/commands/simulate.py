@@ -98,7 +98,8 @@ def simulate(
         tower_drift=not no_drift,
         keep_out_m=keep_out,
     )
-    task = load_task(domain, problem, roles)
+    with progress_bar("grounding the PDDL task") as pddl_progress:
+        task = load_task(domain, problem, roles, progress=pddl_progress)
     with progress_bar("simulating", enabled=count > 1) as progress:
         for i in range(count):
             folder = out if count == 1 else out / f"demo-{seed + i:04d}"
