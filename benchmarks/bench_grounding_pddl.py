@@ -43,7 +43,7 @@ print(len(task.facts), len(task.operators))
 
 
 def _translator() -> Path:
-    import kstar_planner  # type: ignore[import-not-found]
+    import kstar_planner
 
     found = sorted(Path(kstar_planner.__file__).parent.rglob("translate/translate.py"))
     if not found:
@@ -92,8 +92,8 @@ def main() -> None:
                 s, _ = _cpu_s([sys.executable, str(translate), str(d), str(p), "--sas-file", sas])
                 fd.append(s)
             g, f = statistics.median(glide), statistics.median(fd)
-            facts, ops = sizes.split()
-            rows.append((name, int(facts), int(ops), g, f, g / f))
+            n_facts, n_ops = (int(x) for x in sizes.split())
+            rows.append((name, n_facts, n_ops, g, f, g / f))
     print("| task | facts | operators | GLIDE read+ground (s) | FD translate (s) | ratio |")
     print("|---|---:|---:|---:|---:|---:|")
     for name, facts, ops, g, f, ratio in rows:
