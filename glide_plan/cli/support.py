@@ -180,6 +180,9 @@ def progress_bar(label: str, enabled: bool = True, counted: bool = True) -> Any:
 
     @contextlib.contextmanager
     def bar() -> Iterator[Progress | None]:
+        if not enabled:  # rich is not even imported
+            yield None
+            return
         from rich.console import Console
 
         console = Console(stderr=True)

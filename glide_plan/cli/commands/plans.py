@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from typing import Annotated, Any
 
 import typer
@@ -66,7 +67,8 @@ def plans(
     """
     from glide_plan.task.loading import load_plan_set
 
-    with progress_bar("grounding the PDDL task") as progress:
+    # only on a terminal: listing plans into a pipe loads no rich
+    with progress_bar("grounding the PDDL task", enabled=sys.stderr.isatty()) as progress:
         task = load_plan_set(
             domain,
             problem,

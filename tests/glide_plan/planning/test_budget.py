@@ -129,7 +129,7 @@ def test_the_state_bound_is_advised_only_where_it_is_an_option() -> None:
 def test_each_refusal_names_only_the_commands_options(
     tmp_path: Path, command: list[str], named: list[str], not_named: list[str]
 ) -> None:
-    p70 = str(_tower(tmp_path, 70))
+    p70 = str(_tower(tmp_path, 30))
     args = [a if not a.endswith((".json", "demo")) else str(tmp_path / a) for a in command]
     done = run_glide("--time-limit", "0.2", args[0], "-d", str(TOWER), "-p", p70, *args[1:])
     line = done.stderr.strip()
