@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from typing import Annotated, Any
 
 import typer
@@ -13,6 +14,7 @@ from glide_plan.cli.support import (
     RolesOpt,
     SlackOpt,
     command_app,
+    progress_bar,
     reports_errors,
 )
 from perception.errors import OptionError
@@ -65,9 +67,17 @@ def plans(
     """
     from glide_plan.task.loading import load_plan_set
 
-    task = load_plan_set(
-        domain, problem, roles, slack=slack, max_states=max_states, options=PLANS_OPTIONS
-    )
+    # only on a terminal: listing plans into a pipe loads no rich
+    with progress_bar("grounding the PDDL task", enabled=sys.stderr.isatty()) as progress:
+        task = load_plan_set(
+            domain,
+            problem,
+            roles,
+            slack=slack,
+            max_states=max_states,
+            options=PLANS_OPTIONS,
+            progress=progress,
+        )
     graph = task.graph
     total = graph.count()
     has_roles = task.roles is not None

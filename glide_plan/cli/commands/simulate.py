@@ -110,7 +110,8 @@ def simulate(
         tower_drift=not no_drift,
         keep_out_m=keep_out,
     )
-    task = load_task(domain, problem, roles)
+    with progress_bar("grounding the PDDL task") as pddl_progress:
+        task = load_task(domain, problem, roles, progress=pddl_progress)
     with progress_bar("simulating", enabled=count > 1) as progress:
         run = simulate_demos(
             task, out, config, seed, count, plan_index, places=places, progress=progress
