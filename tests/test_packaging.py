@@ -55,7 +55,11 @@ def test_glide_version_is_the_installed_distributions() -> None:
     assert done.stdout == f"glide {importlib.metadata.version('glide')}\n"
 
 
-def test_a_wheel_installed_elsewhere_runs_the_main_job(tmp_path: Path) -> None:
+def test_a_wheel_installed_elsewhere_runs_the_main_job(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the fresh environment must import the wheel, not a source tree on PYTHONPATH
+    monkeypatch.delenv("PYTHONPATH", raising=False)
     wheels = tmp_path / "wheels"
     built = subprocess.run(
         [
