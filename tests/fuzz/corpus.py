@@ -346,6 +346,29 @@ def seed_cases() -> list[Case]:
         },
         invalid=False,
     )
+    many = " ".join(f"u{i}" for i in range(100_000))
+    add(
+        "resources",
+        "100,000 unused objects",
+        ("plans", "--domain", D, "--problem", "p.pddl", "--count"),
+        files={"p.pddl": _problem(f"{PROBLEM_OBJECTS} {many} - cube", PROBLEM_INIT, PROBLEM_GOAL)},
+        invalid=False,
+    )
+    # 20,000 cubes on the table: hundreds of millions of stack actions, refused at the limit
+    cubes = [f"c{i}" for i in range(20_000)]
+    on_table = " ".join(f"(on-table {c} table)" for c in cubes)
+    add(
+        "resources",
+        "20,000 init facts (reachable cubes)",
+        ("--time-limit", "5", "plans", "--domain", D, "--problem", "p.pddl", "--count"),
+        files={
+            "p.pddl": _problem(
+                f"{PROBLEM_OBJECTS} {' '.join(cubes)} - cube",
+                f"{PROBLEM_INIT} {on_table}",
+                PROBLEM_GOAL,
+            )
+        },
+    )
     surfaces = " ".join(f"s{i}" for i in range(195))
     add(
         "resources",
