@@ -233,12 +233,17 @@ def _check_names(problem: Any, path: Path) -> None:
         key = name.lower()
         if key in kinds and kinds[key] != kind:
             raise PDDLError(
-                f"name '{name}' is both a {kinds[key]} and a {kind}: types, predicates and "
+                f"name '{name}' is both {_a(kinds[key])} and {_a(kind)}: types, predicates and "
                 "objects need distinct names (unified-planning's rule for the names of a "
                 "problem; only an action may share a name)",
                 path,
             )
         kinds[key] = kind
+
+
+def _a(noun: str) -> str:
+    """The noun with its indefinite article ("a type", "an object")."""
+    return f"an {noun}" if noun[0] in "aeiou" else f"a {noun}"
 
 
 def _check_features(problem: Any, path: Path) -> None:

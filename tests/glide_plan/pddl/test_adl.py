@@ -186,6 +186,30 @@ def test_unsupported_features_are_one_line(name: str, message: str) -> None:
     assert done.stderr.strip().splitlines() == [f"glide: {domain}: {message.split(': ', 1)[1]}"]
 
 
+def test_a_type_and_an_object_of_one_name_are_refused_with_the_article_right(
+    tmp_path: Path,
+) -> None:
+    domain = tmp_path / "domain.pddl"
+    domain.write_text(
+        "(define (domain k) (:requirements :strips :typing) (:types item counter)\n"
+        " (:predicates (on ?x - item ?c - counter) (free ?c - counter))\n"
+        " (:action put :parameters (?x - item ?c - counter) :precondition (free ?c)\n"
+        "  :effect (and (on ?x ?c) (not (free ?c)))))\n"
+    )
+    problem = tmp_path / "problem.pddl"
+    problem.write_text(
+        "(define (problem p) (:domain k) (:objects cup - item counter - counter)\n"
+        " (:init (free counter)) (:goal (on cup counter)))\n"
+    )
+    with pytest.raises(PDDLError) as err:
+        read_task(domain, problem)
+    assert str(err.value) == (
+        f"{domain}: name 'counter' is both a type and an object: types, predicates and "
+        "objects need distinct names (unified-planning's rule for the names of a problem; "
+        "only an action may share a name)"
+    )
+
+
 def test_a_type_and_a_predicate_of_one_name_are_refused(tmp_path: Path) -> None:
     domain, problem = files("clash")
     bad = tmp_path / "domain.pddl"
