@@ -7,9 +7,11 @@ import pytest
 from hypothesis import settings
 
 # The Hypothesis properties run the same examples every time (CI must not fail on a
-# draw it never made before); HYPOTHESIS_PROFILE=random explores new ones.
-settings.register_profile("repeatable", derandomize=True, database=None)
-settings.register_profile("random")
+# draw it never made before); HYPOTHESIS_PROFILE=random explores new ones. No
+# per-example deadline: on a loaded two-core machine a 200 ms deadline fails examples
+# that are correct, only slow to schedule.
+settings.register_profile("repeatable", derandomize=True, database=None, deadline=None)
+settings.register_profile("random", deadline=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
 
 

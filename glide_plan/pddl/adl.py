@@ -15,7 +15,10 @@ those of the PDDL semantics (effects read the state before the action; an add wi
 over a delete of the same fact).
 
 Action costs (``(increase (total-cost) ...)``, constants or facts no action changes)
-are evaluated per ground action into ``Operator.cost``.
+are evaluated per ground action into ``Operator.cost``. A ground action whose cost
+reads a number the problem does not give (elevators' ``(travel-slow n0 n5)`` for a lift
+that never reaches ``n0``) is not applicable, as in PDDL 2.1, where an effect on an
+undefined value makes the action inapplicable: it is left out.
 """
 
 from __future__ import annotations
@@ -174,11 +177,7 @@ class _Grounder:
         if node.is_fluent_exp():
             atom = self.atom(node, binding)
             if atom not in self.numbers:
-                raise PDDLError(
-                    f"the action cost {atom[0]}({' '.join(atom[1])}) has no value in the "
-                    "initial state",
-                    self.task.problem_path,
-                )
+                raise _UndefinedCost(atom)
             return self.numbers[atom]
         args = [self.number(a, binding) for a in node.args]
         if node.is_plus():
@@ -193,6 +192,10 @@ class _Grounder:
         if node.is_div():
             return args[0] / args[1]
         raise PDDLError(f"cannot evaluate the action cost {node}", self.task.domain_path)
+
+
+class _UndefinedCost(Exception):
+    """An action cost reads a number the problem does not give (the action is inapplicable)."""
 
 
 def _minimal(conjs: set[Conj]) -> list[Conj]:
@@ -293,7 +296,7 @@ def ground_adl(
 
     Raises:
         PDDLError: a condition that grounds to too many alternatives, or an action
-            cost without a value.
+            cost that cannot be evaluated.
         UnsolvableError: grounding passed the time limit.
     """
     budget = GroundingBudget(path=task.problem_path) if budget is None else budget
@@ -329,7 +332,10 @@ def ground_adl(
             cost = None
             if costs is not None:
                 expr = costs.get_action_cost(action)
-                cost = float(g.number(expr, binding)) if expr is not None else 0.0
+                try:
+                    cost = float(g.number(expr, binding)) if expr is not None else 0.0
+                except _UndefinedCost:
+                    continue  # inapplicable under PDDL 2.1's semantics (see the module)
             for alternative in pre:
                 raw.append((name, alternative, effects, cost))
     goal = g._product(g.dnf(c, {}) for goal in g.problem.goals for c in _conjuncts(goal))

@@ -33,6 +33,7 @@ def simulator_plans(domain: Path, problem: Path, max_len: int) -> set[tuple[str,
 
     up = read_task(domain, problem).up_problem.clone()  # type: ignore[attr-defined]
     up.clear_quality_metrics()  # the simulator takes no costs; they change no plan
+    _define_missing_numbers(up)
     found: set[tuple[str, ...]] = set()
     with SequentialSimulator(problem=up) as sim:
         fluents = [f for f in up.initial_values if f.type.is_bool_type()]
@@ -63,7 +64,34 @@ def simulator_plans(domain: Path, problem: Path, max_len: int) -> set[tuple[str,
     return found
 
 
-CASES = ["set-table", "blocks", "gripper", "lamps", "rooms", "costs", "unused", "clash"]
+def _define_missing_numbers(up: object) -> None:
+    """Give 0 to each number the problem leaves undefined (the simulator needs them all).
+
+    Only actions GLIDE leaves out as inapplicable read them, and no plan reaches those.
+    """
+    import itertools
+
+    for fluent in up.fluents:  # type: ignore[attr-defined]
+        if fluent.type.is_bool_type():
+            continue
+        domains = [list(up.objects(p.type)) for p in fluent.signature]  # type: ignore[attr-defined]
+        for combo in itertools.product(*domains):
+            atom = fluent(*combo)
+            if atom not in up.explicit_initial_values:  # type: ignore[attr-defined]
+                up.set_initial_value(atom, 0)  # type: ignore[attr-defined]
+
+
+CASES = [
+    "set-table",
+    "blocks",
+    "gripper",
+    "lamps",
+    "rooms",
+    "costs",
+    "partial-costs",
+    "unused",
+    "clash",
+]
 
 
 @pytest.mark.parametrize("name", CASES)
@@ -77,6 +105,8 @@ def test_counts_match_the_simulator(name: str, slack: int) -> None:
     assert task.graph.count() == len(reference)
     listed = {tuple(s.pddl for s in plan) for plan in task.graph.list_plans(None).plans}
     assert listed == reference
+    if name == "partial-costs":
+        return  # unified-planning's validators refuse a problem with undefined numbers
     for plan in list(listed)[:3]:
         assert validate_up(task.pddl, list(plan))
 
