@@ -180,6 +180,8 @@ def _parse(domain_path: Path, problem_path: Path | None) -> object:
     raw_domain = _DERIVED_REQUIREMENT.sub(lambda m: " " * len(m.group()), raw_domain)
     domain_text, _ = rewrite_either(raw_domain, domain_path)
     problem_text = None if problem_path is None else _read_text(problem_path, "problem")
+    if problem_text is not None:
+        problem_text = _initialise_total_cost(problem_text)
     try:
         reader = PDDLReader(reader_environment())
         with warnings.catch_warnings():  # a name shared with an action: checked below
@@ -219,6 +221,28 @@ def _parse(domain_path: Path, problem_path: Path | None) -> object:
     if problem_path is not None:
         _check_features(problem, domain_path)
     return problem
+
+
+_METRIC_TOTAL_COST = re.compile(r"\(\s*:metric\s+minimize\s+\(\s*total-cost\s*\)\s*\)", re.I)
+_TOTAL_COST_VALUE = re.compile(r"\(\s*=\s*\(\s*total-cost\s*\)", re.I)
+_INIT = re.compile(r"\(\s*:init\b", re.I)
+
+
+def _initialise_total_cost(problem_text: str) -> str:
+    """The problem with ``(= (total-cost) 0)`` in its init when it minimises an unset cost.
+
+    The action-costs requirement asks the initial state to set ``(total-cost)`` to 0;
+    some published problems (IPC 2014's tetris) leave it out, and planners such as Fast
+    Downward then start it at 0. unified-planning would instead read ``total-cost`` as a
+    numeric fluent without a value. Line and column numbers are kept (the fact goes on
+    the ``(:init`` line).
+    """
+    code = _COMMENT.sub(lambda m: " " * len(m.group()), problem_text)
+    init = _INIT.search(code)
+    if init is None or not _METRIC_TOTAL_COST.search(code) or _TOTAL_COST_VALUE.search(code):
+        return problem_text
+    at = init.end()
+    return f"{problem_text[:at]} (= (total-cost) 0){problem_text[at:]}"
 
 
 def _check_names(problem: Any, path: Path) -> None:

@@ -122,13 +122,7 @@ def _check_types(define: _Node, path: Path) -> None:
         pairs = _typed_names((sec.items or [])[1:], path)
         parent = {name: p for name, p, _ in pairs}
         declared = set(parent) | {"object"}
-        for name, p, line in pairs:
-            if p not in declared:
-                raise StripsError(
-                    f"line {line}: type '{name}' has the parent type '{p}', which is not "
-                    "declared in (:types ...)",
-                    path,
-                )
+        undeclared = [(name, p, line) for name, p, line in pairs if p not in declared]
         for name, _, line in pairs:
             seen = [name]
             cur = parent.get(name)
@@ -138,6 +132,11 @@ def _check_types(define: _Node, path: Path) -> None:
                     raise StripsError(f"line {line}: the types form a cycle ({cycle})", path)
                 seen.append(cur)
                 cur = parent.get(cur)
+        if undeclared:
+            # A parent used but not declared is a type of its own under object, as
+            # unified-planning and Fast Downward read it; pyperplan would not.
+            name, p, line = undeclared[0]
+            raise NotStrips(f"line {line}: type '{name}' has the undeclared parent type '{p}'")
 
 
 def _atom(node: _Node, where: str, path: Path, negated_ok: bool, variables_ok: bool = True) -> None:

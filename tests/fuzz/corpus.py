@@ -22,7 +22,7 @@ from fuzz.harness import DEV_FULL, DEV_ZERO, DIR, FIFO, READ_ONLY_DIR, ROOT, Cas
 D = "domains/tower/domain.pddl"
 P = "domains/tower/problems/tower-5.pddl"
 #: Domain edits of the seed corpus that are valid PDDL GLIDE plans with.
-VALID_PDDL = {"or in a precondition", "nested and"}
+VALID_PDDL = {"or in a precondition", "nested and", "undeclared parent type"}
 P3 = "domains/tower/problems/tower-3.pddl"
 G = ("--domain", D, "--problem", P, "--table-radius", "0.6")
 GROUND = ("ground", "fix.csv", *G, "--out", "out/g.json")

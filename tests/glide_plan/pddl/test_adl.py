@@ -89,6 +89,7 @@ CASES = [
     "rooms",
     "costs",
     "partial-costs",
+    "implicit",
     "unused",
     "clash",
 ]

@@ -1,0 +1,6 @@
+(define (problem shelf-3)
+  (:domain shelf)
+  (:objects c1 - cup p1 - plate s1 s2 s3 s4 - spot)
+  (:init (at c1 s1) (at p1 s2) (free s3) (free s4))
+  (:goal (and (at c1 s2) (at p1 s1)))
+  (:metric minimize (total-cost)))
