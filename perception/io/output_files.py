@@ -1,7 +1,8 @@
 """Atomic outputs: a file through a locked temporary and a rename, a folder as a unit.
 
 :func:`atomic_write_bytes` writes through a temporary file and a rename, so a reader
-never sees a half-written file; :func:`staged_folder` writes a folder as a unit (a
+never sees a half-written file (:func:`atomic_output_file` the same for a file written
+as it is made); :func:`staged_folder` writes a folder as a unit (a
 temporary sibling folder renamed into place): a kill leaves the old folder or the new
 one, never a mix. Inside :func:`~perception.io.transaction.output_transaction` the
 renames wait for the command to succeed. Before writing beside them, what a killed
@@ -17,6 +18,7 @@ import stat
 import tempfile
 from collections.abc import Collection, Iterator
 from pathlib import Path
+from typing import BinaryIO
 
 from perception.errors import OutputFileError
 from perception.io.folder_swap import replace_folder
@@ -54,9 +56,11 @@ def _check_output_path(target: Path, raw: str | Path) -> None:
 
 
 def _content_kind(head: bytes) -> str:
-    """What a file's first bytes look like: PNG, JSON, PDDL, TOML or text."""
+    """What a file's first bytes look like: PNG, MCAP, JSON, PDDL, TOML or text."""
     if head.startswith(b"\x89PNG"):
         return "a PNG image"
+    if head.startswith(b"\x89MCAP"):
+        return "an MCAP file"
     text = head.lstrip(b"\xef\xbb\xbf \t\r\n")
     if not text:
         return "empty"
@@ -130,10 +134,34 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
             the command already wrote; a parent that is a file; or a failed write
             (permissions, a full disk, a file-size limit).
     """
+    with atomic_output_file(path, data[:64]) as handle:
+        view = memoryview(data)
+        while view:
+            view = view[handle.write(view) :]
+
+
+@contextlib.contextmanager
+def atomic_output_file(path: str | Path, head: bytes) -> Iterator[BinaryIO]:
+    """Write a file as it is made: yield a temporary file beside ``path``, then rename it.
+
+    For outputs too large to hold in memory: the caller writes (and may seek) in the
+    yielded binary file; when the block ends the file is flushed, synced and renamed
+    to ``path`` (at the commit of the running
+    :func:`~perception.io.transaction.output_transaction`, if any). If the block
+    raises, the temporary file is removed and ``path`` is unchanged.
+
+    Args:
+        path: destination; its folder is created if missing.
+        head: the first bytes the file will hold (its format's magic), to refuse
+            replacing a file of another kind before anything is written.
+
+    Raises:
+        OutputFileError: as :func:`atomic_write_bytes`.
+    """
     target = Path(path)
     _check_output_path(target, path)
     if target.is_file():
-        _refuse_other_kind(target, data)
+        _refuse_other_kind(target, head)
     txn = current()
     if txn is not None and any(_same(target, t) for _, t in txn.staged):
         raise OutputFileError("two outputs of the command name the same file", target)
@@ -153,9 +181,9 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     keep = False
     try:
         os.fchmod(fd, mode)
-        view = memoryview(data)
-        while view:
-            view = view[os.write(fd, view) :]
+        with os.fdopen(os.dup(fd), "w+b") as handle:
+            yield handle
+            handle.flush()
         os.fsync(fd)
         # a file inside a hidden folder (a folder being written as a unit, ours or
         # another writer's, which renames it into place itself) is renamed now

@@ -27,6 +27,13 @@ def view(
             help="The demo's fixations.csv (default: fixations.csv beside the grounded plan).",
         ),
     ] = None,
+    gaze_hz: Annotated[
+        float,
+        typer.Option(
+            "--gaze-hz",
+            help="The rate (Hz) the gaze trail is drawn at (a slower recording: its own).",
+        ),
+    ] = 30.0,
 ) -> None:
     """Write a demonstration as an MCAP file for Foxglove: gaze, steps, instances, targets."""
     from glide_plan.export.foxglove_view import write_view
@@ -49,7 +56,7 @@ def view(
         gaze_t, gaze_xy = program.t_s, program.table_xy_m
     else:
         typer.echo(f"note: no {csv}: the view has no gaze trail (give --fixations)", err=True)
-    summary = write_view(plan_file, out, gaze_t_s=gaze_t, gaze_xy_m=gaze_xy)
+    summary = write_view(plan_file, out, gaze_t_s=gaze_t, gaze_xy_m=gaze_xy, gaze_hz=gaze_hz)
     counts = ", ".join(f"{n} {topic}" for topic, n in summary.counts.items())
     typer.echo(
         f"wrote {out} ({summary.size_bytes / 1024:.0f} KiB, {summary.t_start_s:.1f}-"
