@@ -40,6 +40,7 @@ from glide_plan.execution.poses import quaternion_xyzw
 from glide_plan.execution.targets import TargetPlan, make_targets
 from glide_plan.export.ros2_messages import ellipse_m, instance_colours
 from grounding.report.grounded_plan import GroundedPlan
+from perception.errors import OptionError
 from perception.io.output_files import atomic_output_file
 
 INSTALL_HINT = "glide view needs foxglove-sdk: pip install 'glide[view]'"
@@ -92,7 +93,7 @@ def _foxglove(out: Path | str) -> tuple[Any, Any]:
         import foxglove
         from foxglove import messages as fm
     except ImportError:
-        raise ExportError(INSTALL_HINT, Path(out)) from None
+        raise ExportError(INSTALL_HINT, out) from None
     return foxglove, fm
 
 
@@ -109,7 +110,8 @@ def gaze_frames(t_s: np.ndarray, gaze_hz: float) -> np.ndarray:
     """
     if len(t_s) == 0:
         return np.zeros(0, dtype=np.int64)
-    bins = np.floor((t_s - t_s[0]) * gaze_hz).astype(np.int64)
+    # the tolerance keeps samples spaced exactly 1 / gaze_hz apart in their own bins
+    bins = np.floor((t_s - t_s[0]) * gaze_hz + 1e-6).astype(np.int64)
     keep = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
     if keep[-1] != len(t_s) - 1:
         keep = np.r_[keep, len(t_s) - 1]
@@ -351,7 +353,7 @@ def view_messages(
     """
     _, fm = _foxglove(out)
     if not gaze_hz > 0:
-        raise ExportError(f"--gaze-hz must be positive, got {gaze_hz:g}", Path(out))
+        raise OptionError(f"{{param}} must be positive, got {gaze_hz:g}", parameter="gaze_hz")
     if targets is None:
         targets = make_targets(grounded)
     times = [grounded.fixations.t_start_s, *(s.t_start_s for s in grounded.plan.steps)]
@@ -361,7 +363,7 @@ def view_messages(
         raise ExportError(
             f"the demonstration's clock starts at {min(times):g} s: an MCAP file's times "
             "cannot be negative",
-            Path(out),
+            out,
         )
     build = _Builder(fm, grounded, targets)
     streams: list[Iterable[tuple[float, str, Any]]] = [sorted(build.once(), key=lambda m: m[0])]
@@ -477,7 +479,7 @@ def serve_view(
     where = f"ws://{host}:{port}"
     foxglove, _ = _foxglove(where)
     if not speed > 0:
-        raise ExportError(f"--speed must be positive, got {speed:g}", Path(where))
+        raise OptionError(f"{{param}} must be positive, got {speed:g}", parameter="speed")
     messages = view_messages(grounded, where, **options)
     first = next(messages)
     context = foxglove.Context()
@@ -493,7 +495,7 @@ def serve_view(
             name="glide view", host=host, port=port, context=context, server_listener=_Listener()
         )
     except Exception as err:  # the SDK raises its own error type for a busy port
-        raise ExportError(f"cannot serve on {host}:{port}: {err}", Path(where)) from None
+        raise ExportError(f"cannot serve on {host}:{port}: {err}", where) from None
     url = f"ws://{host}:{server.port()}"
     counts: dict[str, int] = {}
     try:
@@ -502,7 +504,7 @@ def serve_view(
         waited = time.monotonic()
         while not subscribed:
             if wait_s is not None and time.monotonic() - waited > wait_s:
-                raise ExportError(f"no client subscribed within {wait_s:g} s", Path(url))
+                raise ExportError(f"no client subscribed within {wait_s:g} s", url)
             time.sleep(0.02)
         time.sleep(SUBSCRIBE_GRACE_S)  # a client subscribes to its topics one by one
         start_wall, start_t = time.monotonic(), first[0]
