@@ -486,7 +486,7 @@ def serve_view(
     channels = {topic: _channel(foxglove, context, topic) for topic in TOPICS}
     subscribed: list[int] = []
 
-    class _Listener:
+    class _Listener(foxglove.ServerListener):  # type: ignore[misc]
         def on_subscribe(self, client: Any, channel: Any) -> None:
             subscribed.append(channel.id)
 
@@ -496,7 +496,7 @@ def serve_view(
         )
     except Exception as err:  # the SDK raises its own error type for a busy port
         raise ExportError(f"cannot serve on {host}:{port}: {err}", where) from None
-    url = f"ws://{host}:{server.port()}"
+    url = f"ws://{host}:{server.port}"
     counts: dict[str, int] = {}
     try:
         if on_listening is not None:

@@ -1,12 +1,20 @@
 """``glide view``: tower-5 on its own clock, decoded with the ``mcap`` reader (protobuf schemas
-embedded in the file): scene updates spanning the whole demonstration.
+embedded in the file): scene updates spanning the whole demonstration; the same served
+live and read with a websocket client; the gaze's drawing rate; failed writes.
 """
 
 from __future__ import annotations
 
+import base64
+import json
+import queue
 import shutil
+import struct
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 from support.cli import run_glide
 from support.paths import ROOT
@@ -79,3 +87,107 @@ def test_without_foxglove_it_says_to_install_the_extra(
         f"glide: {out}: glide view needs foxglove-sdk: pip install 'glide[view]'",
     )
     assert not out.exists()
+
+
+def test_gaze_is_drawn_at_gaze_hz_and_every_sample_at_the_recording_rate() -> None:
+    from glide_plan.export.foxglove_view import gaze_frames
+
+    t_s = np.arange(1200) / 200.0  # 6 s at 200 Hz, exactly spaced
+    assert gaze_frames(t_s, 200.0).tolist() == list(range(1200))
+    kept = gaze_frames(t_s, 30.0)
+    assert len(kept) == 181 and kept[-1] == 1199  # 30 per second and the last sample
+    assert np.diff(t_s[kept])[:-1].min() >= 1 / 30 - 1 / 200
+
+
+def test_a_failed_write_leaves_nothing(grounded_tower5: Path, tmp_path: Path) -> None:
+    pytest.importorskip("foxglove", reason="glide view needs foxglove-sdk (the view extra)")
+    from glide_plan.export.foxglove_view import VideoFrame, write_view
+    from perception.errors import InputFileError
+
+    def frames() -> Iterator[VideoFrame]:
+        yield VideoFrame(0.5, b"\xff\xd8 not decoded here")
+        raise InputFileError("the video decodes to 1 frames but states 2", "scene.mp4")
+
+    out = tmp_path / "view.mcap"
+    with pytest.raises(InputFileError, match="decodes to 1 frames"):
+        write_view(read_grounded(grounded_tower5), out, frames=frames())
+    assert list(tmp_path.iterdir()) == []  # neither the file nor its temporary
+
+
+def test_out_or_serve_is_required_one_at_a_time(grounded_tower5: Path, tmp_path: Path) -> None:
+    for args in ([], ["--out", tmp_path / "v.mcap", "--serve"]):
+        done = run_glide("view", grounded_tower5, *args)
+        assert (done.returncode, done.stderr.strip()) == (
+            1,
+            "glide: give --out FILE.mcap or --serve (one of them)",
+        )
+    done = run_glide("view", grounded_tower5, "--out", tmp_path / "v.mcap", "--gaze-hz", "0")
+    assert (done.returncode, done.stderr.strip().splitlines()[-1]) == (
+        1,
+        "glide: --gaze-hz must be positive, got 0",
+    )
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_serve_streams_the_view_to_a_websocket_client(grounded_tower5: Path) -> None:
+    """foxglove-sdk's server read by a plain websocket client on 127.0.0.1."""
+    pytest.importorskip("foxglove", reason="glide view needs foxglove-sdk (the view extra)")
+    pytest.importorskip("websockets", reason="the test reads the server with websockets")
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+    from websockets.sync.client import connect
+
+    from glide_plan.export.foxglove_view import serve_view
+
+    grounded = read_grounded(grounded_tower5)
+    program = np.genfromtxt(ROOT / "examples" / "tower-5" / "fixations.csv", delimiter=",",
+                            names=True)  # fmt: skip
+    urls: queue.Queue[str] = queue.Queue()
+    served: list[object] = []
+
+    def serve() -> None:
+        served.append(
+            serve_view(
+                grounded,
+                port=0,
+                speed=50.0,
+                on_listening=urls.put,
+                wait_s=20,
+                gaze_t_s=program["t"],
+                gaze_xy_m=np.column_stack([program["x"], program["y"]]),
+            )  # fmt: skip
+        )
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    url = urls.get(timeout=20)
+    assert url.startswith("ws://127.0.0.1:")
+    with connect(url, subprotocols=["foxglove.sdk.v1"], open_timeout=10) as ws:
+        assert ws.subprotocol == "foxglove.sdk.v1"
+        channels: dict[str, dict[str, object]] = {}
+        while "/glide/gaze" not in channels:
+            op = json.loads(ws.recv(timeout=10))
+            if op["op"] == "advertise":
+                channels.update({c["topic"]: c for c in op["channels"]})
+        gaze = channels["/glide/gaze"]
+        assert (gaze["encoding"], gaze["schemaName"]) == ("protobuf", "foxglove.SceneUpdate")
+        subscribe = {"id": 7, "channelId": gaze["id"]}
+        ws.send(json.dumps({"op": "subscribe", "subscriptions": [subscribe]}))
+        frame = ws.recv(timeout=10)
+        while not isinstance(frame, bytes):
+            frame = ws.recv(timeout=10)
+    thread.join(timeout=20)
+    opcode, subscription, log_ns = struct.unpack_from("<BIQ", frame)
+    assert (opcode, subscription) == (1, 7)  # message data, our subscription
+    files = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(str(gaze["schema"])))
+    pool = descriptor_pool.DescriptorPool()
+    for file in files.file:
+        pool.Add(file)
+    scene_update = message_factory.GetMessageClass(
+        pool.FindMessageTypeByName("foxglove.SceneUpdate")
+    )
+    update = scene_update.FromString(frame[13:])
+    (entity,) = update.entities
+    assert entity.id == "gaze" and entity.frame_id == "table"
+    assert entity.timestamp.seconds * 10**9 + entity.timestamp.nanos == log_ns
+    assert entity.spheres and entity.lines
+    assert served and not thread.is_alive()  # it played the demonstration to its end
