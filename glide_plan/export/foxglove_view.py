@@ -97,23 +97,24 @@ def _foxglove(out: Path | str) -> tuple[Any, Any]:
     return foxglove, fm
 
 
-def gaze_frames(t_s: np.ndarray, gaze_hz: float) -> np.ndarray:
-    """Indices of the samples the gaze is drawn at: the first of each ``1 / gaze_hz`` bin.
+def first_per_bin(t_s: np.ndarray, rate_hz: float, *, with_last: bool = True) -> np.ndarray:
+    """Indices of the samples drawn at ``rate_hz``: the first of each ``1 / rate_hz`` bin.
 
     Args:
-        t_s: sample times (s), shape ``(T,)``, non-decreasing.
-        gaze_hz: the drawing rate (Hz), positive.
+        t_s: sample (or frame) times (s), shape ``(T,)``, non-decreasing.
+        rate_hz: the drawing rate (Hz), positive.
+        with_last: also keep the last sample, so the drawing spans the whole recording.
 
     Returns:
         increasing indices into ``t_s``, shape ``(K,)``: the first sample of every bin
-        of ``1 / gaze_hz`` seconds from the first sample, and the last sample.
+        of ``1 / rate_hz`` seconds from the first sample (and the last sample).
     """
     if len(t_s) == 0:
         return np.zeros(0, dtype=np.int64)
-    # the tolerance keeps samples spaced exactly 1 / gaze_hz apart in their own bins
-    bins = np.floor((t_s - t_s[0]) * gaze_hz + 1e-6).astype(np.int64)
+    # the tolerance keeps samples spaced exactly 1 / rate_hz apart in their own bins
+    bins = np.floor((t_s - t_s[0]) * rate_hz + 1e-6).astype(np.int64)
     keep = np.flatnonzero(np.r_[True, bins[1:] != bins[:-1]])
-    if keep[-1] != len(t_s) - 1:
+    if with_last and keep[-1] != len(t_s) - 1:
         keep = np.r_[keep, len(t_s) - 1]
     return keep
 
@@ -280,7 +281,7 @@ class _Builder:
         fm = self.fm
         order = np.argsort(t_s, kind="stable")
         t_s, xy_m = t_s[order], xy_m[order]
-        keep = gaze_frames(t_s, gaze_hz)
+        keep = first_per_bin(t_s, gaze_hz)
         kt = t_s[keep]
         kxy = xy_m[keep].tolist()
         starts = np.searchsorted(kt, kt - TRAIL_S, side="right").tolist()

@@ -18,7 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from glide_plan.export.foxglove_view import VideoFrame, gaze_frames
+from glide_plan.export.foxglove_view import VideoFrame, first_per_bin
 from perception.errors import InputFileError, OptionError
 from perception.gaze3d.import_on_table import SceneVideoSource, locate_scene_video
 from perception.gaze3d.scene_video import SceneVideo
@@ -138,7 +138,7 @@ def _frames(
     quality: int,
 ) -> Iterator[VideoFrame]:
     assert recording.gaze_px is not None
-    keep = set(gaze_frames(where.frame_t_s, fps).tolist())
+    keep = set(first_per_bin(where.frame_t_s, fps, with_last=False).tolist())
     t_s, gaze_px = recording.t_s, recording.gaze_px
     ok = np.isfinite(gaze_px).all(axis=1)
     t_s, gaze_px = t_s[ok], gaze_px[ok]

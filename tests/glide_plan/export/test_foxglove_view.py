@@ -90,11 +90,11 @@ def test_without_foxglove_it_says_to_install_the_extra(
 
 
 def test_gaze_is_drawn_at_gaze_hz_and_every_sample_at_the_recording_rate() -> None:
-    from glide_plan.export.foxglove_view import gaze_frames
+    from glide_plan.export.foxglove_view import first_per_bin
 
     t_s = np.arange(1200) / 200.0  # 6 s at 200 Hz, exactly spaced
-    assert gaze_frames(t_s, 200.0).tolist() == list(range(1200))
-    kept = gaze_frames(t_s, 30.0)
+    assert first_per_bin(t_s, 200.0).tolist() == list(range(1200))
+    kept = first_per_bin(t_s, 30.0)
     assert len(kept) == 181 and kept[-1] == 1199  # 30 per second and the last sample
     assert np.diff(t_s[kept])[:-1].min() >= 1 / 30 - 1 / 200
 
@@ -154,7 +154,7 @@ def test_serve_streams_the_view_to_a_websocket_client(grounded_tower5: Path) -> 
                 wait_s=20,
                 gaze_t_s=program["t"],
                 gaze_xy_m=np.column_stack([program["x"], program["y"]]),
-            )  # fmt: skip
+            )
         )
 
     thread = threading.Thread(target=serve, daemon=True)
