@@ -18,6 +18,8 @@ program's x, y, the grounded positions) placed in ``world`` by ``/tf``. Topics (
 * ``/glide/video`` (``foxglove.CompressedImage``, JPEG): the scene video's frames with
   the gaze drawn on them, when they are given (:mod:`glide_plan.export.scene_frames`).
 
+:data:`LAYOUT_FILE` is a Foxglove layout that opens these panels.
+
 :func:`view_messages` yields the messages in time order, one at a time;
 :func:`write_view` writes them to an MCAP file as they are made (memory stays flat with
 the recording's length) and :func:`serve_view` streams them live on Foxglove's
@@ -59,6 +61,10 @@ TOPICS: dict[str, str] = {
     "/glide/targets": "foxglove.SceneUpdate",
     "/glide/video": "foxglove.CompressedImage",
 }
+#: The Foxglove layout for the view (Foxglove: Layouts > Import from file): the 3D panel
+#: following the ``table`` frame with the scene topics, an Image panel on
+#: ``/glide/video`` and the step under way as text.
+LAYOUT_FILE = Path(__file__).resolve().parent / "layouts" / "glide-view.json"
 #: The MCAP magic: the first bytes of every view file.
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 

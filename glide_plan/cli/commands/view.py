@@ -35,8 +35,8 @@ def _video(
         if info is None or info.source_format not in VIDEO_FORMATS:
             if video:
                 raise OptionError(
-                    f"{{param}}: {demo} has no recording.json naming a scene-camera recording; "
-                    "give --recording",
+                    f"{{param}}: {demo} has no recording.json naming a scene-camera recording "
+                    "(glide import neon, pupil-player or tobii writes one)",
                     parameter="video",
                 )
             return None
@@ -102,6 +102,13 @@ def view(
     video_width: Annotated[
         int, typer.Option("--video-width", help="Frames wider than this (px) are scaled down.")
     ] = 640,
+    layout: Annotated[
+        Path | None,
+        typer.Option(
+            "--layout",
+            help="Also write the Foxglove layout (JSON) that opens the view's panels here.",
+        ),
+    ] = None,
     serve: Annotated[
         bool,
         typer.Option(
@@ -118,7 +125,7 @@ def view(
     ] = 1.0,
 ) -> None:
     """Show a demonstration in Foxglove: gaze, steps, instances, targets, scene video."""
-    from glide_plan.export.foxglove_view import serve_view, write_view
+    from glide_plan.export.foxglove_view import LAYOUT_FILE, serve_view, write_view
     from glide_plan.jobs.ground_demo import load_fixations
     from grounding.report.grounded_plan import read_grounded
     from perception.errors import OptionError
@@ -142,6 +149,11 @@ def view(
         options.update(gaze_t_s=program.t_s, gaze_xy_m=program.table_xy_m)
     else:
         typer.echo(f"note: no {csv}: the view has no gaze trail (give --fixations)", err=True)
+    if layout is not None:
+        from perception.io.output_files import atomic_write_bytes
+
+        atomic_write_bytes(layout, LAYOUT_FILE.read_bytes())
+        typer.echo(f"wrote {layout} (Foxglove: Layouts > Import from file)", err=True)
     if out is not None:
         frames = _video(demo, recording, video, video_fps, video_width)
         summary = write_view(plan_file, out, frames=frames, **options)

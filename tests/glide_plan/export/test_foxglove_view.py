@@ -191,3 +191,30 @@ def test_serve_streams_the_view_to_a_websocket_client(grounded_tower5: Path) -> 
     assert entity.timestamp.seconds * 10**9 + entity.timestamp.nanos == log_ns
     assert entity.spheres and entity.lines
     assert served and not thread.is_alive()  # it played the demonstration to its end
+
+
+def test_the_shipped_layout_opens_the_views_topics(view: Path, tmp_path: Path) -> None:
+    from glide_plan.export.foxglove_view import LAYOUT_FILE, TOPICS
+
+    out = tmp_path / "layout.json"
+    done = run_glide("view", ROOT / "examples" / "tower-5" / "missing.json", "--layout", out)
+    assert done.returncode == 1 and not out.exists()  # nothing written when the view fails
+    grounded = view.parent / "grounded.json"
+    done = run_glide("view", grounded, "--out", tmp_path / "v.mcap", "--layout", out)
+    assert done.returncode == 0, done.stderr
+    assert out.read_bytes() == LAYOUT_FILE.read_bytes()
+    layout = json.loads(out.read_text())
+    panels = layout["configById"]
+    scene = panels["3D!glide-view"]
+    assert scene["followTf"] == "table" and scene["layers"]["grid"]["frameId"] == "table"
+    shown = set(scene["topics"]) | {panels["Image!glide-view"]["imageMode"]["imageTopic"]}
+    assert shown == set(TOPICS) - {"/tf"}  # every topic the view writes; /tf is read always
+    assert panels["RawMessages!glide-view"]["topicPath"].startswith("/glide/step.")
+
+    def leaves(node: object) -> set[str]:
+        if isinstance(node, str):
+            return {node}
+        assert isinstance(node, dict)
+        return leaves(node["first"]) | leaves(node["second"])
+
+    assert leaves(layout["layout"]) == set(panels)
