@@ -7,9 +7,10 @@ memory and rebuilt the whole trail mask for each sample).
 
 Tower-5's example stretched to 200 Hz recordings (its on-table samples linearly
 interpolated in time, plus 5 mm of Gaussian gaze noise per axis, ``--noise-m``, seeded),
-each grounded once by ``glide ground``, then viewed by fresh ``glide view`` processes (CPU user + system and
-``ru_maxrss`` of the child, from ``resource.getrusage(RUSAGE_CHILDREN)``, and wall
-time; medians of ``--repeat`` runs, the largest peak):
+each grounded once by ``glide ground``, then viewed by fresh ``glide view`` processes
+(CPU user + system and ``ru_maxrss`` of the child, from
+``resource.getrusage(RUSAGE_CHILDREN)``, and wall time; medians of ``--repeat`` runs,
+the largest peak):
 
 1. **1 minute** (12,000 samples): the baseline writer (``REV``'s source tree, extracted
    with ``git archive``), this tree's writer at its default ``--gaze-hz 30``, and at
