@@ -493,7 +493,9 @@ def serve_view(
     channels = {topic: _channel(foxglove, context, topic) for topic in TOPICS}
     subscribed: list[int] = []
 
-    class _Listener(foxglove.ServerListener):  # type: ignore[misc]
+    listener: Any = foxglove.websocket.ServerListener  # its methods do nothing by default
+
+    class _Listener(listener):
         def on_subscribe(self, client: Any, channel: Any) -> None:
             subscribed.append(channel.id)
 

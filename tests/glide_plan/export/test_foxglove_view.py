@@ -115,7 +115,8 @@ def test_a_failed_write_leaves_nothing(grounded_tower5: Path, tmp_path: Path) ->
 
 
 def test_out_or_serve_is_required_one_at_a_time(grounded_tower5: Path, tmp_path: Path) -> None:
-    for args in ([], ["--out", tmp_path / "v.mcap", "--serve"]):
+    both: list[str | Path] = ["--out", tmp_path / "v.mcap", "--serve"]
+    for args in ([], both):
         done = run_glide("view", grounded_tower5, *args)
         assert (done.returncode, done.stderr.strip()) == (
             1,
@@ -135,6 +136,7 @@ def test_serve_streams_the_view_to_a_websocket_client(grounded_tower5: Path) -> 
     pytest.importorskip("websockets", reason="the test reads the server with websockets")
     from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
     from websockets.sync.client import connect
+    from websockets.typing import Subprotocol
 
     from glide_plan.export.foxglove_view import serve_view
 
@@ -161,7 +163,7 @@ def test_serve_streams_the_view_to_a_websocket_client(grounded_tower5: Path) -> 
     thread.start()
     url = urls.get(timeout=20)
     assert url.startswith("ws://127.0.0.1:")
-    with connect(url, subprotocols=["foxglove.sdk.v1"], open_timeout=10) as ws:
+    with connect(url, subprotocols=[Subprotocol("foxglove.sdk.v1")], open_timeout=10) as ws:
         assert ws.subprotocol == "foxglove.sdk.v1"
         channels: dict[str, dict[str, object]] = {}
         while "/glide/gaze" not in channels:
