@@ -16,7 +16,7 @@ program's x, y, the grounded positions) placed in ``world`` by ``/tf``. Topics (
 * ``/glide/targets``: each robot target (a box where the object goes and its label),
   at its step's start;
 * ``/glide/video`` (``foxglove.CompressedImage``, JPEG): the scene video's frames with
-  the gaze drawn on them, when they are given (:mod:`glide_plan.export.scene_frames`).
+  the gaze drawn on them, when they are given (:mod:`glide_plan.export.view_video`).
 
 :data:`LAYOUT_FILE` is a Foxglove layout that opens these panels.
 

@@ -20,7 +20,7 @@ def _video(
     demo: Path, recording: Path | None, video: bool | None, fps: float, width: int
 ) -> Iterable[VideoFrame] | None:
     """The scene video's frames: of ``--recording``, else of the demo's recording.json."""
-    from glide_plan.export.scene_frames import (
+    from glide_plan.export.view_video import (
         VIDEO_FORMATS,
         read_scene_recording,
         recording_of_demo,

@@ -14,15 +14,17 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import cv2
 import numpy as np
 
 from glide_plan.export.foxglove_view import VideoFrame, first_per_bin
 from perception.errors import InputFileError, OptionError
-from perception.gaze3d.import_on_table import SceneVideoSource, locate_scene_video
-from perception.gaze3d.scene_video import SceneVideo
 from perception.recordings.recording import Recording, RecordingInfo
+
+if TYPE_CHECKING:  # OpenCV and the video readers load only when a video is read
+    from perception.gaze3d.import_on_table import SceneVideoSource
+    from perception.gaze3d.scene_video import SceneVideo
 
 #: The scene-camera formats whose video the view reads, by ``recording.json``'s
 #: ``source_format``.
@@ -121,6 +123,9 @@ def scene_frames(
             f"{{param}}: this {recording.source_format} recording has no scene-camera gaze",
             parameter="recording",
         )
+    from perception.gaze3d.import_on_table import locate_scene_video
+    from perception.gaze3d.scene_video import SceneVideo
+
     try:
         where = locate_scene_video(recording, source)
     except (InputFileError, OptionError) as err:  # named for the view's option, not import's
@@ -137,6 +142,8 @@ def _frames(
     width_px: int,
     quality: int,
 ) -> Iterator[VideoFrame]:
+    import cv2
+
     assert recording.gaze_px is not None
     keep = set(first_per_bin(where.frame_t_s, fps, with_last=False).tolist())
     t_s, gaze_px = recording.t_s, recording.gaze_px
