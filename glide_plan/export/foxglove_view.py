@@ -13,6 +13,8 @@ program's x, y, the grounded positions) placed in ``world`` by ``/tf``. Topics (
 * ``/glide/step``: the step under way (text), at each step's start;
 * ``/glide/instances``: each instance (a box of its size and colour, its 1-sigma
   ellipse, its name) from the end of its first segment, when gaze has grounded it;
+* ``/glide/places``: each known place the grounding used (the grounded plan's
+  ``parameters.known_places``: its 1-sigma ellipse and name), at the start;
 * ``/glide/targets``: each robot target (a box where the object goes and its label),
   at its step's start;
 * ``/glide/video`` (``foxglove.CompressedImage``, JPEG): the scene video's frames with
@@ -58,6 +60,7 @@ TOPICS: dict[str, str] = {
     "/glide/gaze": "foxglove.SceneUpdate",
     "/glide/step": "foxglove.SceneUpdate",
     "/glide/instances": "foxglove.SceneUpdate",
+    "/glide/places": "foxglove.SceneUpdate",
     "/glide/targets": "foxglove.SceneUpdate",
     "/glide/video": "foxglove.CompressedImage",
 }
@@ -207,6 +210,7 @@ class _Builder:
             msg = self.scene(step.t_start_s, frame_id=table, id="step", texts=[label])
             out.append((step.t_start_s, "/glide/step", msg))
         out += self._instances(t0)
+        out += self._places(t0)
         out += self._targets()
         return out
 
@@ -251,6 +255,38 @@ class _Builder:
                 texts=[name],
             )
             out.append((t_grounded, "/glide/instances", msg))
+        return out
+
+    def _places(self, t0: float) -> list[tuple[float, str, Any]]:
+        """The known places the grounding used, each a ring of its 1-sigma and its name."""
+        from grounding.priors.known_places import KnownPlace
+
+        fm, out = self.fm, []
+        known = self.grounded.parameters.get("known_places") or {}
+        for symbol, entry in known.items():
+            place = KnownPlace.model_validate(entry)
+            x, y = (float(v) for v in place.xy_m)
+            major, minor, yaw = ellipse_m(place.covariance_m2())
+            half = yaw / 2
+            sigma = fm.CylinderPrimitive(
+                pose=self.pose(x, y, 0.0015, (0, 0, float(np.sin(half)), float(np.cos(half)))),
+                size=fm.Vector3(x=max(major, 1e-4), y=max(minor, 1e-4), z=0.001),
+                bottom_scale=1,
+                top_scale=1,
+                color=self.colour((0.3, 0.7, 1.0, 0.45)),
+            )
+            name = fm.TextPrimitive(
+                pose=self.pose(x, y, 0.02),
+                billboard=True,
+                font_size=12,
+                scale_invariant=True,
+                color=self.colour((0.6, 0.85, 1, 1)),
+                text=f"known: {symbol}",
+            )
+            msg = self.scene(
+                t0, frame_id=self.table, id=f"place/{symbol}", cylinders=[sigma], texts=[name]
+            )
+            out.append((t0, "/glide/places", msg))
         return out
 
     def _targets(self) -> list[tuple[float, str, Any]]:

@@ -50,8 +50,13 @@ def test_scene_updates_span_the_demonstration(view: Path, grounded_tower5: Path)
     grounded = read_grounded(grounded_tower5)
     topics = _decode(view)
     assert set(topics) == {
-        "/tf", "/glide/table", "/glide/gaze", "/glide/step", "/glide/instances", "/glide/targets",
-    }  # fmt: skip
+        "/tf",
+        "/glide/table",
+        "/glide/gaze",
+        "/glide/step",
+        "/glide/instances",
+        "/glide/targets",
+    }  # fmt: skip  (no known places in tower-5, no video: those topics are left out)
     gaze = topics["/glide/gaze"]
     t0, t1 = grounded.fixations.t_start_s, grounded.fixations.t_end_s
     assert gaze[0][0] == pytest.approx(t0 * 1e9, abs=1e6)
@@ -220,3 +225,28 @@ def test_the_shipped_layout_opens_the_views_topics(view: Path, tmp_path: Path) -
         return leaves(node["first"]) | leaves(node["second"])
 
     assert leaves(layout["layout"]) == set(panels)
+
+
+def test_known_places_are_drawn_where_the_grounding_had_them(
+    grounded_tower5: Path, tmp_path: Path
+) -> None:
+    pytest.importorskip("foxglove", reason="glide view needs foxglove-sdk (the view extra)")
+    data = json.loads(grounded_tower5.read_text())
+    assert data["parameters"]["known_places"] is None  # tower-5 has none: add two
+    data["parameters"]["known_places"] = {
+        "table": {"xy_m": [0.1, -0.2], "sigma_m": 0.01},
+        "slot": {"xy_m": [-0.3, 0.05], "cov_m2": [[0.0004, 0.0], [0.0, 0.0001]]},
+    }
+    grounded = tmp_path / "grounded.json"
+    grounded.write_text(json.dumps(data))
+    out = tmp_path / "view.mcap"
+    done = run_glide("view", grounded, "--out", out)
+    assert done.returncode == 0, done.stderr
+    places = {u.entities[0].id: u.entities[0] for _, u in _decode(out)["/glide/places"]}
+    assert set(places) == {"place/table", "place/slot"}
+    ring = places["place/table"].cylinders[0]
+    assert (ring.pose.position.x, ring.pose.position.y) == pytest.approx((0.1, -0.2))
+    assert (ring.size.x, ring.size.y) == pytest.approx((0.02, 0.02))  # 1-sigma diameters
+    ring = places["place/slot"].cylinders[0]
+    assert (ring.size.x, ring.size.y) == pytest.approx((0.04, 0.02))
+    assert places["place/slot"].texts[0].text == "known: slot"
