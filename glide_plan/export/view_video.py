@@ -30,7 +30,7 @@ if TYPE_CHECKING:  # OpenCV and the video readers load only when a video is read
 #: ``source_format``.
 VIDEO_FORMATS = ("neon", "pupil-player", "tobii")
 #: Frames per second the view keeps by default, their width (px) and JPEG quality.
-VIDEO_FPS, VIDEO_WIDTH_PX, JPEG_QUALITY = 10.0, 640, 75
+VIDEO_FPS, VIDEO_WIDTH_PX, JPEG_QUALITY = 5.0, 480, 75
 #: A gaze sample further than this from a frame's time (s) is not drawn on it.
 MAX_GAZE_GAP_S = 0.05
 #: The ring's colour (BGR): the gaze trail's magenta in the 3D view.

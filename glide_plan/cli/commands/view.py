@@ -98,10 +98,10 @@ def view(
     ] = None,
     video_fps: Annotated[
         float, typer.Option("--video-fps", help="Video frames kept per second.")
-    ] = 10.0,
+    ] = 5.0,
     video_width: Annotated[
         int, typer.Option("--video-width", help="Frames wider than this (px) are scaled down.")
-    ] = 640,
+    ] = 480,
     layout: Annotated[
         Path | None,
         typer.Option(
