@@ -540,7 +540,7 @@ def serve_view(
             name="glide view", host=host, port=port, context=context, server_listener=_Listener()
         )
     except Exception as err:  # the SDK raises its own error type for a busy port
-        raise ExportError(f"cannot serve on {host}:{port}: {err}", where) from None
+        raise ExportError(f"cannot listen there: {err}", where) from None
     url = f"ws://{host}:{server.port}"
     counts: dict[str, int] = {}
     try:

@@ -106,7 +106,8 @@ def view(
         Path | None,
         typer.Option(
             "--layout",
-            help="Also write the Foxglove layout (JSON) that opens the view's panels here.",
+            help="Write the Foxglove layout (JSON) that opens the view's panels here (alone, "
+            "or with --out).",
         ),
     ] = None,
     serve: Annotated[
@@ -131,8 +132,14 @@ def view(
     from perception.errors import OptionError
     from perception.geometry.table import CircleTable, RectTable
 
-    if (out is None) == (not serve):
+    if (out is not None and serve) or (out is None and not serve and layout is None):
         raise OptionError("give --out FILE.mcap or --serve (one of them)", parameter="out")
+    if serve and layout is not None:
+        raise OptionError(
+            "--layout with --serve would appear only when the serving ends: write it first "
+            "(glide view SOURCE --layout FILE)",
+            parameter="layout",
+        )
     grounded_path = source / "grounded.json" if source.is_dir() else source
     plan_file = read_grounded(grounded_path)
     demo = grounded_path.parent
@@ -154,6 +161,8 @@ def view(
 
         atomic_write_bytes(layout, LAYOUT_FILE.read_bytes())
         typer.echo(f"wrote {layout} (Foxglove: Layouts > Import from file)", err=True)
+        if out is None:
+            return
     if out is not None:
         frames = _video(demo, recording, video, video_fps, video_width)
         summary = write_view(plan_file, out, frames=frames, **options)

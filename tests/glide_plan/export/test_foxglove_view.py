@@ -9,6 +9,7 @@ import base64
 import json
 import queue
 import shutil
+import socket
 import struct
 import threading
 from collections.abc import Iterator
@@ -127,6 +128,25 @@ def test_out_or_serve_is_required_one_at_a_time(grounded_tower5: Path, tmp_path:
             1,
             "glide: give --out FILE.mcap or --serve (one of them)",
         )
+    done = run_glide("view", grounded_tower5, "--serve", "--layout", tmp_path / "l.json")
+    assert (done.returncode, done.stderr.strip()) == (
+        1,
+        "glide: --layout with --serve would appear only when the serving ends: write it first "
+        "(glide view SOURCE --layout FILE)",
+    )
+    busy = socket.socket()
+    busy.bind(("127.0.0.1", 0))
+    busy.listen()
+    port = busy.getsockname()[1]
+    with busy:
+        done = run_glide("view", grounded_tower5, "--serve", "--port", port)
+    assert done.returncode == 1
+    assert (
+        done.stderr.strip()
+        .splitlines()[-1]
+        .startswith(f"glide: ws://127.0.0.1:{port}: cannot listen there: ")
+    )
+    assert "Address already in use" in done.stderr
     done = run_glide("view", grounded_tower5, "--out", tmp_path / "v.mcap", "--gaze-hz", "0")
     assert (done.returncode, done.stderr.strip().splitlines()[-1]) == (
         1,
@@ -210,6 +230,9 @@ def test_the_shipped_layout_opens_the_views_topics(view: Path, tmp_path: Path) -
     done = run_glide("view", grounded, "--out", tmp_path / "v.mcap", "--layout", out)
     assert done.returncode == 0, done.stderr
     assert out.read_bytes() == LAYOUT_FILE.read_bytes()
+    alone = tmp_path / "alone.json"
+    done = run_glide("view", grounded, "--layout", alone)  # the layout only
+    assert done.returncode == 0 and alone.read_bytes() == LAYOUT_FILE.read_bytes()
     layout = json.loads(out.read_text())
     panels = layout["configById"]
     scene = panels["3D!glide-view"]
