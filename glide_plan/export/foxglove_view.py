@@ -23,8 +23,8 @@ program's x, y, the grounded positions) placed in ``world`` by ``/tf``. Topics (
 :data:`LAYOUT_FILE` is a Foxglove layout that opens these panels.
 
 :func:`view_messages` yields the messages in time order, one at a time;
-:func:`write_view` writes them to an MCAP file as they are made (memory stays flat with
-the recording's length) and :func:`serve_view` streams them live on Foxglove's
+:func:`write_view` writes them to an MCAP file as they are made (none is held in
+memory once written) and :func:`serve_view` streams them live on Foxglove's
 WebSocket protocol. Needs the ``view`` extra (foxglove-sdk).
 """
 
@@ -442,7 +442,7 @@ def write_view(
     """Write the demonstration as an MCAP file for Foxglove, atomically, as it is made.
 
     The messages go to a temporary file beside ``out`` as they are made (zstd chunks),
-    which is renamed to ``out`` when complete: memory does not grow with the recording.
+    which is renamed to ``out`` when complete: no message is held once written.
     Arguments as :func:`view_messages`; a topic with no message (no gaze, no video)
     is left out of the file.
 
