@@ -14,6 +14,7 @@ import struct
 import threading
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -265,7 +266,8 @@ def test_known_places_are_drawn_where_the_grounding_had_them(
     out = tmp_path / "view.mcap"
     done = run_glide("view", grounded, "--out", out)
     assert done.returncode == 0, done.stderr
-    places = {u.entities[0].id: u.entities[0] for _, u in _decode(out)["/glide/places"]}
+    updates: list[tuple[int, Any]] = _decode(out)["/glide/places"]
+    places = {u.entities[0].id: u.entities[0] for _, u in updates}
     assert set(places) == {"place/table", "place/slot"}
     ring = places["place/table"].cylinders[0]
     assert (ring.pose.position.x, ring.pose.position.y) == pytest.approx((0.1, -0.2))
