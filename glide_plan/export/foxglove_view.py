@@ -391,8 +391,10 @@ def view_messages(
         :data:`TOPICS`) and the foxglove message, in non-decreasing ``t_s``.
 
     Raises:
-        ExportError: foxglove-sdk is not installed, a time before 0 s, or a
-            ``gaze_hz`` that is not positive.
+        ExportError: foxglove-sdk is not installed, or a time before 0 s.
+        OptionError: a ``gaze_hz`` that is not positive.
+
+    The checks run when the first message is asked for, before any is made.
     """
     _, fm = _foxglove(out)
     if not gaze_hz > 0:
@@ -447,8 +449,11 @@ def write_view(
     is left out of the file.
 
     Raises:
-        ExportError: foxglove-sdk is not installed, a time before 0 s, a bad ``gaze_hz``.
+        ExportError: foxglove-sdk is not installed, or a time before 0 s.
+        OptionError: a ``gaze_hz`` that is not positive.
         OutputFileError: ``out`` cannot be written.
+        InputFileError: a video frame source that fails while it is read (nothing is
+            left at ``out``).
     """
     out = Path(out)
     foxglove, _ = _foxglove(out)
@@ -516,8 +521,9 @@ def serve_view(
             as for :func:`view_messages`.
 
     Raises:
-        ExportError: foxglove-sdk is missing, the port cannot be opened, a bad
-            ``speed``, no client within ``wait_s``, or as :func:`view_messages`.
+        ExportError: foxglove-sdk is missing, the port cannot be opened, no client
+            within ``wait_s``, or as :func:`view_messages`.
+        OptionError: a ``speed`` that is not positive, or as :func:`view_messages`.
     """
     where = f"ws://{host}:{port}"
     foxglove, _ = _foxglove(where)
