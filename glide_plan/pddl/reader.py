@@ -11,10 +11,10 @@ timed initial literals) is refused in one line naming the feature
 :class:`PDDLError` with one line naming the file and, for syntax errors, the line and
 column.
 
-Names: types, predicates and objects (constants included) need distinct names, as
-unified-planning requires of the names of a problem; an action's name may also be a
-predicate's, a type's or an object's (PDDL never writes an action where those go), so
-actions are read in a namespace of their own.
+Names: a predicate's name may be no type's or object's (constants included); an
+action's name may also be a predicate's, a type's or an object's, and a type's an
+object's (``cart - cart``): PDDL never writes one where the other goes, so those are
+read in namespaces of their own.
 """
 
 from __future__ import annotations
@@ -246,7 +246,11 @@ def _initialise_total_cost(problem_text: str) -> str:
 
 
 def _check_names(problem: Any, path: Path) -> None:
-    """Refuse a name given to two of a type, a predicate and an object (not an action's)."""
+    """Refuse a name given to a predicate and to a type or an object.
+
+    An action may share any name, and a type an object's (``cart - cart``, as IPC's
+    tidybot writes): PDDL never writes one where the other goes.
+    """
     kinds: dict[str, str] = {}
     named = [
         *((t.name, "type") for t in problem.user_types),
@@ -255,11 +259,10 @@ def _check_names(problem: Any, path: Path) -> None:
     ]
     for name, kind in named:
         key = name.lower()
-        if key in kinds and kinds[key] != kind:
+        if key in kinds and kinds[key] != kind and "predicate" in (kinds[key], kind):
             raise PDDLError(
-                f"name '{name}' is both {_a(kinds[key])} and {_a(kind)}: types, predicates and "
-                "objects need distinct names (unified-planning's rule for the names of a "
-                "problem; only an action may share a name)",
+                f"name '{name}' is both {_a(kinds[key])} and {_a(kind)}: a predicate needs a "
+                "name no type or object has (only an action may share it)",
                 path,
             )
         kinds[key] = kind

@@ -217,28 +217,25 @@ def test_unsupported_features_are_one_line(name: str, message: str) -> None:
     assert done.stderr.strip().splitlines() == [f"glide: {domain}: {message.split(': ', 1)[1]}"]
 
 
-def test_a_type_and_an_object_of_one_name_are_refused_with_the_article_right(
-    tmp_path: Path,
-) -> None:
+def test_a_type_and_an_object_of_one_name_plan(tmp_path: Path) -> None:
+    """IPC's tidybot declares ``cart - cart``: PDDL never writes one where the other goes."""
     domain = tmp_path / "domain.pddl"
     domain.write_text(
-        "(define (domain k) (:requirements :strips :typing) (:types item counter)\n"
-        " (:predicates (on ?x - item ?c - counter) (free ?c - counter))\n"
-        " (:action put :parameters (?x - item ?c - counter) :precondition (free ?c)\n"
-        "  :effect (and (on ?x ?c) (not (free ?c)))))\n"
+        "(define (domain k) (:requirements :strips :typing :negative-preconditions)\n"
+        " (:types item counter)\n"
+        " (:predicates (on ?x - item ?c - counter) (full ?c - counter))\n"
+        " (:action put :parameters (?x - item ?c - counter) :precondition (not (full ?c))\n"
+        "  :effect (and (on ?x ?c) (full ?c))))\n"
     )
     problem = tmp_path / "problem.pddl"
     problem.write_text(
-        "(define (problem p) (:domain k) (:objects cup - item counter - counter)\n"
-        " (:init (free counter)) (:goal (on cup counter)))\n"
+        "(define (problem p) (:domain k) (:objects cup - item counter shelf - counter)\n"
+        " (:init) (:goal (on cup counter)))\n"
     )
-    with pytest.raises(PDDLError) as err:
-        read_task(domain, problem)
-    assert str(err.value) == (
-        f"{domain}: name 'counter' is both a type and an object: types, predicates and "
-        "objects need distinct names (unified-planning's rule for the names of a problem; "
-        "only an action may share a name)"
-    )
+    task = load_plan_set(domain, problem)
+    listed = [tuple(s.pddl for s in plan) for plan in task.graph.list_plans(None).plans]
+    assert listed == [("(put cup counter)",)]
+    assert validate_up(task.pddl, list(listed[0]))
 
 
 def test_a_type_and_a_predicate_of_one_name_are_refused(tmp_path: Path) -> None:
@@ -248,9 +245,8 @@ def test_a_type_and_a_predicate_of_one_name_are_refused(tmp_path: Path) -> None:
     with pytest.raises(PDDLError) as err:
         read_task(bad, problem)
     assert str(err.value) == (
-        f"{bad}: name 'open' is both a type and a predicate: types, predicates and objects "
-        "need distinct names (unified-planning's rule for the names of a problem; only an "
-        "action may share a name)"
+        f"{bad}: name 'open' is both a type and a predicate: a predicate needs a name no "
+        "type or object has (only an action may share it)"
     )
 
 
