@@ -33,8 +33,11 @@ from glide_plan.execution.poses import (
     top_down_rotation,
     transform,
 )
+from grounding.demos.demo_folder import Scene
 from grounding.report.grounded_plan import GroundedPlan, GroundedStep
 from perception.errors import OptionError
+from perception.geometry.robot_base import RobotPose
+from perception.geometry.shapes import ObjectShape
 from perception.io.validation import MAX_COORD_M
 
 
@@ -92,6 +95,18 @@ class TargetPlan(BaseModel):
     world_from_table: list[list[float]] = Field(description="4x4 transform, table frame to world")
     table_z_m: float = Field(description="height of the table top in the world frame")
     object_size_m: dict[str, float]
+    object_shapes: dict[str, ObjectShape] = Field(
+        default_factory=dict,
+        description="shapes of named objects (an object not here is a cube of its size)",
+    )
+    containers: dict[str, ObjectShape] = Field(
+        default_factory=dict, description="locations that are bins, with their shape"
+    )
+    robot: RobotPose | None = Field(
+        None,
+        description="the robot base's pose in the table frame, when world_from_table came "
+        "from it (the world frame is then the base frame)",
+    )
     max_sigma_m: float
     targets: list[Target]
     uncertain_steps: list[int]
@@ -181,6 +196,9 @@ def make_targets(
     frame_id: str = "world",
     max_sigma_m: float | None = None,
     strict: bool = False,
+    robot: RobotPose | None = None,
+    shapes: dict[str, ObjectShape] | None = None,
+    containers: dict[str, ObjectShape] | None = None,
 ) -> TargetPlan:
     """Turn a grounded plan into ordered pick/place targets.
 
@@ -194,6 +212,12 @@ def make_targets(
         max_sigma_m: an instance whose 1-sigma exceeds this is flagged (default:
             half the object's size).
         strict: refuse to make targets if any step is flagged.
+        robot: the robot pose ``world_from_table`` came from (recorded in the plan;
+            :func:`robot_frame`).
+        shapes: shapes of named objects (default: the grounded plan's; an object not
+            named is a cube of its size).
+        containers: locations that are bins, with their shapes (default: the grounded
+            plan's).
 
     Raises:
         ExecutorError: a step whose instance is missing, or (strict) too uncertain.
@@ -326,6 +350,9 @@ def make_targets(
         world_from_table=world_from_table.tolist(),
         table_z_m=table_z,
         object_size_m=sizes,
+        object_shapes=shapes or {},
+        containers=containers or {},
+        robot=robot,
         max_sigma_m=max_sigma_m if max_sigma_m is not None else 0.5 * sizes["*"],
         targets=targets,
         uncertain_steps=flagged,
@@ -385,3 +412,60 @@ def parse_table_pose(table_pose: str | None) -> np.ndarray:
             parameter="table_pose",
         )
     return transform((x, y, z), math.radians(yaw))
+
+
+def parse_robot_pose(text: str) -> RobotPose:
+    """``X,Y,YAW_DEG`` (the robot base's position and heading in the table frame).
+
+    Raises:
+        OptionError: not three finite numbers in range.
+    """
+    try:
+        x, y, yaw = (float(v) for v in text.split(","))
+    except ValueError:
+        raise OptionError(
+            f"{{param}} must be X,Y,YAW_DEG (metres, degrees), got '{text}'",
+            parameter="robot_pose",
+        ) from None
+    if not all(math.isfinite(v) and abs(v) <= MAX_COORD_M for v in (x, y)) or not (
+        math.isfinite(yaw) and abs(yaw) <= 3600
+    ):
+        raise OptionError(
+            f"{{param}} needs finite X,Y within {MAX_COORD_M:g} m and a yaw within "
+            f"3600 degrees, got '{text}'",
+            parameter="robot_pose",
+        )
+    return RobotPose(base_xy_m=(x, y), yaw_deg=yaw)
+
+
+def robot_frame(
+    scene: Scene | None, table_pose: str | None = None
+) -> tuple[np.ndarray, RobotPose | None]:
+    """The targets' ``world_from_table``: the world frame is the robot's base frame.
+
+    With ``--table-pose`` the table stands there in the robot's world; otherwise the
+    scene's robot pose places the robot on the table (a scene without one: the robot at
+    the table's centre); without either, the world is the table frame.
+
+    Args:
+        scene: the scene (its ``robot``), if any.
+        table_pose: ``X,Y,Z,YAW_DEG`` of the table in the robot's world (``--table-pose``).
+
+    Returns:
+        The 4x4 ``world_from_table`` and the robot pose it came from (``None``: from
+        ``table_pose`` or the identity).
+
+    Raises:
+        OptionError: both a table pose and a scene with a robot pose, or a bad table pose.
+    """
+    if table_pose is not None:
+        if scene is not None and scene.robot is not None:
+            raise OptionError(
+                '{param} and the scene\'s "robot" both place the robot: give one of them',
+                parameter="table_pose",
+            )
+        return parse_table_pose(table_pose), None
+    if scene is not None:
+        pose = scene.robot_pose()
+        return pose.base_from_table(), pose
+    return transform((0.0, 0.0, 0.0), 0.0), None

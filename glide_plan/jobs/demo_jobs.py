@@ -7,6 +7,7 @@ A demo folder holds ``fixations.csv`` (with a ``label`` column), ``truth.json`` 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -102,8 +103,10 @@ def simulate_demo(
     except LayoutError as err:
         raise OptionError(
             f"{err}: {len({s.item for s in plan} | {s.object for s in plan})} symbols do not fit "
-            f"on a table of radius {config.table_radius_m:g} m outside a keep-out of "
-            f"{config.keep_out_m:g} m (use a larger table radius or a smaller {{param}})",
+            f"on a table of radius {config.table_radius_m:g} m within the robot's reach "
+            f"({config.keep_out_m:g} to {config.max_reach_m or math.inf:g} m from its base "
+            f"axis, {config.robot_pose().describe()}; use a larger table radius or a "
+            "smaller {param})",
             parameter="keep_out_m",
         ) from err
     out = Path(out_dir)
@@ -142,6 +145,7 @@ def simulate_demo(
         locations={
             s: (float(v[0]), float(v[1])) for s, v in demo.positions_m.items() if s not in moved
         },
+        robot=config.robot_pose(),
     )
     with staged_folder(out, replaces=DEMO_FILES) as folder:  # the demo as a unit
         write_fixations_csv(folder / "fixations.csv", demo.t_s, demo.table_xy_m, demo.labels)

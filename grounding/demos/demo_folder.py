@@ -18,6 +18,8 @@ from pathlib import Path
 
 from pydantic import BaseModel, Field, model_validator
 
+from perception.geometry.robot_base import RobotPose
+from perception.geometry.shapes import ObjectShape
 from perception.geometry.table import CircleTable, RectTable, TableOutline
 from perception.io.files import atomic_write_text, read_json_model
 from perception.io.validation import (
@@ -143,8 +145,15 @@ class SceneObject(BaseModel):
     model_config = FILE_MODEL
 
     xy_m: XY
-    size_m: ObjectSizeM = Field(description="edge length of the cube (metres)")
+    size_m: ObjectSizeM = Field(
+        description="edge length of the cube (metres); with a shape, its largest extent"
+    )
     colour: str | None = Field(None, max_length=64)
+    shape: ObjectShape | None = Field(None, description="its shape (default: a cube of size_m)")
+
+    def shape_or_cube(self) -> ObjectShape:
+        """Its shape: the one given, or a cube of ``size_m``."""
+        return self.shape if self.shape is not None else ObjectShape.cube(self.size_m)
 
 
 class Scene(BaseModel):
@@ -155,6 +164,19 @@ class Scene(BaseModel):
     table: TableModel
     objects: dict[str, SceneObject]
     locations: dict[str, XY]
+    containers: dict[str, ObjectShape] = Field(
+        default_factory=dict,
+        description="locations that are bins, with their shape (centred on the location)",
+    )
+    robot: RobotPose | None = Field(
+        None,
+        description="the robot's base pose in the table frame (absent: at the table's "
+        "centre facing +x, as scenes written before robots had a pose)",
+    )
+
+    def robot_pose(self) -> RobotPose:
+        """Where the robot stands: ``robot``, or the table's centre when absent."""
+        return self.robot if self.robot is not None else RobotPose.at_centre()
 
 
 def relative_to(path: str | Path, folder: str | Path) -> str:

@@ -29,6 +29,10 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from grounding.model.plan_protocol import Step
 from perception.fixations.labels import FixationLabel
+from perception.geometry.robot_base import PANDA_WORKSPACE, RobotPose, default_robot_pose
+
+#: Objects are kept this far inside the arm's reach (metres): room for gaze bias.
+REACH_MARGIN_M = 0.07
 
 
 class SimConfig(BaseModel):
@@ -62,9 +66,26 @@ class SimConfig(BaseModel):
     glance_s: tuple[float, float] = Field((0.2, 0.45), description="duration of a glance (s)")
     distractors: int = Field(0, ge=0, description="objects on the table that no step uses")
     keep_out_m: float = Field(
-        0.0, ge=0, description="no object closer than this to the table centre (a robot's base)"
+        0.25, ge=0, description="no object closer than this to the robot's base axis"
+    )
+    max_reach_m: float | None = Field(
+        PANDA_WORKSPACE.max_radius_m - REACH_MARGIN_M,
+        gt=0,
+        description="no object farther than this from the robot's base axis (None: anywhere "
+        "on the table)",
+    )
+    robot: RobotPose | None = Field(
+        None,
+        description="the robot base's pose in the table frame (None: on the table's edge on "
+        "the person's side, facing the centre: default_robot_pose)",
     )
     tower_drift: bool = True
+
+    def robot_pose(self) -> RobotPose:
+        """Where the robot stands: ``robot``, or the table's edge on the person's side."""
+        if self.robot is not None:
+            return self.robot
+        return default_robot_pose(self.table_radius_m, self.person_xy_m)
 
     @model_validator(mode="after")
     def _spans_in_order(self) -> SimConfig:
@@ -212,11 +233,13 @@ def random_layout(
     """Positions on the table at least ``min_separation_m`` apart (uniform by area).
 
     Symbols in ``near`` (destinations: where the person builds) are placed on the
-    half of the table nearer the person, so a growing tower's drift stays on it.
+    half of the table nearer the person, so a growing tower's drift stays on it. Every
+    position lies in the robot's reach: from ``keep_out_m`` to ``max_reach_m`` from its
+    base axis (:meth:`SimConfig.robot_pose`).
 
     Args:
         symbols: the symbols to place.
-        config: the demonstrator (table radius, spacing, keep-out; metres).
+        config: the demonstrator (table radius, spacing, the robot's reach; metres).
         rng: the random generator.
         near: symbols to place on the person's half of the table.
         fixed: positions already decided (table frame, metres): kept, not drawn, and
@@ -231,6 +254,8 @@ def random_layout(
         LayoutError: they do not fit, even with the spacing relaxed.
     """
     usable = config.table_radius_m - config.cube_size_m
+    base = np.asarray(config.robot_pose().base_xy_m, dtype=float)
+    far = config.max_reach_m if config.max_reach_m is not None else math.inf
     towards = np.asarray(config.person_xy_m) / max(np.linalg.norm(config.person_xy_m), 1e-9)
     given = {k: np.asarray(v, dtype=float) for k, v in (fixed or {}).items()}
     symbols = [s for s in symbols if s not in given]
@@ -243,7 +268,8 @@ def random_layout(
                 p = np.array([r * math.cos(a), r * math.sin(a)])
                 if symbol in near and (float(p @ towards) < 0.1 or r > 0.8 * usable):
                     continue
-                if r < config.keep_out_m:
+                from_base = float(np.hypot(*(p - base)))
+                if from_base < config.keep_out_m or from_base > far:
                     continue
                 if all(np.linalg.norm(p - q) >= separation for q in placed.values()):
                     placed[symbol] = p

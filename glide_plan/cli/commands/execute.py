@@ -59,20 +59,22 @@ def execute(
     import json
 
     from glide_plan.execution.backends import execute as run_targets
-    from glide_plan.execution.targets import make_targets, parse_table_pose, sizes_of
+    from glide_plan.execution.targets import make_targets, robot_frame, sizes_of
     from grounding.demos.demo_folder import read_scene
     from grounding.report.grounded_plan import read_grounded
 
     plan_file = read_grounded(grounded)
+    scene_model = read_scene(scene) if scene is not None else None
+    world_from_table, robot = robot_frame(scene_model, table_pose)
     targets = make_targets(
         plan_file,
-        parse_table_pose(table_pose),
+        world_from_table,
         sizes_of(plan_file, object_size),
         frame_id=frame_id,
         max_sigma_m=max_sigma,
         strict=strict,
+        robot=robot,
     )
-    scene_model = read_scene(scene) if scene is not None else None
     report = run_targets(targets, backend.value, scene_model, refine=not no_refine)
     text = targets.model_dump_json(indent=2) + "\n"
     if out is not None:

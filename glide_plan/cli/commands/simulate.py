@@ -70,9 +70,17 @@ def simulate(
         typer.Option(
             "--keep-out",
             callback=lim.in_range(0.0, lim.TABLE_RANGE_M[1], unit="m"),
-            help="Keep objects this far from the centre (m): room for a robot base there.",
+            help="Keep objects this far from the robot's base axis (m).",
         ),
     ] = 0.25,
+    robot_pose: Annotated[
+        str | None,
+        typer.Option(
+            "--robot-pose",
+            help="The robot's base X,Y,YAW_DEG in the table frame (default: on the "
+            "table's edge on the person's side, facing the centre; 0,0,0: at the centre).",
+        ),
+    ] = None,
     roles: RolesOpt = None,
     places: Annotated[
         bool,
@@ -90,6 +98,7 @@ def simulate(
     """
     import math
 
+    from glide_plan.execution.targets import parse_robot_pose
     from glide_plan.jobs.demo_jobs import simulate_demos
     from glide_plan.task.loading import load_task
     from grounding.demos.simulator import SimConfig
@@ -109,6 +118,7 @@ def simulate(
         rate_hz=rate,
         tower_drift=not no_drift,
         keep_out_m=keep_out,
+        robot=None if robot_pose is None else parse_robot_pose(robot_pose),
     )
     with progress_bar("grounding the PDDL task") as pddl_progress:
         task = load_task(domain, problem, roles, progress=pddl_progress)

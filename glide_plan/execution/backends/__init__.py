@@ -1,7 +1,9 @@
 """Robot backends, by name: each turns a target plan into motion.
 
 A backend is a callable ``(plan, scene, options) -> ExecutionReport``. ``dry-run``
-only writes the targets; ``pybullet`` (extra ``sim``) executes them on a simulated
+checks that the arm reaches every target and the gripper takes every object
+(:mod:`~glide_plan.execution.reach`, as every backend does before moving) and writes
+the targets; ``pybullet`` (extra ``sim``) executes them on a simulated
 Franka Panda. A backend whose library is missing raises, naming the extra to install.
 """
 
@@ -46,6 +48,9 @@ Backend = Callable[[TargetPlan, Scene | None, dict[str, Any]], ExecutionReport]
 
 
 def _dry_run(plan: TargetPlan, scene: Scene | None, options: dict[str, Any]) -> ExecutionReport:
+    from glide_plan.execution.reach import check_targets
+
+    check_targets(plan, scene)  # the reach and grasps every backend checks before moving
     steps = [
         StepOutcome(t.step, t.kind, t.object, True, "not executed (dry run)") for t in plan.targets
     ]

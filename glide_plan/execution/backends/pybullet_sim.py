@@ -29,11 +29,17 @@ from glide_plan.execution.backends.pybullet_world import (
     COLOURS,
     GRASP_ABOVE_CENTRE_M,
     World,
-    check_reach,
     target_quat,
     target_xyz,
 )
-from glide_plan.execution.backends.verify import stacks_as_planned, stacks_of
+from glide_plan.execution.backends.verify import (
+    Check,
+    stacks_of,
+    verify_outcome,
+    verify_pick,
+    verify_place,
+)
+from glide_plan.execution.reach import check_targets
 from glide_plan.execution.targets import TargetPlan
 from grounding.demos.demo_folder import Scene
 from perception.appearance.crops import Appearance, appearance_of, associate, detect, object_blobs
@@ -77,43 +83,13 @@ def execute(
             f"scene object '{name}' has colour '{colour}', which the simulator cannot draw "
             f"(it knows {', '.join(COLOURS)}; leave it out for grey)"
         )
-    check_reach(plan)
-    check_gripper(plan, scene)
+    check_targets(plan, scene)
     start_wall = time.perf_counter()
     sim = World(plan, scene, gui=gui)
     try:
         return _run(sim, plan, refine, search_radius_m, start_wall)
     finally:
         sim.close()
-
-
-#: A placed object rests as planned when its height is this close to the planned one (m)
-#: ... and it is tilted less than this (degrees): a cube perched on an edge of its
-#: support (9 mm high, tilted) passed a 1 cm height check and fell off later.
-REST_HEIGHT_TOL_M = 0.004
-REST_TILT_TOL_DEG = 5.0
-
-#: The Panda hand's largest opening between its fingers (m).
-GRIPPER_OPENING_M = 0.08
-
-
-def check_gripper(plan: TargetPlan, scene: Scene) -> None:
-    """Refuse a pick of an object wider than the gripper opens (naming the step).
-
-    The width is the larger of the plan's size for the object and the scene's.
-    """
-    for t in plan.targets:
-        if t.kind != "pick":
-            continue
-        width = max(
-            plan.object_size_m.get(t.object, plan.object_size_m.get("*", 0.0)),
-            scene.objects[t.object].size_m if t.object in scene.objects else 0.0,
-        )
-        if width > GRIPPER_OPENING_M:
-            raise ExecutorError(
-                f"step {t.step} {t.step_text}: '{t.object}' is {width * 100:.1f} cm wide, wider "
-                f"than the gripper's {GRIPPER_OPENING_M * 100:.0f} cm opening"
-            )
 
 
 def _body_near(sim: World, xyz: np.ndarray, exclude: set[str]) -> str | None:
@@ -123,9 +99,14 @@ def _body_near(sim: World, xyz: np.ndarray, exclude: set[str]) -> str | None:
         if name in exclude:
             continue
         d = float(np.hypot(*(sim.position(name)[:2] - xyz[:2])))
-        if d < best_d and d < sim.sizes[name]:
+        if d < best_d and d < max(sim.shapes[name].radius_m, 0.03):
             best, best_d = name, d
     return best
+
+
+def _height(sim: World, name: str | None) -> float:
+    """An object's height (m; a 6.5 cm cube's for one the world does not hold)."""
+    return sim.shapes[name].height_m if name in sim.shapes else 0.065
 
 
 def _alias(symbol: str, body: str) -> str:
@@ -146,11 +127,15 @@ def _run(
         first, robot_px = sim.image_bgr(cam)
         picks = [t for t in plan.targets if t.kind == "pick" and t.level == 0]
         picks = list({t.object: t for t in reversed(picks)}.values())[::-1]
-        size = max(sim.sizes.values(), default=0.065)
-        side_px = size * cam.fx_px / CAMERA_HEIGHT_M
+        side = min((min(sh.footprint_m) for sh in sim.shapes.values()), default=0.065)
+        side_px = side * cam.fx_px / CAMERA_HEIGHT_M
         blobs = object_blobs(first, side_px**2, ignore=robot_px)
         guesses = [
-            tuple(cam.project(target_xyz(t)[None, :] + np.array([[0, 0, size / 2]]))[0])
+            tuple(
+                cam.project(
+                    target_xyz(t)[None, :] + np.array([[0, 0, _height(sim, t.object) / 2]])
+                )[0]
+            )
             for t in picks
         ]
         max_px = search_radius_m * cam.fx_px / CAMERA_HEIGHT_M
@@ -166,13 +151,12 @@ def _run(
     # robot acts on instances, not on names (gaze may not tell same-looking
     # objects, or the bins they go to, apart)
     bound: dict[str, str] = {}
-    transit = max(0.30, sim.table_z + 0.12 + sum(sim.sizes.values()))
+    transit = max(0.30, sim.table_z + 0.12 + sum(sh.height_m for sh in sim.shapes.values()))
     for t in plan.targets:
         goal = target_xyz(t)
         note = ""
         if t.kind == "pick" and t.object in appearances:
-            size = sim.sizes.get(t.object, 0.065)
-            top = goal + np.array([0, 0, size / 2])
+            top = goal + np.array([0, 0, _height(sim, t.object) / 2])
             sim.upright()
             image, robot_px = sim.image_bgr(cam)
             # look again where the object was seen: it may have been bumped since
@@ -193,9 +177,7 @@ def _run(
             # stack on the support where the robot itself put it down
             base = released_at[t.support]
             # ... and at the height it rests at, not the height the plan assumed
-            height = (
-                base[2] + (sim.sizes.get(t.support, 0.065) + sim.sizes.get(t.object, 0.065)) / 2
-            )
+            height = base[2] + (_height(sim, t.support) + _height(sim, t.object)) / 2
             goal = np.array([base[0], base[1], height])
         quat = target_quat(t)
         above = np.array([goal[0], goal[1], transit])
@@ -206,16 +188,29 @@ def _run(
             # the instance: the body at the grounded place, whatever its name
             expected = bound.get(t.object) or _body_near(sim, goal, exclude=set(bound.values()))
             grasp = goal + np.array([0, 0, GRASP_ABOVE_CENTRE_M])
-            held = pick(sim, grasp, quat, above).held
-            ok = len(held) == 1 and (expected is None or held[0] == expected)
-            if ok:
-                bound[t.object] = held[0]
-            if not held:
-                msg = "grasp failed" + note
-            elif not ok:
-                msg = f"grasped {'+'.join(held)}, not the body at the grounded place" + note
+            before = sim.states()
+            record = pick(sim, grasp, quat, above)
+            held = record.held
+            body = expected or (held[0] if len(held) == 1 else t.object)
+            if body not in sim.objects:
+                check = Check(False, "grasp", f"no object at the grounded place of {t.object}")
             else:
-                msg = "grasped" + _alias(t.object, held[0]) + note
+                hand = sim.hand()
+                check = verify_pick(
+                    body,
+                    held,
+                    before[body],
+                    sim.state(body),
+                    float(hand[2] - grasp[2]),
+                    (float(hand[0]), float(hand[1])),
+                    sim.shapes[body].grasp_width_m(),
+                )
+            ok = check.ok
+            if ok:
+                bound[t.object] = body
+                msg = "grasped" + _alias(t.object, body) + note
+            else:
+                msg = f"{check.check}: {check.message}{note}"
         else:
             body = bound.get(t.object, t.object)
             support = None if t.support is None else bound.get(t.support, t.support)
@@ -223,39 +218,25 @@ def _run(
             # above its centre)
             release = goal + np.array([0, 0, GRASP_ABOVE_CENTRE_M])
             centre = sim.position(support)[:2] if support in sim.objects else goal[:2]
-            record = place(sim, body, release, quat, above, centre)
+            record_place = place(sim, body, release, quat, above, centre)
             released_at[t.object] = sim.position(body)
             sim.settle(60)
-            pos = sim.position(body)
-            size = sim.sizes.get(body, 0.065)
-            tilt = sim.tilt_deg(body)
-            tilted = f", tilted {tilt:.0f} deg" if tilt >= 1.0 else ""
-            if support is not None and support in sim.objects:
-                under = sim.position(support)
-                off = float(np.hypot(*(pos[:2] - under[:2])))
-                rise = float(pos[2] - under[2])
-                ok = (
-                    off < 0.45 * size
-                    and abs(rise - sim.sizes[support] / 2 - size / 2) < REST_HEIGHT_TOL_M
-                    and tilt < REST_TILT_TOL_DEG
-                )
-                msg = (
-                    f"on {t.support}, {off * 100:.1f} cm off its centre, "
-                    f"{rise * 100:.1f} cm above it{tilted}"
-                )
+            container = t.location if t.support is None and t.location in sim.bins else None
+            check = verify_place(
+                body,
+                sim.states(),
+                sim.shapes,
+                sim.table_z,
+                support=support if support in sim.objects else None,
+                container=container,
+                bins=sim.bins,
+                still_held=record_place.still_held,
+            )
+            ok = check.ok
+            if ok:
+                msg = check.message
             else:
-                off = float(np.hypot(*(pos[:2] - goal[:2])))
-                ok = (
-                    off < 0.75 * size
-                    and abs(pos[2] - (goal[2])) < REST_HEIGHT_TOL_M
-                    and tilt < REST_TILT_TOL_DEG
-                )
-                msg = f"placed {off * 100:.1f} cm from its target{tilted}"
-            if not ok:
-                msg = f"missed: {msg} ({record.describe()})"
-            elif record.still_held:
-                ok = False
-                msg = f"not released: {msg} ({record.describe()})"
+                msg = f"{check.check}: {check.message} ({record_place.describe()})"
         pos = sim.position(bound.get(t.object, t.object))
         outcomes.append(
             StepOutcome(
@@ -268,23 +249,24 @@ def _run(
             )
         )
     sim.settle(120)
-    final: dict[str, tuple[float, float, float]] = {}
-    for n in sim.objects:
-        x, y, z = (float(v) for v in sim.position(n))
-        final[n] = (x, y, z)
+    final = {n: st.xyz_m for n, st in sim.states().items()}
+    # the world by plan symbol: each symbol the robot acted on is the body it grasped
     symbol_of = {body: symbol for symbol, body in bound.items()}
-    stacks = {
-        loc: [symbol_of.get(b, b) for b in column]
-        for loc, column in stacks_of(plan, final, sim.sizes).items()
-    }
+    by_symbol = {symbol_of.get(n, n): st for n, st in sim.states().items()}
+    shapes = {symbol_of.get(n, n): sh for n, sh in sim.shapes.items()}
+    stacks = stacks_of(plan, by_symbol, shapes, sim.table_z, sim.bins)
     ok_steps = all(o.success for o in outcomes)
-    built = stacks_as_planned(plan, stacks)
-    success = bool(ok_steps and built)
-    message = (
-        "built as planned"
-        if success
-        else ("steps failed" if not ok_steps else "stack order differs from the plan")
-    )
+    wrong = verify_outcome(plan, by_symbol, shapes, sim.table_z, sim.bins)
+    success = bool(ok_steps and not wrong)
+    if success:
+        message = "every object rests where the plan needs it"
+    elif not ok_steps:
+        failed = [o for o in outcomes if not o.success]
+        message = f"{len(failed)} step(s) failed, first step {failed[0].step}"
+        if wrong:
+            message += f"; {wrong[0].message}"
+    else:
+        message = f"not as planned: {wrong[0].message}"
     return ExecutionReport(
         "pybullet",
         success,

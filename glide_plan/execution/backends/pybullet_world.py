@@ -17,33 +17,46 @@ from typing import Any
 import numpy as np
 
 from glide_plan.errors import ExecutorError
+from glide_plan.execution.backends.verify import BinPlace, BodyState
 from glide_plan.execution.palette import PALETTE
 from glide_plan.execution.poses import quaternion_xyzw, top_down_rotation
 from glide_plan.execution.targets import Target, TargetPlan
 from grounding.demos.demo_folder import Scene
 from perception.geometry.camera import PinholeCamera
+from perception.geometry.shapes import BIN_FLOOR_M, ObjectShape
 
 logger = logging.getLogger(__name__)
 
 ARM_JOINTS = list(range(7))
 FINGERS = (9, 10)
 EE_LINK = 11
-SHOULDER = np.array([0.0, 0.0, 0.333])
-#: Largest distance from the shoulder the Panda reaches with a top-down grasp (m).
-REACH_M = 0.80
-#: Closest the targets may be to the base axis (m).
-MIN_RADIUS_M = 0.22
 #: Height of the overhead camera above the table (m).
 CAMERA_HEIGHT_M = 3.0
 #: The fingers close this far above the object's centre (m): pads on its upper half.
 GRASP_ABOVE_CENTRE_M = 0.01
 #: Mass of a simulated cube (a light plastic 6.5 cm cube).
 CUBE_MASS_KG = 0.08
+#: Density of the simulated objects: the light plastic cube's (kg/m^3).
+DENSITY_KG_M3 = CUBE_MASS_KG / 0.065**3
+#: Colour of a bin's tray.
+BIN_RGBA = (0.35, 0.35, 0.38, 1.0)
 REST = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785]
 #: The arm upright, out of the overhead camera's view of the table.
 UPRIGHT = [0.0, 0.0, 0.0, -0.1, 0.0, 0.1, 0.785]
 #: The colours the simulator draws (named; see :mod:`glide_plan.execution.palette`).
 COLOURS = PALETTE
+
+
+def mass_of(shape: ObjectShape) -> float:
+    """A simulated object's mass (kg): its volume at :data:`DENSITY_KG_M3`."""
+    x, y, z = shape.size_m
+    if shape.kind == "sphere":
+        volume = math.pi / 6 * x**3
+    elif shape.is_round:
+        volume = math.pi / 4 * x * x * z
+    else:
+        volume = x * y * z
+    return float(DENSITY_KG_M3 * volume)
 
 
 def _import_pybullet() -> Any:
@@ -53,24 +66,6 @@ def _import_pybullet() -> Any:
     except ImportError as err:
         raise ExecutorError("the pybullet backend needs pybullet: pip install -e '.[sim]'") from err
     return pybullet, pybullet_data
-
-
-def check_reach(plan: TargetPlan) -> None:
-    """Refuse a plan with a target the arm cannot reach (naming the step and distance)."""
-    for t in plan.targets:
-        p = np.array([t.pose.pose.position.x, t.pose.pose.position.y, t.pose.pose.position.z])
-        d = float(np.linalg.norm(p - SHOULDER))
-        r = float(np.hypot(p[0], p[1]))
-        if d > REACH_M:
-            raise ExecutorError(
-                f"step {t.step} {t.step_text}: target is {d:.2f} m from the arm's shoulder, "
-                f"beyond its reach of {REACH_M:.2f} m"
-            )
-        if r < MIN_RADIUS_M:
-            raise ExecutorError(
-                f"step {t.step} {t.step_text}: target is {r:.2f} m from the arm's base axis, "
-                f"closer than {MIN_RADIUS_M:.2f} m"
-            )
 
 
 class World:
@@ -140,19 +135,16 @@ class World:
         )
         p.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=50, physicsClientId=self.client)
         self.objects: dict[str, int] = {}
-        self.sizes: dict[str, float] = {}
+        self.shapes: dict[str, ObjectShape] = {}
+        yaw = math.atan2(self.world_from_table[1, 0], self.world_from_table[0, 0])
         for name, obj in scene.objects.items():
-            s = obj.size_m
-            half = [s / 2] * 3
-            colour = COLOURS.get(obj.colour or "", (0.5, 0.5, 0.5, 1.0))
-            c = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=self.client)
-            v = p.createVisualShape(
-                p.GEOM_BOX, halfExtents=half, rgbaColor=colour, physicsClientId=self.client
+            shape = obj.shape_or_cube()
+            c, v = self._shape(shape, COLOURS.get(obj.colour or "", (0.5, 0.5, 0.5, 1.0)))
+            world = self.world_from_table @ np.array(
+                [obj.xy_m[0], obj.xy_m[1], shape.height_m / 2, 1.0]
             )
-            world = self.world_from_table @ np.array([obj.xy_m[0], obj.xy_m[1], s / 2, 1.0])
-            yaw = math.atan2(self.world_from_table[1, 0], self.world_from_table[0, 0])
             body = p.createMultiBody(
-                CUBE_MASS_KG,
+                mass_of(shape),
                 c,
                 v,
                 world[:3].tolist(),
@@ -160,12 +152,81 @@ class World:
                 physicsClientId=self.client,
             )
             p.changeDynamics(
-                body, -1, lateralFriction=1.2, spinningFriction=0.01, physicsClientId=self.client
+                body,
+                -1,
+                lateralFriction=1.2,
+                spinningFriction=0.01,
+                rollingFriction=0.001 if shape.kind == "sphere" else 0.0,
+                physicsClientId=self.client,
             )
             self.objects[name] = body
-            self.sizes[name] = s
+            self.shapes[name] = shape
+        #: the bins (container locations), world frame
+        self.bins: dict[str, BinPlace] = {}
+        for name, shape in {**plan.containers, **scene.containers}.items():
+            if name not in scene.locations:
+                continue
+            xy = scene.locations[name]
+            centre = self.world_from_table @ np.array([xy[0], xy[1], 0.0, 1.0])
+            half = [shape.size_m[0] / 2, shape.size_m[1] / 2, BIN_FLOOR_M / 2]
+            col_bin = p.createCollisionShape(
+                p.GEOM_BOX, halfExtents=half, physicsClientId=self.client
+            )
+            vis_bin = p.createVisualShape(
+                p.GEOM_BOX, halfExtents=half, rgbaColor=BIN_RGBA, physicsClientId=self.client
+            )
+            tray = p.createMultiBody(
+                0,
+                col_bin,
+                vis_bin,
+                [centre[0], centre[1], self.table_z + BIN_FLOOR_M / 2],
+                p.getQuaternionFromEuler([0, 0, yaw]),
+                physicsClientId=self.client,
+            )
+            p.changeDynamics(tray, -1, lateralFriction=1.2, physicsClientId=self.client)
+            self.bins[name] = BinPlace(
+                (float(centre[0]), float(centre[1])), yaw, shape, floor_m=BIN_FLOOR_M
+            )
         self.sim_s = 0.0
         self.settle(120)
+
+    def _shape(self, shape: ObjectShape, rgba: tuple[float, ...]) -> tuple[int, int]:
+        """The collision and visual shapes of an object (pybullet ids)."""
+        p = self.p
+        if shape.kind == "sphere":
+            r = shape.size_m[0] / 2
+            return (
+                p.createCollisionShape(p.GEOM_SPHERE, radius=r, physicsClientId=self.client),
+                p.createVisualShape(
+                    p.GEOM_SPHERE, radius=r, rgbaColor=rgba, physicsClientId=self.client
+                ),
+            )
+        if shape.kind in ("cylinder", "plate"):
+            r, h = shape.size_m[0] / 2, shape.height_m
+            return (
+                p.createCollisionShape(
+                    p.GEOM_CYLINDER, radius=r, height=h, physicsClientId=self.client
+                ),
+                p.createVisualShape(
+                    p.GEOM_CYLINDER, radius=r, length=h, rgbaColor=rgba, physicsClientId=self.client
+                ),
+            )
+        half = [e / 2 for e in shape.size_m]
+        return (
+            p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=self.client),
+            p.createVisualShape(
+                p.GEOM_BOX, halfExtents=half, rgbaColor=rgba, physicsClientId=self.client
+            ),
+        )
+
+    def state(self, name: str) -> BodyState:
+        """Object ``name``'s centre and tilt, world frame."""
+        x, y, z = (float(v) for v in self.position(name))
+        return BodyState((x, y, z), self.tilt_deg(name))
+
+    def states(self) -> dict[str, BodyState]:
+        """Every object's state, by body name."""
+        return {n: self.state(n) for n in self.objects}
 
     def close(self) -> None:
         """Disconnect from pybullet."""
@@ -465,14 +526,23 @@ class World:
         )
 
     def tilt_deg(self, name: str) -> float:
-        """How far object ``name`` is tipped from standing on a face (degrees, 0-45)."""
+        """How far object ``name`` is tipped from standing on its base (degrees).
+
+        A cube stands on any face (0-45 degrees); a sphere is never tipped.
+        """
         quat = self.p.getBasePositionAndOrientation(
             self.objects[name], physicsClientId=self.client
         )[1]
         rot = np.array(self.p.getMatrixFromQuaternion(quat)).reshape(3, 3)
-        # the cube axis nearest the vertical, whichever face it stands on
-        up = float(np.abs(rot[2, :]).max())
-        return math.degrees(math.acos(min(1.0, up)))
+        shape = self.shapes[name]
+        if shape.kind == "sphere":
+            return 0.0  # a ball stands any way up
+        if shape.kind == "box" and max(shape.size_m) - min(shape.size_m) < 1e-6:
+            # a cube: the axis nearest the vertical, whichever face it stands on
+            up = float(np.abs(rot[2, :]).max())
+        else:
+            up = float(rot[2, 2])  # its own z: standing on its base
+        return math.degrees(math.acos(float(np.clip(up, -1.0, 1.0))))
 
     def mass_kg(self, name: str) -> float:
         """The mass of object ``name`` (kg)."""
