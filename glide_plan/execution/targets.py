@@ -37,7 +37,7 @@ from grounding.demos.demo_folder import Scene
 from grounding.report.grounded_plan import GroundedPlan, GroundedStep
 from perception.errors import OptionError
 from perception.geometry.robot_base import RobotPose
-from perception.geometry.shapes import ObjectShape
+from perception.geometry.shapes import BIN_FLOOR_M, ObjectShape, slots_in
 from perception.io.validation import MAX_COORD_M
 
 
@@ -169,12 +169,29 @@ def sizes_of(grounded: GroundedPlan, object_size_m: float | None = None) -> dict
     return {"*": grounded.geometry.default_size_m, **grounded.geometry.sizes_m}
 
 
-def _grasp_yaw(xy: np.ndarray, others: list[np.ndarray], world_from_table: np.ndarray) -> float:
-    """A yaw on the cube's faces (table axes) whose fingers stay away from neighbours."""
+def _grasp_yaw(
+    xy: np.ndarray,
+    others: list[np.ndarray],
+    world_from_table: np.ndarray,
+    shape: ObjectShape | None = None,
+) -> float:
+    """A yaw on the object's faces (table axes) whose fingers stay away from neighbours.
+
+    The fingers close along the shape's grasp axis (``any``: the narrower side of a
+    box, any side of a cube or a round object).
+    """
     table_yaw = math.atan2(world_from_table[1, 0], world_from_table[0, 0])
     world_xy = world_from_table[:2, :2] @ xy + world_from_table[:2, 3]
     radial = math.atan2(world_xy[1], world_xy[0])
-    candidates = [table_yaw + k * math.pi / 2 for k in range(4)]
+    turns = [0, 1, 2, 3]  # the fingers close along the table's y (0, 2) or x (1, 3)
+    if shape is not None and not shape.is_round:
+        x, y = shape.footprint_m
+        axis = shape.grasp_axis
+        if axis == "any" and not math.isclose(x, y, rel_tol=1e-6):
+            axis = "x" if x < y else "y"
+        if axis != "any":
+            turns = [1, 3] if axis == "x" else [0, 2]
+    candidates = [table_yaw + k * math.pi / 2 for k in turns]
     near = [o for o in others if 1e-6 < np.linalg.norm(o - xy) < 0.2]
 
     def cost(yaw: float) -> tuple[float, float]:
@@ -229,8 +246,17 @@ def make_targets(
     rot = world_from_table[:3, :3]
     table_z = float(world_from_table[2, 3])
 
+    if shapes is None:
+        shapes = {k: v for k, v in grounded.geometry.shapes.items() if v.kind != "bin"}
+    if containers is None:
+        containers = {k: v for k, v in grounded.geometry.shapes.items() if v.kind == "bin"}
+
     def size_of(obj: str) -> float:
-        return sizes.get(obj, sizes["*"])
+        """The object's height (its size, for a cube)."""
+        return shapes[obj].height_m if obj in shapes else sizes.get(obj, sizes["*"])
+
+    def footprint_of(obj: str) -> tuple[float, float]:
+        return shapes[obj].footprint_m if obj in shapes else (size_of(obj),) * 2
 
     state = WorldState()
     for name, start in grounded.instances.items():
@@ -253,7 +279,7 @@ def make_targets(
             )
         sigma = float(math.sqrt(max(inst.cov[0][0], inst.cov[1][1])))
         obj_size = size_of(step.object)
-        limit = max_sigma_m if max_sigma_m is not None else 0.5 * obj_size
+        limit = max_sigma_m if max_sigma_m is not None else 0.5 * min(footprint_of(step.object))
         uncertain = sigma > limit
         if uncertain:
             flagged.append(step.index)
@@ -290,29 +316,34 @@ def make_targets(
                     raise ExecutorError(
                         f"step {step.index} {text}: places '{step.object}', which is not held"
                     )
-                top = state.top_of(step.location)
+                spot, offset = step.location, np.zeros(2)
+                if step.location in containers:
+                    # side by side in a bin while it has room, then stacked
+                    spot, offset = _bin_spot(
+                        state, step.location, containers[step.location], footprint_of(step.object)
+                    )
+                top = state.top_of(spot)
                 if top is not None:
                     xy = np.asarray(state.xy_m[top])
                     level = state.level[top] + 1
                 else:
-                    xy = np.asarray(inst.mean)
+                    xy = np.asarray(inst.mean) + offset
                     level = 0
                 support = top
                 others = [
                     np.asarray(v) for k, v in state.xy_m.items() if k not in (step.object, top)
                 ]
-                state = state.placed(
-                    step.object, top or step.location, (float(xy[0]), float(xy[1])), level
-                )
+                state = state.placed(step.object, top or spot, (float(xy[0]), float(xy[1])), level)
                 held = None
+            floor = BIN_FLOOR_M if kind == "place" and step.location in containers else 0.0
             below = (
-                sum(size_of(o) for o in _stack_below(state, step.location, level))
+                floor + sum(size_of(o) for o in _stack_below(state, spot, level))
                 if kind == "place"
                 else level * obj_size
             )
             z_table = below + obj_size / 2
             world = rot @ np.array([xy[0], xy[1], z_table]) + world_from_table[:3, 3]
-            yaw = _grasp_yaw(xy, others, world_from_table)
+            yaw = _grasp_yaw(xy, others, world_from_table, shapes.get(step.object))
             q = quaternion_xyzw(top_down_rotation(yaw))
             targets.append(
                 Target(
@@ -377,6 +408,24 @@ def _source_xy(
             f"unknown: the person looked at neither it nor its source '{source}'"
         )
     return np.asarray(start.mean)
+
+
+def _bin_spot(
+    state: WorldState, location: str, bin_shape: ObjectShape, footprint_m: tuple[float, float]
+) -> tuple[str, np.ndarray]:
+    """Where in a bin the next object goes: a free slot, else on the lowest column.
+
+    Returns:
+        The slot's key in the world state (``blue-bin#0``) and its offset from the
+        bin's centre, table frame (metres).
+    """
+    slots = slots_in(bin_shape, footprint_m, 64) or [(0.0, 0.0)]
+    keys = [f"{location}#{k}" for k in range(len(slots))]
+    for key, slot in zip(keys, slots, strict=True):
+        if state.top_of(key) is None:
+            return key, np.asarray(slot)
+    k = min(range(len(keys)), key=lambda i: (len(_stack_below(state, keys[i], 10**6)), i))
+    return keys[k], np.asarray(slots[k])
 
 
 def _stack_below(state: WorldState, location: str, level: int) -> list[str]:

@@ -130,17 +130,24 @@ def simulate_demo(
         seed=seed,
     )
     moved = {s.object for s in plan}
+    shapes = task.object_shapes
     colours = assign_colours(s for s in demo.positions_m if s in moved)
     scene = Scene(
         table=table,
         objects={
             s: SceneObject(
                 xy_m=(float(demo.positions_m[s][0]), float(demo.positions_m[s][1])),
-                size_m=task.geometry.size_of(s),
+                size_m=max(shapes[s].size_m) if s in shapes else task.geometry.size_of(s),
                 colour=colours[s],
+                shape=shapes.get(s),
             )
             for s in demo.positions_m
             if s in moved
+        },
+        containers={
+            s: shapes[s]
+            for s in demo.positions_m
+            if s not in moved and s in shapes and shapes[s].kind == "bin"
         },
         locations={
             s: (float(v[0]), float(v[1])) for s, v in demo.positions_m.items() if s not in moved

@@ -203,7 +203,11 @@ def ground(
     model = to_model(
         grounding,
         task=task_record(task, used_params=params is None and model_params is task.shipped_params),
-        geometry=GeometryRecord(default_size_m=geometry.default_size_m, sizes_m=geometry.sizes_m),
+        geometry=GeometryRecord(
+            default_size_m=geometry.default_size_m,
+            sizes_m=geometry.sizes_m,
+            shapes=task.object_shapes,
+        ),
         original_rows=program.n_rows,
         n_missing=program.n_missing,
         n_off_table=program.n_off_table,

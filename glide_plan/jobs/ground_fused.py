@@ -96,7 +96,9 @@ def ground_several(
     options = FusionOptions(places=known, beam=beam, calibrate=known is not None)
     fused = ground_demos(programs, [task.plan_set], model_params, options)
     geometry = GeometryRecord(
-        default_size_m=task.geometry.default_size_m, sizes_m=task.geometry.sizes_m
+        default_size_m=task.geometry.default_size_m,
+        sizes_m=task.geometry.sizes_m,
+        shapes=task.object_shapes,
     )
     results = [
         GroundResult(

@@ -47,6 +47,7 @@ from perception.errors import InputFileError, OptionError
 if TYPE_CHECKING:
     from grounding.methods.registry import MethodName
     from grounding.model.params import ModelParams
+    from perception.geometry.shapes import ObjectShape
 
 logger = logging.getLogger(__name__)
 
@@ -108,6 +109,36 @@ class Task(PlanSetTask):
 
     geometry: Geometry
     shipped_params: ModelParams | None
+
+    @functools.cached_property
+    def object_shapes(self) -> dict[str, ObjectShape]:
+        """The shape ``geometry.toml`` declares for each object, by name or by PDDL type.
+
+        Objects without one are not listed (a cube of their size). The types come from
+        the PDDL reader's parse (a task read by unified-planning matches names only).
+        """
+        if not self.geometry.shapes:
+            return {}
+        out: dict[str, ObjectShape] = {}
+        objects = self.pddl.fast.problem.objects if self.pddl.fast is not None else {}
+        names = set(objects) | set(self.geometry.shapes)
+        for name in sorted(names):
+            chain: list[str] = []
+            kind = objects.get(name)
+            while kind is not None and len(chain) < 64:
+                chain.append(str(kind.name))
+                kind = getattr(kind, "parent", None)
+            shape = self.geometry.shape_of(name, tuple(chain))
+            if shape is not None and (name in objects or name not in self._type_names):
+                out[name] = shape
+        return out
+
+    @functools.cached_property
+    def _type_names(self) -> set[str]:
+        """The PDDL type names of the domain (from the reader's parse)."""
+        if self.pddl.fast is None:
+            return set()
+        return {str(t) for t in self.pddl.fast.domain.types}
 
     @functools.cached_property
     def plan_set(self) -> PlanGraph | PlanTrie:

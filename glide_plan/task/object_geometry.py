@@ -12,10 +12,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from perception.errors import InputFileError
 from perception.io.json_toml import load_toml
+
+if TYPE_CHECKING:
+    from perception.geometry.shapes import ObjectShape
 
 __all__ = ["DEFAULT_OBJECT_SIZE_M", "GEOMETRY_FILENAME", "Geometry", "read_geometry"]
 
@@ -40,10 +43,23 @@ class Geometry:
     default_size_m: float = DEFAULT_OBJECT_SIZE_M
     sizes_m: dict[str, float] = field(default_factory=dict)
     source: str | None = None
+    shapes: dict[str, ObjectShape] = field(default_factory=dict)
 
     def size_of(self, obj: str) -> float:
         """The size of ``obj`` (metres)."""
         return self.sizes_m.get(obj, self.default_size_m)
+
+    def shape_of(self, obj: str, types: tuple[str, ...] = ()) -> ObjectShape | None:
+        """The shape declared for ``obj``, or else for its nearest type (``None``: none).
+
+        Args:
+            obj: the object's name.
+            types: its PDDL type, then that type's ancestors.
+        """
+        for key in (obj, *types):
+            if key in self.shapes:
+                return self.shapes[key]
+        return None
 
 
 def _plain_size(value: Any) -> float | None:
@@ -78,15 +94,28 @@ def read_geometry(path: str | Path | None) -> Geometry:
         return Geometry()
     path = Path(path)
     raw = load_toml(path, "geometry file")
-    unknown = sorted(set(raw) - {"default-size-m", "sizes"})
+    unknown = sorted(set(raw) - {"default-size-m", "sizes", "shapes"})
     if unknown:
         raise InputFileError(
-            f"unknown key '{unknown[0]}' (a geometry file holds default-size-m and [sizes])", path
+            f"unknown key '{unknown[0]}' (a geometry file holds default-size-m, [sizes] "
+            "and [shapes])",
+            path,
         )
-    plain = _plain_geometry(raw, str(path))
+    plain = _plain_geometry(raw, str(path)) if "shapes" not in raw else None
     if plain is not None:
         return plain
-    from glide_plan.task.object_geometry_file import validate_geometry  # pydantic: only here
+    from glide_plan.task.object_geometry_file import (  # pydantic: only here
+        validate_geometry,
+        validate_shapes,
+    )
+
+    if "shapes" in raw:
+        try:
+            shapes = validate_shapes(raw)
+        except ValueError as err:
+            raise InputFileError(f"not a geometry file: {err}", path) from err
+        model = validate_geometry(raw, DEFAULT_OBJECT_SIZE_M)
+        return Geometry(model.default_size_m, dict(model.sizes_m), str(path), shapes)
 
     try:
         model = validate_geometry(raw, DEFAULT_OBJECT_SIZE_M)

@@ -8,12 +8,47 @@ pydantic's one-line message.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Literal
 
-from pydantic import BaseModel, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from perception.geometry.shapes import ObjectShape
 from perception.io.files import validation_message
 from perception.io.validation import FILE_MODEL, ObjectSizeM
+
+
+class ShapeEntry(BaseModel):
+    """One ``[shapes.NAME]`` table: a shape for an object or a PDDL type (metres)."""
+
+    model_config = ConfigDict(
+        frozen=True, extra="forbid", allow_inf_nan=False, populate_by_name=True
+    )
+
+    kind: Literal["box", "cylinder", "plate", "sphere", "bin"]
+    size_m: tuple[ObjectSizeM, ObjectSizeM, ObjectSizeM] | None = Field(None, alias="size-m")
+    diameter_m: ObjectSizeM | None = Field(None, alias="diameter-m")
+    height_m: ObjectSizeM | None = Field(None, alias="height-m")
+    grasp_axis: Literal["x", "y", "any"] = Field("any", alias="grasp-axis")
+
+    def shape(self) -> ObjectShape:
+        """The :class:`ObjectShape`.
+
+        Raises:
+            ValueError: the sizes do not fit the kind.
+        """
+        if self.kind in ("box", "bin"):
+            if self.size_m is None or self.diameter_m is not None:
+                raise ValueError(f"a {self.kind} takes size-m = [x, y, z]")
+            size = self.size_m
+        elif self.kind == "sphere":
+            if self.diameter_m is None or self.size_m is not None or self.height_m is not None:
+                raise ValueError("a sphere takes diameter-m")
+            size = (self.diameter_m,) * 3
+        else:
+            if self.diameter_m is None or self.height_m is None or self.size_m is not None:
+                raise ValueError(f"a {self.kind} takes diameter-m and height-m")
+            size = (self.diameter_m, self.diameter_m, self.height_m)
+        return ObjectShape(kind=self.kind, size_m=size, grasp_axis=self.grasp_axis)
 
 
 class GeometryFile(BaseModel):
@@ -23,6 +58,7 @@ class GeometryFile(BaseModel):
 
     default_size_m: ObjectSizeM
     sizes_m: dict[str, ObjectSizeM] = Field(default_factory=dict)
+    shapes: dict[str, ShapeEntry] = Field(default_factory=dict)
 
     @field_validator("sizes_m")
     @classmethod
@@ -47,6 +83,24 @@ def validate_geometry(raw: dict[str, Any], default_size_m: float) -> GeometryFil
         return GeometryFile(
             default_size_m=raw.get("default-size-m", default_size_m),
             sizes_m=raw.get("sizes", {}),
+            shapes=raw.get("shapes", {}),
         )
     except ValidationError as err:
         raise ValueError(validation_message(err)) from None
+
+
+def validate_shapes(raw: dict[str, Any]) -> dict[str, ObjectShape]:
+    """A geometry file's ``[shapes]`` tables, as shapes by object or type name.
+
+    Raises:
+        ValueError: not valid: ``shapes.NAME: problem``.
+    """
+    model = validate_geometry(raw, 0.065)
+    out: dict[str, ObjectShape] = {}
+    for name, entry in model.shapes.items():
+        try:
+            out[name] = entry.shape()
+        except (ValueError, ValidationError) as err:
+            text = validation_message(err) if isinstance(err, ValidationError) else str(err)
+            raise ValueError(f"shapes.{name}: {text}") from None
+    return out

@@ -17,6 +17,7 @@ from pydantic import BaseModel, Field, model_validator
 from grounding.demos.demo_folder import resolve
 from grounding.model.instances import key_name
 from grounding.posterior.grounding_result import Grounding
+from perception.geometry.shapes import ObjectShape
 from perception.geometry.table import CircleTable
 from perception.io.files import read_json_model
 from perception.io.validation import (
@@ -192,6 +193,11 @@ class GeometryRecord(BaseModel):
 
     default_size_m: ObjectSizeM
     sizes_m: dict[str, ObjectSizeM] = Field(default_factory=dict)
+    shapes: dict[str, ObjectShape] = Field(
+        default_factory=dict,
+        description="the shape of each object or location geometry.toml gives one (by "
+        "name or PDDL type); kind 'bin': a container location",
+    )
 
 
 class GroundedPlan(BaseModel):

@@ -104,6 +104,16 @@ def _body_near(sim: World, xyz: np.ndarray, exclude: set[str]) -> str | None:
     return best
 
 
+def _bin_near(sim: World, xyz: np.ndarray) -> str | None:
+    """The bin holding ``xyz`` on the table plane (or within 3 cm of its wall), nearest first."""
+    near = [
+        (float(np.hypot(xyz[0] - b.xy_m[0], xyz[1] - b.xy_m[1])), name)
+        for name, b in sim.bins.items()
+        if b.holds(xyz[:2], margin_m=-0.03)
+    ]
+    return min(near)[1] if near else None
+
+
 def _height(sim: World, name: str | None) -> float:
     """An object's height (m; a 6.5 cm cube's for one the world does not hold)."""
     return sim.shapes[name].height_m if name in sim.shapes else 0.065
@@ -151,6 +161,7 @@ def _run(
     # robot acts on instances, not on names (gaze may not tell same-looking
     # objects, or the bins they go to, apart)
     bound: dict[str, str] = {}
+    bound_bins: dict[str, str] = {}  # ... and each bin symbol to the bin there
     transit = max(0.30, sim.table_z + 0.12 + sum(sh.height_m for sh in sim.shapes.values()))
     for t in plan.targets:
         goal = target_xyz(t)
@@ -221,7 +232,12 @@ def _run(
             record_place = place(sim, body, release, quat, above, centre)
             released_at[t.object] = sim.position(body)
             sim.settle(60)
-            container = t.location if t.support is None and t.location in sim.bins else None
+            container = None
+            if t.support is None and t.location in plan.containers:
+                # the bin at the grounded place, whatever its name (as for objects)
+                container = bound_bins.get(t.location) or _bin_near(sim, goal)
+                if container is not None:
+                    bound_bins[t.location] = container
             check = verify_place(
                 body,
                 sim.states(),
@@ -235,6 +251,8 @@ def _run(
             ok = check.ok
             if ok:
                 msg = check.message
+                if container is not None and container != t.location:
+                    msg += f" (the scene's {container}: the bin at the grounded place)"
             else:
                 msg = f"{check.check}: {check.message} ({record_place.describe()})"
         pos = sim.position(bound.get(t.object, t.object))
@@ -254,9 +272,11 @@ def _run(
     symbol_of = {body: symbol for symbol, body in bound.items()}
     by_symbol = {symbol_of.get(n, n): st for n, st in sim.states().items()}
     shapes = {symbol_of.get(n, n): sh for n, sh in sim.shapes.items()}
-    stacks = stacks_of(plan, by_symbol, shapes, sim.table_z, sim.bins)
+    bin_symbol = {b: symbol for symbol, b in bound_bins.items()}
+    bins = {bin_symbol.get(b, b): place for b, place in sim.bins.items()}
+    stacks = stacks_of(plan, by_symbol, shapes, sim.table_z, bins)
     ok_steps = all(o.success for o in outcomes)
-    wrong = verify_outcome(plan, by_symbol, shapes, sim.table_z, sim.bins)
+    wrong = verify_outcome(plan, by_symbol, shapes, sim.table_z, bins)
     success = bool(ok_steps and not wrong)
     if success:
         message = "every object rests where the plan needs it"

@@ -20,6 +20,7 @@ from glide_plan.task.loading import load_task
 from grounding.demos.demo_folder import read_scene
 from grounding.demos.simulator import SimConfig
 from grounding.report.grounded_plan import GroundedPlan, read_grounded
+from perception.geometry.robot_base import RobotPose
 from perception.geometry.table import CircleTable
 
 TOWER = DOMAINS / "tower" / "domain.pddl"
@@ -31,7 +32,8 @@ runner = CliRunner()
 def demo(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, GroundedPlan]:
     folder = tmp_path_factory.mktemp("exec") / "demo"
     loaded = load_task(TOWER, TOWER5)
-    simulate_demo(loaded, folder, SimConfig(keep_out_m=0.25), seed=2)
+    # the robot at the table's centre: targets in the table frame are in its base frame
+    simulate_demo(loaded, folder, SimConfig(robot=RobotPose.at_centre()), seed=2)
     job = ground(loaded, folder / "fixations.csv", CircleTable(0.6))
     (folder / "grounded.json").write_text(job.model.model_dump_json())
     return folder, job.model
@@ -115,7 +117,8 @@ def test_unknown_backend_reach_and_scene_mismatch(demo: tuple[Path, GroundedPlan
     scene = read_scene(folder / "scene.json")
     with pytest.raises(
         ExecutorError,
-        match=r"step \d \(\w+ [\w-]+ [\w-]+\): target is \d\.\d\d m from the arm's shoulder, beyond its reach of 0\.80 m",
+        match=r"step \d \(\w+ [\w-]+ [\w-]+\): the \w+ target of '[\w-]+' is \d\.\d\d m "
+        r"from the arm's base axis, beyond its 0\.72 m \(Franka Panda at the world origin\)",
     ):
         get_backend("pybullet")(far, scene, {})
     objects = {k: v for k, v in scene.objects.items() if k != "blue-2"}
