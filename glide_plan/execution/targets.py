@@ -258,6 +258,14 @@ def make_targets(
     def footprint_of(obj: str) -> tuple[float, float]:
         return shapes[obj].footprint_m if obj in shapes else (size_of(obj),) * 2
 
+    # the height of each object's base above the table top, once the plan has put it
+    base_z: dict[str, float] = {}
+
+    def level_z(obj: str) -> float:
+        """An object the plan has not moved: its level times its height."""
+        return state.level.get(obj, 0) * size_of(obj)
+
+    movable = {s.object for s in grounded.plan.steps}  # objects, not locations
     state = WorldState()
     for name, start in grounded.instances.items():
         if start.version == 0:
@@ -323,6 +331,8 @@ def make_targets(
                         state, step.location, containers[step.location], footprint_of(step.object)
                     )
                 top = state.top_of(spot)
+                if top is None and spot in movable and spot != step.object:
+                    top = spot  # the location is an object: onto it (a cup onto a saucer)
                 if top is not None:
                     xy = np.asarray(state.xy_m[top])
                     level = state.level[top] + 1
@@ -335,12 +345,14 @@ def make_targets(
                 ]
                 state = state.placed(step.object, top or spot, (float(xy[0]), float(xy[1])), level)
                 held = None
-            floor = BIN_FLOOR_M if kind == "place" and step.location in containers else 0.0
-            below = (
-                floor + sum(size_of(o) for o in _stack_below(state, spot, level))
-                if kind == "place"
-                else level * obj_size
-            )
+            if kind == "place":
+                if support is not None:  # on what it rests on, where the robot put that
+                    below = base_z.get(support, level_z(support)) + size_of(support)
+                else:
+                    below = BIN_FLOOR_M if step.location in containers else 0.0
+                base_z[step.object] = below
+            else:
+                below = base_z.get(step.object, level * obj_size)
             z_table = below + obj_size / 2
             world = rot @ np.array([xy[0], xy[1], z_table]) + world_from_table[:3, 3]
             yaw = _grasp_yaw(xy, others, world_from_table, shapes.get(step.object))
