@@ -246,7 +246,7 @@ def test_tableware_example_executes_on_pybullet(tmp_path: Path) -> None:
         "execute", tmp_path / "g.json", "--backend", "pybullet", "--scene", example / "scene.json"
     )
     assert r.returncode == 0, r.stderr
-    assert '"success": true' in r.stderr and r.stderr.count(" ok ") == 8
+    assert '"success": true' in r.stdout and r.stdout.count(" ok ") == 8
 
 
 @pytest.mark.slow
@@ -262,4 +262,4 @@ def test_sort6_example_executes_on_pybullet(tmp_path: Path) -> None:
         "execute", tmp_path / "g.json", "--backend", "pybullet", "--scene", example / "scene.json"
     )
     assert r.returncode == 0, r.stderr
-    assert r.stderr.count(" ok ") == 12
+    assert '"success": true' in r.stdout and r.stdout.count(" ok ") == 12
