@@ -75,7 +75,12 @@ def execute(
         strict=strict,
         robot=robot,
     )
-    report = run_targets(targets, backend.value, scene_model, refine=not no_refine)
+    # the robot's place is known from the scene or the table pose (without either, the
+    # targets are in the table frame and reach is not checked)
+    placed = scene_model is not None or table_pose is not None
+    report = run_targets(
+        targets, backend.value, scene_model, refine=not no_refine, check_reach=placed
+    )
     text = targets.model_dump_json(indent=2) + "\n"
     if out is not None:
         write_document(out, text)
@@ -84,6 +89,12 @@ def execute(
             f"warning: step {flagged} is uncertain (instance 1-sigma above --max-sigma)", err=True
         )
     if backend is Backend.dry_run:
+        if not placed:
+            typer.echo(
+                "note: reach not checked: the robot's place is unknown (give --scene or "
+                "--table-pose)",
+                err=True,
+            )
         where = "" if out is None else f" -> {'stdout' if is_stdout(out) else out}"
         typer.echo(f"{len(targets.targets)} targets{where}", err=True)
         if out is None:

@@ -48,9 +48,13 @@ Backend = Callable[[TargetPlan, Scene | None, dict[str, Any]], ExecutionReport]
 
 
 def _dry_run(plan: TargetPlan, scene: Scene | None, options: dict[str, Any]) -> ExecutionReport:
-    from glide_plan.execution.reach import check_targets
+    from glide_plan.execution.reach import check_gripper, check_reach
 
-    check_targets(plan, scene)  # the reach and grasps every backend checks before moving
+    # the reach and grasps every backend checks before moving (the reach where the
+    # robot's place is known)
+    if options.get("check_reach", True):
+        check_reach(plan)
+    check_gripper(plan, scene)
     steps = [
         StepOutcome(t.step, t.kind, t.object, True, "not executed (dry run)") for t in plan.targets
     ]
@@ -86,6 +90,7 @@ def execute(
     scene: Scene | None = None,
     *,
     refine: bool = True,
+    check_reach: bool = True,
 ) -> ExecutionReport:
     """Execute a target plan on a robot backend.
 
@@ -95,9 +100,13 @@ def execute(
             simulated Franka Panda; extra ``sim``).
         scene: the objects on the table (``scene.json``), needed by ``pybullet``.
         refine: ``pybullet``: find each object in the camera image before a pick.
+        check_reach: ``dry-run``: check the arm's reach from the world origin (off:
+            the robot's place is not known; a physics backend always checks).
 
     Raises:
         ExecutorError: an unknown backend, a missing scene, or a plan it cannot run.
     """
     options: dict[str, Any] = {"refine": refine} if backend == "pybullet" else {}
+    if backend == "dry-run":
+        options["check_reach"] = check_reach
     return get_backend(backend)(plan, scene, options)

@@ -159,8 +159,8 @@ def test_simulate_a_table_too_small_for_the_layout(tmp_path: Path) -> None:
     assert result.exit_code == 1
     assert result.output.strip() == (
         "glide: cannot place the objects on the table: 6 symbols do not fit on a table of "
-        "radius 0.2 m outside a keep-out of 0.25 m (use a larger table radius or a smaller "
-        "--keep-out)"
+        "radius 0.2 m within the robot's reach (0.25 to 0.65 m from its base axis, robot base "
+        "at (0.00, -0.20) m facing 90 deg; use a larger table radius or a smaller --keep-out)"
     )
     assert not out.exists()
     negative = runner.invoke(app, [*args[:-2], "--seed", "-1"])

@@ -67,8 +67,8 @@ def test_an_object_wider_than_the_gripper_is_refused(tmp_path: Path) -> None:
     )
     assert r.returncode == 1
     assert r.stderr.strip() == (
-        "glide: step 0 (pick blue-1 table): 'blue-1' is 9.0 cm wide, wider than the "
-        "gripper's 8 cm opening"
+        "glide: step 0 (pick blue-1 table): 'blue-1' (box 9.0 x 9.0 x 9.0 cm) is 9.0 cm "
+        "wide where the fingers close, wider than the gripper's 8 cm opening"
     )
 
 

@@ -105,6 +105,10 @@ def test_dry_run_checks_reach_from_the_scenes_robot(tower_demo: Path, tmp_path: 
     assert "target of '" in line
     assert "m from the arm's base axis, beyond its 0.72 m" in line
     assert not (tmp_path / "t2.json").exists()
+    # without a scene or table pose the robot's place is unknown: reach is not checked
+    unplaced = glide("execute", grounded, "--out", tmp_path / "t3.json")
+    assert unplaced.returncode == 0
+    assert "note: reach not checked: the robot's place is unknown" in unplaced.stderr
     both = glide("execute", grounded, "--scene", scene, "--table-pose", "0,0,0,0")
     assert both.returncode == 1
     assert 'the scene\'s "robot" both place the robot: give one of them' in both.stderr

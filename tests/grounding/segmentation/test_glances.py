@@ -245,8 +245,10 @@ def test_simulator_durations_are_in_seconds_at_any_rate(rate_hz: float) -> None:
 
 def test_a_hard_glances_demo_at_200_hz_grounds_every_cube(tmp_path: Path) -> None:
     demo = tmp_path / "d"
-    # seed 0: the first whose demo holds more than 1 s of glances
+    # seed 0: the first whose demo holds more than 1 s of glances (the robot at the
+    # table's centre: objects all around it)
     args = ["simulate", "-d", str(TOWER), "-p", str(TOWER5), "--out", str(demo), "--seed", "0"]
+    args += ["--robot-pose", "0,0,0"]
     made = runner.invoke(app, [*args, "--glances", "2", "--distractors", "3", "--rate", "200"])
     assert made.exit_code == 0, made.output
     rows = (demo / "fixations.csv").read_text().splitlines()[1:]
