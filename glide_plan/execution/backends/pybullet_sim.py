@@ -33,6 +33,8 @@ from glide_plan.execution.backends.pybullet_world import (
     target_xyz,
 )
 from glide_plan.execution.backends.verify import (
+    BinPlace,
+    BodyState,
     Check,
     stacks_of,
     verify_outcome,
@@ -43,6 +45,7 @@ from glide_plan.execution.reach import check_targets
 from glide_plan.execution.targets import TargetPlan
 from grounding.demos.demo_folder import Scene
 from perception.appearance.crops import Appearance, appearance_of, associate, detect, object_blobs
+from perception.geometry.shapes import ObjectShape
 
 logger = logging.getLogger(__name__)
 
@@ -102,6 +105,32 @@ def _body_near(sim: World, xyz: np.ndarray, exclude: set[str]) -> str | None:
         if d < best_d and d < max(sim.shapes[name].radius_m, 0.03):
             best, best_d = name, d
     return best
+
+
+def _by_symbol(
+    sim: World, bound: dict[str, str], bound_bins: dict[str, str]
+) -> tuple[dict[str, BodyState], dict[str, ObjectShape], dict[str, BinPlace]]:
+    """The world by plan symbol: each symbol the robot acted on is the body (bin) it found.
+
+    A body no symbol is bound to keeps its scene name, primed if a symbol took it.
+    """
+
+    def rename(names: list[str], symbol_of: dict[str, str]) -> dict[str, str]:
+        taken = set(symbol_of.values())
+        return {n: symbol_of.get(n, n + "'" if n in taken else n) for n in names}
+
+    objects = rename(list(sim.objects), {b: s for s, b in bound.items()})
+    holders = rename(list(sim.bins), {b: s for s, b in bound_bins.items()})
+    return (
+        {objects[n]: st for n, st in sim.states().items()},
+        {objects[n]: sh for n, sh in sim.shapes.items()},
+        {holders[n]: place for n, place in sim.bins.items()},
+    )
+
+
+def _key(symbol: str, bound: dict[str, str], states: dict[str, BodyState]) -> str:
+    """A symbol's key in :func:`_by_symbol`'s states (unbound and its name taken: primed)."""
+    return symbol if symbol in bound or symbol + "'" not in states else symbol + "'"
 
 
 def _bin_near(sim: World, xyz: np.ndarray) -> str | None:
@@ -236,16 +265,20 @@ def _run(
             if t.support is None and t.location in plan.containers:
                 # the bin at the grounded place, whatever its name (as for objects)
                 container = bound_bins.get(t.location) or _bin_near(sim, goal)
-                if container is not None:
-                    bound_bins[t.location] = container
+            if container is not None:
+                bound_bins[t.location] = container
+            states, shapes, bins = _by_symbol(sim, bound, bound_bins)
+
             check = verify_place(
-                body,
-                sim.states(),
-                sim.shapes,
+                _key(t.object, bound, states),
+                states,
+                shapes,
                 sim.table_z,
-                support=support if support in sim.objects else None,
-                container=container,
-                bins=sim.bins,
+                support=_key(t.support, bound, states)
+                if t.support is not None and support in sim.objects
+                else None,
+                container=None if container is None else t.location,
+                bins=bins,
                 still_held=record_place.still_held,
             )
             ok = check.ok
@@ -253,6 +286,8 @@ def _run(
                 msg = check.message
                 if container is not None and container != t.location:
                     msg += f" (the scene's {container}: the bin at the grounded place)"
+                elif support is not None and support != t.support:
+                    msg += f" (the scene's {support})"
             else:
                 msg = f"{check.check}: {check.message} ({record_place.describe()})"
         pos = sim.position(bound.get(t.object, t.object))
@@ -268,12 +303,7 @@ def _run(
         )
     sim.settle(120)
     final = {n: st.xyz_m for n, st in sim.states().items()}
-    # the world by plan symbol: each symbol the robot acted on is the body it grasped
-    symbol_of = {body: symbol for symbol, body in bound.items()}
-    by_symbol = {symbol_of.get(n, n): st for n, st in sim.states().items()}
-    shapes = {symbol_of.get(n, n): sh for n, sh in sim.shapes.items()}
-    bin_symbol = {b: symbol for symbol, b in bound_bins.items()}
-    bins = {bin_symbol.get(b, b): place for b, place in sim.bins.items()}
+    by_symbol, shapes, bins = _by_symbol(sim, bound, bound_bins)
     stacks = stacks_of(plan, by_symbol, shapes, sim.table_z, bins)
     ok_steps = all(o.success for o in outcomes)
     wrong = verify_outcome(plan, by_symbol, shapes, sim.table_z, bins)
