@@ -9,8 +9,9 @@ gaze with ``exact``, its targets made in the robot's base frame from the scene
 (:func:`~glide_plan.execution.targets.robot_frame`) and executed on pybullet with the
 camera refinement. A layout completes when every step's check passed and the world at
 the end holds every object where the plan needs it. Prints completed layouts, steps
-failed by check, the objects' distances from the centre, and CPU seconds per layout
-(median).
+failed by check, the objects' distances from the centre, how far the grounding put the
+objects (a layout whose grounding is wrong by decimetres fails for that, not for the
+robot), and CPU seconds per layout (median).
 """
 
 from __future__ import annotations
@@ -56,6 +57,7 @@ def main() -> None:
     failed: collections.Counter[str] = collections.Counter()
     cpu: list[float] = []
     radii: list[float] = []
+    worst_cm: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(args.seed0, args.seed0 + args.layouts):
             folder = Path(tmp) / f"layout-{seed}"
@@ -63,6 +65,12 @@ def main() -> None:
             scene = read_scene(folder / "scene.json")
             radii += [float(np.hypot(*o.xy_m)) for o in scene.objects.values()]
             model = ground(task, folder / "fixations.csv", CircleTable(0.6)).model
+            # how far the grounding put each object's start from where it truly was
+            off_cm = max(
+                100 * float(np.hypot(*np.subtract(model.instances[n].mean, o.xy_m)))
+                for n, o in scene.objects.items()
+                if n in model.instances
+            )
             world_from_table, robot = robot_frame(scene)
             plan = make_targets(model, world_from_table, sizes_of(model), robot=robot)
             start = time.process_time()
@@ -77,9 +85,13 @@ def main() -> None:
                 if not o.success:
                     failed[o.message.split(":")[0]] += 1
             done += report.success
-            print(f"layout {seed}: {'completed' if report.success else report.message}")
+            outcome = "completed" if report.success else report.message
+            print(f"layout {seed}: {outcome} (grounding off by up to {off_cm:.1f} cm)")
+            worst_cm.append(off_cm)
     print(f"\ncompleted {done} of {args.layouts} tower-5 layouts (robot at the table's centre)")
     print(f"objects {min(radii):.2f}-{max(radii):.2f} m from the table's centre")
+    grounded = sum(w < 10 for w in worst_cm)
+    print(f"layouts grounded within 10 cm of every object's start: {grounded}")
     print("steps failed by check:", dict(failed) or "none")
     if cpu:
         print(f"CPU per layout: median {statistics.median(cpu):.1f} s")

@@ -251,8 +251,10 @@ def _run(
                 msg = "grasped" + _alias(t.object, body) + note
             else:
                 msg = f"{check.check}: {check.message}{note}"
+        elif t.object not in bound:  # its pick failed: nothing of it to put down
+            ok, msg = False, "not held: its pick failed"
         else:
-            body = bound.get(t.object, t.object)
+            body = bound[t.object]
             support = None if t.support is None else bound.get(t.support, t.support)
             # the tool point when the object rests as planned (the fingers grip 1 cm
             # above its centre)

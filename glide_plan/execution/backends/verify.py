@@ -283,22 +283,25 @@ def stacks_of(
 ) -> dict[str, list[str]]:
     """What stands on each location the plan places onto, bottom to top, by the world.
 
-    A plain location's column starts with the object the plan puts there first (when
-    it rests on the table); a bin's holds every object resting in it; each then grows
-    by the objects resting on its members.
+    A plain location's column starts with the object the plan leaves there (when it
+    rests on the table; a location the plan empties again: none); a bin's holds every
+    object resting in it; each then grows by the objects resting on its members.
     """
     bins = bins or {}
     on = {n: resting_on(n, states, shapes, table_z_m, bins)[0] for n in states}
-    first: dict[str, str] = {}
+    rest = planned_rest(plan)
+    first: dict[str, str | None] = {}
     for t in plan.targets:
         if t.kind == "place" and t.support is None:
-            first.setdefault(t.location, t.object)
+            first.setdefault(t.location, None)
+            if rest.get(t.object) == t.location:  # put there and left there
+                first[t.location] = t.object
     stacks: dict[str, list[str]] = {}
     for loc, obj in first.items():
         if loc in bins:
             column = [n for n, s in on.items() if s == loc]
         else:
-            column = [obj] if on.get(obj) == "table" else []
+            column = [obj] if obj is not None and on.get(obj) == "table" else []
         grew = True
         while grew:
             grew = False
