@@ -267,3 +267,17 @@ def test_sort6_example_executes_on_pybullet(tmp_path: Path) -> None:
     )
     assert r.returncode == 0, r.stderr
     assert '"success": true' in r.stdout and r.stdout.count(" ok ") == 12
+
+
+def test_simulate_robot_pose_option(tmp_path: Path) -> None:
+    r = glide("simulate", "-p", TOWER, "--out", tmp_path / "c", "--robot-pose", "0,0,0")
+    assert r.returncode == 0, r.stderr
+    scene = read_scene(tmp_path / "c" / "scene.json")
+    assert scene.robot == RobotPose.at_centre()
+    assert all(np.hypot(*o.xy_m) >= 0.25 for o in scene.objects.values())
+    bad = glide("simulate", "-p", TOWER, "--out", tmp_path / "d", "--robot-pose", "0,0")
+    assert bad.returncode == 1
+    assert (
+        bad.stderr.strip() == "glide: --robot-pose must be X,Y,YAW_DEG (metres, degrees), got '0,0'"
+    )
+    assert not (tmp_path / "d").exists()
