@@ -181,9 +181,14 @@ def resting_on(
             best = (off, other, f"on {other}, {off * 100:.1f} cm off its centre")
     if best is not None:
         return best[1], best[2]
-    for bin_name, place in (bins or {}).items():
-        if place.holds(xy) and abs(base_z - (table_z_m + place.floor_m)) < REST_HEIGHT_TOL_M:
-            return bin_name, f"in {bin_name}"
+    holding = [
+        (float(np.hypot(xy[0] - place.xy_m[0], xy[1] - place.xy_m[1])), bin_name)
+        for bin_name, place in (bins or {}).items()
+        if place.holds(xy) and abs(base_z - (table_z_m + place.floor_m)) < REST_HEIGHT_TOL_M
+    ]
+    if holding:  # the nearest bin's centre, where two trays overlap
+        bin_name = min(holding)[1]
+        return bin_name, f"in {bin_name}"
     if abs(base_z - table_z_m) < REST_HEIGHT_TOL_M:
         return "table", "on the table"
     return None, f"its base {(base_z - table_z_m) * 100:.1f} cm above the table, on nothing"

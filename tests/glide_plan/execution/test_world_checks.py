@@ -281,3 +281,33 @@ def test_simulate_robot_pose_option(tmp_path: Path) -> None:
         bad.stderr.strip() == "glide: --robot-pose must be X,Y,YAW_DEG (metres, degrees), got '0,0'"
     )
     assert not (tmp_path / "d").exists()
+
+
+@pytest.mark.slow
+def test_pybullet_puts_two_cubes_side_by_side_in_a_bin_with_room(tmp_path: Path) -> None:
+    pytest.importorskip("pybullet")
+    domain = tmp_path / "sort"
+    shutil.copytree(DOMAINS / "sort", domain)
+    text = (domain / "geometry.toml").read_text().replace("[0.12, 0.12, 0.03]", "[0.2, 0.1, 0.03]")
+    (domain / "geometry.toml").write_text(text)
+    problem = domain / "problems" / "sort-6.pddl"
+    assert glide("simulate", "-p", problem, "--out", tmp_path / "d", "--seed", 3).returncode == 0
+    g = glide(
+        "ground", tmp_path / "d" / "fixations.csv", "-p", problem, "--table-radius", 0.6,
+        "--out", tmp_path / "g.json",
+    )  # fmt: skip
+    assert g.returncode == 0, g.stderr
+    r = glide(
+        "execute",
+        tmp_path / "g.json",
+        "--backend",
+        "pybullet",
+        "--scene",
+        tmp_path / "d" / "scene.json",
+    )
+    assert r.returncode == 0, r.stdout
+    places = [line for line in r.stdout.splitlines() if " place " in line]
+    # every cube rests on a bin's floor (none on another cube): side by side
+    assert len(places) == 6 and all(" ok   in " in line for line in places), places
+    result = json.loads(r.stdout.strip().splitlines()[-1])
+    assert sorted(len(v) for v in result["stacks"].values()) == [1, 1, 2, 2]
