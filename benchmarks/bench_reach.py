@@ -1,10 +1,11 @@
 """Towers on fresh layouts, robot at the table's centre: how many the pybullet Panda completes.
 
-Run: ``python benchmarks/bench_reach.py [--layouts 20] [--seed0 3000]`` (needs
-``pip install -e '.[sim]'``).
+Run: ``python benchmarks/bench_reach.py [--layouts 20] [--seed0 3000] [--robot edge]``
+(needs ``pip install -e '.[sim]'``).
 
 For each seeded layout: a tower-5 demonstration simulated with the robot at the table's
-centre (every object 0.25 m or more from it, inside the 0.6 m table), grounded from its
+centre (every object 0.25 m or more from it, inside the 0.6 m table; ``--robot edge``:
+at its default place on the table's edge, the objects 0.25-0.65 m from its base), grounded from its
 gaze with ``exact``, its targets made in the robot's base frame from the scene
 (:func:`~glide_plan.execution.targets.robot_frame`) and executed on pybullet with the
 camera refinement. A layout completes when every step's check passed and the world at
@@ -33,6 +34,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--layouts", type=int, default=20)
     parser.add_argument("--seed0", type=int, default=3000)
+    parser.add_argument(
+        "--robot",
+        choices=("centre", "edge"),
+        default="centre",
+        help="the robot at the table's centre, or at its default place on the edge",
+    )
     args = parser.parse_args()
 
     import numpy as np
@@ -52,11 +59,12 @@ def main() -> None:
         ROOT / "domains" / "tower" / "domain.pddl",
         ROOT / "domains" / "tower" / "problems" / "tower-5.pddl",
     )
-    config = SimConfig(robot=RobotPose.at_centre(), keep_out_m=0.25)
+    config = SimConfig(robot=RobotPose.at_centre() if args.robot == "centre" else None)
     done = 0
     failed: collections.Counter[str] = collections.Counter()
     cpu: list[float] = []
     radii: list[float] = []
+    from_base: list[float] = []
     worst_cm: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(args.seed0, args.seed0 + args.layouts):
@@ -64,6 +72,9 @@ def main() -> None:
             simulate_demo(task, folder, config, seed)
             scene = read_scene(folder / "scene.json")
             radii += [float(np.hypot(*o.xy_m)) for o in scene.objects.values()]
+            from_base += [
+                float(config.robot_pose().radius_of(o.xy_m)[0]) for o in scene.objects.values()
+            ]
             model = ground(task, folder / "fixations.csv", CircleTable(0.6)).model
             # how far the grounding put each object's start from where it truly was
             off_cm = max(
@@ -88,8 +99,12 @@ def main() -> None:
             outcome = "completed" if report.success else report.message
             print(f"layout {seed}: {outcome} (grounding off by up to {off_cm:.1f} cm)")
             worst_cm.append(off_cm)
-    print(f"\ncompleted {done} of {args.layouts} tower-5 layouts (robot at the table's centre)")
-    print(f"objects {min(radii):.2f}-{max(radii):.2f} m from the table's centre")
+    where = config.robot_pose().describe()
+    print(f"\ncompleted {done} of {args.layouts} tower-5 layouts ({where})")
+    print(
+        f"objects {min(radii):.2f}-{max(radii):.2f} m from the table's centre, "
+        f"{min(from_base):.2f}-{max(from_base):.2f} m from the robot's base axis"
+    )
     grounded = sum(w < 10 for w in worst_cm)
     print(f"layouts grounded within 10 cm of every object's start: {grounded}")
     print("steps failed by check:", dict(failed) or "none")
