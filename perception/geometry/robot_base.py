@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from pydantic import BaseModel, Field
 
 from perception.io.validation import FILE_MODEL, CoordM
@@ -68,7 +69,7 @@ class RobotPose(BaseModel):
         """
         return np.linalg.inv(self.table_from_base())
 
-    def radius_of(self, table_xy_m: np.ndarray) -> np.ndarray:
+    def radius_of(self, table_xy_m: npt.ArrayLike) -> np.ndarray:
         """Distance of table points from the base axis: ``(N, 2)`` -> ``(N,)`` metres."""
         xy = np.atleast_2d(np.asarray(table_xy_m, dtype=float))
         return np.asarray(np.hypot(xy[:, 0] - self.base_xy_m[0], xy[:, 1] - self.base_xy_m[1]))
