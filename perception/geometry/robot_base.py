@@ -155,8 +155,10 @@ class Workspace:
         return np.asarray((r >= self.min_radius_m + margin_m) & (r <= self.max_radius_m - margin_m))
 
 
-#: A Franka Emika Panda grasping top-down (its shoulder 0.333 m above its base; the
-#: band measured with the simulated Panda's joint limits, and a few centimetres inside).
+#: A Franka Emika Panda grasping top-down (its shoulder 0.333 m above its base). The
+#: simulated Panda's inverse kinematics, inside its joint limits, reach a top-down pose
+#: 3 cm above the table from 0.20 to 0.80 m from the base axis (at 0.15-0.18 m they miss
+#: by up to 3 cm), and 30 cm up to 0.76 m; the band's outer edge is kept at 0.72 m.
 PANDA_WORKSPACE = Workspace(
     min_radius_m=0.20,
     max_radius_m=0.72,
