@@ -311,3 +311,32 @@ def test_pybullet_puts_two_cubes_side_by_side_in_a_bin_with_room(tmp_path: Path)
     assert len(places) == 6 and all(" ok   in " in line for line in places), places
     result = json.loads(r.stdout.strip().splitlines()[-1])
     assert sorted(len(v) for v in result["stacks"].values()) == [1, 1, 2, 2]
+
+
+def test_workspace_says_why_a_point_is_out_of_reach() -> None:
+    ws = PANDA_WORKSPACE
+    assert ws.reach_problem(np.array([0.4, 0.0, 0.03])) is None
+    assert ws.reach_problem(np.array([0.1, 0.1, 0.03])) == (
+        "0.14 m from the arm's base axis, closer than 0.20 m"
+    )
+    assert ws.reach_problem(np.array([0.0, 0.75, 0.03])) == (
+        "0.75 m from the arm's base axis, beyond its 0.72 m"
+    )
+    # inside the band but below the table top: too far from the shoulder
+    assert ws.reach_problem(np.array([0.71, 0.0, -0.05])) == (
+        "0.81 m from the arm's shoulder, beyond its reach of 0.80 m"
+    )
+    assert ws.reach_problem(np.array([0.3, 0.0, 0.7])) == (
+        "0.70 m above the table, higher than 0.60 m"
+    )
+
+
+def test_a_bad_robot_pose_in_a_scene_is_one_line(tower_demo: Path, tmp_path: Path) -> None:
+    scene = json.loads((tower_demo / "scene.json").read_text())
+    scene["robot"] = {"base_xy_m": [0.0], "yaw_deg": 90.0}
+    bad = tmp_path / "scene.json"
+    bad.write_text(json.dumps(scene))
+    r = glide("execute", tower_demo / "grounded.json", "--scene", bad)
+    assert r.returncode == 1
+    line = r.stderr.strip()
+    assert "\n" not in line and str(bad) in line and "robot.base_xy_m" in line
