@@ -33,8 +33,11 @@ from glide_plan.execution.poses import (
     top_down_rotation,
     transform,
 )
+from grounding.demos.demo_folder import Scene
 from grounding.report.grounded_plan import GroundedPlan, GroundedStep
 from perception.errors import OptionError
+from perception.geometry.robot_base import RobotPose
+from perception.geometry.shapes import BIN_FLOOR_M, ObjectShape, slots_in
 from perception.io.validation import MAX_COORD_M
 
 
@@ -92,6 +95,18 @@ class TargetPlan(BaseModel):
     world_from_table: list[list[float]] = Field(description="4x4 transform, table frame to world")
     table_z_m: float = Field(description="height of the table top in the world frame")
     object_size_m: dict[str, float]
+    object_shapes: dict[str, ObjectShape] = Field(
+        default_factory=dict,
+        description="shapes of named objects (an object not here is a cube of its size)",
+    )
+    containers: dict[str, ObjectShape] = Field(
+        default_factory=dict, description="locations that are bins, with their shape"
+    )
+    robot: RobotPose | None = Field(
+        None,
+        description="the robot base's pose in the table frame, when world_from_table came "
+        "from it (the world frame is then the base frame)",
+    )
     max_sigma_m: float
     targets: list[Target]
     uncertain_steps: list[int]
@@ -154,12 +169,29 @@ def sizes_of(grounded: GroundedPlan, object_size_m: float | None = None) -> dict
     return {"*": grounded.geometry.default_size_m, **grounded.geometry.sizes_m}
 
 
-def _grasp_yaw(xy: np.ndarray, others: list[np.ndarray], world_from_table: np.ndarray) -> float:
-    """A yaw on the cube's faces (table axes) whose fingers stay away from neighbours."""
+def _grasp_yaw(
+    xy: np.ndarray,
+    others: list[np.ndarray],
+    world_from_table: np.ndarray,
+    shape: ObjectShape | None = None,
+) -> float:
+    """A yaw on the object's faces (table axes) whose fingers stay away from neighbours.
+
+    The fingers close along the shape's grasp axis (``any``: the narrower side of a
+    box, any side of a cube or a round object).
+    """
     table_yaw = math.atan2(world_from_table[1, 0], world_from_table[0, 0])
     world_xy = world_from_table[:2, :2] @ xy + world_from_table[:2, 3]
     radial = math.atan2(world_xy[1], world_xy[0])
-    candidates = [table_yaw + k * math.pi / 2 for k in range(4)]
+    turns = [0, 1, 2, 3]  # the fingers close along the table's y (0, 2) or x (1, 3)
+    if shape is not None and not shape.is_round:
+        x, y = shape.footprint_m
+        axis = shape.grasp_axis
+        if axis == "any" and not math.isclose(x, y, rel_tol=1e-6):
+            axis = "x" if x < y else "y"
+        if axis != "any":
+            turns = [1, 3] if axis == "x" else [0, 2]
+    candidates = [table_yaw + k * math.pi / 2 for k in turns]
     near = [o for o in others if 1e-6 < np.linalg.norm(o - xy) < 0.2]
 
     def cost(yaw: float) -> tuple[float, float]:
@@ -181,6 +213,9 @@ def make_targets(
     frame_id: str = "world",
     max_sigma_m: float | None = None,
     strict: bool = False,
+    robot: RobotPose | None = None,
+    shapes: dict[str, ObjectShape] | None = None,
+    containers: dict[str, ObjectShape] | None = None,
 ) -> TargetPlan:
     """Turn a grounded plan into ordered pick/place targets.
 
@@ -194,6 +229,12 @@ def make_targets(
         max_sigma_m: an instance whose 1-sigma exceeds this is flagged (default:
             half the object's size).
         strict: refuse to make targets if any step is flagged.
+        robot: the robot pose ``world_from_table`` came from (recorded in the plan;
+            :func:`robot_frame`).
+        shapes: shapes of named objects (default: the grounded plan's; an object not
+            named is a cube of its size).
+        containers: locations that are bins, with their shapes (default: the grounded
+            plan's).
 
     Raises:
         ExecutorError: a step whose instance is missing, or (strict) too uncertain.
@@ -205,9 +246,26 @@ def make_targets(
     rot = world_from_table[:3, :3]
     table_z = float(world_from_table[2, 3])
 
-    def size_of(obj: str) -> float:
-        return sizes.get(obj, sizes["*"])
+    if shapes is None:
+        shapes = {k: v for k, v in grounded.geometry.shapes.items() if v.kind != "bin"}
+    if containers is None:
+        containers = {k: v for k, v in grounded.geometry.shapes.items() if v.kind == "bin"}
 
+    def size_of(obj: str) -> float:
+        """The object's height (its size, for a cube)."""
+        return shapes[obj].height_m if obj in shapes else sizes.get(obj, sizes["*"])
+
+    def footprint_of(obj: str) -> tuple[float, float]:
+        return shapes[obj].footprint_m if obj in shapes else (size_of(obj),) * 2
+
+    # the height of each object's base above the table top, once the plan has put it
+    base_z: dict[str, float] = {}
+
+    def level_z(obj: str) -> float:
+        """An object the plan has not moved: its level times its height."""
+        return state.level.get(obj, 0) * size_of(obj)
+
+    movable = {s.object for s in grounded.plan.steps}  # objects, not locations
     state = WorldState()
     for name, start in grounded.instances.items():
         if start.version == 0:
@@ -229,7 +287,7 @@ def make_targets(
             )
         sigma = float(math.sqrt(max(inst.cov[0][0], inst.cov[1][1])))
         obj_size = size_of(step.object)
-        limit = max_sigma_m if max_sigma_m is not None else 0.5 * obj_size
+        limit = max_sigma_m if max_sigma_m is not None else 0.5 * min(footprint_of(step.object))
         uncertain = sigma > limit
         if uncertain:
             flagged.append(step.index)
@@ -266,29 +324,38 @@ def make_targets(
                     raise ExecutorError(
                         f"step {step.index} {text}: places '{step.object}', which is not held"
                     )
-                top = state.top_of(step.location)
+                spot, offset = step.location, np.zeros(2)
+                if step.location in containers:
+                    # side by side in a bin while it has room, then stacked
+                    spot, offset = _bin_spot(
+                        state, step.location, containers[step.location], footprint_of(step.object)
+                    )
+                top = state.top_of(spot)
+                if top is None and spot in movable and spot != step.object:
+                    top = spot  # the location is an object: onto it (a cup onto a saucer)
                 if top is not None:
                     xy = np.asarray(state.xy_m[top])
                     level = state.level[top] + 1
                 else:
-                    xy = np.asarray(inst.mean)
+                    xy = np.asarray(inst.mean) + offset
                     level = 0
                 support = top
                 others = [
                     np.asarray(v) for k, v in state.xy_m.items() if k not in (step.object, top)
                 ]
-                state = state.placed(
-                    step.object, top or step.location, (float(xy[0]), float(xy[1])), level
-                )
+                state = state.placed(step.object, top or spot, (float(xy[0]), float(xy[1])), level)
                 held = None
-            below = (
-                sum(size_of(o) for o in _stack_below(state, step.location, level))
-                if kind == "place"
-                else level * obj_size
-            )
+            if kind == "place":
+                if support is not None:  # on what it rests on, where the robot put that
+                    below = base_z.get(support, level_z(support)) + size_of(support)
+                else:
+                    below = BIN_FLOOR_M if step.location in containers else 0.0
+                base_z[step.object] = below
+            else:
+                below = base_z.get(step.object, level * obj_size)
             z_table = below + obj_size / 2
             world = rot @ np.array([xy[0], xy[1], z_table]) + world_from_table[:3, 3]
-            yaw = _grasp_yaw(xy, others, world_from_table)
+            yaw = _grasp_yaw(xy, others, world_from_table, shapes.get(step.object))
             q = quaternion_xyzw(top_down_rotation(yaw))
             targets.append(
                 Target(
@@ -326,6 +393,9 @@ def make_targets(
         world_from_table=world_from_table.tolist(),
         table_z_m=table_z,
         object_size_m=sizes,
+        object_shapes=shapes or {},
+        containers=containers or {},
+        robot=robot,
         max_sigma_m=max_sigma_m if max_sigma_m is not None else 0.5 * sizes["*"],
         targets=targets,
         uncertain_steps=flagged,
@@ -350,6 +420,24 @@ def _source_xy(
             f"unknown: the person looked at neither it nor its source '{source}'"
         )
     return np.asarray(start.mean)
+
+
+def _bin_spot(
+    state: WorldState, location: str, bin_shape: ObjectShape, footprint_m: tuple[float, float]
+) -> tuple[str, np.ndarray]:
+    """Where in a bin the next object goes: a free slot, else on the lowest column.
+
+    Returns:
+        The slot's key in the world state (``blue-bin#0``) and its offset from the
+        bin's centre, table frame (metres).
+    """
+    slots = slots_in(bin_shape, footprint_m, 64) or [(0.0, 0.0)]
+    keys = [f"{location}#{k}" for k in range(len(slots))]
+    for key, slot in zip(keys, slots, strict=True):
+        if state.top_of(key) is None:
+            return key, np.asarray(slot)
+    k = min(range(len(keys)), key=lambda i: (len(_stack_below(state, keys[i], 10**6)), i))
+    return keys[k], np.asarray(slots[k])
 
 
 def _stack_below(state: WorldState, location: str, level: int) -> list[str]:
@@ -385,3 +473,60 @@ def parse_table_pose(table_pose: str | None) -> np.ndarray:
             parameter="table_pose",
         )
     return transform((x, y, z), math.radians(yaw))
+
+
+def parse_robot_pose(text: str) -> RobotPose:
+    """``X,Y,YAW_DEG`` (the robot base's position and heading in the table frame).
+
+    Raises:
+        OptionError: not three finite numbers in range.
+    """
+    try:
+        x, y, yaw = (float(v) for v in text.split(","))
+    except ValueError:
+        raise OptionError(
+            f"{{param}} must be X,Y,YAW_DEG (metres, degrees), got '{text}'",
+            parameter="robot_pose",
+        ) from None
+    if not all(math.isfinite(v) and abs(v) <= MAX_COORD_M for v in (x, y)) or not (
+        math.isfinite(yaw) and abs(yaw) <= 3600
+    ):
+        raise OptionError(
+            f"{{param}} needs finite X,Y within {MAX_COORD_M:g} m and a yaw within "
+            f"3600 degrees, got '{text}'",
+            parameter="robot_pose",
+        )
+    return RobotPose(base_xy_m=(x, y), yaw_deg=yaw)
+
+
+def robot_frame(
+    scene: Scene | None, table_pose: str | None = None
+) -> tuple[np.ndarray, RobotPose | None]:
+    """The targets' ``world_from_table``: the world frame is the robot's base frame.
+
+    With ``--table-pose`` the table stands there in the robot's world; otherwise the
+    scene's robot pose places the robot on the table (a scene without one: the robot at
+    the table's centre); without either, the world is the table frame.
+
+    Args:
+        scene: the scene (its ``robot``), if any.
+        table_pose: ``X,Y,Z,YAW_DEG`` of the table in the robot's world (``--table-pose``).
+
+    Returns:
+        The 4x4 ``world_from_table`` and the robot pose it came from (``None``: from
+        ``table_pose`` or the identity).
+
+    Raises:
+        OptionError: both a table pose and a scene with a robot pose, or a bad table pose.
+    """
+    if table_pose is not None:
+        if scene is not None and scene.robot is not None:
+            raise OptionError(
+                '{param} and the scene\'s "robot" both place the robot: give one of them',
+                parameter="table_pose",
+            )
+        return parse_table_pose(table_pose), None
+    if scene is not None:
+        pose = scene.robot_pose()
+        return pose.base_from_table(), pose
+    return transform((0.0, 0.0, 0.0), 0.0), None
