@@ -114,31 +114,43 @@ class Task(PlanSetTask):
     def object_shapes(self) -> dict[str, ObjectShape]:
         """The shape ``geometry.toml`` declares for each object, by name or by PDDL type.
 
-        Objects without one are not listed (a cube of their size). The types come from
-        the PDDL reader's parse (a task read by unified-planning matches names only).
+        Objects without one are not listed (a cube of their size). An object's own name
+        wins over its types, and its type over the type's ancestors.
         """
         if not self.geometry.shapes:
             return {}
         out: dict[str, ObjectShape] = {}
-        objects = self.pddl.fast.problem.objects if self.pddl.fast is not None else {}
-        names = set(objects) | set(self.geometry.shapes)
-        for name in sorted(names):
-            chain: list[str] = []
-            kind = objects.get(name)
-            while kind is not None and len(chain) < 64:
-                chain.append(str(kind.name))
-                kind = getattr(kind, "parent", None)
-            shape = self.geometry.shape_of(name, tuple(chain))
-            if shape is not None and (name in objects or name not in self._type_names):
+        chains = self._type_chains
+        if self.pddl.fast is not None:
+            type_names = {str(t) for t in self.pddl.fast.domain.types}
+        else:
+            type_names = {str(t.name) for t in self.pddl.up_problem.user_types}  # type: ignore[attr-defined]
+        for name in sorted(set(chains) | set(self.geometry.shapes)):
+            shape = self.geometry.shape_of(name, tuple(chains.get(name, ())))
+            if shape is not None and (name in chains or name not in type_names):
                 out[name] = shape
         return out
 
     @functools.cached_property
-    def _type_names(self) -> set[str]:
-        """The PDDL type names of the domain (from the reader's parse)."""
-        if self.pddl.fast is None:
-            return set()
-        return {str(t) for t in self.pddl.fast.domain.types}
+    def _type_chains(self) -> dict[str, list[str]]:
+        """Each object's PDDL type, then the type's ancestors (``cup``, ``dish``, ...)."""
+        chains: dict[str, list[str]] = {}
+        if self.pddl.fast is not None:
+            for name, kind in self.pddl.fast.problem.objects.items():
+                chain: list[str] = []
+                while kind is not None and len(chain) < 64:
+                    chain.append(str(kind.name))
+                    kind = getattr(kind, "parent", None)
+                chains[str(name)] = chain
+            return chains
+        for obj in self.pddl.up_problem.all_objects:  # type: ignore[attr-defined]
+            chain = []
+            up_type = obj.type
+            while up_type is not None and len(chain) < 64:
+                chain.append(str(up_type.name))
+                up_type = up_type.father
+            chains[str(obj.name)] = chain
+        return chains
 
     @functools.cached_property
     def plan_set(self) -> PlanGraph | PlanTrie:

@@ -137,6 +137,23 @@ def test_dry_run_refuses_an_object_wider_than_the_gripper(tmp_path: Path) -> Non
     assert r.stderr.startswith("glide: step 0 (pick plate-")
 
 
+def test_shapes_by_type_also_when_unified_planning_reads_the_task(tmp_path: Path) -> None:
+    domain = tmp_path / "tw"
+    shutil.copytree(DOMAINS / "tableware", domain)
+    text = (domain / "domain.pddl").read_text()
+    # a negative precondition: not plain STRIPS, so unified-planning reads the task
+    text = text.replace(
+        ":precondition (and (holding ?p) (mat-free ?m))",
+        ":precondition (and (holding ?p) (mat-free ?m) (not (hand-empty)))",
+    )
+    (domain / "domain.pddl").write_text(text)
+    problem = domain / "problems" / "tableware-2.pddl"
+    read = load_task(None, problem)
+    assert read.pddl.fast is None
+    assert read.object_shapes == load_task(None, TABLEWARE).object_shapes
+    assert read.object_shapes["plate-1"].kind == "plate"
+
+
 def test_geometry_shapes_by_type_and_bad_shapes(tmp_path: Path) -> None:
     task = load_task(None, TABLEWARE)
     shapes = task.object_shapes
