@@ -12,6 +12,7 @@ them first).
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 from grounding.errors import GroundingError, InfeasibleSegmentation
@@ -33,6 +34,7 @@ from grounding.posterior.plan_posterior import (
 from grounding.posterior.symmetry import DEFAULT_TIE_CAP as TIE_CAP
 from grounding.segmentation.feasibility import check_length
 from grounding.segmentation.segment_bounds import item_weights
+from grounding.segmentation.segment_chain import Segmentation
 from perception.fixations.program import FixationProgram
 
 if TYPE_CHECKING:
@@ -69,21 +71,56 @@ def ground_once(
             update={"segmentation": params.segmentation.model_copy(update={"durations": None})}
         )
     program = prepare(program, params)
+    pairs = pair_loglik(program.table_xy_m, program.table.d_max_m, params.likelihood)
+    if params.pair_weight_hz is not None:
+        pairs = per_second(pairs, program.t_s, params.pair_weight_hz)
+
+    def segment_of(length: int) -> Segmentation:
+        return segment_length(program, plan_set, length, params, pairs, options.look_prior)
+
+    return ground_segmented(program, plan_set, params, options, segment_of, progress)
+
+
+def ground_segmented(
+    program: FixationProgram,
+    plan_set: PlanSet,
+    params: ModelParams,
+    options: ExactOptions,
+    segment_of: Callable[[int], Segmentation],
+    progress: Progress | None = None,
+) -> Grounding:
+    """The exact pass on a prepared program, given how to segment it for each plan length.
+
+    The plan posterior of each length the program can fill, the MAP plan over them and
+    its class: what :func:`ground_once` does after preparing the program. An online
+    filter (:mod:`grounding.methods.online`) hands its own segmentations here, so that
+    its final answer is the offline one.
+
+    Args:
+        program: the prepared fixation program (resampled, despiked).
+        plan_set: P_T.
+        params: the model.
+        options: the exact method's options.
+        segment_of: the segmentation for plans of a given number of steps (raises
+            :class:`~grounding.errors.InfeasibleSegmentation` when none fits).
+        progress: called as ``progress(done, total)`` in thousandths of the work.
+
+    Raises:
+        GroundingError: no split meets the minimum durations for any plan length, or
+            the plan posterior needs too many states.
+    """
     xy = program.table_xy_m
     t_len = len(program)
     lengths = list(plan_set.plan_lengths())
     check_length(program, lengths[0])
     lattices = _lattices(program, plan_set, lengths, options.beam)
-    pairs = pair_loglik(xy, program.table.d_max_m, params.likelihood)
-    if params.pair_weight_hz is not None:
-        pairs = per_second(pairs, program.t_s, params.pair_weight_hz)
     per_length: list[PerLength] = []
     unfit: list[str] = []
     for i, length in enumerate(lengths):
         if t_len < 2 * length - 1:
             continue
         try:
-            seg = segment_length(program, plan_set, length, params, pairs, options.look_prior)
+            seg = segment_of(length)
         except InfeasibleSegmentation as err:  # no split fits this length: try the others
             unfit.append(f"{length} plan steps: {err.message}")
             continue
