@@ -194,12 +194,17 @@ def check_online(params: ModelParams, options: ExactOptions) -> None:
 
 @dataclass
 class _Look:
-    """One step's look: its fixations' bounds and summary."""
+    """One step's look: its fixations' bounds and summary.
+
+    ``weight``: the precision of its mean as a measurement of the instance (1/m²,
+    :class:`~grounding.posterior.plan_posterior.GroupEvidence`'s ``1 / v``).
+    """
 
     bounds: tuple[int, int]
     mean_m: np.ndarray
     var_m2: float
     n_eff: float
+    weight: float
 
 
 @dataclass
@@ -268,6 +273,8 @@ class OnlineGrounder:
         self._looks: list[_Look] = []
         self._bonus_roles: dict[int, list[str] | None] = {}
         self.recomputed = False  # the end segmented offline (see finish)
+        self._groups_of: tuple[tuple[Step, ...], dict[tuple[str, int], list[int]]] = ((), {})
+        self._node_step = np.zeros(0, dtype=np.int64)  # each filter node's step
 
     # -- feeding -----------------------------------------------------------------------
 
@@ -318,6 +325,8 @@ class OnlineGrounder:
             self._weight = 1.0 if rate is None else per_second_weight(np.array(self._t), rate)
             assert self._stream.start_s is not None
             self._filters = {n: self._filter(n, self._stream.start_s) for n in self.lengths}
+            nodes = self._filters[self.length].nodes
+            self._node_step = np.array([_step_of(v.segment, self.length) for v in nodes])
         before = self._fed
         while self._fed < len(self._t):
             self._push(self._fed)
@@ -376,10 +385,11 @@ class OnlineGrounder:
 
     # -- estimates ---------------------------------------------------------------------
 
-    def _look(self, a: int, b: int) -> _Look:
+    def _look(self, a: int, b: int, going_on: bool) -> _Look:
+        """The summary of a look at fixations ``a..b`` (trimmed once it has ended)."""
         xy = np.array(self._xy[a : b + 1])
         trim = self.params.instances.trim
-        if trim is not None:
+        if trim is not None and not going_on:
             w = dominant_dwells(xy, np.array([[0, b - a]]), choose=trim.choice)[0]
         else:
             w = np.ones(b - a + 1)
@@ -387,7 +397,8 @@ class OnlineGrounder:
         mean = w @ xy / max(n, 1e-12)
         second = w @ (xy**2) / max(n, 1e-12)
         var = max(float((second - mean**2).mean()), 0.0)
-        return _Look((a, b), mean, var, n)
+        v = self.params.instances.revisit_sigma_m**2 + var / max(n, 1.0)
+        return _Look((a, b), mean, var, n, 1.0 / v)
 
     def _evidence(self) -> GroupEvidence:
         m = len(self._looks)
@@ -401,12 +412,16 @@ class OnlineGrounder:
         return GroupEvidence(summary, self.params.instances.revisit_sigma_m, self.table.area_m2)
 
     def _group_position(self, group: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-        """The position of the instance the looks in ``group`` saw: mean and covariance."""
-        sigma2 = self.params.instances.revisit_sigma_m ** 2
-        w = np.array([1.0 / (sigma2 + self._looks[j].var_m2 / max(self._looks[j].n_eff, 1.0)) for j in group])
-        means = np.array([self._looks[j].mean_m for j in group])
-        total = float(w.sum())
-        return w @ means / total, np.eye(2) / total
+        """Where the instance the looks in ``group`` saw is: mean (m) and covariance (m²).
+
+        The looks' means weighed by their precision, as the plan posterior's evidence
+        weighs them (a uniform prior over the table).
+        """
+        looks = [self._looks[j] for j in group]
+        total = sum(k.weight for k in looks)
+        x = sum(k.weight * float(k.mean_m[0]) for k in looks) / total
+        y = sum(k.weight * float(k.mean_m[1]) for k in looks) / total
+        return np.array([x, y]), np.array([[1.0 / total, 0.0], [0.0, 1.0 / total]])
 
     def _estimate(self, now_s: float, began: float) -> Update:
         f = self._filters[self.length]
@@ -414,6 +429,7 @@ class OnlineGrounder:
         nodes = f.nodes
         # the looks on the path: closed ones and the one going on
         looks: list[tuple[int, int]] = []
+        last_segment = nodes[path[-1][0]].segment
         for node_i, a, b in path:
             k = nodes[node_i].segment
             if k >= 0 and k % 2 == 0:
@@ -427,8 +443,8 @@ class OnlineGrounder:
         )
         del self._looks[changed:]
         self.plans.truncate(min(changed, self.plans.done))
-        for a, b in looks[changed:]:
-            self._looks.append(self._look(a, b))
+        for j, (a, b) in enumerate(looks[changed:], start=changed):
+            self._looks.append(self._look(a, b, going_on=last_segment == 2 * j))
         if self.plans.done < len(self._looks):
             evidence = self._evidence()
             while self.plans.done < len(self._looks):
@@ -444,7 +460,7 @@ class OnlineGrounder:
             if a <= at <= b:
                 seg_at = nodes[node_i].segment
                 break
-        step = -1 if seg_at == -1 else self.length - 1 if seg_at == -2 else seg_at // 2
+        step = _step_of(seg_at, self.length)
         prefix = self.plans.map_prefix()
         text: str | None = None
         p = 0.0
@@ -452,9 +468,7 @@ class OnlineGrounder:
             text = str(prefix[step])
             belief = self.plans.step_belief(step, top=len(self.plans.transitions[step].edge))
             p_text = dict(zip(belief.texts, belief.probs, strict=True)).get(text, 0.0)
-            post = f.node_posterior()
-            in_step = np.array([self._step_of(v.segment) == step for v in nodes])
-            p = float(post[in_step].sum()) * p_text
+            p = self._step_probability(f, step) * p_text
         instances = self._instances(prefix)
         target = None
         nxt = self.plans.next_targets(1)
@@ -474,15 +488,31 @@ class OnlineGrounder:
             compute_ms=(time.perf_counter() - began) * 1e3,
         )
 
-    def _step_of(self, segment: int) -> int:
-        return -1 if segment == -1 else self.length - 1 if segment == -2 else segment // 2
+    def _step_probability(self, f: OnlineGlanceGraph, step: int) -> float:
+        """The max-marginal probability of the step under way.
+
+        Per step, the best open path's score in any of its nodes, normalised over the
+        steps. (The summed forward scores are not normalised by the number of ways the
+        rest of the plan can still be segmented, which is unknown until the end, and
+        favour paths with more segments; the best path's score is not biased so.)
+        """
+        best, _ = f.open_scores()
+        per_step = np.full(self.length + 1, -np.inf)
+        np.maximum.at(per_step, self._node_step + 1, best)
+        top = float(per_step.max())
+        w = np.exp(per_step - top)
+        return float(w[step + 1] / w.sum())
 
     def _instances(self, prefix: list[Step]) -> tuple[InstanceEstimate, ...]:
-        groups: dict[tuple[str, int], list[int]] = {}
-        for j, key in enumerate(instance_keys(prefix)):
-            groups.setdefault(key, []).append(j)
+        """The instances of the MAP plan so far, from the looks of their steps."""
+        key = tuple(prefix)
+        if self._groups_of[0] != key:
+            groups: dict[tuple[str, int], list[int]] = {}
+            for j, k in enumerate(instance_keys(prefix)):
+                groups.setdefault(k, []).append(j)
+            self._groups_of = (key, groups)
         out = []
-        for key, steps in groups.items():
+        for key, steps in self._groups_of[1].items():
             mean, cov = self._group_position(tuple(steps))
             out.append(InstanceEstimate(key_name(key), tuple(steps), mean, cov))
         return tuple(out)
@@ -541,6 +571,11 @@ class OnlineGrounder:
     def raw_count(self) -> int:
         """Usable samples fed so far (finite, on the table)."""
         return self._stream.n_usable
+
+
+def _step_of(segment: int, length: int) -> int:
+    """The step under way in a chain segment (-1: the look-around before the first)."""
+    return -1 if segment == -1 else length - 1 if segment == -2 else segment // 2
 
 
 def _no_backward() -> tuple[np.ndarray, np.ndarray]:

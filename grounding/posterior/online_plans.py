@@ -112,6 +112,23 @@ class OnlinePlanFilter:
             node = np.zeros(tr.num_children, dtype=np.int64)
             node[tr.child] = lattice.layers[j].child[tr.edge]
             self.state_node.append(node)
+        # per layer: each pair's step text (an id into the layer's texts), and the texts
+        self.texts: list[list[str]] = []
+        self.text_steps: list[list[Step]] = []
+        self.pair_text: list[np.ndarray] = []
+        for j, tr in enumerate(self.transitions):
+            ids: dict[str, int] = {}
+            steps: list[Step] = []
+            edge_text = []
+            for step in lattice.layers[j].steps:
+                text = str(step)
+                if text not in ids:
+                    ids[text] = len(ids)
+                    steps.append(step)
+                edge_text.append(ids[text])
+            self.texts.append(list(ids))
+            self.text_steps.append(steps)
+            self.pair_text.append(np.array(edge_text, dtype=np.int64)[tr.edge])
         # per layer done: log-sum and best score per state, the best pair into each
         self.log_sum: list[np.ndarray] = [np.zeros(1)]
         self.best: list[np.ndarray] = [np.zeros(1)]
@@ -159,10 +176,7 @@ class OnlinePlanFilter:
 
     def step_belief(self, j: int, top: int = 3) -> StepBelief:
         """The probability of each step text at position ``j`` (a layer done)."""
-        tr = self.transitions[j]
-        mass = self.pair_mass[j]
-        steps = self.lattice.layers[j].steps
-        return _grouped(j, mass, [steps[e] for e in tr.edge.tolist()], top)
+        return self._grouped(j, self.pair_mass[j], top)
 
     def map_prefix(self) -> list[Step]:
         """The MAP partial plan over the layers done (times its completions)."""
@@ -189,37 +203,31 @@ class OnlinePlanFilter:
         mass = self.log_sum[j][tr.src] + self.log_completions[
             self.lattice.layers[j].child[tr.edge]
         ]
-        steps = self.lattice.layers[j].steps
-        pair_steps = [steps[e] for e in tr.edge.tolist()]
-        belief = _grouped(j, mass, pair_steps, top)
+        belief = self._grouped(j, mass, top)
+        ids = {t: i for i, t in enumerate(self.texts[j])}
         out = []
         for text, item, p in zip(belief.texts, belief.items, belief.probs, strict=True):
             # the earlier looks at the item's instance on the most probable pair
-            pairs = [i for i, s in enumerate(pair_steps) if str(s) == text]
-            best = max(pairs, key=lambda i: float(mass[i]))
+            pairs = np.flatnonzero(self.pair_text[j] == ids[text])
+            best = int(pairs[np.argmax(mass[pairs])])
             _, before, _ = tr.looks[int(tr.look[best])]
             out.append(NextTarget(j, text, item, p, before))
         return out
 
-
-def _grouped(j: int, mass: np.ndarray, steps: list[Step], top: int) -> StepBelief:
-    """Pair masses (log) summed by step text, normalised, the ``top`` best."""
-    if len(mass) == 0:
-        return StepBelief(j, [], [], [], [])
-    shift = float(mass.max())
-    w = np.exp(mass - shift) if shift > _NEG else np.ones(len(mass))
-    by_text: dict[str, float] = {}
-    first: dict[str, Step] = {}
-    for step, weight in zip(steps, w.tolist(), strict=True):
-        text = str(step)
-        by_text[text] = by_text.get(text, 0.0) + weight
-        first.setdefault(text, step)
-    total = sum(by_text.values())
-    ranked = sorted(by_text.items(), key=lambda kv: -kv[1])[:top]
-    return StepBelief(
-        j,
-        [t for t, _ in ranked],
-        [first[t].item for t, _ in ranked],
-        [v / total for _, v in ranked],
-        [first[t] for t, _ in ranked],
-    )
+    def _grouped(self, j: int, mass: np.ndarray, top: int) -> StepBelief:
+        """Pair masses (log) of layer ``j`` summed by step text, normalised, the best."""
+        texts, steps = self.texts[j], self.text_steps[j]
+        if len(mass) == 0:
+            return StepBelief(j, [], [], [], [])
+        shift = float(mass.max())
+        w = np.exp(mass - shift) if shift > _NEG else np.ones(len(mass))
+        by_text = np.bincount(self.pair_text[j], weights=w, minlength=len(texts))
+        probs = by_text / by_text.sum()
+        ranked = np.argsort(-probs, kind="stable")[:top].tolist()
+        return StepBelief(
+            j,
+            [texts[i] for i in ranked],
+            [steps[i].item for i in ranked],
+            [float(probs[i]) for i in ranked],
+            [steps[i] for i in ranked],
+        )
