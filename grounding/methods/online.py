@@ -187,9 +187,23 @@ def check_online(params: ModelParams, options: ExactOptions) -> None:
         (options.beam is not None, "beam", "a beam"),
     ]
     for bad, name, what in problems:
-        if bad:
-            why = what if name == "segmentation.glances" else f"{what} is not available online"
-            raise OptionError(f"{{param}}: {why} (ground the recording with glide ground)", parameter=name)
+        if not bad:
+            continue
+        if name == "segmentation.glances":
+            raise OptionError(
+                "the model's segmentation.glances is null: online grounding needs glance "
+                "segments (GLIDE's robust model has them)"
+            )
+        if "." in name:  # a model parameter
+            raise OptionError(
+                f"the model's {name} is set: {what} needs the whole recording and is not "
+                "available online (ground the recording with glide ground)"
+            )
+        raise OptionError(
+            f"{{param}} is given: {what} is not available online (ground the recording with "
+            "glide ground)",
+            parameter=name,
+        )
 
 
 @dataclass
@@ -366,7 +380,12 @@ class OnlineGrounder:
             w = self._weight
             if w is not None and w != 1.0:  # as per_second weighs the whole program's pairs
                 p = PairLogLik(p.item * w, p.trans * w, p.enters_item * w, p.enters_trans * w)
-            pair = (float(p.item[0]), float(p.trans[0]), float(p.enters_item[0]), float(p.enters_trans[0]))
+            pair = (
+                float(p.item[0]),
+                float(p.trans[0]),
+                float(p.enters_item[0]),
+                float(p.enters_trans[0]),
+            )
         prior = self.params.role_prior
         point = np.array([self._xy[a]])
         for length, f in self._filters.items():
@@ -438,7 +457,11 @@ class OnlineGrounder:
                 else:
                     looks.append((a, b))
         changed = next(
-            (j for j, (old, new) in enumerate(zip(self._looks, looks, strict=False)) if old.bounds != new),
+            (
+                j
+                for j, (old, new) in enumerate(zip(self._looks, looks, strict=False))
+                if old.bounds != new
+            ),
             min(len(self._looks), len(looks)),
         )
         del self._looks[changed:]
@@ -505,12 +528,12 @@ class OnlineGrounder:
 
     def _instances(self, prefix: list[Step]) -> tuple[InstanceEstimate, ...]:
         """The instances of the MAP plan so far, from the looks of their steps."""
-        key = tuple(prefix)
-        if self._groups_of[0] != key:
+        plan = tuple(prefix)
+        if self._groups_of[0] != plan:
             groups: dict[tuple[str, int], list[int]] = {}
             for j, k in enumerate(instance_keys(prefix)):
                 groups.setdefault(k, []).append(j)
-            self._groups_of = (key, groups)
+            self._groups_of = (plan, groups)
         out = []
         for key, steps in self._groups_of[1].items():
             mean, cov = self._group_position(tuple(steps))
@@ -535,18 +558,28 @@ class OnlineGrounder:
 
         s = self._stream
         if s.n_usable == 0:
-            raise InputFileError(
-                "no usable sample (none was finite and on the table)", self.source
-            )
+            raise InputFileError("no usable sample (none was finite and on the table)", self.source)
         raw = FixationProgram(
-            np.array(s.t_s), np.array(s.xy_m).reshape(-1, 2), self.table, self.source,
-            s.n_rows, s.n_missing, s.n_off_table, s.start_s,
+            np.array(s.t_s),
+            np.array(s.xy_m).reshape(-1, 2),
+            self.table,
+            self.source,
+            s.n_rows,
+            s.n_missing,
+            s.n_off_table,
+            s.start_s,
         )
         check_length(raw, min(self.lengths))
         self._take(self._prep.flush(), final=True)
         program = FixationProgram(
-            np.array(self._t), np.array(self._xy).reshape(-1, 2), self.table, self.source,
-            s.n_rows, s.n_missing, s.n_off_table, s.start_s,
+            np.array(self._t),
+            np.array(self._xy).reshape(-1, 2),
+            self.table,
+            self.source,
+            s.n_rows,
+            s.n_missing,
+            s.n_off_table,
+            s.start_s,
         )
         rate = self.params.pair_weight_hz
         if rate is not None and per_second_weight(program.t_s, rate) != self._weight:

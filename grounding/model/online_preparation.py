@@ -107,9 +107,7 @@ class _Binner:
         xs = sorted(s[1] for s in members)
         ys = sorted(s[2] for s in members)
         n = len(members)
-        return [
-            (t, 0.5 * (xs[(n - 1) // 2] + xs[n // 2]), 0.5 * (ys[(n - 1) // 2] + ys[n // 2]))
-        ]
+        return [(t, 0.5 * (xs[(n - 1) // 2] + xs[n // 2]), 0.5 * (ys[(n - 1) // 2] + ys[n // 2]))]
 
 
 class OnlinePreparation:

@@ -149,7 +149,9 @@ class OnlinePlanFilter:
         """Take the next step's look: ``evidence`` scores the looks of steps up to it."""
         j = self.done
         tr = self.transitions[j]
-        deltas = np.array([evidence(s, after) - evidence(s, before) for s, before, after in tr.looks])
+        deltas = np.array(
+            [evidence(s, after) - evidence(s, before) for s, before, after in tr.looks]
+        )
         delta = deltas[tr.look] if len(deltas) else np.zeros(0)
         n = tr.num_children
         v = self.log_sum[j][tr.src] + delta
@@ -200,9 +202,7 @@ class OnlinePlanFilter:
         if j >= self.length:
             return []
         tr = self.transitions[j]
-        mass = self.log_sum[j][tr.src] + self.log_completions[
-            self.lattice.layers[j].child[tr.edge]
-        ]
+        mass = self.log_sum[j][tr.src] + self.log_completions[self.lattice.layers[j].child[tr.edge]]
         belief = self._grouped(j, mass, top)
         ids = {t: i for i, t in enumerate(self.texts[j])}
         out = []

@@ -153,7 +153,9 @@ class OnlineGlanceGraph:
         self.duration_of = np.array(
             [self.durations.index(s) if s > 0 else -1 for s in shortest], dtype=np.int64
         )
-        self.constrained = [np.flatnonzero(self.duration_of == d) for d in range(len(self.durations))]
+        self.constrained = [
+            np.flatnonzero(self.duration_of == d) for d in range(len(self.durations))
+        ]
         self._latest_ptr = [-1] * len(self.durations)
         self.latest = [_Ints() for _ in self.durations]
         self.t_s: list[float] = []
