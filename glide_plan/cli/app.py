@@ -36,6 +36,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "glide_plan.cli.commands.ground",
         "Ground a fixation program against a task: bind every plan symbol to an instance.",
     ),
+    "live": (
+        "glide_plan.cli.commands.live",
+        "Ground while the person works: the step under way, the plan so far, the next target.",
+    ),
     "schema": (
         "glide_plan.cli.commands.schema",
         "Print the JSON schema of a document GLIDE writes (default: the grounded plan).",

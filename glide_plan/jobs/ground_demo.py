@@ -199,18 +199,53 @@ def ground(
     unset = {k: v for k, v in from_task.items() if getattr(run_options, k) is None}
     run_options = replace(run_options, **unset)
     grounding = entry.ground(program, task.plan_set, model_params, run_options, progress)
+    used_params = params is None and model_params is task.shipped_params
+    return GroundResult(grounding, document(task, grounding, program, used_params, record), task)
+
+
+def document(
+    task: Task,
+    grounding: Grounding,
+    program: FixationProgram,
+    used_params: bool,
+    options: dict[str, Any],
+) -> GroundedPlan:
+    """The grounded-plan file model of a grounding (task paths absolute until written).
+
+    Args:
+        task: the task it was grounded against.
+        grounding: the method's result.
+        program: the fixation program as read (before resampling and despiking).
+        used_params: the task's shipped ``params.json`` was the model.
+        options: the method's options the file records.
+    """
     geometry = task.geometry
-    model = to_model(
+    return to_model(
         grounding,
-        task=task_record(task, used_params=params is None and model_params is task.shipped_params),
+        task=task_record(task, used_params=used_params),
         geometry=GeometryRecord(default_size_m=geometry.default_size_m, sizes_m=geometry.sizes_m),
         original_rows=program.n_rows,
         n_missing=program.n_missing,
         n_off_table=program.n_off_table,
         n_before_despike=len(program),
-        options=record,
+        options=options,
     )
-    return GroundResult(grounding, model, task)
+
+
+def exact_options_for(
+    task: Task, places: str | Path | None = None, use_places: bool = True
+) -> ExactOptions:
+    """The exact method's options :func:`ground` uses by default for ``task``.
+
+    Its known places (the problem's own, or ``places``) and its interchangeable objects.
+
+    Raises:
+        GlideError: a known-places file that cannot be read.
+    """
+    if places is not None and not use_places:
+        raise OptionError("--places and --no-places contradict each other")
+    known = places_for(task.files.problem, task.plan_set, places, True) if use_places else None
+    return ExactOptions(places=known, **_names_options(task, known, None, None))
 
 
 def _methods_taking(field: str) -> str:

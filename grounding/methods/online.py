@@ -600,10 +600,25 @@ class OnlineGrounder:
 
         return ground_segmented(program, self.plan_set, params, options, segment_of)
 
-    @property
-    def raw_count(self) -> int:
-        """Usable samples fed so far (finite, on the table)."""
-        return self._stream.n_usable
+    def as_read(self) -> FixationProgram:
+        """The samples fed so far as a fixation file's reader gives them.
+
+        The usable ones (finite, on the table), with the counts of the rows, the
+        missing and the off-table ones.
+
+        Raises:
+            InputFileError: no usable sample yet.
+        """
+        s = self._stream
+        if s.n_usable == 0:
+            raise InputFileError(
+                f"no usable sample in {s.n_rows} rows (none was finite and on the table)",
+                self.source,
+            )
+        return FixationProgram(
+            np.array(s.t_s), np.array(s.xy_m).reshape(-1, 2), self.table, self.source,
+            s.n_rows, s.n_missing, s.n_off_table, s.start_s,
+        )  # fmt: skip
 
 
 def _step_of(segment: int, length: int) -> int:

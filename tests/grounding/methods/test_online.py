@@ -149,7 +149,7 @@ def test_stream_errors_are_one_line(tower3: PlanSet) -> None:
         online.feed(1.0, 0.1, 0.1)
     empty = OnlineGrounder(tower3, TABLE, ROBUST, source="gaze.csv")
     empty.feed(1.0, 5.0, 5.0)  # off the table
-    with pytest.raises(InputFileError, match=r"gaze.csv: no usable sample"):
+    with pytest.raises(InputFileError, match=r"gaze.csv: no usable sample in 1 rows"):
         empty.finish()
 
 
