@@ -444,7 +444,11 @@ class OnlineGrounder:
 
     def _estimate(self, now_s: float, began: float) -> Update:
         f = self._filters[self.length]
-        path = f.open_path()
+        # the step under way: the most probable one, and the best path inside it
+        post = f.node_posterior()
+        per_step = np.bincount(self._node_step + 1, weights=post, minlength=self.length + 1)
+        now_step = int(np.argmax(per_step)) - 1
+        path = f.open_path(self._node_step == now_step)
         nodes = f.nodes
         # the looks on the path: closed ones and the one going on
         looks: list[tuple[int, int]] = []
@@ -491,7 +495,7 @@ class OnlineGrounder:
             text = str(prefix[step])
             belief = self.plans.step_belief(step, top=len(self.plans.transitions[step].edge))
             p_text = dict(zip(belief.texts, belief.probs, strict=True)).get(text, 0.0)
-            p = self._step_probability(f, step) * p_text
+            p = float(per_step[step + 1]) * p_text
         instances = self._instances(prefix)
         target = None
         nxt = self.plans.next_targets(1)
@@ -510,21 +514,6 @@ class OnlineGrounder:
             next_target=target,
             compute_ms=(time.perf_counter() - began) * 1e3,
         )
-
-    def _step_probability(self, f: OnlineGlanceGraph, step: int) -> float:
-        """The max-marginal probability of the step under way.
-
-        Per step, the best open path's score in any of its nodes, normalised over the
-        steps. (The summed forward scores are not normalised by the number of ways the
-        rest of the plan can still be segmented, which is unknown until the end, and
-        favour paths with more segments; the best path's score is not biased so.)
-        """
-        best, _ = f.open_scores()
-        per_step = np.full(self.length + 1, -np.inf)
-        np.maximum.at(per_step, self._node_step + 1, best)
-        top = float(per_step.max())
-        w = np.exp(per_step - top)
-        return float(w[step + 1] / w.sum())
 
     def _instances(self, prefix: list[Step]) -> tuple[InstanceEstimate, ...]:
         """The instances of the MAP plan so far, from the looks of their steps."""
@@ -557,19 +546,7 @@ class OnlineGrounder:
         from grounding.segmentation.feasibility import check_length
 
         s = self._stream
-        if s.n_usable == 0:
-            raise InputFileError("no usable sample (none was finite and on the table)", self.source)
-        raw = FixationProgram(
-            np.array(s.t_s),
-            np.array(s.xy_m).reshape(-1, 2),
-            self.table,
-            self.source,
-            s.n_rows,
-            s.n_missing,
-            s.n_off_table,
-            s.start_s,
-        )
-        check_length(raw, min(self.lengths))
+        check_length(self.as_read(), min(self.lengths))
         self._take(self._prep.flush(), final=True)
         program = FixationProgram(
             np.array(self._t),

@@ -233,3 +233,51 @@ def plot_error_histogram(
     data = _figure_bytes(fig)
     plt.close(fig)
     atomic_write_bytes(path, data)
+
+
+def plot_step_probability(
+    t_s: Sequence[float],
+    step: Sequence[int],
+    step_p: Sequence[float],
+    truth: Sequence[tuple[int, float, float]],
+    path: str | Path,
+    title: str = "",
+) -> None:
+    """The step under way over time, as online grounding reported it, against the truth.
+
+    Args:
+        t_s: each update's time (s).
+        step: the step under way it reported (-1: none yet).
+        step_p: its probability.
+        truth: ``(step, t_start_s, t_end_s)`` of each step's look (labelled or simulated).
+        path: the PNG file (written atomically).
+        title: optional title.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = np.asarray(t_s, dtype=float)
+    fig, (ax, bx) = plt.subplots(
+        2, 1, figsize=(8, 4.8), sharex=True, gridspec_kw={"height_ratios": [2, 1]}
+    )
+    for j, start, end in truth:
+        ax.axvspan(start, end, color="tab:green", alpha=0.15, lw=0)
+        ax.text(0.5 * (start + end), j + 0.35, str(j), ha="center", fontsize=7, color="tab:green")
+    starts = sorted((s, j) for j, s, _ in truth)
+    if starts:
+        true_t = [starts[0][0], *[s for s, _ in starts], t[-1] if t.size else starts[-1][0]]
+        true_j = [-1, *[j for _, j in starts], starts[-1][1]]
+        ax.step(true_t, true_j, where="post", color="tab:green", lw=1, label="truth (look begun)")
+    ax.step(t, step, where="post", color="tab:blue", lw=1.2, label="reported step under way")
+    ax.set_ylabel("step")
+    ax.legend(fontsize=8, frameon=False, loc="upper left")
+    bx.plot(t, step_p, color="tab:orange", lw=1)
+    bx.set_ylim(-0.02, 1.02)
+    bx.set_ylabel("step_p")
+    bx.set_xlabel("time (s)")
+    ax.set_title(title or "online grounding: the step under way")
+    data = _figure_bytes(fig)
+    plt.close(fig)
+    atomic_write_bytes(path, data)

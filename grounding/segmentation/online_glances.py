@@ -23,11 +23,13 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from scipy.special import gammaln
 
 from grounding.errors import InfeasibleSegmentation
 from grounding.segmentation.glances import _graph, _Node
 
 _NEG = -np.inf
+
 
 #: Fixations per block of the kept rows (rows are kept in blocks: no copies as they grow).
 _BLOCK = 1024
@@ -139,6 +141,18 @@ class OnlineGlanceGraph:
         self.preds = np.full((n, width), n, dtype=np.int64)  # n: a -inf sentinel
         for i, v in enumerate(nodes):
             self.preds[i, : len(v.preds)] = v.preds
+        # each node's place in the chain: 0 the look-around before the first item (with
+        # free ends), then the 2L - 1 segments, then the look-around after the last
+        first = 1 if free_ends else 0
+        self.position = np.array(
+            [
+                0 if v.segment == -1 else first + self.num_segments if v.segment == -2
+                else first + v.segment
+                for v in nodes
+            ],
+            dtype=np.float64,
+        )  # fmt: skip
+        self.places = first + self.num_segments + (1 if free_ends else 0)
         self.initial = np.array([v.initial for v in nodes])
         self.final = np.array([v.final for v in nodes])
         self.head = np.array(
@@ -288,14 +302,39 @@ class OnlineGlanceGraph:
         """
         return self.acc_max + self.c, self.acc_sum + self.c
 
-    def node_posterior(self) -> np.ndarray:
-        """``P(the current fixation is in node i | the fixations so far)``, shape ``(nodes,)``."""
-        _, total = self.open_scores()
-        top = float(total.max())
-        if top == _NEG:
-            return np.zeros(self.width)
-        w = np.exp(total - top)
-        return np.asarray(w / w.sum())
+    def log_completions(self, reached: float) -> np.ndarray:
+        """Per node, the log number of ways the rest of the chain fits the rest of the stream.
+
+        The uniform prior over segmentations weighs a path so far by the number of
+        segmentations that complete it: the ``r`` segments after its node placed in the
+        samples still to come. How many are to come is unknown until the end; it is
+        taken as the demonstration keeps its pace: the samples so far per chain place
+        ``reached``, for each place still to come. Shape ``(nodes,)``.
+        """
+        n = float(len(self.t_s))
+        r = self.places - 1 - self.position
+        free = np.maximum((self.places - 1 - reached) * n / (reached + 1.0), r)
+        return np.asarray(gammaln(free + 1.0) - gammaln(r + 1.0) - gammaln(free - r + 1.0))
+
+    def node_posterior(self, rounds: int = 2) -> np.ndarray:
+        """``P(the current fixation is in node i | the fixations so far)``, shape ``(nodes,)``.
+
+        The forward sums of the paths inside each node, times their completions
+        (:meth:`log_completions`) at the pace of the chain place the posterior expects:
+        from the best path's place, ``rounds`` times.
+        """
+        best, total = self.open_scores()
+        reached = float(self.position[int(np.argmax(best))])
+        post = np.zeros(self.width)
+        for _ in range(rounds):
+            weighed = total + self.log_completions(reached)
+            top = float(weighed.max())
+            if top == _NEG:
+                return np.zeros(self.width)
+            w = np.exp(weighed - top)
+            post = w / w.sum()
+            reached = float(post @ self.position)
+        return np.asarray(post)
 
     def _trace(self, node_i: int, end: int, limit: int) -> list[tuple[int, int, int]]:
         """The best path ending in ``node_i`` at ``end`` (its start at most ``limit``)."""
@@ -315,13 +354,16 @@ class OnlineGlanceGraph:
         path.reverse()
         return path
 
-    def open_path(self) -> list[tuple[int, int, int]]:
+    def open_path(self, among: np.ndarray | None = None) -> list[tuple[int, int, int]]:
         """The MAP path of the fixations so far, as ``(node, start, end)`` triples.
 
-        From the node whose best open path scores highest; its last node is still
-        going on (``end`` is the current fixation).
+        From the node whose best open path scores highest (among the nodes ``among``,
+        a boolean mask, if given); its last node is still going on (``end`` is the
+        current fixation).
         """
         best, _ = self.open_scores()
+        if among is not None:
+            best = np.where(among, best, _NEG)
         node_i = int(np.argmax(best))
         end = len(self.t_s) - 1
         return self._trace(node_i, end, end)

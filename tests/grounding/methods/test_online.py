@@ -108,7 +108,11 @@ def test_end_of_stream_is_the_offline_grounding(
     # at the end of the stream: the despike rounds' window, the open bin)
     held = OnlinePreparation(ROBUST.resample_hz, ROBUST.despike).delay + 1
     assert len(updates) == len(prepare(program, ROBUST)) - held - WEIGHT_SAMPLES + 1
-    assert updates[-1].prefix == tuple(str(s) for s in offline.plan)
+    # the last estimate, 0.3 s before the end, is the offline plan so far (its last look
+    # may not have been recognised yet)
+    prefix = updates[-1].prefix
+    assert len(prefix) >= len(offline.plan) - 1
+    assert prefix == tuple(str(s) for s in offline.plan[: len(prefix)])
     for u in updates:
         assert 0.0 <= u.step_p <= 1.0
         assert u.step_text == (u.prefix[u.step] if u.step >= 0 else None)
