@@ -76,6 +76,7 @@ nav:
       - Installing: guide/installing.md
       - Writing a task: guide/tasks.md
       - Grounding a demonstration: guide/grounding.md
+      - Grounding while the person works: guide/live.md
       - Importing recordings: guide/importing.md
       - 3D gaze from the scene video: guide/gaze3d.md
       - Learning appearance: guide/appearance.md
