@@ -44,7 +44,7 @@ from grounding.methods.exact_pass import ground_segmented
 from grounding.methods.step_segments import roles_by_step, segment_length
 from grounding.model.instances import SegmentSummary, instance_keys, key_name
 from grounding.model.likelihood import PairLogLik, pair_loglik, per_second, per_second_weight
-from grounding.model.online_preparation import OnlinePreparation, Sample
+from grounding.model.online_preparation import OnlinePreparation
 from grounding.model.params import ROBUST, ModelParams
 from grounding.model.plan_protocol import PlanSet, Step
 from grounding.posterior.grounding_result import Grounding
@@ -279,8 +279,13 @@ class OnlineGrounder:
             raise GroundingError(err.template, source, parameter=err.parameter) from err
         self._prep = OnlinePreparation(params.resample_hz, params.despike)
         self._stream = _Stream()
-        self._t: list[float] = []  # prepared samples
+        # the samples in the filters: the final ones, then those the despike rounds
+        # have not decided yet (numbered as binned; each with the filters' state before it)
+        self._t: list[float] = []
         self._xy: list[tuple[float, float]] = []
+        self._ids: list[int] = []
+        self._confirmed = 0
+        self._snapshots: dict[int, dict[int, tuple[object, ...]]] = {}
         self._weight: float | None = None
         self._filters: dict[int, OnlineGlanceGraph] = {}
         self._fed = 0  # prepared samples in the filters
@@ -323,15 +328,49 @@ class OnlineGrounder:
         s.n_usable += 1
         s.t_s.append(t_s)
         s.xy_m.append((x_m, y_m))
-        if not self._take(self._prep.push(t_s, x_m, y_m), final=False):
+        self._prep.push(t_s, x_m, y_m)
+        if not self._take(final=False):
             return None
         return self._estimate(t_s, began)
 
-    def _take(self, samples: list[Sample], final: bool) -> bool:
-        """Add prepared samples to the filters; whether any went in."""
-        for t, x, y in samples:
+    def _take(self, final: bool) -> bool:
+        """Take what the preparation decided; whether the filters moved.
+
+        Each binned sample goes into the filters at once (a snapshot of them kept
+        before it); when the despike rounds drop one, the filters go back to the
+        snapshot before it and take the samples after it again, so that they hold the
+        final samples only, as if those alone had come.
+        """
+        prep = self._prep
+        for number, (t, x, y) in prep.binned:
             self._t.append(t)
             self._xy.append((x, y))
+            self._ids.append(number)
+        dropped: list[int] = []  # positions of spikes
+        p = self._confirmed
+        for number in prep.final_ids:
+            while self._ids[p] != number:
+                dropped.append(p)
+                p += 1
+            p += 1
+        moved = False
+        if dropped:
+            first = dropped[0]
+            if first < self._fed:  # undo the filters from the first spike on
+                state = self._snapshots[self._ids[first]]
+                for length, f in self._filters.items():
+                    f.restore(state[length])
+                self._fed = first
+                kept = [j for j, look in enumerate(self._looks) if look.bounds[1] < first]
+                self._looks = self._looks[: len(kept)]
+                self.plans.truncate(min(len(kept), self.plans.done))
+                moved = True
+            for q in reversed(dropped):
+                self._snapshots.pop(self._ids[q], None)
+                del self._t[q], self._xy[q], self._ids[q]
+        for q in range(self._confirmed, p - len(dropped)):
+            self._snapshots.pop(self._ids[q], None)
+        self._confirmed = p - len(dropped)
         if self._weight is None:
             if len(self._t) < WEIGHT_SAMPLES and not final:
                 return False
@@ -341,11 +380,15 @@ class OnlineGrounder:
             self._filters = {n: self._filter(n, self._stream.start_s) for n in self.lengths}
             nodes = self._filters[self.length].nodes
             self._node_step = np.array([_step_of(v.segment, self.length) for v in nodes])
-        before = self._fed
         while self._fed < len(self._t):
+            if self._fed >= self._confirmed:  # provisional: it may be undone
+                self._snapshots[self._ids[self._fed]] = {
+                    length: f.snapshot() for length, f in self._filters.items()
+                }
             self._push(self._fed)
             self._fed += 1
-        return self._fed > before
+            moved = True
+        return moved
 
     def _filter(self, length: int, t0_s: float) -> OnlineGlanceGraph:
         seg = self.params.segmentation
@@ -547,7 +590,9 @@ class OnlineGrounder:
 
         s = self._stream
         check_length(self.as_read(), min(self.lengths))
-        self._take(self._prep.flush(), final=True)
+        self._prep.flush()
+        self._take(final=True)
+        assert self._confirmed == self._fed == len(self._t)
         program = FixationProgram(
             np.array(self._t),
             np.array(self._xy).reshape(-1, 2),

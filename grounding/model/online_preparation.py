@@ -22,6 +22,9 @@ from grounding.model.preparation import DESPIKE_ROUNDS
 #: One prepared sample: time (s), x and y (m).
 Sample = tuple[float, float, float]
 
+#: What the binning and despike rounds pass on: a sample, with its number after it.
+_Row = tuple[float, ...]
+
 #: The despike test's defaults (:func:`grounding.model.despike.spike_mask`).
 _WINDOW = 6
 _JUMP_M = 0.05
@@ -46,9 +49,9 @@ class _DespikeRound:
     def __init__(self, window: int = _WINDOW) -> None:
         self.window = window
         self.seen = 0  # samples of this round's input so far
-        self.buffer: deque[Sample] = deque(maxlen=2 * window + 1)
+        self.buffer: deque[_Row] = deque(maxlen=2 * window + 1)
 
-    def push(self, sample: Sample) -> list[Sample]:
+    def push(self, sample: _Row) -> list[_Row]:
         """Add one sample; return the samples now decided to be kept (0 or 1)."""
         self.buffer.append(sample)
         self.seen += 1
@@ -70,7 +73,7 @@ class _DespikeRound:
         )
         return [] if spike else [mid]
 
-    def flush(self) -> list[Sample]:
+    def flush(self) -> list[_Row]:
         """The end of the stream: the undecided samples (the last ``window``) are kept."""
         w = self.window
         undecided = min(self.seen, w)
@@ -121,36 +124,60 @@ class OnlinePreparation:
     returns the prepared samples that are now final. :meth:`flush` ends the stream.
     Together they give exactly the samples
     :func:`~grounding.model.preparation.prepare` keeps, bit for bit.
+
+    A consumer that cannot wait for the despike rounds takes each binned sample as it
+    comes (:attr:`binned`, numbered in order) and, later, which of them are final
+    (:attr:`final_ids`): the numbers it did not get back were spikes.
+
+    Attributes:
+        binned: the samples the last :meth:`push` or :meth:`flush` binned, as
+            ``(number, sample)``, before despiking.
+        final_ids: the numbers of the samples the last call returned as final.
     """
 
     def __init__(self, resample_hz: float | None, despike: bool) -> None:
         self._binner = _Binner(resample_hz) if resample_hz is not None else None
         self._rounds = [_DespikeRound() for _ in range(DESPIKE_ROUNDS)] if despike else []
+        self._count = 0
+        self.binned: list[tuple[int, Sample]] = []
+        self.final_ids: list[int] = []
 
     @property
     def delay(self) -> int:
         """How many prepared samples a sample waits for before it is final."""
         return sum(r.window for r in self._rounds)
 
-    def _through(self, samples: list[Sample], first_round: int) -> list[Sample]:
+    def _through(self, samples: list[_Row], first_round: int) -> list[_Row]:
         for r in self._rounds[first_round:]:
-            out: list[Sample] = []
+            out: list[_Row] = []
             for s in samples:
                 out.extend(r.push(s))
             samples = out
         return samples
 
+    def _tag(self, samples: list[Sample]) -> list[_Row]:
+        tagged: list[_Row] = []
+        for t, x, y in samples:
+            tagged.append((t, x, y, self._count))
+            self._count += 1
+        self.binned = [(int(s[3]), (s[0], s[1], s[2])) for s in tagged]
+        return tagged
+
+    def _final(self, tagged: list[_Row]) -> list[Sample]:
+        self.final_ids = [int(s[3]) for s in tagged]
+        return [(s[0], s[1], s[2]) for s in tagged]
+
     def push(self, t_s: float, x_m: float, y_m: float) -> list[Sample]:
         """Add one usable sample; return the prepared samples now final (time order)."""
         sample = (t_s, x_m, y_m)
         binned = self._binner.push(sample) if self._binner is not None else [sample]
-        return self._through(binned, 0)
+        return self._final(self._through(self._tag(binned), 0))
 
     def flush(self) -> list[Sample]:
         """End the stream: every prepared sample not yet returned, in time order."""
-        pending = self._binner.close() if self._binner is not None else []
+        pending = self._tag(self._binner.close() if self._binner is not None else [])
         out = self._through(pending, 0)
         for i, r in enumerate(self._rounds):
             # what round i still holds is kept; it goes through the rounds after it
             out.extend(self._through(r.flush(), i + 1))
-        return out
+        return self._final(out)

@@ -292,6 +292,31 @@ class OnlineGlanceGraph:
         self.end_cnt[:n] = end_cnt
         self.kept_end_max.append(end_max)
 
+    def snapshot(self) -> tuple[object, ...]:
+        """The filter's state now, to :meth:`restore` (a sample pushed after it is undone)."""
+        return (
+            len(self.t_s), self.c, self.acc_max, self.acc_sum, self.acc_cnt,
+            self.end_max.copy(), self.end_sum.copy(), self.end_cnt.copy(), self.arg,
+            list(self._latest_ptr),
+        )  # fmt: skip
+
+    def restore(self, state: tuple[object, ...]) -> None:
+        """Go back to a :meth:`snapshot`: the samples pushed since are forgotten."""
+        n, c, acc_max, acc_sum, acc_cnt, end_max, end_sum, end_cnt, arg, ptr = state
+        assert isinstance(n, int) and isinstance(ptr, list)
+        del self.t_s[n:]
+        for rows in (
+            self.kept_acc_max, self.kept_acc_sum, self.kept_acc_cnt, self.kept_end_max,
+            self.kept_arg, self.kept_enters,
+        ):  # fmt: skip
+            rows.n = n
+        for latest in self.latest:
+            latest.rows.n = n
+        self._latest_ptr = list(ptr)
+        self.c, self.acc_max, self.acc_sum, self.acc_cnt = c, acc_max, acc_sum, acc_cnt  # type: ignore[assignment]
+        self.end_max, self.end_sum, self.end_cnt = end_max, end_sum, end_cnt  # type: ignore[assignment]
+        self.arg = arg  # type: ignore[assignment]
+
     # -- estimates -------------------------------------------------------------------
 
     def open_scores(self) -> tuple[np.ndarray, np.ndarray]:

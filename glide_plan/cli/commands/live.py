@@ -92,7 +92,7 @@ def live(
     import sys
 
     from glide_plan.jobs.ground_demo import write_grounded
-    from glide_plan.jobs.live import run_live
+    from glide_plan.jobs.ground_live import run_live
     from glide_plan.task.loading import load_task
     from perception.fixations import stream
 

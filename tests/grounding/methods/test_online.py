@@ -23,6 +23,7 @@ from grounding.model.online_preparation import OnlinePreparation
 from grounding.model.params import ROBUST, with_values
 from grounding.model.plan_protocol import PlanSet
 from grounding.model.preparation import prepare
+from grounding.model.resample import resample
 from perception.errors import InputFileError, OptionError
 from perception.fixations.program import FixationProgram
 from perception.geometry.table import CircleTable
@@ -104,10 +105,11 @@ def test_end_of_stream_is_the_offline_grounding(
     for key, belief in offline.instances.items():
         assert np.linalg.norm(final.instances[key].mean_m - belief.mean_m) < 0.01
     assert final.log_evidence == pytest.approx(offline.log_evidence, abs=1e-6)
-    # one update per prepared sample once the filters run (the last few are final only
-    # at the end of the stream: the despike rounds' window, the open bin)
-    held = OnlinePreparation(ROBUST.resample_hz, ROBUST.despike).delay + 1
-    assert len(updates) == len(prepare(program, ROBUST)) - held - WEIGHT_SAMPLES + 1
+    # one update per binned sample once the filters run (before the despike rounds
+    # decide it; the last interval is closed at the end of the stream only)
+    assert ROBUST.resample_hz is not None
+    binned = len(resample(program, ROBUST.resample_hz))
+    assert len(updates) == binned - 1 - WEIGHT_SAMPLES + 1
     # the last estimate, 0.3 s before the end, is the offline plan so far (its last look
     # may not have been recognised yet)
     prefix = updates[-1].prefix
