@@ -4,8 +4,9 @@
 the person works, and keeps:
 
 1. the program inference runs on, prepared as it comes
-   (:mod:`grounding.model.online_preparation`: the same samples as offline, each final a
-   fixed number of prepared samples after it arrived);
+   (:mod:`grounding.model.online_preparation`: the same samples as offline); each
+   binned sample goes into the filters at once, and when the despike rounds drop it
+   (0.3 s later) the filters go back to a snapshot taken before it;
 2. per plan length, a forward filter over the segment graph with glances
    (:mod:`grounding.segmentation.online_glances`): each prepared sample costs
    ``O(nodes)``, whatever the recording's length;
@@ -13,11 +14,14 @@ the person works, and keeps:
    advanced by one layer when a step's look is known, and redone from the first look
    whose bounds changed.
 
-What it reports (an :class:`Update` per prepared sample) is smoothed: the MAP path
-through every sample so far, traced back in one step per segment, gives the looks of
-the steps so far (the last one provisional while it goes on); the step under way is
-read on that path ``lag_s`` before the newest prepared sample (a fixed-lag smoother:
-``lag_s = 0`` is the filter's own MAP estimate). :meth:`OnlineGrounder.finish` ends the
+What it reports (an :class:`Update` per prepared sample): the step under way is the
+most probable one under the forward sums, each node's weighed by the number of
+segmentations that can still complete it (the rest of the demonstration taken to go
+on at its pace so far: an approximation, as the end is not known yet); the looks of
+the steps so far come from the MAP path through every sample so far that is inside
+that step, traced back in one step per segment (a smoother: the looks are revised as
+samples come); with ``lag_s`` the step is read on that path ``lag_s`` before the newest
+sample (a fixed-lag estimate). :meth:`OnlineGrounder.finish` ends the
 stream and returns the :class:`~grounding.posterior.grounding_result.Grounding` of the
 offline exact pass (:func:`~grounding.methods.exact.ground_exact`): the filters' own
 MAP segmentations and evidence go through the same plan posterior, so the plan and
@@ -107,8 +111,8 @@ class Update:
 
     Attributes:
         t_s: the newest sample fed (s).
-        at_s: the time the step estimate is about: the newest prepared sample, less
-            the smoother's lag (s).
+        at_s: the time the step estimate is about: the newest sample in the filters
+            (binned, not yet despiked), less the lag (s).
         step: the step under way (index in the plan; -1: none begun yet).
         step_text: its ``(action object location)`` on the MAP plan so far.
         step_p: ``P(step under way) * P(that text | the looks so far)``.
