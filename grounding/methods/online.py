@@ -223,6 +223,7 @@ class _Look:
     var_m2: float
     n_eff: float
     weight: float
+    going_on: bool
 
 
 @dataclass
@@ -464,7 +465,7 @@ class OnlineGrounder:
         second = w @ (xy**2) / max(n, 1e-12)
         var = max(float((second - mean**2).mean()), 0.0)
         v = self.params.instances.revisit_sigma_m**2 + var / max(n, 1.0)
-        return _Look((a, b), mean, var, n, 1.0 / v)
+        return _Look((a, b), mean, var, n, 1.0 / v, going_on)
 
     def _evidence(self) -> GroupEvidence:
         m = len(self._looks)
@@ -511,7 +512,7 @@ class OnlineGrounder:
             (
                 j
                 for j, (old, new) in enumerate(zip(self._looks, looks, strict=False))
-                if old.bounds != new
+                if old.bounds != new or old.going_on != (last_segment == 2 * j)
             ),
             min(len(self._looks), len(looks)),
         )
