@@ -69,6 +69,7 @@ def test_replay_writes_updates_and_the_grounded_plan(
     assert json.loads(grounded.read_text()) == json.loads(offline.read_text())
 
 
+@pytest.mark.slow  # two more live runs of the demo (about 2.5 s)
 def test_stdin_and_follow_give_the_replayed_updates(
     demo: Path, replayed: tuple[Path, Path, str], tmp_path: Path
 ) -> None:
