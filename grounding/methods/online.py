@@ -297,6 +297,7 @@ class OnlineGrounder:
         self._looks: list[_Look] = []
         self._bonus_roles: dict[int, list[str] | None] = {}
         self.recomputed = False  # the end segmented offline (see finish)
+        self.undone = 0  # times the filters went back past a sample the despike dropped
         self._groups_of: tuple[tuple[Step, ...], dict[tuple[str, int], list[int]]] = ((), {})
         self._node_step = np.zeros(0, dtype=np.int64)  # each filter node's step
 
@@ -362,6 +363,7 @@ class OnlineGrounder:
         if dropped:
             first = dropped[0]
             if first < self._fed:  # undo the filters from the first spike on
+                self.undone += 1
                 state = self._snapshots[self._ids[first]]
                 for length, f in self._filters.items():
                     f.restore(state[length])

@@ -99,6 +99,8 @@ def test_end_of_stream_is_the_offline_grounding(
     online, updates = _fed(graph, rows)
     final = online.finish()
     assert not online.recomputed  # the filters' own segmentation, not an offline one
+    if problem == "tower-3":  # spikes dropped after they went in: the filters went back
+        assert online.undone > 0
     assert final.plan == offline.plan
     assert np.array_equal(final.step_bounds, offline.step_bounds)
     assert final.instances.keys() == offline.instances.keys()
