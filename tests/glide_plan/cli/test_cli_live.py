@@ -59,8 +59,14 @@ def test_replay_writes_updates_and_the_grounded_plan(
         "t_s", "at_s", "step", "step_text", "step_p", "prefix", "instances", "next_target",
         "compute_ms",
     }  # fmt: skip
-    assert last["step"] == 5 and last["next_target"] is None and len(last["prefix"]) == 6
     assert all(u["t_s"] >= u["at_s"] for u in updates)
+    final = json.loads(grounded.read_text())
+    final_steps = [f"({s['action']} {s['object']} {s['location']})" for s in final["plan"]["steps"]]
+    # every reported prefix is a plan's start; by the stream's end the step under way is
+    # the last step or, while the last look is still open, the one before it
+    assert all(len(u["prefix"]) == u["step"] + 1 for u in updates)
+    assert last["prefix"] == final_steps[: len(last["prefix"])]
+    assert last["step"] in (len(final_steps) - 2, len(final_steps) - 1)
     offline = tmp_path / "ground.json"
     done = run_glide(
         "ground", demo / "fixations.csv", "-p", TOWER3, "--table-radius", "0.6", "--out", offline
