@@ -66,7 +66,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "view": (
         "glide_plan.cli.commands.view",
-        "Write a demonstration as an MCAP file for Foxglove: gaze, steps, instances, targets.",
+        "Show a demonstration in Foxglove: gaze, steps, instances, targets, scene video.",
     ),
     "domains": (
         "glide_plan.cli.commands.domains",

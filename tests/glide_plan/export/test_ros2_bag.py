@@ -27,7 +27,7 @@ CASES = {
     "mcap-humble-moved-table": (
         "mcap",
         "humble",
-        ("--table-pose", "0.3,-0.2,0.75,30", "--frame-id", "base_link"),
+        ("--table-pose", "0.02,-0.01,0.75,30", "--frame-id", "base_link"),
     ),
 }
 Decoded = dict[str, list[tuple[int, str, dict[str, Any]]]]
