@@ -407,19 +407,26 @@ def _source_xy(
 ) -> np.ndarray:
     """Where a moving step's object lies before it: on top of its source, in the table frame.
 
+    The source's grounded instance, else its known place (the grounded plan's
+    ``parameters.known_places``).
+
     Raises:
-        ExecutorError: neither the object nor its source was grounded.
+        ExecutorError: neither the object nor its source was grounded or known.
     """
     source = step.source
     if source in state.xy_m:  # the source is an object, or holds one the robot put there
         return np.asarray(state.xy_m[source])
     start = grounded.instances.get(source)
-    if start is None:
-        raise ExecutorError(
-            f"step {step.index} {text}: where '{step.object}' lies before the step is "
-            f"unknown: the person looked at neither it nor its source '{source}'"
-        )
-    return np.asarray(start.mean)
+    if start is not None:
+        return np.asarray(start.mean)
+    known = (grounded.parameters.get("known_places") or {}).get(source)
+    if known is not None:  # a fixed source the grounding knew the place of (--places)
+        return np.asarray(known["xy_m"], dtype=float)
+    raise ExecutorError(
+        f"step {step.index} {text}: where '{step.object}' lies before the step is "
+        f"unknown: the person looked at neither it nor its source '{source}', and no "
+        f"known place gives '{source}' (glide ground --places)"
+    )
 
 
 def _bin_spot(

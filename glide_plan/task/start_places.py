@@ -103,7 +103,10 @@ def start_places(strips: StripsTask) -> dict[str, StartPlace]:
 
 
 def fixed_locations(plan_set: PlanSet) -> list[str]:
-    """Locations some step of the plan set puts something at and no step moves, sorted."""
+    """Locations steps put things at or take them from, that no step moves, sorted.
+
+    A one-action move's source (``tray`` in ``(move cup-1 tray seat-1)``) counts.
+    """
     looked: set[str] = set()
     moved: set[str] = set()
     seen = {plan_set.root}
@@ -114,6 +117,8 @@ def fixed_locations(plan_set: PlanSet) -> list[str]:
             for step, child in plan_set.successors(node):
                 if step.looks_at == "location" and step.location:
                     looked.add(step.location)
+                if step.source:
+                    looked.add(step.source)
                 if step.moves:
                     moved.add(step.object)
                 if child not in seen:

@@ -170,7 +170,11 @@ def places_path(problem: str | Path) -> Path | None:
 
 
 def plan_set_symbols(plan_set: PlanSet) -> tuple[set[str], set[str]]:
-    """The symbols the plan set's steps look at, and those its steps move."""
+    """The symbols the plan set's steps look at or take from, and those its steps move.
+
+    A one-action move's source (``tray`` in ``(move cup-1 tray seat-1)``) counts as used:
+    its known place is where the robot finds the object the person never looked at.
+    """
     looked: set[str] = set()
     moved: set[str] = set()
     seen = {plan_set.root}
@@ -180,6 +184,8 @@ def plan_set_symbols(plan_set: PlanSet) -> tuple[set[str], set[str]]:
         for node in frontier:
             for step, child in plan_set.successors(node):
                 looked.add(step.item)
+                if step.source:
+                    looked.add(step.source)
                 if step.moves:
                     moved.add(step.object)
                 if child not in seen:

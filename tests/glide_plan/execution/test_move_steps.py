@@ -81,7 +81,31 @@ def test_a_move_from_a_place_nobody_looked_at_is_refused(tmp_path: Path) -> None
     assert str(err.value) == (
         f"step {tray['index']} (move {tray['object']} {tray['location']}): where "
         f"'{tray['object']}' lies before the step is unknown: the person looked at neither "
-        "it nor its source 'tray'"
+        "it nor its source 'tray', and no known place gives 'tray' (glide ground --places)"
+    )
+
+
+def test_a_move_from_a_fixed_place_is_picked_at_its_known_place(tmp_path: Path) -> None:
+    """simulate --places writes the tray's place too; ground --places carries it to the robot."""
+    domain, prob = _task_folder(tmp_path, "set-table")
+    demos = tmp_path / "demos"
+    args = ["-d", str(domain), "-p", str(prob), "--table-radius", "0.6"]
+    done = run_glide("simulate", *args, "--out", str(demos), "--seed", "1", "--places")
+    assert done.returncode == 0, done.stderr
+    places = demos / "places.toml"
+    assert "[tray]" in places.read_text()
+    out = tmp_path / "grounded.json"
+    ground = ("ground", str(demos / "fixations.csv"), *args, "--places", str(places))
+    done = run_glide(*ground, "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    grounded = read_grounded(out)
+    assert "tray" not in grounded.instances  # nobody looked at it
+    plan = make_targets(grounded)
+    tray_step = next(s for s in grounded.plan.steps if s.source == "tray")
+    pick = next(t for t in plan.targets if t.step == tray_step.index and t.kind == "pick")
+    scene = json.loads((demos / "scene.json").read_text())
+    assert (pick.pose.pose.position.x, pick.pose.pose.position.y) == pytest.approx(
+        scene["locations"]["tray"], abs=1e-5
     )
 
 
