@@ -182,11 +182,26 @@ def _parse(domain_path: Path, problem_path: Path | None) -> object:
     problem_text = None if problem_path is None else _read_text(problem_path, "problem")
     if problem_text is not None:
         problem_text = _initialise_total_cost(problem_text)
+    moved: set[str] = set()
     try:
-        reader = PDDLReader(reader_environment())
-        with warnings.catch_warnings():  # a name shared with an action: checked below
-            warnings.filterwarnings("ignore", message="Name .* already defined")
-            problem = reader.parse_problem_string(domain_text, problem_text)
+        while True:
+            reader = PDDLReader(reader_environment())
+            try:
+                with warnings.catch_warnings():  # a name shared with an action: checked below
+                    warnings.filterwarnings("ignore", message="Name .* already defined")
+                    problem = reader.parse_problem_string(domain_text, problem_text)
+                break
+            except SyntaxError as err:
+                # a domain naming one of the problem's objects, as IPC's tyreworld names
+                # `wrench`: read as a constant of the domain, as Fast Downward reads it
+                name = _invalid_name(err)
+                if problem_text is None or name is None or name in moved:
+                    raise
+                rewritten = _object_as_constant(domain_text, problem_text, name)
+                if rewritten is None:
+                    raise
+                domain_text, problem_text = rewritten
+                moved.add(name)
     except pyparsing.ParseBaseException as err:
         raise PDDLError(f"syntax error at {_syntax_message(err)}", blamed) from err
     except RecursionError as err:
@@ -226,6 +241,77 @@ def _parse(domain_path: Path, problem_path: Path | None) -> object:
 _METRIC_TOTAL_COST = re.compile(r"\(\s*:metric\s+minimize\s+\(\s*total-cost\s*\)\s*\)", re.I)
 _TOTAL_COST_VALUE = re.compile(r"\(\s*=\s*\(\s*total-cost\s*\)", re.I)
 _INIT = re.compile(r"\(\s*:init\b", re.I)
+
+
+_INVALID_NAME = re.compile(r"Found invalid expression: ([^\s.,()]+)")
+_OBJECTS = re.compile(r"\(\s*:objects\b", re.I)
+_CONSTANTS = re.compile(r"\(\s*:constants\b", re.I)
+_PREDICATES = re.compile(r"\(\s*:predicates\b", re.I)
+
+
+def _invalid_name(err: Exception) -> str | None:
+    """The name unified-planning's reader could not resolve, if that is the error."""
+    found = _INVALID_NAME.search(str(getattr(err, "msg", None) or err))
+    return found.group(1) if found else None
+
+
+def _closing(code: str, start: int) -> int:
+    """The index of the parenthesis closing the one at ``start``."""
+    depth = 0
+    for i in range(start, len(code)):
+        if code[i] == "(":
+            depth += 1
+        elif code[i] == ")":
+            depth -= 1
+            if depth == 0:
+                return i
+    return len(code)
+
+
+def _object_as_constant(domain_text: str, problem_text: str, name: str) -> tuple[str, str] | None:
+    """Both texts with the problem's object ``name`` moved into the domain's constants.
+
+    ``None`` when the problem declares no such object. The problem keeps its line and
+    column numbers (the name is blanked); the domain gains the constant on the line of
+    its ``(:constants`` or ``(:predicates``.
+    """
+    code = _COMMENT.sub(lambda m: " " * len(m.group()), problem_text)
+    section = _OBJECTS.search(code)
+    if section is None:
+        return None
+    end = _closing(code, section.start())
+    tokens = re.findall(r"[^\s()]+", code[section.end() : end])
+    typed: list[tuple[str, str]] = []
+    pending: list[str] = []
+    i = 0
+    while i < len(tokens):
+        if tokens[i] == "-" and i + 1 < len(tokens):
+            typed += [(n, tokens[i + 1]) for n in pending]
+            pending, i = [], i + 2
+            continue
+        pending.append(tokens[i])
+        i += 1
+    typed += [(n, "object") for n in pending]
+    kinds = [k for n, k in typed if n.lower() == name.lower()]
+    if not kinds or kinds[0].startswith("("):
+        return None
+    kind = kinds[0]
+    kept = " ".join(f"{n} - {k}" for n, k in typed if n.lower() != name.lower())
+    lines = code[section.end() : end].count("\n")  # keep the problem's line numbers
+    body = " " + kept + "\n" * lines
+    problem_text = problem_text[: section.end()] + body + problem_text[end:]
+    domain_code = _COMMENT.sub(lambda m: " " * len(m.group()), domain_text)
+    anchor = _CONSTANTS.search(domain_code)
+    if anchor is not None:
+        at = anchor.end()
+        domain_text = f"{domain_text[:at]} {name} - {kind}{domain_text[at:]}"
+    else:
+        anchor = _PREDICATES.search(domain_code)
+        if anchor is None:
+            return None
+        at = anchor.start()
+        domain_text = f"{domain_text[:at]}(:constants {name} - {kind}) {domain_text[at:]}"
+    return domain_text, problem_text
 
 
 def _initialise_total_cost(problem_text: str) -> str:

@@ -90,6 +90,7 @@ CASES = [
     "costs",
     "partial-costs",
     "implicit",
+    "borrowed",
     "unused",
     "clash",
 ]
