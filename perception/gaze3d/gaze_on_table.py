@@ -23,6 +23,7 @@ from perception.gaze3d.head_pose import (
     DEFAULT_MAX_REPROJ_PX,
     NO_TAGS,
     REJECTED,
+    TRACKED,
     FramePoses,
     GazePoses,
     estimate_frame_poses,
@@ -31,6 +32,7 @@ from perception.gaze3d.head_pose import (
 from perception.gaze3d.markers import TagLayout
 from perception.gaze3d.scene_video import SceneVideo
 from perception.gaze3d.slam_poses import SlamTrajectory, fill_from_slam
+from perception.gaze3d.table_tracking import TrackingOptions
 from perception.geometry.camera import CameraModel
 from perception.geometry.raycast import cast_to_table
 
@@ -48,12 +50,15 @@ class GazeOnTableOptions:
     """Settings of the mapping.
 
     Attributes:
-        max_gap_frames: longest run of frames without a tag pose that is bridged.
+        max_gap_frames: longest run of frames without a pose that is bridged.
         max_reproj_px: gate on a frame's RMS reprojection error (pixels of the video).
+        tracking: gates of the poses tracked on the table's texture between tag
+            sightings; None: tag poses only.
     """
 
     max_gap_frames: int = DEFAULT_MAX_GAP_FRAMES
     max_reproj_px: float = DEFAULT_MAX_REPROJ_PX
+    tracking: TrackingOptions | None = field(default_factory=TrackingOptions)
 
 
 @dataclass(frozen=True)
@@ -86,10 +91,21 @@ class TableGaze:
         """The per-sample diagnostics file (see :data:`DIAGNOSTICS_FILE`).
 
         Columns: ``t`` (s), ``x,y`` (m, empty unless placed), ``status``, ``pose``
-        (``tags``, ``bridged``, ``slam`` or ``none``), ``frame`` (nearest video frame,
-        -1 outside), ``tags_seen``, ``reproj_px`` (empty without a fit), ``gap_frames``.
+        (``tags``, ``tracked``, ``bridged``, ``slam`` or ``none``), ``frame`` (nearest
+        video frame, -1 outside), ``tags_seen``, ``reproj_px`` (the nearest frame's fit,
+        tags or tracked; empty without one), ``gap_frames``, ``frame_pose`` (how the
+        nearest frame was posed: ``tags``, ``tracked`` or ``dropped``) and ``inliers``
+        (its table-texture matches when tracked, else 0).
         """
-        lines = ["t,x,y,status,pose,frame,tags_seen,reproj_px,gap_frames"]
+        lines = ["t,x,y,status,pose,frame,tags_seen,reproj_px,gap_frames,frame_pose,inliers"]
+        near = self.poses.frame_index
+        inside = near >= 0
+        how = np.full(self.t_s.shape[0], "dropped", dtype=object)
+        how[inside] = np.array(["tags", "dropped", "dropped", "tracked"])[
+            self.frames.status[near[inside]]
+        ]
+        n_in = np.zeros(self.t_s.shape[0], dtype=np.int64)
+        n_in[inside] = self.frames.inliers[near[inside]]
         for i in range(self.t_s.shape[0]):
             x, y = self.table_xy_m[i]
             xy = f"{x:.5f},{y:.5f}" if self.placed[i] else ","
@@ -97,7 +113,8 @@ class TableGaze:
             lines.append(
                 f"{self.t_s[i]:.4f},{xy},{self.status[i]},{self.poses.source[i]},"
                 f"{self.poses.frame_index[i]},{self.n_tags[i]},"
-                f"{'' if not np.isfinite(err) else f'{err:.3f}'},{self.poses.gap_frames[i]}"
+                f"{'' if not np.isfinite(err) else f'{err:.3f}'},{self.poses.gap_frames[i]},"
+                f"{how[i]},{n_in[i]}"
             )
         return "\n".join(lines) + "\n"
 
@@ -161,7 +178,7 @@ def map_gaze_to_table(
     rays = np.asarray(rays_camera, dtype=np.float64).reshape(-1, 3)
     frame_t = np.asarray(frame_t_s, dtype=np.float64)
     frame_poses = estimate_frame_poses(
-        frames, frame_t, layout, camera, opts.max_reproj_px, progress
+        frames, frame_t, layout, camera, opts.max_reproj_px, progress, opts.tracking
     )
     gaze_poses = poses_at(t, frame_poses, opts.max_gap_frames)
     if slam is not None:
@@ -184,9 +201,12 @@ def map_gaze_to_table(
     counts |= {
         "frames": int(frame_poses.t_s.shape[0]),
         "frames with a pose": int(frame_poses.has_pose.sum()),
+        "frames posed by tags": int(frame_poses.has_tag_pose.sum()),
+        "frames tracked": int((frame_poses.status == TRACKED).sum()),
         "frames without a known tag": int((frame_poses.status == NO_TAGS).sum()),
         "frames refused by the reprojection gate": int((frame_poses.status == REJECTED).sum()),
         "samples bridged": int((gaze_poses.source == "bridged").sum()),
+        "samples tracked": int((gaze_poses.source == "tracked").sum()),
         "samples posed by slam": int((gaze_poses.source == "slam").sum()),
     }
     logger.info("gaze on the table: %s", counts)

@@ -10,7 +10,10 @@ Stages, each on arrays:
    reprojection error exceeds a gate is refused; with several tags, each tag is first
    left out in turn and the best subset kept (a misread or occluded tag). With one tag IPPE's
    two mirror solutions can be close; the one nearer the previous frame's rotation wins.
-3. :func:`poses_at`: the pose at each gaze timestamp, translation linear and rotation
+3. Frames without a tag pose are posed from the table's texture
+   (:mod:`perception.gaze3d.table_tracking`): a map of the table's features that every
+   tag-posed frame lends its view to; a tracked pose that fails its gates is dropped.
+4. :func:`poses_at`: the pose at each gaze timestamp, translation linear and rotation
    SLERP between the two frames around it; frames without a pose are bridged only when
    the run of missing frames is at most ``max_gap_frames``, else the samples are dropped
    (and counted).
@@ -31,6 +34,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from perception.gaze3d.markers import TagLayout
+from perception.gaze3d.table_tracking import TableTracker, TrackingOptions
 from perception.geometry.camera import CameraModel
 
 logger = logging.getLogger(__name__)
@@ -40,9 +44,21 @@ DEFAULT_MAX_REPROJ_PX = 2.0
 #: Default longest run of frames without a tag pose that interpolation bridges.
 DEFAULT_MAX_GAP_FRAMES = 3
 
-#: Per-frame status codes of :class:`FramePoses`.
-POSE_OK, NO_TAGS, REJECTED = 0, 1, 2
-STATUS_NAMES = {POSE_OK: "pose", NO_TAGS: "no known tag", REJECTED: "reprojection gate"}
+#: Tag-posed frames lend their view to the table map at most every this many frames.
+MAP_EVERY_FRAMES = 3
+#: A frame is tracked from the last pose carried on if it is at most this many frames old.
+PREDICT_MAX_FRAMES = 10
+
+#: Per-frame status codes of :class:`FramePoses`: a tag pose, no known tag seen (and no
+#: tracked pose), tags seen but refused by the reprojection gate (and no tracked pose),
+#: a pose tracked from the table's texture.
+POSE_OK, NO_TAGS, REJECTED, TRACKED = 0, 1, 2, 3
+STATUS_NAMES = {
+    POSE_OK: "tag pose",
+    NO_TAGS: "no known tag",
+    REJECTED: "reprojection gate",
+    TRACKED: "tracked",
+}
 
 
 @dataclass(frozen=True)
@@ -82,8 +98,12 @@ class FramePoses:
         table_from_camera: shape ``(F, 4, 4)``, NaN where the frame has no pose.
         n_tags_seen: known tags detected, shape ``(F,)``.
         n_tags_used: tags in the accepted fit, shape ``(F,)`` (0 without a pose).
-        reproj_px: RMS reprojection error of the fit, shape ``(F,)`` (NaN: no fit).
-        status: ``POSE_OK``, ``NO_TAGS`` or ``REJECTED`` per frame, shape ``(F,)``.
+        reproj_px: RMS reprojection error of the fit (tags or tracked), shape ``(F,)``
+            (NaN: no fit).
+        status: ``POSE_OK``, ``NO_TAGS``, ``REJECTED`` or ``TRACKED`` per frame,
+            shape ``(F,)``.
+        n_inliers: table-texture matches of a tracked pose, shape ``(F,)`` (0 for the
+            other frames); None: no tracking was run.
     """
 
     t_s: np.ndarray
@@ -92,11 +112,24 @@ class FramePoses:
     n_tags_used: np.ndarray
     reproj_px: np.ndarray
     status: np.ndarray
+    n_inliers: np.ndarray | None = None
 
     @property
     def has_pose(self) -> np.ndarray:
-        """Frames with an accepted pose, shape ``(F,)``."""
+        """Frames with an accepted pose (tags or tracked), shape ``(F,)``."""
+        return np.asarray((self.status == POSE_OK) | (self.status == TRACKED))
+
+    @property
+    def has_tag_pose(self) -> np.ndarray:
+        """Frames posed by the tags, shape ``(F,)``."""
         return np.asarray(self.status == POSE_OK)
+
+    @property
+    def inliers(self) -> np.ndarray:
+        """``n_inliers``, zeros when no tracking was run, shape ``(F,)``."""
+        if self.n_inliers is None:
+            return np.zeros(self.status.shape[0], dtype=np.int64)
+        return self.n_inliers
 
 
 @dataclass(frozen=True)
@@ -107,7 +140,9 @@ class GazePoses:
         table_from_camera: shape ``(N, 4, 4)``, NaN where no pose.
         valid: shape ``(N,)``: a pose was found.
         bridged: shape ``(N,)``: the pose was interpolated across frames without one.
-        source: shape ``(N,)`` strings: ``"tags"``, ``"bridged"``, ``"slam"`` or ``"none"``.
+        source: shape ``(N,)`` strings: ``"tags"``, ``"tracked"`` (a frame around the
+            sample was posed from the table's texture), ``"bridged"``, ``"slam"`` or
+            ``"none"``.
         frame_index: the nearest frame, shape ``(N,)`` (-1 outside the video).
         gap_frames: frames without a pose between the two used, shape ``(N,)``.
     """
@@ -272,8 +307,9 @@ def estimate_frame_poses(
     camera: CameraModel,
     max_reproj_px: float = DEFAULT_MAX_REPROJ_PX,
     progress: Callable[[int, int], None] | None = None,
+    tracking: TrackingOptions | None = None,
 ) -> FramePoses:
-    """The pose of every frame.
+    """The pose of every frame: from the tags, else tracked on the table's texture.
 
     Args:
         frames: the frames in order, each ``(H, W)`` grey or ``(H, W, 3)`` BGR uint8.
@@ -282,6 +318,7 @@ def estimate_frame_poses(
         camera: the scene camera at the frames' resolution.
         max_reproj_px: gate on a frame's RMS reprojection error, pixels.
         progress: called with ``(frames done, total)``.
+        tracking: the gates of the table tracking; None: tag poses only.
 
     Returns:
         per-frame poses (exactly ``F`` frames are consumed from ``frames``).
@@ -292,8 +329,11 @@ def estimate_frame_poses(
     used = np.zeros(n, dtype=np.int64)
     reproj = np.full(n, np.nan)
     status = np.full(n, NO_TAGS, dtype=np.int64)
+    inliers = np.zeros(n, dtype=np.int64)
     detector = make_detector(layout)
+    tracker = TableTracker(layout, camera, tracking) if tracking is not None else None
     previous: np.ndarray | None = None
+    last_map_frame = -(10**9)
     done = 0
     for i, frame in enumerate(frames):
         if i >= n:
@@ -305,21 +345,62 @@ def estimate_frame_poses(
             poses[i] = est.table_from_camera
             used[i], reproj[i], status[i] = est.n_tags, est.reproj_px, POSE_OK
             previous = est.table_from_camera
-        elif seen[i] > 0:
-            status[i] = REJECTED
+            if tracker is not None and i - last_map_frame >= MAP_EVERY_FRAMES:
+                tracker.add_view(frame, est.table_from_camera, anchored=True)
+                last_map_frame = i
+        else:
+            if seen[i] > 0:
+                status[i] = REJECTED
+            if tracker is not None:
+                tracked = tracker.track(frame, _predict(poses, i))
+                if tracked is not None:
+                    poses[i] = tracked.table_from_camera
+                    reproj[i], status[i] = tracked.reproj_px, TRACKED
+                    inliers[i] = tracked.n_inliers
+                    previous = tracked.table_from_camera
         done = i + 1
         if progress is not None:
             progress(done, n)
     if done < n:
         raise ValueError(f"{done} frames for {n} timestamps")
     logger.info(
-        "head poses: %d of %d frames (%d without a known tag, %d refused by the gate)",
+        "head poses: %d of %d frames from tags, %d tracked on the table's texture, %d "
+        "without (%d without a known tag, %d refused by the gate)",
         int((status == POSE_OK).sum()),
         n,
+        int((status == TRACKED).sum()),
+        int(((status == NO_TAGS) | (status == REJECTED)).sum()),
         int((status == NO_TAGS).sum()),
         int((status == REJECTED).sum()),
     )
-    return FramePoses(np.asarray(frame_t_s, dtype=np.float64), poses, seen, used, reproj, status)
+    return FramePoses(
+        np.asarray(frame_t_s, dtype=np.float64),
+        poses,
+        seen,
+        used,
+        reproj,
+        status,
+        inliers if tracker is not None else None,
+    )
+
+
+def _predict(poses: np.ndarray, i: int) -> np.ndarray | None:
+    """Frame ``i``'s expected pose: the last two frames' motion carried on, or the last pose.
+
+    Args:
+        poses: ``(F, 4, 4)`` ``table_from_camera``, NaN where no pose (yet).
+        i: the frame.
+
+    Returns:
+        the prediction, or None when no frame of the last :data:`PREDICT_MAX_FRAMES` has
+        a pose.
+    """
+    for j in range(i - 1, max(i - 1 - PREDICT_MAX_FRAMES, -1), -1):
+        if np.isfinite(poses[j, 0, 0]):
+            if j == i - 1 and i >= 2 and np.isfinite(poses[j - 1, 0, 0]):
+                return np.asarray(poses[j] @ (np.linalg.inv(poses[j - 1]) @ poses[j]))
+            return np.asarray(poses[j])
+    return None
 
 
 def interpolate_poses(
@@ -414,5 +495,8 @@ def poses_at(
     valid[use] = True
     gap[use] = np.maximum(missing[use], 0)
     bridged[use] = missing[use] > 0
-    source[use] = np.where(bridged[use], "bridged", "tags")
+    tracked = frames.status == TRACKED
+    by_texture = np.zeros(n, dtype=bool)
+    by_texture[use] = tracked[a[use]] | tracked[b[use]]
+    source[use] = np.where(bridged[use], "bridged", np.where(by_texture[use], "tracked", "tags"))
     return GazePoses(out, valid, bridged, source.astype(str), nearest, gap)

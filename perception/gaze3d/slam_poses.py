@@ -225,7 +225,7 @@ def align_to_table(
         InputFileError: fewer than :data:`MIN_PAIRS` frames have both poses, or they
             do not span space (the camera did not move).
     """
-    ok = frames.has_pose
+    ok = frames.has_tag_pose
     world, inside = slam_poses_at(frames.t_s[ok], slam)
     table_pos = frames.table_from_camera[ok][inside, :3, 3]
     world_pos = world[inside, :3, 3]

@@ -177,7 +177,8 @@ def _on_table(
     c = res.counts
     typer.echo(
         f"placed {res.n_placed} of {res.n_samples} samples on the table{fix}; head pose in "
-        f"{c['frames with a pose']} of {c['frames']} frames, {c['samples bridged']} samples "
+        f"{c['frames with a pose']} of {c['frames']} frames ({c['frames posed by tags']} by "
+        f"tags, {c['frames tracked']} tracked on the table), {c['samples bridged']} samples "
         f"bridged -> {res.out_dir} ({', '.join(res.files)})",
         err=True,
     )

@@ -77,8 +77,12 @@ def table_texture(
     origin_m: tuple[float, float] = (0.0, 0.0),
     size_m: tuple[float, float] = (TABLE_W_M, TABLE_H_M),
     radius_m: float | None = None,
+    detail_rng: np.random.Generator | None = None,
 ) -> np.ndarray:
     """Grey texture of the table top, ``TEXTURE_M_PER_PX`` per pixel.
+
+    ``detail_rng`` (None: none): wood grain, scratches and a few flat things lying on the table (sheets,
+    a mat, coasters) over the smooth blotches, so the top has texture a camera can track.
 
     Pixel ``(row, col)`` shows table point ``origin_m + (col, row) * TEXTURE_M_PER_PX``
     (pixel centres); a round table (``radius_m``, centred in the texture) has floor
@@ -90,6 +94,8 @@ def table_texture(
     tex = np.clip(170 + 18 * wood, 110, 215).astype(np.float32)
     fine = cv2.GaussianBlur(rng.normal(0, 6, (h, w)).astype(np.float32), (0, 0), 3)
     tex = np.clip(tex + fine, 0, 255)
+    if detail_rng is not None:
+        tex = _wood_and_objects(tex, detail_rng, tags, origin_m)
     dictionary = cv2.aruco.getPredefinedDictionary(tags.dictionary)
     side_px = round(tags.size_m / TEXTURE_M_PER_PX)
     for tag_id in tags.ids:
@@ -118,6 +124,105 @@ def table_texture(
         outside = (xx + 0.5 - w / 2) ** 2 + (yy + 0.5 - h / 2) ** 2 > r_px**2
         tex[outside] = 60.0
     return tex.astype(np.float32)
+
+
+def _wood_and_objects(
+    tex: np.ndarray, rng: np.random.Generator, tags: TagLayout, origin_m: tuple[float, float]
+) -> np.ndarray:
+    """Wood grain along x, scratches and flat things on the table (kept off the tags)."""
+    h, w = tex.shape
+    # grain: noise stretched along x (fibres ~10 cm long, ~1.5 mm apart), a little wavy
+    streak = rng.normal(0, 1, (h // 3 + 2, w // 200 + 2)).astype(np.float32)
+    grain = cv2.resize(streak, (w, h), interpolation=cv2.INTER_CUBIC)
+    rings = np.sin(np.linspace(0, 2 * math.pi * rng.uniform(8, 14), h))[:, None]
+    out = tex + 10 * grain + 6 * rings.astype(np.float32)
+    # speckle (pores) at a millimetre scale
+    pores = cv2.GaussianBlur(rng.normal(0, 40, (h, w)).astype(np.float32), (0, 0), 1.2)
+    out += pores
+    for _ in range(int(rng.integers(15, 30))):  # thin scratches
+        p0 = rng.uniform([0, 0], [w, h])
+        p1 = p0 + rng.normal(0, 120, 2)
+        shade = float(rng.choice([-35.0, 30.0]))
+        cv2.line(
+            out,
+            tuple(np.round(p0).astype(int)),
+            tuple(np.round(p1).astype(int)),
+            float(np.clip(np.mean(out) + shade, 0, 255)),
+            1,
+            cv2.LINE_AA,
+        )
+    keep_out = [
+        (tags.corners_of(int(i))[:, :2].mean(axis=0) - origin_m) / TEXTURE_M_PER_PX
+        for i in tags.ids
+    ]
+    clear_px = 1.2 * tags.size_m / TEXTURE_M_PER_PX
+    placed = 0
+    for _ in range(200):
+        if placed >= 7:
+            break
+        centre = rng.uniform([0.1 * w, 0.1 * h], [0.9 * w, 0.9 * h])
+        half = rng.uniform(0.02, 0.09, 2) / TEXTURE_M_PER_PX
+        if any(np.linalg.norm(centre - c) < np.linalg.norm(half) + clear_px for c in keep_out):
+            continue
+        placed += 1
+        angle = rng.uniform(0, 180)
+        box = cv2.boxPoints(
+            ((float(centre[0]), float(centre[1])), (float(2 * half[0]), float(2 * half[1])), angle)
+        )
+        shade = float(rng.uniform(40, 240))
+        if rng.random() < 0.35:  # a coaster (disc)
+            cv2.circle(
+                out, tuple(np.round(centre).astype(int)), int(half[0]), shade, -1, cv2.LINE_AA
+            )
+        else:  # a sheet, a book, a mat
+            cv2.fillConvexPoly(out, np.round(box).astype(np.int32), shade, cv2.LINE_AA)
+            if rng.random() < 0.6:  # printed lines on it
+                for k in range(int(rng.integers(3, 12))):
+                    f = (k + 1) / 13
+                    a, b = box[0] + (box[3] - box[0]) * f, box[1] + (box[2] - box[1]) * f
+                    ink = float(np.clip(shade - rng.uniform(40, 120), 0, 255))
+                    cv2.line(
+                        out,
+                        tuple(np.round(a).astype(int)),
+                        tuple(np.round(b).astype(int)),
+                        ink,
+                        2,
+                        cv2.LINE_AA,
+                    )
+    return np.clip(out, 0, 255).astype(np.float32)
+
+
+def cover_tags(
+    tex: np.ndarray, rng: np.random.Generator, tags: TagLayout, origin_m: tuple[float, float]
+) -> np.ndarray:
+    """The texture with every tag hidden under a flat object (a box, a plate, a hand's shadow)."""
+    out = tex.copy()
+    for tag_id in tags.ids:
+        corners = (tags.corners_of(int(tag_id))[:, :2] - origin_m) / TEXTURE_M_PER_PX
+        centre = corners.mean(axis=0) + rng.normal(0, 0.01 / TEXTURE_M_PER_PX, 2)
+        side = 1.25 * tags.size_m / TEXTURE_M_PER_PX * math.sqrt(2)
+        size = rng.uniform(1.2, 2.0, 2) * side
+        shade = float(rng.uniform(50, 220))
+        box = cv2.boxPoints(
+            (
+                (float(centre[0]), float(centre[1])),
+                (float(size[0]), float(size[1])),
+                float(rng.uniform(0, 180)),
+            )
+        )
+        shadow = np.round(box + 0.004 / TEXTURE_M_PER_PX).astype(np.int32)
+        cv2.fillConvexPoly(out, shadow, float(np.mean(tex) * 0.6), cv2.LINE_AA)
+        cv2.fillConvexPoly(out, np.round(box).astype(np.int32), shade, cv2.LINE_AA)
+        # a label on the lid
+        lab = cv2.boxPoints(
+            (
+                (float(centre[0]), float(centre[1])),
+                (float(size[0] * 0.5), float(size[1] * 0.3)),
+                float(rng.uniform(0, 180)),
+            )
+        )
+        cv2.fillConvexPoly(out, np.round(lab).astype(np.int32), float(255 - shade), cv2.LINE_AA)
+    return out
 
 
 def look_at(eye: np.ndarray, target: np.ndarray, roll_rad: float = 0.0) -> np.ndarray:
@@ -366,12 +471,16 @@ def render_exports(
     table_origin_m: tuple[float, float] = (0.0, 0.0),
     table_size_m: tuple[float, float] = (TABLE_W_M, TABLE_H_M),
     table_radius_m: float | None = None,
+    cover_tags_after_s: float | None = None,
+    detail: bool = True,
 ) -> list[RenderedExport]:
     """Render the video once and write one export per gaze noise level (same head, video).
 
     See :func:`render_export` for the arguments; ``folders[i]`` gets ``noise_deg[i]``.
     The table top spans ``table_origin_m`` to ``table_origin_m + table_size_m`` (a disc
-    of ``table_radius_m`` inside that square when given).
+    of ``table_radius_m`` inside that square when given). From ``cover_tags_after_s`` on
+    every tag is hidden under a flat object (no tag can be seen). ``detail``: the table
+    has wood grain and flat things on it (else only smooth blotches).
     """
     rng = np.random.default_rng(seed)
     folder = folders[0]
@@ -380,7 +489,11 @@ def render_exports(
     cam = full.scaled(size_px[0] / full.width_px)
     assert (cam.width_px, cam.height_px) == size_px
     sc = scenario or seated_scenario(duration_s, rng, away_at_s=away_at_s)
-    texture = table_texture(rng, layout_, table_origin_m, table_size_m, table_radius_m)
+    detail_rng = np.random.default_rng([seed, 7]) if detail else None
+    texture = table_texture(rng, layout_, table_origin_m, table_size_m, table_radius_m, detail_rng)
+    covered = None
+    if cover_tags_after_s is not None:
+        covered = cover_tags(texture, np.random.default_rng([seed, 8]), layout_, table_origin_m)
     folder.mkdir(parents=True, exist_ok=True)
     start_ns = 1_700_000_000_000_000_000 + int(rng.integers(0, 10**12))
     # frames: 30 Hz with a little jitter
@@ -417,8 +530,9 @@ def render_exports(
         my = (o[1] + dy * s - table_origin_m[1]) / TEXTURE_M_PER_PX - 0.5
         np.nan_to_num(mx, copy=False, nan=-10.0)
         np.nan_to_num(my, copy=False, nan=-10.0)
+        hidden = covered is not None and frame_t[i] >= float(cover_tags_after_s or 0.0)
         img = cv2.remap(
-            texture,
+            covered if hidden and covered is not None else texture,
             mx.reshape(shape),
             my.reshape(shape),
             cv2.INTER_LINEAR,
@@ -440,7 +554,7 @@ def render_exports(
         seen &= np.all(
             np.isfinite(uv) & (uv >= 0) & (uv <= [cam.width_px - 1, cam.height_px - 1]), axis=1
         )
-        in_view_frame[i] = bool(np.any(np.all(seen.reshape(-1, 4), axis=1)))
+        in_view_frame[i] = bool(np.any(np.all(seen.reshape(-1, 4), axis=1))) and not hidden
     writer.release()
     # gaze: true point -> camera ray at the true pose -> noise -> pixel
     gt = sc.gaze_t_s
