@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import resource
 import subprocess
 import sys
 import tempfile
@@ -40,12 +41,7 @@ sys.path.insert(0, str(ROOT / "tests" / "perception" / "gaze3d"))  # the tests' 
 
 import render_neon  # noqa: E402
 
-from perception.gaze3d.head_pose import estimate_frame_poses  # noqa: E402
-from perception.gaze3d.scene_video import SceneVideo, read_neon_world_timestamps  # noqa: E402
-from perception.geometry.camera import read_neon_scene_camera  # noqa: E402
-from perception.geometry.raycast import cast_to_table  # noqa: E402
-
-NOISE_DEG = [0.0, 0.5, 1.0]
+NOISE_DEG = [0.5, 1.0]
 
 
 def read_diagnostics(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -57,29 +53,12 @@ def read_diagnostics(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return t, xy.reshape(-1, 2), placed
 
 
-def nearest_frame_reference(export: render_neon.RenderedExport) -> np.ndarray:
-    """Table points from each sample's nearest frame's tag pose (no interpolation)."""
-    folder = export.folder
-    ts = read_neon_world_timestamps(folder / "world_timestamps.csv")
-    frame_t = (ts - export.start_ns) / 1e9
-    cam = read_neon_scene_camera(
-        folder / "scene_camera.json", (export.camera.width_px, export.camera.height_px)
-    )
-    video = SceneVideo(next(folder.glob("*.mp4")), frame_t.shape[0])
-    frames = estimate_frame_poses(video.frames(), frame_t, render_neon.layout(), cam)
-    idx = np.clip(np.searchsorted(frame_t, export.gaze_t_s), 1, frame_t.shape[0] - 1)
-    near = np.where(
-        np.abs(frame_t[idx - 1] - export.gaze_t_s) < np.abs(frame_t[idx] - export.gaze_t_s),
-        idx - 1,
-        idx,
-    )
-    poses = frames.table_from_camera[near]
-    rays = cam.pixels_to_rays(export.gaze_px)
-    hits = cast_to_table(rays, poses)
-    return hits.table_xy_m
+def score(export: render_neon.RenderedExport, demo: Path, all_on_table: bool) -> dict[str, float]:
+    """Sample-by-sample figures of one import.
 
-
-def score(export: render_neon.RenderedExport, demo: Path) -> dict[str, float]:
+    ``all_on_table``: the denominator is every on-table sample (tags covered); else the
+    on-table samples whose frame shows a whole tag (as for tags in view throughout).
+    """
     t, xy, placed = read_diagnostics(demo / "gaze_table_diagnostics.csv")
     written = np.all(np.isfinite(export.gaze_px), axis=1)
     gt_t = export.gaze_t_s[written]
@@ -87,26 +66,45 @@ def score(export: render_neon.RenderedExport, demo: Path) -> dict[str, float]:
         raise SystemExit(f"{demo}: diagnostics rows do not match the written gaze samples")
     truth = export.true_xy_m[written]
     floor = export.floor_xy_m[written]
-    den = export.on_table[written] & export.in_view[written]
+    on = export.on_table[written]
+    den = on if all_on_table else on & export.in_view[written]
     ok = den & placed
     err = np.linalg.norm(xy - truth, axis=1)
     ferr = np.linalg.norm(floor - truth, axis=1)
-    ref = nearest_frame_reference(export)[written]
-    rerr = np.linalg.norm(ref - truth, axis=1)
-    rok = ok & np.isfinite(rerr)
-    false_placed = int(np.count_nonzero(placed & ~export.on_table[written]))
+    false_placed = int(np.count_nonzero(placed & ~on))
+    if not np.any(ok):
+        nan = float("nan")
+        return {
+            "denominator": float(den.sum()),
+            "coverage": 0.0,
+            "median_cm": nan,
+            "p95_cm": nan,
+            "floor_median_cm": nan,
+            "floor_p95_cm": nan,
+            "false_placed": float(false_placed),
+            "coverage_all": 0.0,
+        }
     return {
         "samples": float(written.sum()),
         "denominator": float(den.sum()),
         "coverage": float(ok.sum() / max(den.sum(), 1)),
+        "coverage_all": float((on & placed).sum() / max(on.sum(), 1)),
         "median_cm": float(np.median(err[ok]) * 100),
         "p95_cm": float(np.percentile(err[ok], 95) * 100),
         "floor_median_cm": float(np.median(ferr[ok]) * 100),
         "floor_p95_cm": float(np.percentile(ferr[ok], 95) * 100),
-        "ref_median_cm": float(np.median(rerr[rok]) * 100),
-        "ref_p95_cm": float(np.percentile(rerr[rok], 95) * 100),
         "false_placed": float(false_placed),
     }
+
+
+def import_cpu_s(cmd: list[str]) -> float:
+    """Run one import; its CPU time (user + system of the child), seconds."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if proc.returncode != 0:
+        raise SystemExit(f"import failed: {proc.stderr.strip()}")
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 def main() -> None:
@@ -117,72 +115,97 @@ def main() -> None:
     )
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument(
+        "--cover-after",
+        type=float,
+        nargs="*",
+        default=[3.0],
+        help="renders whose tags are covered after these seconds (besides tags in view)",
+    )
+    parser.add_argument("--noise", type=float, nargs="*", default=NOISE_DEG)
+    parser.add_argument(
         "--keep", type=Path, default=None, help="keep exports and demo folders here"
     )
     args = parser.parse_args()
     w, h = (int(v) for v in args.size.split("x"))
+    scenarios: list[float | None] = [None, *args.cover_after]
+    rows = []
     with tempfile.TemporaryDirectory() as tmp:
         root = args.keep or Path(tmp)
         root.mkdir(parents=True, exist_ok=True)
         markers = root / "markers.toml"
         markers.write_text(render_neon.markers_toml())
-        folders = [root / f"export_noise_{n:g}deg" for n in NOISE_DEG]
-        start = time.perf_counter()
-        exports = render_neon.render_exports(folders, NOISE_DEG, args.seconds, (w, h), args.seed)
-        render_s = time.perf_counter() - start
-        n_frames = exports[0].frame_t_s.shape[0]
-        print(
-            f"rendered {n_frames} frames of {w}x{h} ({args.seconds:g} s, 200 Hz gaze) in {render_s:.1f} s; "
-            f"gaze samples whose frame shows a whole tag: {render_neon_in_view(exports[0]):.1%}"
-        )
-        rows = []
-        for noise, export in zip(NOISE_DEG, exports, strict=True):
-            demo = root / f"demo_noise_{noise:g}deg"
-            cmd = ["glide", "import", "neon", str(export.folder), "--markers", str(markers)]
-            cmd += ["--out", str(demo), "--fixations", "none", "--no-figure"]
-            t0 = time.perf_counter()
-            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-            import_s = time.perf_counter() - t0
-            if proc.returncode != 0:
-                raise SystemExit(f"import failed: {proc.stderr.strip()}")
-            rows.append((noise, score(export, demo), import_s))
+        for cover in scenarios:
+            tag = "in-view" if cover is None else f"cover{cover:g}s"
+            folders = [root / f"export_{tag}_noise_{n:g}deg" for n in args.noise]
+            start = time.perf_counter()
+            exports = render_neon.render_exports(
+                folders, args.noise, args.seconds, (w, h), args.seed, cover_tags_after_s=cover
+            )
+            print(
+                f"{tag}: rendered {exports[0].frame_t_s.shape[0]} frames of {w}x{h} "
+                f"({args.seconds:g} s, 200 Hz gaze) in {time.perf_counter() - start:.1f} s; "
+                f"gaze samples whose frame shows a whole tag: {np.mean(exports[0].in_view):.1%}",
+                flush=True,
+            )
+            for noise, export in zip(args.noise, exports, strict=True):
+                for tracking in (False, True):
+                    demo = root / f"demo_{tag}_noise_{noise:g}deg_{'vo' if tracking else 'tags'}"
+                    cmd = [sys.executable, "-m", "glide_plan", "import", "neon"]
+                    cmd += [str(export.folder), "--markers", str(markers), "--out", str(demo)]
+                    cmd += ["--fixations", "none", "--no-figure"]
+                    cmd += ["--tracking" if tracking else "--no-tracking"]
+                    cpu_s = import_cpu_s(cmd)
+                    s = score(export, demo, all_on_table=cover is not None)
+                    rows.append((tag, noise, tracking, s, cpu_s))
     print()
+    print(
+        "coverage: placed share of the on-table samples (tags covered: all of them; tags in "
+        "view: those whose frame shows a whole tag, as before); errors over the placed ones"
+    )
     head = (
-        f"{'noise':>6} {'cover':>7} {'median':>7} {'p95':>7} {'floor50':>7} {'floor95':>7} "
-        f"{'med/fl':>6} {'p95/fl':>6} {'ref50':>6} {'ref95':>6} {'ref/fl':>6} {'false':>5} {'import':>7}"
+        f"{'render':>10} {'noise':>5} {'poses':>12} {'cover%':>7} {'all%':>6} {'median':>7} "
+        f"{'p95':>7} {'floor50':>7} {'floor95':>7} {'med/fl':>6} {'p95/fl':>6} {'false':>5} "
+        f"{'cpu s':>6} {'cpu/dur':>7}"
     )
     print(head)
-    print(
-        f"{'deg':>6} {'%':>7} {'cm':>7} {'cm':>7} {'cm':>7} {'cm':>7} {'':>6} {'':>6} {'cm':>6} {'cm':>6} {'':>6} {'n':>5} {'s':>7}"
-    )
     verdicts = []
-    for noise, s, import_s in rows:
+    for tag, noise, tracking, s, cpu_s in rows:
         med_ratio = s["median_cm"] / s["floor_median_cm"]
         p95_ratio = s["p95_cm"] / s["floor_p95_cm"]
-        ref_ratio = s["ref_median_cm"] / s["floor_median_cm"]
+        how = "tags+tracked" if tracking else "tags only"
         print(
-            f"{noise:>6.1f} {100 * s['coverage']:>7.2f} {s['median_cm']:>7.3f} {s['p95_cm']:>7.3f} "
-            f"{s['floor_median_cm']:>7.3f} {s['floor_p95_cm']:>7.3f} {med_ratio:>6.3f} {p95_ratio:>6.3f} "
-            f"{s['ref_median_cm']:>6.3f} {s['ref_p95_cm']:>6.3f} {ref_ratio:>6.3f} {int(s['false_placed']):>5} "
-            f"{import_s:>7.1f}"
+            f"{tag:>10} {noise:>5.1f} {how:>12} {100 * s['coverage']:>7.2f} "
+            f"{100 * s['coverage_all']:>6.1f} {s['median_cm']:>7.3f} {s['p95_cm']:>7.3f} "
+            f"{s['floor_median_cm']:>7.3f} {s['floor_p95_cm']:>7.3f} {med_ratio:>6.3f} "
+            f"{p95_ratio:>6.3f} {int(s['false_placed']):>5} {cpu_s:>6.1f} "
+            f"{cpu_s / args.seconds:>7.2f}"
         )
-        verdicts.append((f"coverage >= 95% at {noise:g} deg", s["coverage"] >= 0.95))
-        if noise == 0:
-            verdicts.append(("median <= 2 mm at 0 deg", s["median_cm"] <= 0.2))
+        if not tracking or noise == 0:
+            continue
+        if tag == "in-view":
+            base = next(r[3] for r in rows if r[0] == tag and r[1] == noise and not r[2])
+            verdicts.append(
+                (
+                    f"{tag} {noise:g} deg: coverage no lower than tags only",
+                    s["coverage"] >= base["coverage"] - 0.002,
+                )
+            )
+            verdicts.append(
+                (
+                    f"{tag} {noise:g} deg: median no worse than tags only (+2%)",
+                    s["median_cm"] <= 1.02 * base["median_cm"],
+                )
+            )
         else:
-            verdicts.append((f"median <= 1.2x floor at {noise:g} deg", med_ratio <= 1.2))
-            verdicts.append((f"p95 <= 3x floor at {noise:g} deg", p95_ratio <= 3.0))
+            verdicts.append((f"{tag} {noise:g} deg: coverage >= 90%", s["coverage"] >= 0.90))
+            verdicts.append((f"{tag} {noise:g} deg: median <= 1.5x floor", med_ratio <= 1.5))
+            verdicts.append((f"{tag} {noise:g} deg: p95 <= 4x floor", p95_ratio <= 4.0))
+        verdicts.append(
+            (f"{tag} {noise:g} deg: import CPU <= 2x the duration", cpu_s <= 2 * args.seconds)
+        )
     print()
     for name, ok in verdicts:
         print(f"  {'met    ' if ok else 'NOT MET'}  {name}")
-    print(
-        "\n(the floor at 0 deg is only the 0.001 px rounding of the written pixels, so its "
-        "ratios are not targets)"
-    )
-
-
-def render_neon_in_view(export: render_neon.RenderedExport) -> float:
-    return float(np.mean(export.in_view))
 
 
 if __name__ == "__main__":

@@ -110,6 +110,14 @@ PosesOpt = Annotated[
 FigureOpt = Annotated[
     bool, typer.Option("--figure/--no-figure", help="With --markers: write gaze_table.png.")
 ]
+TrackingOpt = Annotated[
+    bool,
+    typer.Option(
+        "--tracking/--no-tracking",
+        help="With --markers: between tag sightings, pose the head from the table's texture "
+        "(anchored by the tags); --no-tracking: tag poses only.",
+    ),
+]
 
 
 def _report(result: object) -> None:
@@ -136,6 +144,7 @@ def _scene_import(
     max_reproj_px: float,
     poses: Path | None,
     figure: bool,
+    tracking: bool = True,
 ) -> None:
     """A scene-camera recording: onto the table with ``--markers``, else as camera gaze.
 
@@ -143,7 +152,7 @@ def _scene_import(
     (with markers, ``fixations.csv`` holds every placed sample unless one is).
     """
     if markers is not None:
-        args = (max_gap_frames, max_reproj_px, poses, figure)
+        args = (max_gap_frames, max_reproj_px, poses, figure, tracking)
         _on_table(rec, src, out, markers, fixations or "none", *args)
         return
     from perception.recordings.import_demo import import_recording
@@ -163,14 +172,20 @@ def _on_table(
     max_reproj_px: float,
     poses: Path | None,
     figure: bool,
+    tracking: bool,
 ) -> None:
     """``--markers``: map the recording onto the table, write the folder, report."""
     from perception.gaze3d.gaze_on_table import GazeOnTableOptions
     from perception.gaze3d.import_on_table import import_on_table
+    from perception.gaze3d.table_tracking import TrackingOptions
     from perception.recordings.recording import Recording
 
     assert isinstance(rec, Recording)
-    opts = GazeOnTableOptions(max_gap_frames=max_gap_frames, max_reproj_px=max_reproj_px)
+    opts = GazeOnTableOptions(
+        max_gap_frames=max_gap_frames,
+        max_reproj_px=max_reproj_px,
+        tracking=TrackingOptions() if tracking else None,
+    )
     with progress_bar("decoding the scene video") as progress:
         res = import_on_table(rec, src, out, markers, fixations, opts, poses, figure, progress)
     fix = "" if res.n_fixations is None else f", {res.n_fixations} fixations"
@@ -246,13 +261,24 @@ def register(import_app: typer.Typer) -> None:
         max_reproj_px: MaxReprojOpt = 2.0,
         poses: PosesOpt = None,
         figure: FigureOpt = True,
+        tracking: TrackingOpt = True,
     ) -> None:
         """Neon / Invisible Pupil Cloud timeseries export (gaze in scene pixels)."""
         from perception.recordings.neon import read_cloud_timeseries
 
         rec = read_cloud_timeseries(src)
         _scene_import(
-            rec, src, out, fixations, "idt", markers, max_gap_frames, max_reproj_px, poses, figure
+            rec,
+            src,
+            out,
+            fixations,
+            "idt",
+            markers,
+            max_gap_frames,
+            max_reproj_px,
+            poses,
+            figure,
+            tracking,
         )
 
     @import_app.command("neon-native")
@@ -280,13 +306,24 @@ def register(import_app: typer.Typer) -> None:
         max_reproj_px: MaxReprojOpt = 2.0,
         poses: PosesOpt = None,
         figure: FigureOpt = True,
+        tracking: TrackingOpt = True,
     ) -> None:
         """Pupil Player raw data export (gaze_positions.csv, in the scene camera)."""
         from perception.recordings.pupil_core import read_player_export
 
         rec = read_player_export(src, intrinsics, min_confidence)
         _scene_import(
-            rec, src, out, fixations, "idt", markers, max_gap_frames, max_reproj_px, poses, figure
+            rec,
+            src,
+            out,
+            fixations,
+            "idt",
+            markers,
+            max_gap_frames,
+            max_reproj_px,
+            poses,
+            figure,
+            tracking,
         )
 
     @import_app.command("tobii")
@@ -300,13 +337,24 @@ def register(import_app: typer.Typer) -> None:
         max_reproj_px: MaxReprojOpt = 2.0,
         poses: PosesOpt = None,
         figure: FigureOpt = True,
+        tracking: TrackingOpt = True,
     ) -> None:
         """Tobii Pro Glasses 3 (gazedata.gz) or Glasses 2 (livedata.json.gz) recording."""
         from perception.recordings.tobii import read_tobii
 
         rec = read_tobii(src)
         _scene_import(
-            rec, src, out, fixations, "ivt", markers, max_gap_frames, max_reproj_px, poses, figure
+            rec,
+            src,
+            out,
+            fixations,
+            "ivt",
+            markers,
+            max_gap_frames,
+            max_reproj_px,
+            poses,
+            figure,
+            tracking,
         )
 
 

@@ -225,6 +225,53 @@ def cover_tags(
     return out
 
 
+def render_frame(
+    texture: np.ndarray,
+    camera: CameraModel,
+    table_from_camera: np.ndarray,
+    origin_m: tuple[float, float] = (0.0, 0.0),
+) -> np.ndarray:
+    """One grey frame (uint8, ``(H, W)``) of the textured table, no supersampling."""
+    rays = _pixel_rays(camera)
+    d = rays @ table_from_camera[:3, :3].T
+    o = table_from_camera[:3, 3]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = -o[2] / d[:, 2]
+    s[~(s > 0)] = np.nan
+    mx = (o[0] + d[:, 0] * s - origin_m[0]) / TEXTURE_M_PER_PX - 0.5
+    my = (o[1] + d[:, 1] * s - origin_m[1]) / TEXTURE_M_PER_PX - 0.5
+    shape = (camera.height_px, camera.width_px)
+    img = cv2.remap(
+        texture,
+        np.nan_to_num(mx, nan=-10.0).reshape(shape).astype(np.float32),
+        np.nan_to_num(my, nan=-10.0).reshape(shape).astype(np.float32),
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=60.0,
+    )
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+_RAYS: dict[int, tuple[CameraModel, np.ndarray]] = {}
+
+
+def _pixel_rays(camera: CameraModel) -> np.ndarray:
+    """Every pixel's ray, ``(H * W, 3)``, computed once per camera."""
+    hit = _RAYS.get(id(camera))
+    if hit is None or hit[0] is not camera:
+        grid = np.mgrid[0 : camera.height_px, 0 : camera.width_px].astype(np.float64)
+        px = np.column_stack([grid[1].ravel(), grid[0].ravel()])
+        hit = (camera, camera.pixels_to_rays(px))
+        _RAYS[id(camera)] = hit
+    return hit[1]
+
+
+def neon_camera(width_px: int) -> CameraModel:
+    """Neon's scene camera scaled to a video ``width_px`` wide."""
+    full = read_neon_scene_camera(NEON_JSON)
+    return full.scaled(width_px / full.width_px)
+
+
 def look_at(eye: np.ndarray, target: np.ndarray, roll_rad: float = 0.0) -> np.ndarray:
     """``table_from_camera`` of a camera at ``eye`` looking at ``target`` (z up world)."""
     z = target - eye
