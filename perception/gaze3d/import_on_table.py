@@ -26,6 +26,7 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -36,6 +37,7 @@ from perception.gaze3d.gaze_on_table import (
     TableGaze,
     gaze_on_table_from_video,
 )
+from perception.gaze3d.head_pose import POSE_OK, TRACKED
 from perception.gaze3d.markers import TagLayout, read_markers
 from perception.gaze3d.scene_video import (
     read_neon_world_timestamps,
@@ -168,15 +170,44 @@ def _status_summary(table: TableGaze) -> str:
     return ", ".join(parts[:6])
 
 
+def _pose_strip(ax: Any, table: TableGaze) -> None:
+    """Each frame's pose source as a coloured bar over time."""
+    frames = table.frames
+    t = frames.t_s
+    if t.shape[0] == 0:
+        return
+    step = float(np.median(np.diff(t))) if t.shape[0] > 1 else 1.0
+    width = np.diff(t, append=t[-1] + step)
+    kinds = (
+        ("tags", frames.status == POSE_OK, "tab:green"),
+        ("tracked", frames.status == TRACKED, "tab:blue"),
+        ("dropped", ~frames.has_pose, "tab:red"),
+    )
+    for name, mask, colour in kinds:
+        n = int(mask.sum())
+        ax.bar(t[mask], 1.0, width=width[mask], align="edge", color=colour, label=f"{name} ({n})")
+    ax.set_yticks([])
+    ax.set_xlim(t[0], t[-1] + step)
+    ax.set_xlabel("t (s): head pose of each video frame")
+    ax.legend(loc="upper center", ncol=3, fontsize=7, bbox_to_anchor=(0.5, -0.6))
+
+
 def figure_png(table: TableGaze, layout: TagLayout) -> bytes:
-    """A figure of the placed gaze on the table with the tags drawn (PNG bytes)."""
+    """A figure of the placed gaze on the table with the tags drawn (PNG bytes).
+
+    Below it, a strip over the recording's time shows where each frame's head pose came
+    from: the tags, tracking on the table's texture, or none (dropped).
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 5), dpi=110)
+    fig, (ax, strip) = plt.subplots(
+        2, 1, figsize=(7, 6), dpi=110, gridspec_kw={"height_ratios": [5, 1]}
+    )
     try:
+        _pose_strip(strip, table)
         lo, hi = layout.extent_xy_m()
         if layout.outline_xy_m is not None:
             poly = np.vstack([layout.outline_xy_m, layout.outline_xy_m[:1]])
@@ -199,6 +230,7 @@ def figure_png(table: TableGaze, layout: TagLayout) -> bytes:
         ax.set_title(f"{int(table.placed.sum())} gaze samples on the table")
         ax.legend(loc="upper right", fontsize=7)
         buf = io.BytesIO()
+        fig.tight_layout()
         fig.savefig(buf, format="png")
         return buf.getvalue()
     finally:
