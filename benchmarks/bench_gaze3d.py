@@ -123,6 +123,11 @@ def main() -> None:
     )
     parser.add_argument("--noise", type=float, nargs="*", default=NOISE_DEG)
     parser.add_argument(
+        "--plain-table",
+        action="store_true",
+        help="the table without grain or things on it (only smooth blotches)",
+    )
+    parser.add_argument(
         "--keep", type=Path, default=None, help="keep exports and demo folders here"
     )
     args = parser.parse_args()
@@ -139,7 +144,13 @@ def main() -> None:
             folders = [root / f"export_{tag}_noise_{n:g}deg" for n in args.noise]
             start = time.perf_counter()
             exports = render_neon.render_exports(
-                folders, args.noise, args.seconds, (w, h), args.seed, cover_tags_after_s=cover
+                folders,
+                args.noise,
+                args.seconds,
+                (w, h),
+                args.seed,
+                cover_tags_after_s=cover,
+                detail=not args.plain_table,
             )
             print(
                 f"{tag}: rendered {exports[0].frame_t_s.shape[0]} frames of {w}x{h} "
