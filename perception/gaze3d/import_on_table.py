@@ -91,6 +91,8 @@ def locate_scene_video(recording: Recording, src: str | Path) -> SceneVideoSourc
     """
     root = Path(src)
     fmt = recording.source_format
+    if root.is_file() and not fmt.startswith("tobii"):
+        root = root.parent  # a file of the export stands for its folder
     if fmt == "neon":
         ts_path = root / "world_timestamps.csv"
         if not ts_path.is_file():

@@ -50,11 +50,11 @@ from perception.recordings.recording import (
 from perception.recordings.vendor_files import (
     bool_column,
     describe_folder,
+    export_folder,
     float_column,
     int_column,
     read_csv_table,
     require_file,
-    require_folder,
 )
 
 logger = logging.getLogger(__name__)
@@ -181,9 +181,8 @@ def read_marker_mapper(
             version, timestamps not increasing, or a surface never detected.
         OptionError: several sections and none (or an unknown one) chosen.
     """
-    root = Path(folder)
     expected = "a Marker Mapper export (gaze.csv with 'gaze detected on surface')"
-    require_folder(root, expected)
+    root = export_folder(folder, expected)
     gaze_path = root / "gaze.csv"
     require_file(gaze_path, expected)
     kind = describe_folder(root)
@@ -306,9 +305,8 @@ def read_cloud_timeseries(folder: str | Path) -> Recording:
         InputFileError: wrong kind of folder, a missing file, a header of another
             version, timestamps not increasing, or gaze outside the image.
     """
-    root = Path(folder)
     expected = "a Cloud timeseries export (gaze.csv in pixels, scene_camera.json, info.json)"
-    require_folder(root, expected)
+    root = export_folder(folder, expected)
     for name in ("gaze.csv", "info.json", "scene_camera.json"):
         require_file(root / name, expected)
     kind = describe_folder(root)
@@ -517,9 +515,8 @@ def read_neon_native(folder: str | Path) -> Recording:
         InputFileError: wrong kind of folder, a missing or truncated file, timestamps
             not increasing, or gaze outside the image.
     """
-    root = Path(folder)
     expected = "a Neon native recording (info.json, gaze ps1.raw/.time, calibration.bin)"
-    require_folder(root, expected)
+    root = export_folder(folder, expected)
     require_file(root / "info.json", expected)
     kind = describe_folder(root)
     if not kind.startswith("a Neon native"):

@@ -40,6 +40,7 @@ from perception.recordings.recording import (
 from perception.recordings.vendor_files import (
     bool_column,
     describe_folder,
+    export_folder,
     float_column,
     read_csv_table,
     require_file,
@@ -230,9 +231,8 @@ def read_player_export(
             version, timestamps not increasing, all samples below the confidence
             threshold, or gaze outside the image.
     """
-    root = Path(folder)
     expected = "a Pupil Player raw data export (gaze_positions.csv)"
-    require_folder(root, expected)
+    root = export_folder(folder, expected)
     gaze_path = root / "gaze_positions.csv"
     require_file(gaze_path, expected)
     camera = _find_intrinsics(root, None if intrinsics is None else Path(intrinsics))

@@ -73,6 +73,22 @@ def require_folder(path: Path, expected: str) -> None:
         raise InputFileError(f"is a file; expected {expected} (a folder)", path)
 
 
+def export_folder(path: str | Path, expected: str) -> Path:
+    """The export folder a path names: the folder itself, or the folder of a file in it.
+
+    A file of the export (``gaze.csv``, ``info.json``, ...) stands for its folder, so
+    every importer takes the folder or any of its files.
+
+    Raises:
+        InputFileError: ``path`` does not exist.
+    """
+    p = Path(path)
+    if p.is_file():
+        return p.parent
+    require_folder(p, expected)
+    return p
+
+
 def require_file(path: Path, folder_expected: str) -> None:
     """Refuse a missing file, saying what the folder looks like instead.
 

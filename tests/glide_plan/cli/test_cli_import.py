@@ -69,6 +69,37 @@ def test_import_command_writes_the_demo_folder(
     assert f"-> {out}" in result.output
 
 
+#: command, fixture, a file of the export, extra options
+BY_FILE = [
+    ("neon", "invisible-cloud", "gaze.csv", ["--fixations", "ivt"]),
+    ("neon-surface", "neon-surface", "gaze.csv", ["--surface-size", "0.6,0.4"]),
+    ("neon-native", "neon-native", "info.json", []),
+    ("pupil-player", "pupil-player", "gaze_positions.csv", []),
+    ("pupil-surface", "pupil-surface", None, ["--surface-size", "0.5,0.5"]),
+    ("tobii", "tobii-glasses2", "segments/1/livedata.json.gz", ["--fixations", "none"]),
+]
+
+
+@pytest.mark.parametrize(
+    ("command", "fixture", "name", "options"), BY_FILE, ids=[b[0] for b in BY_FILE]
+)
+def test_every_importer_takes_a_file_of_its_export_as_the_folder(
+    tmp_path: Path, command: str, fixture: str, name: str | None, options: list[str]
+) -> None:
+    folder = REC / fixture
+    if name is None:  # the surface CSV, whatever the surface is called
+        (found,) = sorted(folder.rglob("gaze_positions_on_surface_*.csv"))
+        name = str(found.relative_to(folder))
+    demos = {}
+    for how, src in (("folder", folder), ("file", folder / name)):
+        assert src.exists(), src
+        out = tmp_path / how
+        result = CliRunner().invoke(app, ["import", command, str(src), "--out", str(out), *options])
+        assert result.exit_code == 0, (how, result.output)
+        demos[how] = {p.name: p.read_bytes() for p in out.iterdir() if p.suffix == ".csv"}
+    assert demos["file"] == demos["folder"] and demos["file"]
+
+
 #: command, fixture, extra options, the error line's text
 BAD = [
     (
