@@ -65,6 +65,24 @@ def _parse_float(text: str) -> float:
     return float(text)
 
 
+def _refuse_camera_import(path: Path) -> None:
+    """A scene-camera import has no table-frame fixations: say what is missing and how.
+
+    Raises:
+        InputFileError: ``path`` (or the folder it names) is missing and its folder is a
+            demo folder of gaze in scene-camera pixels (``gaze_camera.csv``).
+    """
+    folder = path if path.is_dir() else path.parent
+    if (path.is_dir() or not path.exists()) and (folder / "gaze_camera.csv").is_file():
+        raise InputFileError(
+            "fixation file not found: this demo folder holds gaze in scene-camera pixels "
+            "only (gaze_camera.csv); import the recording again with --markers "
+            "MARKERS.toml (the tags on the table) to map it onto the table, or import the "
+            "vendor's surface export (glide import neon-surface / pupil-surface)",
+            path,
+        )
+
+
 def read_fixations(path: str | Path, table: TableOutline) -> FixationProgram:
     """Read a fixation program (see :func:`read_labelled_fixations`)."""
     return read_labelled_fixations(path, table, label_column=None)[0]
@@ -97,6 +115,7 @@ def read_labelled_fixations(
     from perception.io.input_files import MAX_CSV_BYTES, read_input_text
 
     path = Path(path)
+    _refuse_camera_import(path)
     text = read_input_text(path, "fixation file", MAX_CSV_BYTES)
     first, _, body = text.partition("\n")
     body = body.rstrip("\n")

@@ -135,3 +135,16 @@ def test_atomic_writes_get_the_usual_permissions(tmp_path: Path) -> None:
         assert sorted(p.name for p in tmp_path.iterdir()) == ["kept.json", "out"]
     finally:
         os.umask(mask)
+
+
+def test_a_scene_camera_import_says_how_to_map_it_onto_the_table(tmp_path: Path) -> None:
+    (tmp_path / "gaze_camera.csv").write_text("t,u,v\n0.0,100.0,200.0\n")
+    for path in (tmp_path / "fixations.csv", tmp_path):
+        with pytest.raises(InputFileError) as err:
+            read_fixations(path, TABLE)
+        line = str(err.value)
+        assert line.startswith(f"{path}: fixation file not found: ")
+        assert "gaze_camera.csv" in line and "--markers" in line and "surface" in line
+    # any other missing file: as before
+    with pytest.raises(InputFileError, match=r"other\.csv: fixation file not found$"):
+        read_fixations(tmp_path / "sub" / "other.csv", TABLE)
