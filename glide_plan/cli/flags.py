@@ -26,6 +26,7 @@ _PERCEPTION: dict[str, str] = {
     "surface_name": "--surface",
     "section": "--section",
     "intrinsics": "--intrinsics",
+    "any_intrinsics": "--any-intrinsics",
     "markers": "--markers",
     "max_gap_frames": "--max-gap-frames",
     "max_reproj_px": "--max-reproj-px",

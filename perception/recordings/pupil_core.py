@@ -196,13 +196,13 @@ def _surface_fixations(gaze_csv: Path, t0: float) -> VendorFixations | None:
     )
 
 
-def _find_intrinsics(export: Path, intrinsics: Path | None) -> CameraModel:
+def _find_intrinsics(export: Path, intrinsics: Path | None) -> tuple[CameraModel, Path]:
     if intrinsics is not None:
-        return read_pupil_intrinsics(intrinsics)
+        return read_pupil_intrinsics(intrinsics), intrinsics
     candidates = [export / "world.intrinsics", export.parent.parent / "world.intrinsics"]
     for c in candidates:
         if c.is_file():
-            return read_pupil_intrinsics(c)
+            return read_pupil_intrinsics(c), c
     raise InputFileError(
         "no world.intrinsics here or in the recording folder two levels up "
         "(give the scene camera with {param} PATH)",
@@ -211,8 +211,63 @@ def _find_intrinsics(export: Path, intrinsics: Path | None) -> CameraModel:
     )
 
 
+def scene_video_size(export: Path) -> tuple[Path, int, int] | None:
+    """The ``world.mp4`` beside a Player export or in its recording folder, and its size.
+
+    Returns:
+        ``(video, width_px, height_px)``, or None when there is no readable video.
+    """
+    import cv2
+
+    for video in (export / "world.mp4", export.parent.parent / "world.mp4"):
+        if video.is_file():
+            cap = cv2.VideoCapture(str(video))
+            try:
+                w = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
+                h = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+            finally:
+                cap.release()
+            if w > 0 and h > 0:
+                return video, w, h
+    return None
+
+
+def _check_camera_fits_video(
+    camera: CameraModel, camera_path: Path, export: Path, any_intrinsics: bool
+) -> None:
+    """Refuse a camera model whose image shape cannot be the scene video's.
+
+    The same aspect at another size is a scaled model (accepted); another aspect is
+    another camera.
+
+    Raises:
+        InputFileError: the shapes disagree and ``any_intrinsics`` is False.
+    """
+    found = scene_video_size(export)
+    if found is None:
+        return
+    video, w, h = found
+    if abs(w * camera.height_px - h * camera.width_px) <= 0.01 * w * camera.height_px:
+        return
+    text = (
+        f"the camera model is for {camera.width_px}x{camera.height_px} images but the scene "
+        f"video {video.name} is {w}x{h}, so it is not this recording's camera"
+    )
+    if any_intrinsics:
+        logger.warning("%s: %s; used anyway (the gaze rays will be wrong)", camera_path, text)
+        return
+    raise InputFileError(
+        f"{text}; give the recording's own world.intrinsics, or {{param}} to use it anyway",
+        camera_path,
+        parameter="any_intrinsics",
+    )
+
+
 def read_player_export(
-    folder: str | Path, intrinsics: str | Path | None = None, min_confidence: float = 0.6
+    folder: str | Path,
+    intrinsics: str | Path | None = None,
+    min_confidence: float = 0.6,
+    any_intrinsics: bool = False,
 ) -> Recording:
     """Read a Pupil Player raw data export (gaze in the scene camera).
 
@@ -221,6 +276,9 @@ def read_player_export(
         intrinsics: the scene camera's ``world.intrinsics`` (default: found beside the
             export or in its recording folder).
         min_confidence: samples below it are dropped (``"low confidence"``).
+        any_intrinsics: use a camera model whose image shape cannot be the scene
+            video's (``world.mp4`` beside the export or in its recording folder), with a
+            warning, instead of refusing it.
 
     Returns:
         A scene-camera recording (pixels from ``norm_pos``; Pupil's own 3D gaze rays
@@ -235,7 +293,8 @@ def read_player_export(
     root = export_folder(folder, expected)
     gaze_path = root / "gaze_positions.csv"
     require_file(gaze_path, expected)
-    camera = _find_intrinsics(root, None if intrinsics is None else Path(intrinsics))
+    camera, camera_path = _find_intrinsics(root, None if intrinsics is None else Path(intrinsics))
+    _check_camera_fits_video(camera, camera_path, root, any_intrinsics)
     cols = read_csv_table(gaze_path, RAW_GAZE_COLUMNS, PLAYER)
     t = float_column(cols["gaze_timestamp"], "gaze_timestamp", gaze_path)
     check_timestamps(t, gaze_path)

@@ -299,6 +299,14 @@ def register(import_app: typer.Typer) -> None:
             Path | None,
             typer.Option("--intrinsics", help="world.intrinsics (default: found beside SRC)."),
         ] = None,
+        any_intrinsics: Annotated[
+            bool,
+            typer.Option(
+                "--any-intrinsics",
+                help="Use a camera model whose image shape is not world.mp4's (with a "
+                "warning) instead of refusing it.",
+            ),
+        ] = False,
         min_confidence: ConfidenceOpt = 0.6,
         fixations: SceneFixationsOpt = None,
         markers: MarkersOpt = None,
@@ -311,7 +319,7 @@ def register(import_app: typer.Typer) -> None:
         """Pupil Player raw data export (gaze_positions.csv, in the scene camera)."""
         from perception.recordings.pupil_core import read_player_export
 
-        rec = read_player_export(src, intrinsics, min_confidence)
+        rec = read_player_export(src, intrinsics, min_confidence, any_intrinsics)
         _scene_import(
             rec,
             src,

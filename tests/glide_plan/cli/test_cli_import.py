@@ -247,3 +247,36 @@ def test_marker_mapper_export_grounds_end_to_end(tmp_path: Path) -> None:
     assert grounded.exit_code == 0, grounded.output
     # 1,668 samples at 200 Hz, binned to 60 Hz by the robust model (resample_hz) before grounding
     assert "grounded 6 steps, 4 instances from 503 fixations" in grounded.output and out.is_file()
+
+
+def _world_video(path: Path, size: tuple[int, int]) -> None:
+    import cv2
+    import numpy as np
+
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), 30.0, size)
+    for _ in range(2):
+        writer.write(np.zeros((size[1], size[0], 3), dtype=np.uint8))
+    writer.release()
+
+
+def test_a_camera_model_of_another_shape_than_the_video_is_refused(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    export = tmp_path / "export"
+    shutil.copytree(REC / "pupil-player", export)
+    _world_video(export / "world.mp4", (128, 72))  # 16:9; the intrinsics are 1088x1080
+    out = tmp_path / "demo"
+    args = ["import", "pupil-player", str(export), "--out", str(out)]
+    refused = CliRunner().invoke(app, args)
+    assert refused.exit_code == 1 and not out.exists()
+    assert refused.output.strip() == (
+        f"glide: {export / 'world.intrinsics'}: the camera model is for 1088x1080 images but "
+        "the scene video world.mp4 is 128x72, so it is not this recording's camera; give the "
+        "recording's own world.intrinsics, or --any-intrinsics to use it anyway"
+    )
+    insisted = CliRunner().invoke(app, [*args, "--any-intrinsics"])
+    assert insisted.exit_code == 0, insisted.output
+    assert "not this recording's camera; used anyway" in caplog.text
+    # the same shape at another size is the same camera, scaled: accepted
+    _world_video(export / "world.mp4", (544, 540))
+    assert CliRunner().invoke(app, args).exit_code == 0
