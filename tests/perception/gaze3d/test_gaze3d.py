@@ -242,8 +242,8 @@ def test_pupil_player_export_finds_its_world_video(markers: Path, tmp_path: Path
     )
     assert result.exit_code == 1
     assert (
-        "world.mp4: the camera model is for 1088x1080 images but the scene video is 320x240"
-        in result.output
+        "world.intrinsics: the camera model is for 1088x1080 images but the scene video "
+        "world.mp4 is 320x240, so it is not this recording's camera" in result.output
     )
     _blank_video(src / "world.mp4", n, (544, 540))  # half size: the model is scaled
     result = CliRunner().invoke(
