@@ -117,7 +117,6 @@ class TableTracker:
         self.options = options or TrackingOptions()
         self.layout = layout
         self._scale = min(1.0, TRACK_MAX_WIDTH_PX / camera.width_px)
-        self.video_camera = camera
         self.camera = camera if self._scale == 1.0 else camera.scaled(self._scale)
         self._k = self.camera.camera_matrix
         self._orb = cv2.ORB.create(
@@ -401,24 +400,6 @@ _POPCOUNT = np.array([bin(i).count("1") for i in range(256)], dtype=np.uint8)
 
 def _hamming(a: np.ndarray, b: np.ndarray) -> int:
     return int(_POPCOUNT[np.bitwise_xor(a, b)].sum())
-
-
-def _best_per_query(
-    qi: np.ndarray, ti: np.ndarray, dist: np.ndarray, max_dist: int, ratio: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """The nearest candidate of each query, kept if near enough and clearly the best."""
-    order = np.lexsort((dist, qi))
-    qi, ti, dist = qi[order], ti[order], dist[order]
-    first = np.ones(qi.shape[0], dtype=bool)
-    first[1:] = qi[1:] != qi[:-1]
-    at = np.flatnonzero(first)
-    second = np.full(at.shape[0], np.iinfo(np.int64).max)
-    has_second = at + 1 < qi.shape[0]
-    nxt = np.minimum(at + 1, qi.shape[0] - 1)
-    has_second &= qi[nxt] == qi[at]
-    second[has_second] = dist[nxt[has_second]]
-    keep = (dist[at] <= max_dist) & (dist[at] < ratio * second)
-    return qi[at[keep]], ti[at[keep]]
 
 
 def _to_matrix(rvec: np.ndarray, tvec: np.ndarray) -> np.ndarray:
