@@ -127,9 +127,11 @@ class TableTracker:
         self._desc = np.zeros((0, 32), dtype=np.uint8)
         self._n_obs = np.zeros(0, dtype=np.int64)
         self._anchored = np.zeros(0, dtype=bool)
-        self._cells: dict[tuple[int, int], int] = {}
         lo, hi = layout.extent_xy_m()
         self._lo, self._hi = lo, hi
+        shape = np.ceil((hi - lo) / CELL_M).astype(int) + 1
+        #: map point of each table cell (-1: none), cells of ``CELL_M`` from ``lo``
+        self._grid = np.full((int(shape[0]), int(shape[1])), -1, dtype=np.int64)
         #: inliers of the last tracked pose that tag frames fixed
         self.last_anchored_inliers = 0
 
@@ -181,37 +183,41 @@ class TableTracker:
         if und.shape[0] == 0:
             return 0
         xy = self._cast(und, pose)
-        ok = np.all(np.isfinite(xy), axis=1)
+        ok = np.flatnonzero(np.all(np.isfinite(xy), axis=1))
         cells = np.floor((xy[ok] - self._lo) / CELL_M).astype(np.int64)
-        new_xy: list[np.ndarray] = []
-        new_desc: list[np.ndarray] = []
-        idx_ok = np.flatnonzero(ok)
-        for j, (cx, cy) in zip(idx_ok, cells.tolist(), strict=True):
-            key = (int(cx), int(cy))
-            at = self._cells.get(key)
-            if at is None:
-                self._cells[key] = self._xy.shape[0] + len(new_xy)
-                new_xy.append(xy[j])
-                new_desc.append(desc[j])
-            elif at >= self._xy.shape[0]:
-                continue  # taken by another keypoint of this frame
-            elif anchored and self._anchored[at]:
-                # the same texture seen again from a tag pose: average its position
-                dist = _hamming(self._desc[at], desc[j])
-                if dist < 40 and np.linalg.norm(self._xy[at] - xy[j]) < CELL_M:
-                    n = self._n_obs[at]
-                    self._xy[at] = (self._xy[at] * n + xy[j]) / (n + 1)
-                    self._n_obs[at] = n + 1
-            elif anchored and not self._anchored[at]:
-                # a tag pose replaces a tracked point
-                self._xy[at], self._desc[at] = xy[j], desc[j]
-                self._anchored[at], self._n_obs[at] = True, 1
-        if new_xy:
-            self._xy = np.vstack([self._xy, np.asarray(new_xy)])
-            self._desc = np.vstack([self._desc, np.asarray(new_desc, dtype=np.uint8)])
-            self._n_obs = np.concatenate([self._n_obs, np.ones(len(new_xy), dtype=np.int64)])
-            self._anchored = np.concatenate([self._anchored, np.full(len(new_xy), anchored)])
-        return len(new_xy)
+        cells = np.clip(cells, 0, np.array(self._grid.shape) - 1)
+        flat = cells[:, 0] * self._grid.shape[1] + cells[:, 1]
+        # one keypoint per cell: the first (ORB's strongest come first)
+        flat, first = np.unique(flat, return_index=True)
+        j = ok[first]
+        at = self._grid.reshape(-1)[flat]
+        if anchored:
+            old = at >= 0
+            seen = at[old]
+            ja = j[old]
+            # a tag-fixed point seen again from a tag pose: average its position
+            again = self._anchored[seen]
+            dist = _POPCOUNT[np.bitwise_xor(self._desc[seen], desc[ja])].sum(axis=1)
+            near = np.linalg.norm(self._xy[seen] - xy[ja], axis=1) < CELL_M
+            avg = again & (dist < 40) & near
+            pts, n = seen[avg], self._n_obs[seen[avg]]
+            self._xy[pts] = (self._xy[pts] * n[:, None] + xy[ja[avg]]) / (n[:, None] + 1)
+            self._n_obs[pts] = n + 1
+            # a tag pose replaces a point a tracked pose placed
+            swap = ~again
+            pts = seen[swap]
+            self._xy[pts], self._desc[pts] = xy[ja[swap]], desc[ja[swap]]
+            self._anchored[pts], self._n_obs[pts] = True, 1
+        fresh = at < 0
+        n_new = int(fresh.sum())
+        if n_new:
+            start = self._xy.shape[0]
+            self._grid.reshape(-1)[flat[fresh]] = np.arange(start, start + n_new)
+            self._xy = np.vstack([self._xy, xy[j[fresh]]])
+            self._desc = np.vstack([self._desc, desc[j[fresh]]])
+            self._n_obs = np.concatenate([self._n_obs, np.ones(n_new, dtype=np.int64)])
+            self._anchored = np.concatenate([self._anchored, np.full(n_new, anchored)])
+        return n_new
 
     def track(
         self, image: np.ndarray, predicted: np.ndarray | None, grow: bool = True
@@ -396,10 +402,6 @@ class TableTracker:
 
 #: Set bits of every byte value.
 _POPCOUNT = np.array([bin(i).count("1") for i in range(256)], dtype=np.uint8)
-
-
-def _hamming(a: np.ndarray, b: np.ndarray) -> int:
-    return int(_POPCOUNT[np.bitwise_xor(a, b)].sum())
 
 
 def _to_matrix(rvec: np.ndarray, tvec: np.ndarray) -> np.ndarray:
