@@ -474,6 +474,7 @@ def render_export(
     tags: TagLayout | None = None,
     scenario: Scenario | None = None,
     supersample: int = 2,
+    cover_tags_after_s: float | None = None,
 ) -> RenderedExport:
     """Render one Neon Cloud export of the table and return the truth.
 
@@ -488,6 +489,7 @@ def render_export(
         tags: the tags (default: :data:`TAGS`).
         scenario: head and gaze (default: :func:`seated_scenario`).
         supersample: pixels rendered per output pixel along each axis (1: fast, aliased).
+        cover_tags_after_s: from then on every tag is hidden under a flat object.
     """
     (one,) = render_exports(
         [folder],
@@ -500,6 +502,7 @@ def render_export(
         tags,
         scenario,
         supersample,
+        cover_tags_after_s=cover_tags_after_s,
     )
     return one
 

@@ -322,3 +322,41 @@ def test_slam_poses_fill_the_frames_without_tags(
     # the look-away's edges: on-table gaze in frames without a tag, placed by SLAM alone
     assert slam_placed.sum() >= 3
     assert np.median(err[slam_placed]) < 0.01
+
+
+@pytest.mark.slow  # renders a second export: seconds
+def test_covered_tags_are_bridged_by_tracking_and_the_diagnostics_say_so(
+    markers: Path, tmp_path: Path
+) -> None:
+    export = render_neon.render_export(
+        tmp_path / "export",
+        duration_s=2.0,
+        size_px=(480, 360),
+        seed=2,
+        away_at_s=(),
+        supersample=1,
+        cover_tags_after_s=0.6,
+    )
+    written = np.all(np.isfinite(export.gaze_px), axis=1)
+    on = export.on_table[written]
+    placed = {}
+    for flag in ("--tracking", "--no-tracking"):
+        out = tmp_path / flag.strip("-")
+        code, output = _import(export.folder, out, markers, "--no-figure", flag)
+        assert code == 0, output
+        with (out / "gaze_table_diagnostics.csv").open() as handle:
+            rows = list(csv.DictReader(handle))
+        placed[flag] = np.array([r["status"] == "placed" for r in rows])
+        how = {r["frame_pose"] for r in rows}
+        if flag == "--tracking":
+            assert "tracked" in how and "tracked" in {r["pose"] for r in rows}
+            xy = np.array([[float(r["x"] or "nan"), float(r["y"] or "nan")] for r in rows])
+            ok = placed[flag] & on
+            err = np.linalg.norm(xy[ok] - export.true_xy_m[written][ok], axis=1)
+            assert np.median(err) < 0.004
+            assert all(int(r["inliers"]) >= 40 for r in rows if r["frame_pose"] == "tracked")
+            assert "tracked on the table" in output
+        else:
+            assert how <= {"tags", "dropped"}
+    assert placed["--tracking"][on].mean() >= 0.9
+    assert placed["--no-tracking"][on].mean() < 0.5
