@@ -333,7 +333,7 @@ def estimate_frame_poses(
     detector = make_detector(layout)
     tracker = TableTracker(layout, camera, tracking) if tracking is not None else None
     previous: np.ndarray | None = None
-    last_map_frame = -(10**9)
+    last_map_frame, last_posed = -(10**9), -1
     done = 0
     for i, frame in enumerate(frames):
         if i >= n:
@@ -352,12 +352,17 @@ def estimate_frame_poses(
             if seen[i] > 0:
                 status[i] = REJECTED
             if tracker is not None:
-                tracked = tracker.track(frame, _predict(poses, i))
+                last = None
+                if last_posed >= 0:
+                    last = (poses[last_posed], float(frame_t_s[i] - frame_t_s[last_posed]))
+                tracked = tracker.track(frame, _predict(poses, i), last=last)
                 if tracked is not None:
                     poses[i] = tracked.table_from_camera
                     reproj[i], status[i] = tracked.reproj_px, TRACKED
                     inliers[i] = tracked.n_inliers
                     previous = tracked.table_from_camera
+        if np.isfinite(poses[i, 0, 0]):
+            last_posed = i
         done = i + 1
         if progress is not None:
             progress(done, n)

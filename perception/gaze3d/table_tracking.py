@@ -56,12 +56,18 @@ TRACK_MAX_WIDTH_PX = 800
 GLOBAL_QUERY = 600
 #: ... the map's points seen in the most tag frames.
 GLOBAL_MAP = 3000
+#: ... one per square of this side, metres.
+GLOBAL_CELL_M = 0.02
 #: Guided matching: each keypoint is compared with this many map points projected nearest.
 GUIDED_K = 12
 #: A tracked pose is fit to the tag-fixed inliers alone when it has at least this many.
 MIN_ANCHORED_FIT = 30
 #: A tracked frame extends the map only when fewer of its inliers than this were fixed by tags.
 GROW_BELOW = 60
+#: A tracked camera may have moved at most this far from the last pose, plus ...
+MAX_STEP_M = 0.03
+#: ... this speed times the time since it, metres per second.
+MAX_HEAD_SPEED_M_S = 1.0
 #: Map resolution: one point per cell of this size on the table, metres.
 CELL_M = 0.004
 
@@ -132,6 +138,7 @@ class TableTracker:
         shape = np.ceil((hi - lo) / CELL_M).astype(int) + 1
         #: map point of each table cell (-1: none), cells of ``CELL_M`` from ``lo``
         self._grid = np.full((int(shape[0]), int(shape[1])), -1, dtype=np.int64)
+        self._sample: tuple[int, np.ndarray] | None = None
         #: inliers of the last tracked pose that tag frames fixed
         self.last_anchored_inliers = 0
 
@@ -220,7 +227,11 @@ class TableTracker:
         return n_new
 
     def track(
-        self, image: np.ndarray, predicted: np.ndarray | None, grow: bool = True
+        self,
+        image: np.ndarray,
+        predicted: np.ndarray | None,
+        grow: bool = True,
+        last: tuple[np.ndarray, float] | None = None,
     ) -> TrackedPose | None:
         """The pose of a frame without a tag pose, or None when it cannot be trusted.
 
@@ -231,6 +242,9 @@ class TableTracker:
                 pose found near it): the frame is matched against a sample of the whole
                 map.
             grow: add the frame's unmapped texture to the map when the pose is good.
+            last: the last frame's pose with any pose ``(4, 4)`` and the seconds since:
+                a pose whose camera moved farther than a head can in that time is
+                refused.
 
         Returns:
             the pose and its quality, or None (too few consistent matches, or a gate
@@ -252,7 +266,16 @@ class TableTracker:
             result = self._solve(und, self._global_matches(desc, response), None)
         if result is None:
             return None
-        if grow and self.last_anchored_inliers < GROW_BELOW:
+        if last is not None:
+            moved_m = float(np.linalg.norm(result.table_from_camera[:3, 3] - last[0][:3, 3]))
+            if moved_m > MAX_STEP_M + MAX_HEAD_SPEED_M_S * max(last[1], 0.0):
+                return None
+        if (
+            grow
+            and self.last_anchored_inliers < GROW_BELOW
+            and result.n_inliers >= 2 * self.options.min_inliers
+            and result.reproj_px <= 0.75 * self.options.max_reproj_px
+        ):
             # the view reaches texture the tag frames did not map: map it
             self._add(und, desc, result.table_from_camera, anchored=False)
         return result
@@ -303,15 +326,15 @@ class TableTracker:
     def _global_matches(
         self, desc: np.ndarray, response: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Matches against the map's most often seen points (after a look-away).
+        """Matches against a sample of the map spread over the table (after a look-away).
 
-        The frame's strongest keypoints against the points seen in the most tag frames
-        (a brute-force Hamming match, ratio test): a bounded cost whatever the map's size.
+        The frame's strongest keypoints against one point per ``GLOBAL_CELL_M`` square of
+        the table, the one seen in the most tag frames (a brute-force Hamming match, ratio
+        test): a bounded cost whatever the map's size, wherever the head comes back to.
         """
         n_query = min(desc.shape[0], GLOBAL_QUERY)
         query = np.argsort(-response)[:n_query]
-        rank = np.lexsort((-self._n_obs, ~self._anchored))
-        sample = np.sort(rank[:GLOBAL_MAP])
+        sample = self._spread_sample()
         pairs = self._matcher.knnMatch(desc[query], self._desc[sample], k=2)
         q, t = [], []
         for pair in pairs:
@@ -319,6 +342,23 @@ class TableTracker:
                 q.append(pair[0].queryIdx)
                 t.append(pair[0].trainIdx)
         return query[np.asarray(q, dtype=np.int64)], sample[np.asarray(t, dtype=np.int64)]
+
+    def _spread_sample(self) -> np.ndarray:
+        """Map points, one per coarse square of the table (the most often seen), indices."""
+        if self._sample is not None and self._sample[0] == self.n_points:
+            return self._sample[1]
+        coarse = np.floor((self._xy - self._lo) / GLOBAL_CELL_M).astype(np.int64)
+        key = coarse[:, 0] * (int(coarse[:, 1].max()) + 1) + coarse[:, 1]
+        order = np.lexsort((-self._n_obs, ~self._anchored, key))
+        first = np.ones(order.shape[0], dtype=bool)
+        first[1:] = key[order[1:]] != key[order[:-1]]
+        picked = order[first]
+        if picked.shape[0] > GLOBAL_MAP:  # keep the best-seen squares
+            rank = np.lexsort((-self._n_obs[picked], ~self._anchored[picked]))
+            picked = picked[rank[:GLOBAL_MAP]]
+        sample = np.sort(picked)
+        self._sample = (self.n_points, sample)
+        return sample
 
     def _solve(
         self,
