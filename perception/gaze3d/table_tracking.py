@@ -55,7 +55,7 @@ TRACK_MAX_WIDTH_PX = 800
 #: After a look-away: the frame's strongest keypoints matched against ...
 GLOBAL_QUERY = 600
 #: ... the map's points seen in the most tag frames.
-GLOBAL_MAP = 3000
+GLOBAL_MAP = 4000
 #: ... one per square of this side, metres.
 GLOBAL_CELL_M = 0.02
 #: Guided matching: each keypoint is compared with this many map points projected nearest.
@@ -329,8 +329,9 @@ class TableTracker:
         """Matches against a sample of the map spread over the table (after a look-away).
 
         The frame's strongest keypoints against one point per ``GLOBAL_CELL_M`` square of
-        the table, the one seen in the most tag frames (a brute-force Hamming match, ratio
-        test): a bounded cost whatever the map's size, wherever the head comes back to.
+        the table, the one seen in the most tag frames, and the map's most often seen
+        points (a brute-force Hamming match, ratio test): a bounded cost whatever the
+        map's size, wherever the head comes back to.
         """
         n_query = min(desc.shape[0], GLOBAL_QUERY)
         query = np.argsort(-response)[:n_query]
@@ -344,7 +345,11 @@ class TableTracker:
         return query[np.asarray(q, dtype=np.int64)], sample[np.asarray(t, dtype=np.int64)]
 
     def _spread_sample(self) -> np.ndarray:
-        """Map points, one per coarse square of the table (the most often seen), indices."""
+        """Map points to match after a look-away, indices.
+
+        One per coarse square of the table (the most often seen), and the points seen in
+        the most tag frames: :data:`GLOBAL_MAP` at most.
+        """
         if self._sample is not None and self._sample[0] == self.n_points:
             return self._sample[1]
         coarse = np.floor((self._xy - self._lo) / GLOBAL_CELL_M).astype(np.int64)
@@ -353,10 +358,11 @@ class TableTracker:
         first = np.ones(order.shape[0], dtype=bool)
         first[1:] = key[order[1:]] != key[order[:-1]]
         picked = order[first]
-        if picked.shape[0] > GLOBAL_MAP:  # keep the best-seen squares
-            rank = np.lexsort((-self._n_obs[picked], ~self._anchored[picked]))
-            picked = picked[rank[:GLOBAL_MAP]]
-        sample = np.sort(picked)
+        rank = np.lexsort((-self._n_obs[picked], ~self._anchored[picked]))
+        picked = picked[rank[: GLOBAL_MAP // 2]]  # the best-seen squares
+        # and the points seen in the most tag frames, wherever they are
+        best = np.lexsort((-self._n_obs, ~self._anchored))[: GLOBAL_MAP // 2]
+        sample = np.union1d(picked, best)
         self._sample = (self.n_points, sample)
         return sample
 
