@@ -1,25 +1,32 @@
 """Rendered benchmark of 3D gaze: Neon exports -> ``glide import neon --markers`` -> table error.
 
-A textured table with 10 AprilTags (tag36h11, 6 cm) is rendered through Neon's real
-distorted lens (1600x1200 intrinsics scaled to the video size) from a seated person's
-moving head (sway, fast head turns when the gaze jumps, two look-aways with no tag in
-view); gaze at 200 Hz with 0, 0.5 and 1 degree of angular noise (standard deviation per
-axis) is written in the Pupil Cloud export format. Each export is imported with the real
-command (``glide import neon EXPORT --markers M --out DEMO --fixations none``) and its
+A table with wood grain, a few flat things on it and 10 AprilTags (tag36h11, 6 cm) is
+rendered through Neon's real distorted lens (1600x1200 intrinsics scaled to the video
+size) from a seated person's moving head (sway, fast head turns when the gaze jumps,
+two look-aways with no tag in view); gaze at 200 Hz with 0.5 and 1 degree of angular
+noise (standard deviation per axis) is written in the Pupil Cloud export format. Two
+renders: the tags in view throughout, and every tag covered by an object after
+``--cover-after`` seconds (default 3). Each export is imported twice with the real
+command (``python -m glide_plan import neon EXPORT --markers M --out DEMO --fixations
+none``): with tag poses only (``--no-tracking``, the baseline measured in the same run)
+and with tracking on the table's texture between tag sightings (the default), and its
 per-sample ``gaze_table_diagnostics.csv`` is scored against the true table points.
 
-Figures, per noise level:
+Figures, per render, noise level and pose source:
 
-- coverage: share of on-table gaze samples placed, among samples whose frame shows at
-  least one whole tag (target >= 95 %);
-- median and 95th-percentile table error (cm) of the placed samples;
-- the geometric floor: the error of the same noisy ray cast under the TRUE head pose
-  (targets: median <= 1.2x floor and <= 2 mm at zero noise; p95 <= 3x floor);
-- a reference measured in the same run: tags per frame, each sample taking its nearest
-  frame's tag pose (no interpolation), scored the same way.
+- coverage: share of on-table gaze samples placed: with the tags covered, of every
+  on-table sample (target >= 90 %); with the tags in view, of those whose frame shows a
+  whole tag, as before (target: no lower than tags only);
+- median and 95th-percentile table error (cm) of the placed samples, and the geometric
+  floor: the error of the same noisy ray cast under the TRUE head pose (targets with
+  the tags covered: median <= 1.5x floor, p95 <= 4x; in view: no worse than tags only);
+- import CPU: the import process's user + system time over the recording's duration
+  (target <= 2).
 
-Run: ``python benchmarks/bench_gaze3d.py`` (add ``--seconds 20 --size 800x600`` for a
-longer, larger render; ``--keep DIR`` keeps the exports and demo folders).
+Run: ``python benchmarks/bench_gaze3d.py`` (``--cover-after 2 5``, ``--seed 2``,
+``--noise 0 0.5 1``, ``--plain-table`` for a table without grain or things on it,
+``--seconds 20 --size 800x600`` for a longer, larger render; ``--keep DIR`` keeps the
+exports and demo folders).
 """
 
 from __future__ import annotations
