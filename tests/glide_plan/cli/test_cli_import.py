@@ -69,6 +69,37 @@ def test_import_command_writes_the_demo_folder(
     assert f"-> {out}" in result.output
 
 
+#: command, fixture, a file of the export, extra options
+BY_FILE = [
+    ("neon", "invisible-cloud", "gaze.csv", ["--fixations", "ivt"]),
+    ("neon-surface", "neon-surface", "gaze.csv", ["--surface-size", "0.6,0.4"]),
+    ("neon-native", "neon-native", "info.json", []),
+    ("pupil-player", "pupil-player", "gaze_positions.csv", []),
+    ("pupil-surface", "pupil-surface", None, ["--surface-size", "0.5,0.5"]),
+    ("tobii", "tobii-glasses2", "segments/1/livedata.json.gz", ["--fixations", "none"]),
+]
+
+
+@pytest.mark.parametrize(
+    ("command", "fixture", "name", "options"), BY_FILE, ids=[b[0] for b in BY_FILE]
+)
+def test_every_importer_takes_a_file_of_its_export_as_the_folder(
+    tmp_path: Path, command: str, fixture: str, name: str | None, options: list[str]
+) -> None:
+    folder = REC / fixture
+    if name is None:  # the surface CSV, whatever the surface is called
+        (found,) = sorted(folder.rglob("gaze_positions_on_surface_*.csv"))
+        name = str(found.relative_to(folder))
+    demos = {}
+    for how, src in (("folder", folder), ("file", folder / name)):
+        assert src.exists(), src
+        out = tmp_path / how
+        result = CliRunner().invoke(app, ["import", command, str(src), "--out", str(out), *options])
+        assert result.exit_code == 0, (how, result.output)
+        demos[how] = {p.name: p.read_bytes() for p in out.iterdir() if p.suffix == ".csv"}
+    assert demos["file"] == demos["folder"] and demos["file"]
+
+
 #: command, fixture, extra options, the error line's text
 BAD = [
     (
@@ -216,3 +247,36 @@ def test_marker_mapper_export_grounds_end_to_end(tmp_path: Path) -> None:
     assert grounded.exit_code == 0, grounded.output
     # 1,668 samples at 200 Hz, binned to 60 Hz by the robust model (resample_hz) before grounding
     assert "grounded 6 steps, 4 instances from 503 fixations" in grounded.output and out.is_file()
+
+
+def _world_video(path: Path, size: tuple[int, int]) -> None:
+    import cv2
+    import numpy as np
+
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"mp4v"), 30.0, size)
+    for _ in range(2):
+        writer.write(np.zeros((size[1], size[0], 3), dtype=np.uint8))
+    writer.release()
+
+
+def test_a_camera_model_of_another_shape_than_the_video_is_refused(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    export = tmp_path / "export"
+    shutil.copytree(REC / "pupil-player", export)
+    _world_video(export / "world.mp4", (128, 72))  # 16:9; the intrinsics are 1088x1080
+    out = tmp_path / "demo"
+    args = ["import", "pupil-player", str(export), "--out", str(out)]
+    refused = CliRunner().invoke(app, args)
+    assert refused.exit_code == 1 and not out.exists()
+    assert refused.output.strip() == (
+        f"glide: {export / 'world.intrinsics'}: the camera model is for 1088x1080 images but "
+        "the scene video world.mp4 is 128x72, so it is not this recording's camera; give the "
+        "recording's own world.intrinsics, or --any-intrinsics to use it anyway"
+    )
+    insisted = CliRunner().invoke(app, [*args, "--any-intrinsics"])
+    assert insisted.exit_code == 0, insisted.output
+    assert "not this recording's camera; used anyway" in caplog.text
+    # the same shape at another size is the same camera, scaled: accepted
+    _world_video(export / "world.mp4", (544, 540))
+    assert CliRunner().invoke(app, args).exit_code == 0
