@@ -14,10 +14,18 @@ sensor does it:
    go on down until the support carries all of the weight and 1 N more (at most
    2 mm), then hold the arm still;
 3. ease the grip off over a quarter of a second, then open the fingers at 2 cm/s;
-4. if a finger still touches the object, move the hand along the finger axis off
-   that finger;
-5. retreat straight up, watching that the object stays behind; if it rises with the
-   hand, put it down again, open, free it and retry once.
+4. retreat straight up, watching that the object stays behind; if it rises with the
+   hand, put it down again, open, move the hand along the finger axis off a finger
+   that still touches it, and retry once.
+
+The hand does not move sideways on the first try, even when a finger still touches
+the object after opening. Measured from the same simulated state on fifteen places
+of three tower layouts: a finger that stays in contact as the fingers open carries
+the cube with it for the rest of its travel (up to 6 mm, whether the fingers open at
+0.5, 2 or 10 cm/s, with the hand still to 0.03 mm and the cube square in the hand to
+1 degree), and moving the hand along the finger axis to free that finger then dragged
+the cube on to 15-35 mm and tipped it off the tower; retreating straight up instead
+left every cube within 8 mm of where it was set down, none tipped.
 
 A pick takes an arm posture whose straight descent clears the other objects, and
 closes the fingers slowly.
@@ -86,7 +94,8 @@ class PlaceRecord:
         max_speed_m_s: the object's largest speed from opening until it rests (m/s).
         slid_m: how far the object moved on the table plane from contact until the
             hand was back above it (m): pushed, dragged or thrown if more than a mm.
-        freed_m: how far the hand moved sideways to free a finger (m; 0: not needed).
+        freed_m: how far the hand moved sideways to free a finger on the second try (m;
+            0: not needed).
         lifted: the object rose with the hand on the retreat (then put down again).
         still_held: after all tries, a finger still holds the object.
     """
@@ -415,7 +424,9 @@ def place(
     at_contact = sim.position(body)[:2]
     offset = float(np.hypot(*(at_contact - centre_xy)))
     fastest = open_slowly(sim, body)
-    freed = free_fingers(sim, body, quat)
+    # straight up, not sideways: a finger still touching the cube carries it along
+    # whichever way the hand moves across it, and up is the way its weight resists
+    freed = 0.0
     lifted = retreat_watching(sim, body, quat, above)
     if lifted:
         # put it down again, let go, free it, and leave slowly
