@@ -86,6 +86,9 @@ def test_a_place_7_mm_off_the_stack_centre_still_stacks(
     assert float(np.hypot(*(world.position("blue-1")[:2] - blue[:2]))) < 0.002
     assert record.max_speed_m_s < 0.1
     assert world.hand()[2] == pytest.approx(TRANSIT_Z_M, abs=0.01)
+    # it retreated straight up: no sideways move across the object
+    assert record.freed_m == 0.0
+    assert float(np.hypot(*(world.hand()[:2] - target_xy))) < 0.002
 
 
 @pytest.mark.slow
