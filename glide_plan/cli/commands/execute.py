@@ -28,6 +28,7 @@ class Backend(enum.StrEnum):
 
     dry_run = "dry-run"
     pybullet = "pybullet"
+    mujoco = "mujoco"
 
 
 @app.command("execute")
@@ -49,7 +50,7 @@ def execute(
     frame_id: FrameIdOpt = "world",
     object_size: ObjectSizeOpt = None,
     no_refine: Annotated[
-        bool, typer.Option("--no-refine", help="pybullet: act on the grounded positions only.")
+        bool, typer.Option("--no-refine", help="simulators: act on the grounded positions only.")
     ] = False,
 ) -> None:
     """Turn a grounded plan into robot pick/place targets and execute them.

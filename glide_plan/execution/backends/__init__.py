@@ -1,8 +1,8 @@
 """Robot backends, by name: each turns a target plan into motion.
 
 A backend is a callable ``(plan, scene, options) -> ExecutionReport``. ``dry-run``
-only writes the targets; ``pybullet`` (extra ``sim``) executes them on a simulated
-Franka Panda. A backend whose library is missing raises, naming the extra to install.
+only writes the targets; ``pybullet`` and ``mujoco`` (extra ``sim``) execute them on
+a simulated Franka Panda. A backend whose library is missing raises, naming the extra to install.
 """
 
 from __future__ import annotations
@@ -58,7 +58,13 @@ def _pybullet(plan: TargetPlan, scene: Scene | None, options: dict[str, Any]) ->
     return execute(plan, scene, **options)
 
 
-BACKENDS: dict[str, Backend] = {"dry-run": _dry_run, "pybullet": _pybullet}
+def _mujoco(plan: TargetPlan, scene: Scene | None, options: dict[str, Any]) -> ExecutionReport:
+    from glide_plan.execution.backends.mujoco_sim import execute
+
+    return execute(plan, scene, **options)
+
+
+BACKENDS: dict[str, Backend] = {"dry-run": _dry_run, "pybullet": _pybullet, "mujoco": _mujoco}
 
 
 def get_backend(name: str) -> Backend:
@@ -86,13 +92,13 @@ def execute(
 
     Args:
         plan: the targets (:func:`~glide_plan.execution.targets.make_targets`).
-        backend: ``"dry-run"`` (writes nothing, moves nothing) or ``"pybullet"`` (a
-            simulated Franka Panda; extra ``sim``).
-        scene: the objects on the table (``scene.json``), needed by ``pybullet``.
-        refine: ``pybullet``: find each object in the camera image before a pick.
+        backend: ``"dry-run"`` (writes nothing, moves nothing), ``"pybullet"`` or
+            ``"mujoco"`` (a simulated Franka Panda; extra ``sim``).
+        scene: the objects on the table (``scene.json``), needed by the simulators.
+        refine: simulators: find each object in the camera image before a pick.
 
     Raises:
         ExecutorError: an unknown backend, a missing scene, or a plan it cannot run.
     """
-    options: dict[str, Any] = {"refine": refine} if backend == "pybullet" else {}
+    options: dict[str, Any] = {"refine": refine} if backend in ("pybullet", "mujoco") else {}
     return get_backend(backend)(plan, scene, options)
