@@ -112,7 +112,18 @@ class World:
             table.add_geom(
                 type=mj.mjtGeom.mjGEOM_BOX, size=[radius, radius, 0.02], group=3, rgba=[0] * 4
             )
-        spec.worldbody.add_light(pos=[centre[0], centre[1], 3.0], dir=[0.0, 0.0, -1.0])
+        # even light from above, so the camera sees the objects' own colours
+        spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
+        spec.visual.headlight.diffuse = [0.25, 0.25, 0.25]
+        spec.visual.headlight.specular = [0.0, 0.0, 0.0]
+        spec.worldbody.add_light(
+            pos=[centre[0], centre[1], 3.0],
+            dir=[0.0, 0.0, -1.0],
+            type=mj.mjtLightType.mjLIGHT_DIRECTIONAL,
+            diffuse=[0.45, 0.45, 0.45],
+            specular=[0.0, 0.0, 0.0],
+            castshadow=False,
+        )
         self.sizes: dict[str, float] = {}
         for name, obj in scene.objects.items():
             s = obj.size_m
