@@ -161,9 +161,7 @@ class World:
         self.robot_geoms = {g for g in range(m.ngeom) if int(m.geom_bodyid[g]) in robot_bodies}
         self.objects: dict[str, int] = {n: m.body(f"object:{n}").id for n in scene.objects}
         self.object_geom = {n: m.geom(f"object:{n}").id for n in scene.objects}
-        self._qadr = {
-            n: int(m.jnt_qposadr[m.body_jntadr[b]]) for n, b in self.objects.items()
-        }
+        self._qadr = {n: int(m.jnt_qposadr[m.body_jntadr[b]]) for n, b in self.objects.items()}
         self._vadr = {n: int(m.jnt_dofadr[m.body_jntadr[b]]) for n, b in self.objects.items()}
         self.lower = m.jnt_range[:7, 0] + 0.01
         self.upper = m.jnt_range[:7, 1] - 0.01
@@ -544,7 +542,8 @@ class World:
                 raise ExecutorError(
                     f"the mujoco backend cannot render its camera image "
                     f"(MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {err}); "
-                    "run with --no-refine, or install EGL or OSMesa"
+                    "run with --no-refine, or set MUJOCO_GL (egl, osmesa) before mujoco is "
+                    "imported"
                 ) from err
         r = self._renderer
         mj.mj_forward(self.model, self.data)

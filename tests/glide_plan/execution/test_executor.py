@@ -108,7 +108,7 @@ def test_missing_symbol(demo: tuple[Path, GroundedPlan]) -> None:
 def test_unknown_backend_reach_and_scene_mismatch(demo: tuple[Path, GroundedPlan]) -> None:
     folder, grounded = demo
     with pytest.raises(
-        ExecutorError, match=r"unknown backend 'ros' \(choose from dry-run, pybullet\)"
+        ExecutorError, match=r"unknown backend 'ros' \(choose from dry-run, pybullet, mujoco\)"
     ):
         get_backend("ros")
     far = make_targets(grounded, parse_table_pose("1.2,0,0,0"), {"*": 0.065})

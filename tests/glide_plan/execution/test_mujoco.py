@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +17,9 @@ from glide_plan.execution.targets import TargetPlan, make_targets, parse_table_p
 from grounding.demos.demo_folder import read_scene
 from grounding.report.grounded_plan import read_grounded
 
+# offscreen rendering without a display, chosen before mujoco is first imported (as the
+# backend does when it imports it)
+os.environ.setdefault("MUJOCO_GL", "egl")
 mujoco = pytest.importorskip("mujoco")
 pybullet = pytest.importorskip("pybullet")
 
@@ -90,7 +93,7 @@ def test_world_holds_the_scene_at_rest() -> None:
         assert sum(sim.finger_positions()) == pytest.approx(0.08, abs=0.001)
         # the arm itself is solid to the objects: the hand lowered onto a cube collides
         cube = sim.position("blue-1")
-        q = sim.ik(cube + [0, 0, 0.02], top_down(0.0), list(REST))
+        q = sim.ik(cube + np.array([0, 0, 0.02]), top_down(0.0), list(REST))
         assert sim.collides(q, ignore=set())
         assert not sim.collides(q, ignore={"blue-1"})
     finally:
@@ -105,7 +108,7 @@ def test_pick_holds_the_cube_by_friction() -> None:
         cube = sim.position("red-1")
         quat = top_down(0.0)  # the fingers close across two faces of the cube
         above = np.array([cube[0], cube[1], 0.3])
-        record = mujoco_skills.pick(sim, cube + [0, 0, GRASP_ABOVE_CENTRE_M], quat, above)
+        record = mujoco_skills.pick(sim, cube + np.array([0, 0, GRASP_ABOVE_CENTRE_M]), quat, above)
         assert record.held == ["red-1"]
         assert record.width_m == pytest.approx(0.065, abs=0.002)  # the fingers on its faces
         # it rose with the hand, between the fingers, and the grip is the commanded force
@@ -168,10 +171,10 @@ def test_bundled_examples_execute_every_step(
     scene = ROOT / "examples" / name / "scene.json"
     done = run_glide("execute", grounded, "--backend", "mujoco", "--scene", scene)
     assert done.returncode == 0, done.stderr
-    steps = [line for line in done.stderr.splitlines() if line.startswith("step ")]
+    steps = [line for line in done.stdout.splitlines() if line.startswith("step ")]
     assert len(steps) == (10 if name == "tower-5" else 12)
-    assert all(" ok   " in line for line in steps), done.stderr
-    summary = json.loads(done.stderr.strip().splitlines()[-1])
+    assert all(" ok   " in line for line in steps), done.stdout
+    summary = json.loads(done.stdout.strip().splitlines()[-1])
     assert summary["success"] and summary["message"] == "built as planned"
 
 
@@ -187,7 +190,11 @@ def test_a_centimetre_off_does_not_flip_the_outcome(
     for t in plan.targets:
         p = t.pose.pose.position
         pose = t.pose.pose.model_copy(
-            update={"position": p.model_copy(update={"x": p.x + shift_xy_m[0], "y": p.y + shift_xy_m[1]})}
+            update={
+                "position": p.model_copy(
+                    update={"x": p.x + shift_xy_m[0], "y": p.y + shift_xy_m[1]}
+                )
+            }
         )
         moved.append(t.model_copy(update={"pose": t.pose.model_copy(update={"pose": pose})}))
     shifted = plan.model_copy(update={"targets": moved})
