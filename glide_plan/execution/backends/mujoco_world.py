@@ -27,11 +27,14 @@ from typing import Any
 import numpy as np
 
 from glide_plan.errors import ExecutorError
+from glide_plan.execution.backends.pybullet_world import BIN_RGBA, mass_of
+from glide_plan.execution.backends.verify import BinPlace, BodyState
 from glide_plan.execution.palette import PALETTE
 from glide_plan.execution.poses import quaternion_xyzw, top_down_rotation
 from glide_plan.execution.targets import TargetPlan
 from grounding.demos.demo_folder import Scene
 from perception.geometry.camera import PinholeCamera
+from perception.geometry.shapes import BIN_FLOOR_M, ObjectShape
 
 logger = logging.getLogger(__name__)
 
@@ -43,8 +46,6 @@ PADS = ("left_pad", "right_pad")
 GRIPPER = 7
 #: Height of the overhead camera above the world origin (m), as in the pybullet world.
 CAMERA_HEIGHT_M = 3.0
-#: Mass of a simulated cube (a light plastic 6.5 cm cube).
-CUBE_MASS_KG = 0.08
 #: Sliding, torsional and rolling friction of the objects (plastic on wood or rubber).
 OBJECT_FRICTION = (0.8, 0.005, 0.0001)
 REST = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785]
@@ -124,26 +125,46 @@ class World:
             specular=[0.0, 0.0, 0.0],
             castshadow=False,
         )
-        self.sizes: dict[str, float] = {}
+        turn = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+        self.shapes: dict[str, ObjectShape] = {}
         for name, obj in scene.objects.items():
-            s = obj.size_m
-            world = self.world_from_table @ np.array([obj.xy_m[0], obj.xy_m[1], s / 2, 1.0])
-            body = spec.worldbody.add_body(
-                name=f"object:{name}",
-                pos=world[:3].tolist(),
-                quat=[math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)],
+            shape = obj.shape_or_cube()
+            world = self.world_from_table @ np.array(
+                [obj.xy_m[0], obj.xy_m[1], shape.height_m / 2, 1.0]
             )
+            body = spec.worldbody.add_body(name=f"object:{name}", pos=world[:3].tolist(), quat=turn)
             body.add_freejoint()
+            kind, size = _geom_of(mj, shape)
             body.add_geom(
                 name=f"object:{name}",
-                type=mj.mjtGeom.mjGEOM_BOX,
-                size=[s / 2] * 3,
-                mass=CUBE_MASS_KG,
+                type=kind,
+                size=size,
+                mass=mass_of(shape),
                 friction=list(OBJECT_FRICTION),
                 condim=4,
                 rgba=list(COLOURS.get(obj.colour or "", (0.5, 0.5, 0.5, 1.0))),
             )
-            self.sizes[name] = s
+            self.shapes[name] = shape
+        #: the bins (container locations), world frame: a tray on the table each
+        self.bins: dict[str, BinPlace] = {}
+        for name, shape in {**plan.containers, **scene.containers}.items():
+            if name not in scene.locations:
+                continue
+            xy = scene.locations[name]
+            centre = self.world_from_table @ np.array([xy[0], xy[1], 0.0, 1.0])
+            tray = spec.worldbody.add_body(
+                name=f"bin:{name}",
+                pos=[centre[0], centre[1], self.table_z + BIN_FLOOR_M / 2],
+                quat=turn,
+            )
+            tray.add_geom(
+                type=mj.mjtGeom.mjGEOM_BOX,
+                size=[shape.size_m[0] / 2, shape.size_m[1] / 2, BIN_FLOOR_M / 2],
+                rgba=list(BIN_RGBA),
+            )
+            self.bins[name] = BinPlace(
+                (float(centre[0]), float(centre[1])), yaw, shape, floor_m=BIN_FLOOR_M
+            )
         cam_fov = 26.0
         spec.worldbody.add_camera(
             name="overhead", pos=[centre[0], centre[1], CAMERA_HEIGHT_M], fovy=cam_fov
@@ -506,12 +527,30 @@ class World:
         return float(np.linalg.norm(self.data.qvel[a : a + 3]))
 
     def tilt_deg(self, name: str) -> float:
-        """How far object ``name`` is tipped from standing on a face (degrees, 0-45)."""
+        """How far object ``name`` is tipped from standing on its base (degrees).
+
+        A cube stands on any face (0-45 degrees); a sphere is never tipped.
+        """
         a = self._qadr[name]
         rot = np.zeros(9)
         self.mj.mju_quat2Mat(rot, self.data.qpos[a + 3 : a + 7])
-        up = float(np.abs(rot.reshape(3, 3)[2, :]).max())
-        return math.degrees(math.acos(min(1.0, up)))
+        shape = self.shapes[name]
+        if shape.kind == "sphere":
+            return 0.0
+        if shape.kind == "box" and max(shape.size_m) - min(shape.size_m) < 1e-6:
+            up = float(np.abs(rot.reshape(3, 3)[2, :]).max())  # whichever face it stands on
+        else:
+            up = float(rot[8])  # its own z: standing on its base
+        return math.degrees(math.acos(float(np.clip(up, -1.0, 1.0))))
+
+    def state(self, name: str) -> BodyState:
+        """Object ``name``'s centre and tilt, world frame."""
+        x, y, z = (float(v) for v in self.position(name))
+        return BodyState((x, y, z), self.tilt_deg(name))
+
+    def states(self) -> dict[str, BodyState]:
+        """Every object's state, by body name."""
+        return {n: self.state(n) for n in self.objects}
 
     def mass_kg(self, name: str) -> float:
         """The mass of object ``name`` (kg)."""
@@ -557,6 +596,16 @@ class World:
         geom_type = int(mj.mjtObj.mjOBJ_GEOM)
         robot = np.isin(seg[:, :, 0], list(self.robot_geoms)) & (seg[:, :, 1] == geom_type)
         return np.ascontiguousarray(rgb[:, :, ::-1]), robot
+
+
+def _geom_of(mj: Any, shape: ObjectShape) -> tuple[Any, list[float]]:
+    """The MuJoCo geom type and size of an object's shape."""
+    x, y, z = shape.size_m
+    if shape.kind == "sphere":
+        return mj.mjtGeom.mjGEOM_SPHERE, [x / 2, 0.0, 0.0]
+    if shape.kind in ("cylinder", "plate"):
+        return mj.mjtGeom.mjGEOM_CYLINDER, [x / 2, z / 2, 0.0]
+    return mj.mjtGeom.mjGEOM_BOX, [x / 2, y / 2, z / 2]
 
 
 def top_down(yaw: float) -> tuple[float, float, float, float]:

@@ -175,7 +175,8 @@ def test_bundled_examples_execute_every_step(
     assert len(steps) == (10 if name == "tower-5" else 12)
     assert all(" ok   " in line for line in steps), done.stdout
     summary = json.loads(done.stdout.strip().splitlines()[-1])
-    assert summary["success"] and summary["message"] == "built as planned"
+    assert summary["success"]
+    assert summary["message"] == "every object rests where the plan needs it"
 
 
 @pytest.mark.slow
