@@ -3,9 +3,9 @@
 The same run as the ``pybullet`` backend (:mod:`.pybullet_sim`), on the world of
 :mod:`.mujoco_world` with the skills of :mod:`.mujoco_skills`, judged by the world in
 the backend-neutral checks of :mod:`.verify` (a pick when the hand has lifted, a place
-where the object comes to rest, the run by where every object ends). With ``refine``, the overhead camera (rendered offscreen) first learns
-each picked object's appearance at its grounded location and finds it again before
-the grasp.
+where the object comes to rest, the run by where every object ends). With ``refine``,
+the overhead camera (rendered offscreen) first learns each picked object's appearance
+at its grounded location and finds it again before the grasp.
 """
 
 from __future__ import annotations
