@@ -1,18 +1,31 @@
-"""Executor benchmark: towers built by the simulated Panda from grounded plans, before/after.
+"""Executor benchmark: tasks carried out by the simulated Panda from grounded plans, per backend.
 
-Run: ``python benchmarks/bench_executor.py [--layouts 30] [--seed0 2000] [--baseline REV]``
-(needs ``pip install -e '.[sim]'``).
+Run: ``python benchmarks/bench_executor.py [--layouts 30] [--seed0 2000]
+[--tasks tower-5,sort-6,cylinders-5] [--backends pybullet,mujoco] [--robot centre]
+[--baseline REV]`` (needs ``pip install -e '.[sim]'``).
 
-For each seeded layout: ``glide simulate`` a tower-5 demonstration (objects kept 0.25 m
-from the robot's base at the table centre), ground it with ``exact`` and turn the
-grounded plan into targets (all with this checkout). The bundled examples
+For each task and seeded layout: ``glide simulate`` a demonstration (objects kept
+0.25 m from the robot's base axis; with ``--robot centre``, the default, the robot stands
+at the table's centre, so every object lies 0.25-0.6 m from it, as in the held-out
+layouts; ``--robot edge`` puts it at the table's edge), ground it with ``exact`` and turn
+the grounded plan into targets (all with this checkout). The bundled examples
 (``examples/tower-5``, ``examples/sort-6``) are grounded the same way. Then the same
-targets and scenes are executed in pybullet by two executors, each in its own process:
-*before*, the executor of git revision ``--baseline`` (extracted with ``git archive``),
-and *after*, this checkout's. Each runs with the camera refinement (instance learning
-at the grounded location, re-detection before each pick) and on the grounded positions
-alone. A tower counts when every step succeeded and the column on the building area
-holds the cubes in the plan's order. Times are CPU seconds of the executing process.
+targets and scenes are executed by every backend, each backend in its own process:
+
+* ``tower-5``: five cubes stacked in the plan's order;
+* ``sort-6``: six cubes into four bins of their colour (two bins take two cubes each),
+  with two searching glances and two distractor cubes, as the bundled example;
+* ``cylinders-5``: the tower-5 demonstration with cylinders (6 cm across, 6.5 cm high)
+  standing where its cubes stand, in the scene the executor builds (the grounding and
+  targets are the cubes'; the shapes are declared in ``scene.json``).
+
+``--baseline REV`` also runs the pybullet executor of git revision REV (extracted with
+``git archive``). A task counts as completed when every step succeeded and the world at
+the end holds every object where the plan needs it. Steps that failed are counted by
+the check that failed (``grasp``, ``lift``, ``support``, ``height``, ``tilt``...: the
+words before the colon of the step's message). CPU is the executing process's CPU time
+per step (``time.process_time``), its median over the layouts; the ratio is to the
+pybullet backend's median on the same task, measured in the same run.
 
 The default seeds start at 2000: layouts 0-29 and 1000-1029 are the ones the
 executor's failures were diagnosed on, so these are fresh.
@@ -27,6 +40,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -34,55 +48,81 @@ from common import extract_tree, table
 
 ROOT = Path(__file__).resolve().parent.parent
 
-#: The pybullet executor without the sensed place (creep down until the support takes the
-#: weight, open slowly), the slow-closing pick and IK inside the Panda's joint limits.
-BASELINE = "0d5dad1"
+TASKS = ("tower-5", "sort-6", "cylinders-5")
 EXAMPLES = ("tower-5", "sort-6")
 MODES = {"refined": True, "grounded only": False}
+BACKENDS = ("pybullet", "mujoco")
 #: The folders of a revision the executor needs.
 PACKAGES = ("glide_plan", "grounding", "perception")
+#: The cylinders of ``cylinders-5``: diameter, diameter, height (m).
+CYLINDER_M = (0.06, 0.06, 0.065)
 
 
-def _prepare(folder: Path, layouts: list[int]) -> list[dict[str, Any]]:
+def _problem(task: str) -> tuple[str, str]:
+    return ("sort", "sort-6.pddl") if task == "sort-6" else ("tower", "tower-5.pddl")
+
+
+def _prepare(
+    folder: Path, tasks: list[str], layouts: list[int], robot: str
+) -> list[dict[str, Any]]:
     """Ground every layout and example with this checkout; write targets and scenes."""
     sys.path.insert(0, str(ROOT))
-    from glide_plan.execution.targets import make_targets, parse_table_pose, sizes_of
+    from glide_plan.execution.targets import make_targets, robot_frame, sizes_of
     from glide_plan.jobs.demo_jobs import simulate_demo
     from glide_plan.jobs.ground_demo import ground
     from glide_plan.task.loading import load_task
-    from grounding.demos.demo_folder import read_truth
+    from grounding.demos.demo_folder import read_scene, read_truth
     from grounding.demos.simulator import SimConfig
+    from perception.geometry.robot_base import RobotPose
+    from perception.geometry.shapes import ObjectShape
     from perception.geometry.table import CircleTable
 
+    pose = RobotPose.at_centre() if robot == "centre" else None
     jobs: list[dict[str, Any]] = []
-    tower = load_task(
-        ROOT / "domains" / "tower" / "domain.pddl",
-        ROOT / "domains" / "tower" / "problems" / "tower-5.pddl",
-    )
-    for seed in layouts:
-        demo = folder / f"layout-{seed}"
-        simulate_demo(tower, demo, SimConfig(keep_out_m=0.25), seed)
-        model = ground(tower, demo / "fixations.csv", CircleTable(0.6)).model
-        targets = make_targets(model, parse_table_pose(None), sizes_of(model))
-        (demo / "targets.json").write_text(targets.model_dump_json())
-        jobs.append({"name": f"layout {seed}", "kind": "layout", "folder": str(demo)})
+    for task in tasks:
+        domain, problem = _problem(task)
+        loaded = load_task(
+            ROOT / "domains" / domain / "domain.pddl",
+            ROOT / "domains" / domain / "problems" / problem,
+        )
+        extra = {"glances": 2, "distractors": 2} if task == "sort-6" else {}
+        for seed in layouts:
+            demo = folder / f"{task}-{seed}"
+            simulate_demo(loaded, demo, SimConfig(keep_out_m=0.25, robot=pose, **extra), seed)
+            model = ground(loaded, demo / "fixations.csv", CircleTable(0.6)).model
+            scene = read_scene(demo / "scene.json")
+            if task == "cylinders-5":
+                shape = ObjectShape(kind="cylinder", size_m=CYLINDER_M)
+                objects = {
+                    n: o.model_copy(update={"shape": shape}) for n, o in scene.objects.items()
+                }
+                scene = scene.model_copy(update={"objects": objects})
+                (demo / "scene.json").write_text(scene.model_dump_json())
+            world_from_table, robot_pose = robot_frame(scene)
+            targets = make_targets(model, world_from_table, sizes_of(model), robot=robot_pose)
+            (demo / "targets.json").write_text(targets.model_dump_json())
+            jobs.append({"name": f"{task} {seed}", "task": task, "folder": str(demo)})
     for name in EXAMPLES:
         example = ROOT / "examples" / name
         truth = read_truth(example / "truth.json")
-        task = load_task((example / truth.domain).resolve(), (example / truth.problem).resolve())
-        model = ground(task, example / "fixations.csv", CircleTable(0.6)).model
-        targets = make_targets(model, parse_table_pose(None), sizes_of(model))
+        loaded = load_task((example / truth.domain).resolve(), (example / truth.problem).resolve())
+        model = ground(loaded, example / "fixations.csv", CircleTable(0.6)).model
+        scene = read_scene(example / "scene.json")
+        world_from_table, robot_pose = robot_frame(scene)
+        targets = make_targets(model, world_from_table, sizes_of(model), robot=robot_pose)
         out = folder / f"example-{name}"
         out.mkdir()
         (out / "targets.json").write_text(targets.model_dump_json())
         (out / "scene.json").write_text((example / "scene.json").read_text())
-        jobs.append({"name": name, "kind": "example", "folder": str(out)})
+        jobs.append({"name": name, "task": "example", "folder": str(out)})
     return jobs
 
 
-def _run_worker(root: Path, jobs: list[dict[str, Any]], modes: list[str]) -> list[dict[str, Any]]:
-    """Execute every job with the executor found under ``root``, in a new process."""
-    spec = json.dumps({"root": str(root), "jobs": jobs, "modes": modes})
+def _run_worker(
+    root: Path, backend: str, jobs: list[dict[str, Any]], modes: list[str]
+) -> list[dict[str, Any]]:
+    """Execute every job on ``backend`` with the executor found under ``root``, in a new process."""
+    spec = json.dumps({"root": str(root), "backend": backend, "jobs": jobs, "modes": modes})
     proc = subprocess.run(
         [sys.executable, str(Path(__file__).resolve()), "--worker"],
         input=spec,
@@ -91,57 +131,60 @@ def _run_worker(root: Path, jobs: list[dict[str, Any]], modes: list[str]) -> lis
         check=False,
     )
     if proc.returncode != 0:
-        sys.exit(f"executor worker under {root} failed:\n{proc.stderr[-3000:]}")
+        sys.exit(f"{backend} executor worker under {root} failed:\n{proc.stderr[-3000:]}")
     used = next((line for line in proc.stderr.splitlines() if line.startswith("executor: ")), "")
     if not used.startswith(f"executor: {root}"):
         sys.exit(f"the worker for {root} ran another executor ({used})")
     return [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
 
 
+def _reason(message: str) -> str:
+    """The check a failed step names: the word before its message's colon."""
+    head, sep, _ = message.partition(":")
+    return head if sep and " " not in head.strip() else message.split(" (")[0][:40]
+
+
 def _worker() -> None:
     """Read a job list on stdin, execute each, print one JSON line per run."""
     spec = json.loads(sys.stdin.read())
     sys.path.insert(0, spec["root"])
-    import glide_plan.execution.backends.pybullet_sim as executor
-    from glide_plan.execution.backends import get_backend
+    import glide_plan.execution.backends as backends
+    from glide_plan.errors import ExecutorError
     from glide_plan.execution.targets import TargetPlan
     from grounding.demos.demo_folder import read_scene
 
-    pybullet = get_backend("pybullet")
-    print(f"executor: {executor.__file__}", file=sys.stderr)
+    run = backends.get_backend(spec["backend"])
+    print(f"executor: {backends.__file__}", file=sys.stderr)
     for job in spec["jobs"]:
         folder = Path(job["folder"])
         plan = TargetPlan.model_validate_json((folder / "targets.json").read_text())
         scene = read_scene(folder / "scene.json")
         for mode in spec["modes"]:
             start = time.process_time()
-            report = pybullet(plan, scene, {"refine": MODES[mode]})
-            cpu_s = time.process_time() - start
-            failed = next(
-                (
-                    f"step {o.step} {o.kind} {o.object}: {o.message}"
+            try:
+                report = run(plan, scene, {"refine": MODES[mode]})
+            except ExecutorError as err:
+                row = {"success": False, "message": f"refused: {err}", "steps": 0}
+                row |= {"failed": [], "cpu_s": time.process_time() - start, "sim_s": 0.0}
+            else:
+                failed = [
+                    {"step": o.step, "reason": _reason(o.message), "message": o.message}
                     for o in report.steps
                     if not o.success
-                ),
-                "",
-            )
-            print(
-                json.dumps(
-                    {
-                        "name": job["name"],
-                        "kind": job["kind"],
-                        "mode": mode,
-                        "success": bool(report.success),
-                        "message": report.message,
-                        "steps_ok": sum(bool(o.success) for o in report.steps),
-                        "steps": len(report.steps),
-                        "failed": failed,
-                        "cpu_s": cpu_s,
-                        "sim_s": report.sim_s,
-                    }
-                ),
-                flush=True,
-            )
+                ]
+                row = {
+                    "success": bool(report.success),
+                    "message": report.message,
+                    "steps": len(report.steps),
+                    "failed": failed,
+                    "cpu_s": time.process_time() - start,
+                    "sim_s": report.sim_s,
+                }
+            print(json.dumps({**job, "mode": mode, **row}), flush=True)
+
+
+def _cpu_ms_per_step(runs: list[dict[str, Any]]) -> float:
+    return statistics.median(1000 * r["cpu_s"] / r["steps"] for r in runs if r["steps"])
 
 
 def main() -> None:
@@ -151,84 +194,101 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--layouts", type=int, default=30)
     parser.add_argument("--seed0", type=int, default=2000, help="first layout seed")
+    parser.add_argument("--tasks", default=",".join(TASKS), help=f"comma list of: {TASKS}")
+    parser.add_argument("--backends", default=",".join(BACKENDS), help="comma list")
     parser.add_argument(
-        "--baseline", default=BASELINE, help="git revision of the 'before' executor"
+        "--robot", choices=("centre", "edge"), default="centre", help="where the robot stands"
     )
-    parser.add_argument("--no-baseline", action="store_true", help="run this checkout only")
+    parser.add_argument("--baseline", help="also run the pybullet executor of this git revision")
     parser.add_argument(
         "--repo", type=Path, default=ROOT, help="git repository holding --baseline (default: here)"
     )
-    parser.add_argument(
-        "--modes", default="refined,grounded only", help="comma list of: refined, grounded only"
-    )
+    parser.add_argument("--modes", default="refined", help="comma list of: refined, grounded only")
     args = parser.parse_args()
     modes = [m.strip() for m in args.modes.split(",")]
+    tasks = [t.strip() for t in args.tasks.split(",")]
     layouts = list(range(args.seed0, args.seed0 + args.layouts))
     with tempfile.TemporaryDirectory() as tmp:
-        jobs = _prepare(Path(tmp), layouts)
-        versions = {"after": ROOT}
-        if not args.no_baseline:
+        jobs = _prepare(Path(tmp), tasks, layouts, args.robot)
+        executors: list[tuple[str, Path, str]] = [
+            (b, ROOT, b) for b in (x.strip() for x in args.backends.split(","))
+        ]
+        if args.baseline:
             before = extract_tree(args.baseline, Path(tmp) / "baseline", args.repo, PACKAGES)
-            versions = {"before": before, **versions}
-        runs = {version: _run_worker(root, jobs, modes) for version, root in versions.items()}
-    for version, results in runs.items():
+            executors.insert(0, (f"pybullet@{args.baseline}", before, "pybullet"))
+        runs = {
+            label: _run_worker(root, backend, jobs, modes) for label, root, backend in executors
+        }
+    for label, results in runs.items():
         for r in results:
             if not r["success"]:
-                print(version, r["mode"], r["name"], r["message"], r["failed"], file=sys.stderr)
-    rows = []
-    for version, results in runs.items():
-        for mode in modes:
-            towers = [r for r in results if r["kind"] == "layout" and r["mode"] == mode]
-            built = sum(r["success"] for r in towers)
-            steps = sum(r["steps"] for r in towers)
-            rows.append(
-                [
-                    version,
-                    mode,
-                    f"{built}/{len(towers)}",
-                    f"{built / len(towers):.0%}",
-                    f"{statistics.median(r['cpu_s'] for r in towers):.2f}",
-                    f"{1000 * sum(r['cpu_s'] for r in towers) / steps:.0f}",
-                    f"{sum(r['sim_s'] for r in towers) / steps:.2f}",
-                ]
-            )
-    label = "" if args.no_baseline else f" (before: {args.baseline}; after: this checkout)"
+                first = r["failed"][0]["message"] if r["failed"] else ""
+                print(label, r["mode"], r["name"], r["message"], first, file=sys.stderr)
     print(
-        f"tower-5 built by a simulated Panda from grounded plans, {args.layouts} seeded layouts "
-        f"(seeds {layouts[0]}-{layouts[-1]}){label}"
+        f"tasks executed by a simulated Panda from grounded plans, {args.layouts} seeded "
+        f"layouts each (seeds {layouts[0]}-{layouts[-1]}), robot at the table's {args.robot}"
     )
+    rows, reasons = [], []
+    for task in tasks:
+        for mode in modes:
+            base = [r for r in runs.get("pybullet", []) if r["task"] == task and r["mode"] == mode]
+            base_ms = _cpu_ms_per_step(base) if base else None
+            for label, results in runs.items():
+                mine = [r for r in results if r["task"] == task and r["mode"] == mode]
+                done = sum(r["success"] for r in mine)
+                ms = _cpu_ms_per_step(mine)
+                steps = sum(r["steps"] for r in mine)
+                failed = [f for r in mine for f in r["failed"]]
+                refused = sum(r["message"].startswith("refused") for r in mine)
+                rows.append(
+                    [
+                        task,
+                        label,
+                        mode,
+                        f"{done}/{len(mine)}",
+                        f"{len(failed)}/{steps}" + (f" ({refused} refused)" if refused else ""),
+                        f"{ms:.0f}",
+                        "" if base_ms is None else f"{ms / base_ms:.2f}",
+                        f"{statistics.median(r['sim_s'] / r['steps'] for r in mine if r['steps']):.2f}",
+                    ]
+                )
+                counts = Counter(f["reason"] for f in failed)
+                reasons.append(
+                    [task, label, mode, ", ".join(f"{k} {v}" for k, v in counts.most_common())]
+                )
     print(
         table(
             rows,
             [
-                "executor",
+                "task",
+                "backend",
                 "picks from",
-                "towers built",
-                "rate",
-                "median CPU s per tower",
-                "CPU ms per step",
-                "sim s per step",
+                "completed",
+                "steps failed",
+                "median CPU ms/step",
+                "ratio to pybullet",
+                "sim s/step",
             ],
         )
     )
+    print("\nsteps failed, by the check that failed")
+    print(table(reasons, ["task", "backend", "picks from", "reasons"]))
     rows = []
-    for version, results in runs.items():
+    for label, results in runs.items():
         for r in results:
-            if r["kind"] == "example":
+            if r["task"] == "example":
                 rows.append(
                     [
                         r["name"],
-                        version,
+                        label,
                         r["mode"],
-                        f"{r['steps_ok']}/{r['steps']}",
+                        f"{r['steps'] - len(r['failed'])}/{r['steps']}",
                         "yes" if r["success"] else "no",
-                        f"{1000 * r['cpu_s'] / r['steps']:.0f}",
+                        f"{1000 * r['cpu_s'] / max(r['steps'], 1):.0f}",
                     ]
                 )
     print("\nbundled examples (grounded by this checkout)")
-    print(
-        table(rows, ["example", "executor", "picks from", "steps ok", "built", "CPU ms per step"])
-    )
+    print(table(rows, ["example", "backend", "picks from", "steps ok", "completed", "CPU ms/step"]))
 
 
 if __name__ == "__main__":
