@@ -62,8 +62,26 @@ def _problem(task: str) -> tuple[str, str]:
     return ("sort", "sort-6.pddl") if task == "sort-6" else ("tower", "tower-5.pddl")
 
 
+def _shifted(targets: Any, shift_m: float, seed: int) -> Any:
+    """The targets with every position moved ``shift_m`` on the table plane, one seeded way."""
+    import math
+
+    import numpy as np
+
+    angle = float(np.random.default_rng(seed).uniform(0, 2 * math.pi))
+    dx, dy = shift_m * math.cos(angle), shift_m * math.sin(angle)
+    moved = []
+    for t in targets.targets:
+        p = t.pose.pose.position
+        pose = t.pose.pose.model_copy(
+            update={"position": p.model_copy(update={"x": p.x + dx, "y": p.y + dy})}
+        )
+        moved.append(t.model_copy(update={"pose": t.pose.model_copy(update={"pose": pose})}))
+    return targets.model_copy(update={"targets": moved})
+
+
 def _prepare(
-    folder: Path, tasks: list[str], layouts: list[int], robot: str
+    folder: Path, tasks: list[str], layouts: list[int], robot: str, shift_m: float = 0.0
 ) -> list[dict[str, Any]]:
     """Ground every layout and example with this checkout; write targets and scenes."""
     sys.path.insert(0, str(ROOT))
@@ -102,6 +120,16 @@ def _prepare(
             targets = make_targets(model, world_from_table, sizes_of(model), robot=robot_pose)
             (demo / "targets.json").write_text(targets.model_dump_json())
             jobs.append({"name": f"{task} {seed}", "task": task, "folder": str(demo)})
+            if shift_m > 0:
+                moved = demo / "shifted"
+                moved.mkdir()
+                (moved / "targets.json").write_text(
+                    _shifted(targets, shift_m, seed).model_dump_json()
+                )
+                (moved / "scene.json").write_text((demo / "scene.json").read_text())
+                jobs.append(
+                    {"name": f"{task} {seed}", "task": task, "folder": str(moved), "shift": 1}
+                )
     for name in EXAMPLES:
         example = ROOT / "examples" / name
         truth = read_truth(example / "truth.json")
@@ -204,12 +232,19 @@ def main() -> None:
         "--repo", type=Path, default=ROOT, help="git repository holding --baseline (default: here)"
     )
     parser.add_argument("--modes", default="refined", help="comma list of: refined, grounded only")
+    parser.add_argument(
+        "--shift-cm",
+        type=float,
+        default=0.0,
+        help="also run every layout with all its targets moved this far (one seeded "
+        "direction per layout) and count the outcomes that flip",
+    )
     args = parser.parse_args()
     modes = [m.strip() for m in args.modes.split(",")]
     tasks = [t.strip() for t in args.tasks.split(",")]
     layouts = list(range(args.seed0, args.seed0 + args.layouts))
     with tempfile.TemporaryDirectory() as tmp:
-        jobs = _prepare(Path(tmp), tasks, layouts, args.robot)
+        jobs = _prepare(Path(tmp), tasks, layouts, args.robot, args.shift_cm / 100)
         executors: list[tuple[str, Path, str]] = [
             (b, ROOT, b) for b in (x.strip() for x in args.backends.split(","))
         ]
@@ -223,7 +258,8 @@ def main() -> None:
         for r in results:
             if not r["success"]:
                 first = r["failed"][0]["message"] if r["failed"] else ""
-                print(label, r["mode"], r["name"], r["message"], first, file=sys.stderr)
+                shifted = "(targets shifted)" if r.get("shift") else ""
+                print(label, r["mode"], r["name"], shifted, r["message"], first, file=sys.stderr)
     print(
         f"tasks executed by a simulated Panda from grounded plans, {args.layouts} seeded "
         f"layouts each (seeds {layouts[0]}-{layouts[-1]}), robot at the table's {args.robot}"
@@ -231,10 +267,17 @@ def main() -> None:
     rows, reasons = [], []
     for task in tasks:
         for mode in modes:
-            base = [r for r in runs.get("pybullet", []) if r["task"] == task and r["mode"] == mode]
+            base = [
+                r
+                for r in runs.get("pybullet", [])
+                if r["task"] == task and r["mode"] == mode and not r.get("shift")
+            ]
             base_ms = _cpu_ms_per_step(base) if base else None
             for label, results in runs.items():
-                mine = [r for r in results if r["task"] == task and r["mode"] == mode]
+                both = [r for r in results if r["task"] == task and r["mode"] == mode]
+                mine = [r for r in both if not r.get("shift")]
+                moved = {r["name"]: r["success"] for r in both if r.get("shift")}
+                flips = sum(moved[r["name"]] != r["success"] for r in mine if r["name"] in moved)
                 done = sum(r["success"] for r in mine)
                 ms = _cpu_ms_per_step(mine)
                 steps = sum(r["steps"] for r in mine)
@@ -250,6 +293,7 @@ def main() -> None:
                         f"{ms:.0f}",
                         "" if base_ms is None else f"{ms / base_ms:.2f}",
                         f"{statistics.median(r['sim_s'] / r['steps'] for r in mine if r['steps']):.2f}",
+                        f"{flips}/{len(moved)}" if moved else "",
                     ]
                 )
                 counts = Counter(f["reason"] for f in failed)
@@ -268,6 +312,7 @@ def main() -> None:
                 "median CPU ms/step",
                 "ratio to pybullet",
                 "sim s/step",
+                f"flips at {args.shift_cm:g} cm",
             ],
         )
     )
