@@ -212,7 +212,8 @@ def _worker() -> None:
 
 
 def _cpu_ms_per_step(runs: list[dict[str, Any]]) -> float:
-    return statistics.median(1000 * r["cpu_s"] / r["steps"] for r in runs if r["steps"])
+    per_step = [1000 * r["cpu_s"] / r["steps"] for r in runs if r["steps"]]
+    return statistics.median(per_step) if per_step else float("nan")
 
 
 def main() -> None:
@@ -293,8 +294,8 @@ def main() -> None:
                         f"{ms:.0f}",
                         "" if base_ms is None else f"{ms / base_ms:.2f}",
                         f"{statistics.median(r['sim_s'] / r['steps'] for r in mine if r['steps']):.2f}",
-                        f"{flips}/{len(moved)}" if moved else "",
                     ]
+                    + ([f"{flips}/{len(moved)}"] if args.shift_cm > 0 else [])
                 )
                 counts = Counter(f["reason"] for f in failed)
                 reasons.append(
@@ -312,8 +313,8 @@ def main() -> None:
                 "median CPU ms/step",
                 "ratio to pybullet",
                 "sim s/step",
-                f"flips at {args.shift_cm:g} cm",
-            ],
+            ]
+            + ([f"flips at {args.shift_cm:g} cm"] if args.shift_cm > 0 else []),
         )
     )
     print("\nsteps failed, by the check that failed")

@@ -100,6 +100,48 @@ def test_world_holds_the_scene_at_rest() -> None:
         sim.close()
 
 
+def test_world_builds_the_shapes_and_bins_of_a_scene() -> None:
+    """Cylinders, plates, spheres and boxes stand on the table; a bin is a tray."""
+    from perception.geometry.shapes import BIN_FLOOR_M, ObjectShape
+
+    scene = read_scene(TOWER_SCENE)
+    shapes = {
+        "blue-1": ObjectShape(kind="cylinder", size_m=(0.06, 0.06, 0.1)),
+        "red-1": ObjectShape(kind="plate", size_m=(0.07, 0.07, 0.015)),
+        "green-1": ObjectShape(kind="sphere", size_m=(0.05, 0.05, 0.05)),
+        "yellow-1": ObjectShape(kind="box", size_m=(0.04, 0.07, 0.03)),
+    }
+    objects = {n: o.model_copy(update={"shape": shapes.get(n)}) for n, o in scene.objects.items()}
+    tray = ObjectShape(kind="bin", size_m=(0.2, 0.15, 0.05))
+    scene = scene.model_copy(
+        update={
+            "objects": objects,
+            "locations": {**scene.locations, "bin-1": (0.35, -0.1)},
+            "containers": {"bin-1": tray},
+        }
+    )
+    sim = World(_empty_plan(), scene)
+    try:
+        sim.settle(0.5)
+        for name, obj in scene.objects.items():
+            shape = obj.shape_or_cube()
+            np.testing.assert_allclose(
+                sim.position(name), [*obj.xy_m, shape.height_m / 2], atol=0.001, err_msg=name
+            )
+            assert sim.tilt_deg(name) < 0.5, name
+        # the heavier the bigger: mass from the shape's volume at the cube's density
+        assert sim.mass_kg("blue-1") > sim.mass_kg("red-1")
+        assert sim.bins["bin-1"].holds(np.array([0.4, -0.1]))
+        # the tray is solid: a cube let go above it comes to rest on its floor
+        a = sim._qadr["blue-2"]
+        sim.data.qpos[a : a + 3] = [0.35, -0.1, 0.06]
+        sim.data.qvel[:] = 0.0
+        sim.settle(0.5)
+        assert sim.position("blue-2")[2] == pytest.approx(BIN_FLOOR_M + 0.0325, abs=0.001)
+    finally:
+        sim.close()
+
+
 def test_pick_holds_the_cube_by_friction() -> None:
     """A pick closes the force-limited gripper on a cube and lifts it with the hand."""
     scene = read_scene(TOWER_SCENE)

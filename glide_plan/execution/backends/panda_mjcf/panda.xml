@@ -9,7 +9,10 @@
 -->
 <mujoco model="panda">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10">
+    <!-- several contact points between convex shapes (a cylinder standing on its base) -->
+    <flag multiccd="enable"/>
+  </option>
   <visual>
     <global offwidth="640" offheight="640"/>
     <quality shadowsize="0"/>
