@@ -21,6 +21,7 @@ import itertools
 import logging
 import math
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -59,13 +60,17 @@ def import_mujoco() -> Any:
     """The ``mujoco`` module, set to render offscreen with EGL unless told otherwise.
 
     Raises:
-        ExecutorError: mujoco is not installed.
+        ExecutorError: mujoco is not installed, or ``MUJOCO_GL`` names no rendering
+            library mujoco knows.
     """
-    os.environ.setdefault("MUJOCO_GL", "egl")
+    if sys.platform.startswith("linux"):
+        os.environ.setdefault("MUJOCO_GL", "egl")  # headless; elsewhere mujoco's own default
     try:
         import mujoco
     except ImportError as err:
         raise ExecutorError("the mujoco backend needs mujoco: pip install -e '.[sim]'") from err
+    except RuntimeError as err:  # mujoco refuses an unknown MUJOCO_GL when imported
+        raise ExecutorError(f"the mujoco backend cannot start: {err}") from err
     return mujoco
 
 
