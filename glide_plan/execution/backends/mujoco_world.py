@@ -156,10 +156,10 @@ class World:
             if name not in scene.locations:
                 continue
             xy = scene.locations[name]
-            centre = self.world_from_table @ np.array([xy[0], xy[1], 0.0, 1.0])
+            at = self.world_from_table @ np.array([xy[0], xy[1], 0.0, 1.0])
             tray = spec.worldbody.add_body(
                 name=f"bin:{name}",
-                pos=[centre[0], centre[1], self.table_z + BIN_FLOOR_M / 2],
+                pos=[at[0], at[1], self.table_z + BIN_FLOOR_M / 2],
                 quat=turn,
             )
             tray.add_geom(
@@ -168,7 +168,7 @@ class World:
                 rgba=list(BIN_RGBA),
             )
             self.bins[name] = BinPlace(
-                (float(centre[0]), float(centre[1])), yaw, shape, floor_m=BIN_FLOOR_M
+                (float(at[0]), float(at[1])), yaw, shape, floor_m=BIN_FLOOR_M
             )
         cam_fov = 26.0
         spec.worldbody.add_camera(

@@ -33,6 +33,8 @@ from glide_plan.execution.backends.pybullet_world import (
     target_xyz,
 )
 from glide_plan.execution.backends.verify import (
+    BinPlace,
+    BodyState,
     Check,
     stacks_of,
     verify_outcome,
@@ -43,6 +45,7 @@ from glide_plan.execution.reach import check_targets
 from glide_plan.execution.targets import TargetPlan
 from grounding.demos.demo_folder import Scene
 from perception.appearance.crops import Appearance, appearance_of, associate, detect, object_blobs
+from perception.geometry.shapes import ObjectShape
 
 logger = logging.getLogger(__name__)
 
@@ -104,6 +107,42 @@ def _body_near(sim: World, xyz: np.ndarray, exclude: set[str]) -> str | None:
     return best
 
 
+def _by_symbol(
+    sim: World, bound: dict[str, str], bound_bins: dict[str, str]
+) -> tuple[dict[str, BodyState], dict[str, ObjectShape], dict[str, BinPlace]]:
+    """The world by plan symbol: each symbol the robot acted on is the body (bin) it found.
+
+    A body no symbol is bound to keeps its scene name, primed if a symbol took it.
+    """
+
+    def rename(names: list[str], symbol_of: dict[str, str]) -> dict[str, str]:
+        taken = set(symbol_of.values())
+        return {n: symbol_of.get(n, n + "'" if n in taken else n) for n in names}
+
+    objects = rename(list(sim.objects), {b: s for s, b in bound.items()})
+    holders = rename(list(sim.bins), {b: s for s, b in bound_bins.items()})
+    return (
+        {objects[n]: st for n, st in sim.states().items()},
+        {objects[n]: sh for n, sh in sim.shapes.items()},
+        {holders[n]: place for n, place in sim.bins.items()},
+    )
+
+
+def _key(symbol: str, bound: dict[str, str], states: dict[str, BodyState]) -> str:
+    """A symbol's key in :func:`_by_symbol`'s states (unbound and its name taken: primed)."""
+    return symbol if symbol in bound or symbol + "'" not in states else symbol + "'"
+
+
+def _bin_near(sim: World, xyz: np.ndarray) -> str | None:
+    """The bin holding ``xyz`` on the table plane (or within 3 cm of its wall), nearest first."""
+    near = [
+        (float(np.hypot(xyz[0] - b.xy_m[0], xyz[1] - b.xy_m[1])), name)
+        for name, b in sim.bins.items()
+        if b.holds(xyz[:2], margin_m=-0.03)
+    ]
+    return min(near)[1] if near else None
+
+
 def _height(sim: World, name: str | None) -> float:
     """An object's height (m; a 6.5 cm cube's for one the world does not hold)."""
     return sim.shapes[name].height_m if name in sim.shapes else 0.065
@@ -151,6 +190,7 @@ def _run(
     # robot acts on instances, not on names (gaze may not tell same-looking
     # objects, or the bins they go to, apart)
     bound: dict[str, str] = {}
+    bound_bins: dict[str, str] = {}  # ... and each bin symbol to the bin there
     transit = max(0.30, sim.table_z + 0.12 + sum(sh.height_m for sh in sim.shapes.values()))
     for t in plan.targets:
         goal = target_xyz(t)
@@ -211,8 +251,10 @@ def _run(
                 msg = "grasped" + _alias(t.object, body) + note
             else:
                 msg = f"{check.check}: {check.message}{note}"
+        elif t.object not in bound:  # its pick failed: nothing of it to put down
+            ok, msg = False, "not held: its pick failed"
         else:
-            body = bound.get(t.object, t.object)
+            body = bound[t.object]
             support = None if t.support is None else bound.get(t.support, t.support)
             # the tool point when the object rests as planned (the fingers grip 1 cm
             # above its centre)
@@ -221,20 +263,33 @@ def _run(
             record_place = place(sim, body, release, quat, above, centre)
             released_at[t.object] = sim.position(body)
             sim.settle(60)
-            container = t.location if t.support is None and t.location in sim.bins else None
+            container = None
+            if t.support is None and t.location in plan.containers:
+                # the bin at the grounded place, whatever its name (as for objects)
+                container = bound_bins.get(t.location) or _bin_near(sim, goal)
+            if container is not None:
+                bound_bins[t.location] = container
+            states, shapes, bins = _by_symbol(sim, bound, bound_bins)
+
             check = verify_place(
-                body,
-                sim.states(),
-                sim.shapes,
+                _key(t.object, bound, states),
+                states,
+                shapes,
                 sim.table_z,
-                support=support if support in sim.objects else None,
-                container=container,
-                bins=sim.bins,
+                support=_key(t.support, bound, states)
+                if t.support is not None and support in sim.objects
+                else None,
+                container=None if container is None else t.location,
+                bins=bins,
                 still_held=record_place.still_held,
             )
             ok = check.ok
             if ok:
                 msg = check.message
+                if container is not None and container != t.location:
+                    msg += f" (the scene's {container}: the bin at the grounded place)"
+                elif support is not None and support != t.support:
+                    msg += f" (the scene's {support})"
             else:
                 msg = f"{check.check}: {check.message} ({record_place.describe()})"
         pos = sim.position(bound.get(t.object, t.object))
@@ -250,13 +305,10 @@ def _run(
         )
     sim.settle(120)
     final = {n: st.xyz_m for n, st in sim.states().items()}
-    # the world by plan symbol: each symbol the robot acted on is the body it grasped
-    symbol_of = {body: symbol for symbol, body in bound.items()}
-    by_symbol = {symbol_of.get(n, n): st for n, st in sim.states().items()}
-    shapes = {symbol_of.get(n, n): sh for n, sh in sim.shapes.items()}
-    stacks = stacks_of(plan, by_symbol, shapes, sim.table_z, sim.bins)
+    by_symbol, shapes, bins = _by_symbol(sim, bound, bound_bins)
+    stacks = stacks_of(plan, by_symbol, shapes, sim.table_z, bins)
     ok_steps = all(o.success for o in outcomes)
-    wrong = verify_outcome(plan, by_symbol, shapes, sim.table_z, sim.bins)
+    wrong = verify_outcome(plan, by_symbol, shapes, sim.table_z, bins)
     success = bool(ok_steps and not wrong)
     if success:
         message = "every object rests where the plan needs it"

@@ -132,6 +132,8 @@ def test_world_builds_the_shapes_and_bins_of_a_scene() -> None:
         # the heavier the bigger: mass from the shape's volume at the cube's density
         assert sim.mass_kg("blue-1") > sim.mass_kg("red-1")
         assert sim.bins["bin-1"].holds(np.array([0.4, -0.1]))
+        # the overhead camera stays above the table's centre, whatever else is built
+        np.testing.assert_allclose(sim.model.cam_pos[0], [0.0, 0.0, 3.0])
         # the tray is solid: a cube let go above it comes to rest on its floor
         a = sim._qadr["blue-2"]
         sim.data.qpos[a : a + 3] = [0.35, -0.1, 0.06]
