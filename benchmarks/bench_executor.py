@@ -1,7 +1,7 @@
 """Executor benchmark: tasks carried out by the simulated Panda from grounded plans, per backend.
 
 Run: ``python benchmarks/bench_executor.py [--layouts 30] [--seed0 2000]
-[--tasks tower-5,sort-6,cylinders-5] [--backends pybullet,mujoco] [--robot centre]
+[--tasks tower-5,sort-6,tableware-2] [--backends pybullet,mujoco] [--robot centre]
 [--baseline REV]`` (needs ``pip install -e '.[sim]'``).
 
 For each task and seeded layout: ``glide simulate`` a demonstration (objects kept
@@ -9,15 +9,16 @@ For each task and seeded layout: ``glide simulate`` a demonstration (objects kep
 at the table's centre, so every object lies 0.25-0.6 m from it, as in the held-out
 layouts; ``--robot edge`` puts it at the table's edge), ground it with ``exact`` and turn
 the grounded plan into targets (all with this checkout). The bundled examples
-(``examples/tower-5``, ``examples/sort-6``) are grounded the same way. Then the same
-targets and scenes are executed by every backend, each backend in its own process:
+(``examples/tower-5``, ``examples/sort-6``, ``examples/tableware-2``) are grounded the
+same way. Then the same targets and scenes are executed by every backend, each backend
+in its own process (the backends' processes run at the same time):
 
 * ``tower-5``: five cubes stacked in the plan's order;
-* ``sort-6``: six cubes into four bins of their colour (two bins take two cubes each),
+* ``sort-6``: six cubes into four 12 cm bins of their colour (two bins take two each),
   with two searching glances and two distractor cubes, as the bundled example;
-* ``cylinders-5``: the tower-5 demonstration with cylinders (6 cm across, 6.5 cm high)
-  standing where its cubes stand, in the scene the executor builds (the grounding and
-  targets are the cubes'; the shapes are declared in ``scene.json``).
+* ``tableware-2``: two saucers (plates 7 cm across, 2.5 cm thick) onto two mats, a cup
+  (a cylinder 6 cm across, 8 cm high) onto each saucer: shapes by PDDL type from the
+  task's ``geometry.toml``.
 
 ``--baseline REV`` also runs the pybullet executor of git revision REV (extracted with
 ``git archive``). A task counts as completed when every step succeeded and the world at
@@ -41,6 +42,7 @@ import sys
 import tempfile
 import time
 from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -48,18 +50,17 @@ from common import extract_tree, table
 
 ROOT = Path(__file__).resolve().parent.parent
 
-TASKS = ("tower-5", "sort-6", "cylinders-5")
-EXAMPLES = ("tower-5", "sort-6")
+TASKS = ("tower-5", "sort-6", "tableware-2")
+EXAMPLES = ("tower-5", "sort-6", "tableware-2")
 MODES = {"refined": True, "grounded only": False}
 BACKENDS = ("pybullet", "mujoco")
 #: The folders of a revision the executor needs.
 PACKAGES = ("glide_plan", "grounding", "perception")
-#: The cylinders of ``cylinders-5``: diameter, diameter, height (m).
-CYLINDER_M = (0.06, 0.06, 0.065)
 
 
 def _problem(task: str) -> tuple[str, str]:
-    return ("sort", "sort-6.pddl") if task == "sort-6" else ("tower", "tower-5.pddl")
+    """The domain folder and problem file of a task."""
+    return task.rsplit("-", 1)[0], f"{task}.pddl"
 
 
 def _shifted(targets: Any, shift_m: float, seed: int) -> Any:
@@ -92,7 +93,6 @@ def _prepare(
     from grounding.demos.demo_folder import read_scene, read_truth
     from grounding.demos.simulator import SimConfig
     from perception.geometry.robot_base import RobotPose
-    from perception.geometry.shapes import ObjectShape
     from perception.geometry.table import CircleTable
 
     pose = RobotPose.at_centre() if robot == "centre" else None
@@ -109,13 +109,6 @@ def _prepare(
             simulate_demo(loaded, demo, SimConfig(keep_out_m=0.25, robot=pose, **extra), seed)
             model = ground(loaded, demo / "fixations.csv", CircleTable(0.6)).model
             scene = read_scene(demo / "scene.json")
-            if task == "cylinders-5":
-                shape = ObjectShape(kind="cylinder", size_m=CYLINDER_M)
-                objects = {
-                    n: o.model_copy(update={"shape": shape}) for n, o in scene.objects.items()
-                }
-                scene = scene.model_copy(update={"objects": objects})
-                (demo / "scene.json").write_text(scene.model_dump_json())
             world_from_table, robot_pose = robot_frame(scene)
             targets = make_targets(model, world_from_table, sizes_of(model), robot=robot_pose)
             (demo / "targets.json").write_text(targets.model_dump_json())
@@ -252,9 +245,13 @@ def main() -> None:
         if args.baseline:
             before = extract_tree(args.baseline, Path(tmp) / "baseline", args.repo, PACKAGES)
             executors.insert(0, (f"pybullet@{args.baseline}", before, "pybullet"))
-        runs = {
-            label: _run_worker(root, backend, jobs, modes) for label, root, backend in executors
-        }
+        # one process per backend, all at once (each measures its own CPU time)
+        with ThreadPoolExecutor(len(executors)) as pool:
+            futures = {
+                label: pool.submit(_run_worker, root, backend, jobs, modes)
+                for label, root, backend in executors
+            }
+            runs = {label: f.result() for label, f in futures.items()}
     for label, results in runs.items():
         for r in results:
             if not r["success"]:
