@@ -11,7 +11,7 @@ layouts; ``--robot edge`` puts it at the table's edge), ground it with ``exact``
 the grounded plan into targets (all with this checkout). The bundled examples
 (``examples/tower-5``, ``examples/sort-6``, ``examples/tableware-2``) are grounded the
 same way. Then the same targets and scenes are executed by every backend, each backend
-in its own process (the backends' processes run at the same time):
+in its own processes (``--workers`` per backend, all running at the same time):
 
 * ``tower-5``: five cubes stacked in the plan's order;
 * ``sort-6``: six cubes into four 12 cm bins of their colour (two bins take two each),
@@ -227,6 +227,9 @@ def main() -> None:
     )
     parser.add_argument("--modes", default="refined", help="comma list of: refined, grounded only")
     parser.add_argument(
+        "--workers", type=int, default=1, help="processes per backend, running at once"
+    )
+    parser.add_argument(
         "--shift-cm",
         type=float,
         default=0.0,
@@ -245,13 +248,14 @@ def main() -> None:
         if args.baseline:
             before = extract_tree(args.baseline, Path(tmp) / "baseline", args.repo, PACKAGES)
             executors.insert(0, (f"pybullet@{args.baseline}", before, "pybullet"))
-        # one process per backend, all at once (each measures its own CPU time)
-        with ThreadPoolExecutor(len(executors)) as pool:
+        # --workers processes per backend, all at once (each measures its own CPU time)
+        chunks = [jobs[k :: args.workers] for k in range(args.workers)]
+        with ThreadPoolExecutor(len(executors) * args.workers) as pool:
             futures = {
-                label: pool.submit(_run_worker, root, backend, jobs, modes)
+                label: [pool.submit(_run_worker, root, backend, c, modes) for c in chunks]
                 for label, root, backend in executors
             }
-            runs = {label: f.result() for label, f in futures.items()}
+            runs = {label: [r for f in fs for r in f.result()] for label, fs in futures.items()}
     for label, results in runs.items():
         for r in results:
             if not r["success"]:

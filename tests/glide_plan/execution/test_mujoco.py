@@ -205,18 +205,22 @@ def _example_plan(name: str, domain: str, problem: str, tmp_path: Path) -> Path:
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("name", "domain", "problem"),
-    [("tower-5", "tower", "tower-5.pddl"), ("sort-6", "sort", "sort-6.pddl")],
+    [
+        ("tower-5", "tower", "tower-5.pddl"),
+        ("sort-6", "sort", "sort-6.pddl"),
+        ("tableware-2", "tableware", "tableware-2.pddl"),
+    ],
 )
 def test_bundled_examples_execute_every_step(
     name: str, domain: str, problem: str, tmp_path: Path
 ) -> None:
-    """Both examples, grounded as the README says, execute every step on MuJoCo (CLI)."""
+    """The bundled examples, grounded as their README says, execute every step on MuJoCo."""
     grounded = _example_plan(name, domain, problem, tmp_path)
     scene = ROOT / "examples" / name / "scene.json"
     done = run_glide("execute", grounded, "--backend", "mujoco", "--scene", scene)
     assert done.returncode == 0, done.stderr
     steps = [line for line in done.stdout.splitlines() if line.startswith("step ")]
-    assert len(steps) == (10 if name == "tower-5" else 12)
+    assert len(steps) == {"tower-5": 10, "sort-6": 12, "tableware-2": 8}[name]
     assert all(" ok   " in line for line in steps), done.stdout
     summary = json.loads(done.stdout.strip().splitlines()[-1])
     assert summary["success"]
