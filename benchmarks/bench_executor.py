@@ -136,14 +136,27 @@ def _prepare(
         (out / "targets.json").write_text(targets.model_dump_json())
         (out / "scene.json").write_text((example / "scene.json").read_text())
         jobs.append({"name": name, "task": "example", "folder": str(out)})
-    return jobs
+
+    # the examples first, then layout by layout across the tasks (a run stopped early
+    # has every task measured on its first layouts)
+    def order(job: dict[str, Any]) -> tuple[int, int]:
+        if job["task"] == "example":
+            return (-1, 0)
+        return (int(job["name"].rsplit(" ", 1)[1]), tasks.index(job["task"]))
+
+    return sorted(jobs, key=order)
 
 
 def _run_worker(
-    root: Path, backend: str, jobs: list[dict[str, Any]], modes: list[str]
+    root: Path, backend: str, jobs: list[dict[str, Any]], modes: list[str], log: str = ""
 ) -> list[dict[str, Any]]:
-    """Execute every job on ``backend`` with the executor found under ``root``, in a new process."""
-    spec = json.dumps({"root": str(root), "backend": backend, "jobs": jobs, "modes": modes})
+    """Execute every job on ``backend`` with the executor found under ``root``, in a new process.
+
+    Each run's line is also appended to ``log`` as it finishes (if given).
+    """
+    spec = json.dumps(
+        {"root": str(root), "backend": backend, "jobs": jobs, "modes": modes, "log": log}
+    )
     proc = subprocess.run(
         [sys.executable, str(Path(__file__).resolve()), "--worker"],
         input=spec,
@@ -201,7 +214,19 @@ def _worker() -> None:
                     "cpu_s": time.process_time() - start,
                     "sim_s": report.sim_s,
                 }
-            print(json.dumps({**job, "mode": mode, **row}), flush=True)
+            line = json.dumps({**job, "mode": mode, **row})
+            print(line, flush=True)
+            if spec.get("log"):
+                with open(spec["log"], "a") as log:
+                    log.write(line + "\n")
+
+
+def _log(folder: Path | None, label: str) -> str:
+    """The file a backend's runs are logged to in ``folder`` (none without a folder)."""
+    if folder is None:
+        return ""
+    folder.mkdir(parents=True, exist_ok=True)
+    return str(folder / f"{label.replace('/', '_')}.jsonl")
 
 
 def _cpu_ms_per_step(runs: list[dict[str, Any]]) -> float:
@@ -227,6 +252,16 @@ def main() -> None:
     )
     parser.add_argument("--modes", default="refined", help="comma list of: refined, grounded only")
     parser.add_argument(
+        "--log",
+        type=Path,
+        help="folder to append each run's result to as it finishes (one JSONL file a backend)",
+    )
+    parser.add_argument(
+        "--report-from",
+        type=Path,
+        help="print the tables from a --log folder (of a run still going or stopped) and exit",
+    )
+    parser.add_argument(
         "--workers", type=int, default=1, help="processes per backend, running at once"
     )
     parser.add_argument(
@@ -240,6 +275,15 @@ def main() -> None:
     modes = [m.strip() for m in args.modes.split(",")]
     tasks = [t.strip() for t in args.tasks.split(",")]
     layouts = list(range(args.seed0, args.seed0 + args.layouts))
+    if args.report_from is not None:
+        runs = {
+            f.stem.replace("_", "/"): [json.loads(line) for line in f.read_text().splitlines()]
+            for f in sorted(args.report_from.glob("*.jsonl"))
+        }
+        done = {r["name"] for rs in runs.values() for r in rs if r["task"] != "example"}
+        print(f"from {args.report_from}: {len(done)} layouts (of tasks) run so far")
+        _report(runs, tasks, modes, layouts, args)
+        return
     with tempfile.TemporaryDirectory() as tmp:
         jobs = _prepare(Path(tmp), tasks, layouts, args.robot, args.shift_cm / 100)
         executors: list[tuple[str, Path, str]] = [
@@ -252,10 +296,24 @@ def main() -> None:
         chunks = [jobs[k :: args.workers] for k in range(args.workers)]
         with ThreadPoolExecutor(len(executors) * args.workers) as pool:
             futures = {
-                label: [pool.submit(_run_worker, root, backend, c, modes) for c in chunks]
+                label: [
+                    pool.submit(_run_worker, root, backend, c, modes, _log(args.log, label))
+                    for c in chunks
+                ]
                 for label, root, backend in executors
             }
             runs = {label: [r for f in fs for r in f.result()] for label, fs in futures.items()}
+    _report(runs, tasks, modes, layouts, args)
+
+
+def _report(
+    runs: dict[str, list[dict[str, Any]]],
+    tasks: list[str],
+    modes: list[str],
+    layouts: list[int],
+    args: argparse.Namespace,
+) -> None:
+    """Print the failures (stderr) and the tables."""
     for label, results in runs.items():
         for r in results:
             if not r["success"]:
