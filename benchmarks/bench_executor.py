@@ -338,6 +338,8 @@ def _report(
                 mine = [r for r in both if not r.get("shift")]
                 moved = {r["name"]: r["success"] for r in both if r.get("shift")}
                 flips = sum(moved[r["name"]] != r["success"] for r in mine if r["name"] in moved)
+                if not mine:
+                    continue
                 done = sum(r["success"] for r in mine)
                 ms = _cpu_ms_per_step(mine)
                 steps = sum(r["steps"] for r in mine)
