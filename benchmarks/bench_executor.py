@@ -82,7 +82,12 @@ def _shifted(targets: Any, shift_m: float, seed: int) -> Any:
 
 
 def _prepare(
-    folder: Path, tasks: list[str], layouts: list[int], robot: str, shift_m: float = 0.0
+    folder: Path,
+    tasks: list[str],
+    layouts: list[int],
+    robot: str,
+    shift_m: float = 0.0,
+    examples: bool = True,
 ) -> list[dict[str, Any]]:
     """Ground every layout and example with this checkout; write targets and scenes."""
     sys.path.insert(0, str(ROOT))
@@ -123,7 +128,7 @@ def _prepare(
                 jobs.append(
                     {"name": f"{task} {seed}", "task": task, "folder": str(moved), "shift": 1}
                 )
-    for name in EXAMPLES:
+    for name in EXAMPLES if examples else ():
         example = ROOT / "examples" / name
         truth = read_truth(example / "truth.json")
         loaded = load_task((example / truth.domain).resolve(), (example / truth.problem).resolve())
@@ -261,6 +266,7 @@ def main() -> None:
         type=Path,
         help="print the tables from a --log folder (of a run still going or stopped) and exit",
     )
+    parser.add_argument("--no-examples", action="store_true", help="the layouts only")
     parser.add_argument(
         "--workers", type=int, default=1, help="processes per backend, running at once"
     )
@@ -276,16 +282,22 @@ def main() -> None:
     tasks = [t.strip() for t in args.tasks.split(",")]
     layouts = list(range(args.seed0, args.seed0 + args.layouts))
     if args.report_from is not None:
-        runs = {
-            f.stem.replace("_", "/"): [json.loads(line) for line in f.read_text().splitlines()]
-            for f in sorted(args.report_from.glob("*.jsonl"))
-        }
+        runs = {}
+        for f in sorted(args.report_from.glob("*.jsonl")):
+            # several runs may log to one folder: each layout's first result counts
+            seen: dict[tuple[str, str, str, bool], dict[str, Any]] = {}
+            for line in f.read_text().splitlines():
+                r = json.loads(line)
+                seen.setdefault((r["task"], r["name"], r["mode"], bool(r.get("shift"))), r)
+            runs[f.stem.replace("_", "/")] = list(seen.values())
         done = {r["name"] for rs in runs.values() for r in rs if r["task"] != "example"}
         print(f"from {args.report_from}: {len(done)} layouts (of tasks) run so far")
         _report(runs, tasks, modes, layouts, args)
         return
     with tempfile.TemporaryDirectory() as tmp:
-        jobs = _prepare(Path(tmp), tasks, layouts, args.robot, args.shift_cm / 100)
+        jobs = _prepare(
+            Path(tmp), tasks, layouts, args.robot, args.shift_cm / 100, not args.no_examples
+        )
         executors: list[tuple[str, Path, str]] = [
             (b, ROOT, b) for b in (x.strip() for x in args.backends.split(","))
         ]
