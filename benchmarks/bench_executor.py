@@ -234,6 +234,16 @@ def _log(folder: Path | None, label: str) -> str:
     return str(folder / f"{label.replace('/', '_')}.jsonl")
 
 
+def _ratio(mine: list[dict[str, Any]], base: list[dict[str, Any]]) -> str:
+    """Median CPU per step over median CPU per step of ``base``, on the layouts both ran."""
+    common = {r["name"] for r in mine} & {r["name"] for r in base}
+    if not common:
+        return ""
+    a = _cpu_ms_per_step([r for r in mine if r["name"] in common])
+    b = _cpu_ms_per_step([r for r in base if r["name"] in common])
+    return f"{a / b:.2f}"
+
+
 def _cpu_ms_per_step(runs: list[dict[str, Any]]) -> float:
     per_step = [1000 * r["cpu_s"] / r["steps"] for r in runs if r["steps"]]
     return statistics.median(per_step) if per_step else float("nan")
@@ -344,7 +354,6 @@ def _report(
                 for r in runs.get("pybullet", [])
                 if r["task"] == task and r["mode"] == mode and not r.get("shift")
             ]
-            base_ms = _cpu_ms_per_step(base) if base else None
             for label, results in runs.items():
                 both = [r for r in results if r["task"] == task and r["mode"] == mode]
                 mine = [r for r in both if not r.get("shift")]
@@ -365,7 +374,7 @@ def _report(
                         f"{done}/{len(mine)}",
                         f"{len(failed)}/{steps}" + (f" ({refused} refused)" if refused else ""),
                         f"{ms:.0f}",
-                        "" if base_ms is None else f"{ms / base_ms:.2f}",
+                        _ratio(mine, base),
                         f"{statistics.median(r['sim_s'] / r['steps'] for r in mine if r['steps']):.2f}",
                     ]
                     + ([f"{flips}/{len(moved)}"] if args.shift_cm > 0 else [])
