@@ -3,7 +3,7 @@
 A backend is a callable ``(plan, scene, options) -> ExecutionReport``. ``dry-run``
 checks that the arm reaches every target and the gripper takes every object
 (:mod:`~glide_plan.execution.reach`, as every backend does before moving) and writes
-the targets; ``pybullet`` (extra ``sim``) executes them on a simulated
+the targets; ``pybullet`` and ``mujoco`` (extra ``sim``) execute them on a simulated
 Franka Panda. A backend whose library is missing raises, naming the extra to install.
 """
 
@@ -67,7 +67,13 @@ def _pybullet(plan: TargetPlan, scene: Scene | None, options: dict[str, Any]) ->
     return execute(plan, scene, **options)
 
 
-BACKENDS: dict[str, Backend] = {"dry-run": _dry_run, "pybullet": _pybullet}
+def _mujoco(plan: TargetPlan, scene: Scene | None, options: dict[str, Any]) -> ExecutionReport:
+    from glide_plan.execution.backends.mujoco_sim import execute
+
+    return execute(plan, scene, **options)
+
+
+BACKENDS: dict[str, Backend] = {"dry-run": _dry_run, "pybullet": _pybullet, "mujoco": _mujoco}
 
 
 def get_backend(name: str) -> Backend:
@@ -96,17 +102,17 @@ def execute(
 
     Args:
         plan: the targets (:func:`~glide_plan.execution.targets.make_targets`).
-        backend: ``"dry-run"`` (writes nothing, moves nothing) or ``"pybullet"`` (a
-            simulated Franka Panda; extra ``sim``).
-        scene: the objects on the table (``scene.json``), needed by ``pybullet``.
-        refine: ``pybullet``: find each object in the camera image before a pick.
+        backend: ``"dry-run"`` (writes nothing, moves nothing), ``"pybullet"`` or
+            ``"mujoco"`` (a simulated Franka Panda; extra ``sim``).
+        scene: the objects on the table (``scene.json``), needed by the simulators.
+        refine: simulators: find each object in the camera image before a pick.
         check_reach: ``dry-run``: check the arm's reach from the world origin (off:
             the robot's place is not known; a physics backend always checks).
 
     Raises:
         ExecutorError: an unknown backend, a missing scene, or a plan it cannot run.
     """
-    options: dict[str, Any] = {"refine": refine} if backend == "pybullet" else {}
+    options: dict[str, Any] = {"refine": refine} if backend in ("pybullet", "mujoco") else {}
     if backend == "dry-run":
         options["check_reach"] = check_reach
     return get_backend(backend)(plan, scene, options)
