@@ -76,10 +76,11 @@ def _refuse_camera_import(path: Path) -> None:
     if (path.is_dir() or not path.exists()) and (folder / "gaze_camera.csv").is_file():
         raise InputFileError(
             "fixation file not found: this demo folder holds gaze in scene-camera pixels "
-            "only (gaze_camera.csv); import the recording again with --markers "
-            "MARKERS.toml (the tags on the table) to map it onto the table, or import the "
-            "vendor's surface export (glide import neon-surface / pupil-surface)",
+            "only (gaze_camera.csv); import the recording again with {param} MARKERS.toml "
+            "(the tags on the table) to map it onto the table, or import the vendor's "
+            "surface export (the neon-surface or pupil-surface importer)",
             path,
+            parameter="markers",
         )
 
 

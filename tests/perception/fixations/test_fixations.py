@@ -144,7 +144,12 @@ def test_a_scene_camera_import_says_how_to_map_it_onto_the_table(tmp_path: Path)
             read_fixations(path, TABLE)
         line = str(err.value)
         assert line.startswith(f"{path}: fixation file not found: ")
-        assert "gaze_camera.csv" in line and "--markers" in line and "surface" in line
+        assert "gaze_camera.csv" in line and "markers= MARKERS.toml" in line and "surface" in line
+        assert err.value.render("--markers").endswith(
+            "import the recording again with --markers MARKERS.toml (the tags on the table) "
+            "to map it onto the table, or import the vendor's surface export (the "
+            "neon-surface or pupil-surface importer)"
+        )
     # any other missing file: as before
     with pytest.raises(InputFileError, match=r"other\.csv: fixation file not found$"):
         read_fixations(tmp_path / "sub" / "other.csv", TABLE)
