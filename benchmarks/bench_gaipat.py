@@ -331,6 +331,14 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=2, help="processes for the fusion part")
     parser.add_argument("--no-fusion", action="store_true", help="skip the fusion part")
     parser.add_argument(
+        "--groups-only",
+        action="store_true",
+        help="only the demonstrations grounded jointly as glide ground A B ... does",
+    )
+    parser.add_argument(
+        "--no-halves", action="store_true", help="groups: skip the two halves of the participants"
+    )
+    parser.add_argument(
         "--no-fusion-offset",
         action="store_true",
         help="fusion without removing each demo's gaze offset (against the known slots)",
@@ -356,6 +364,9 @@ def main() -> None:
             for folder, why in skipped:
                 print(f"skipped {folder}: {why}", file=sys.stderr)
         participants = sorted(p.name for p in out.iterdir())
+        if args.groups_only:
+            group_report(out, participants, args.jobs, halves=not args.no_halves)
+            return
         fitted: dict[str, ModelParams] = {}
         roles: dict[str, ModelParams] = {}
         shipped = ModelParams.model_validate_json(SHIPPED.read_text(encoding="utf-8"))
@@ -759,6 +770,182 @@ def fusion_report(
         f"{np.median([r[4] for r in results]):.2f} s per joint one (median); "
         f"{wall:.0f} s wall on {jobs} processes"
     )
+
+
+#: Group sizes of the demonstrations fused as ``glide ground A B ... -p P`` does.
+GROUP_KS = (2, 3, 5)
+
+
+def _group_job(
+    job: tuple[str, str, list[str], tuple[int, ...]],
+) -> tuple[str, list[tuple[str, int, list[float], list[float], list[float], list[float]]]]:
+    """Every participant's trial of one figure grounded as ``glide ground A B ...`` does.
+
+    For each participant ``p`` and group size ``k``, the group is ``p`` and the next
+    ``k - 1`` participants who built the figure (in id order, cyclically); ``p``'s
+    grounded plan (``demo-0.json``: grounded with the others' evidence) is scored pick
+    by pick, the fused map (``fused.json``: over the ``k`` separate groundings) by the
+    names of ``p``'s picked blocks. The model, known places and gaze offsets are those
+    of the command (the task's shipped ``params.json``, the problem's known places).
+
+    Returns:
+        The figure, and per (participant, k): the plan's errors by pick, by symbol, the
+        map's errors by symbol and the instances' distances off the plate (m).
+    """
+    fig, root, have, ks = job
+    from glide_plan.jobs.ground_fused import fusion_options
+
+    tasks, programs = {}, {}
+    for q in have:
+        d = Path(root) / q / q / fig
+        truth = read_truth(d / "truth.json")
+        domain, problem = task_files(truth, d)
+        tasks[q] = load_task(domain, problem)
+        programs[q] = read_fixations(d / "fixations.csv", truth.table.outline())
+    task0 = tasks[have[0]]
+    params = task0.params_for("exact")
+    options = fusion_options(task0)
+    alone = {
+        q: refine(
+            programs[q],
+            tasks[q].plan_set,
+            params,
+            options.places,
+            None,
+            options.look_sigma_m,
+            options.look_weight,
+            options.beam,
+            options.calibrate,
+        )
+        for q in have
+    }
+    rows = []
+    for i, p in enumerate(have):
+        d = Path(root) / p / p / fig
+        own_pick, _ = score(d, _pick_points(alone[p]))
+        own_sym = symbol_errors(d, _own_by_symbol(alone[p]))
+        rows.append((p, 1, own_pick, own_sym, own_sym, _off_plate(alone[p])))
+        for k in ks:
+            if k > len(have):
+                continue
+            group = [have[(i + j) % len(have)] for j in range(k)]
+            others = [alone[q] for q in group[1:]]
+            g = ground_with_others(
+                programs[p],
+                tasks[p].plan_set,
+                others,
+                params,
+                options.places,
+                options.look_sigma_m,
+                options.look_weight,
+                options.beam,
+                options.calibrate,
+            )
+            fused = {
+                key[0]: np.asarray(v.xy_m)
+                for key, v in fuse_instances([alone[q] for q in group]).items()
+            }
+            pick, _ = score(d, _pick_points(g))
+            rows.append(
+                (
+                    p,
+                    k,
+                    pick,
+                    symbol_errors(d, _own_by_symbol(g)),
+                    symbol_errors(d, fused),
+                    _off_plate(g),
+                )
+            )
+    return fig, rows
+
+
+def _pick_points(g: Grounding) -> list[np.ndarray]:
+    return [
+        g.instances[g.step_keys[j]].mean_m for j, s in enumerate(g.plan) if s.looks_at == "object"
+    ]
+
+
+def _off_plate(g: Grounding) -> list[float]:
+    """How far each instance's mean lies off the table (0 inside; m)."""
+    rect = g.program.table.bounds_m
+    out = []
+    for belief in g.instances.values():
+        x, y = belief.mean_m
+        dx = max(rect[0] - x, 0.0, x - rect[2])
+        dy = max(rect[1] - y, 0.0, y - rect[3])
+        out.append(float(np.hypot(dx, dy)))
+    return out
+
+
+def group_report(
+    out: Path,
+    participants: list[str],
+    jobs: int,
+    ks: tuple[int, ...] = GROUP_KS,
+    halves: bool = True,
+) -> None:
+    """Demonstrations of one figure grounded jointly as ``glide ground A B ...`` does: the
+    fused map by symbol and each demonstration's grounded plan by pick order, k = 1 (alone)
+    and every group size in ``ks``; with ``halves``, the same on two halves of the
+    participants (each half's groups drawn from it alone)."""
+    figures = sorted({d.name for p in participants for d in demo_dirs(out / p)})
+    subsets: list[tuple[str, list[str]]] = [("all", participants)]
+    if halves:
+        subsets += [
+            ("first half", participants[: len(participants) // 2]),
+            ("second half", participants[len(participants) // 2 :]),
+        ]
+    for label, who in subsets:
+        tasks = []
+        for fig in figures:
+            have = [q for q in who if (out / q / q / fig / "truth.json").exists()]
+            if len(have) >= 2:
+                tasks.append((fig, str(out), have, ks))
+        start = time.perf_counter()
+        with Pool(jobs) as pool:
+            results = pool.map(_group_job, tasks, chunksize=1)
+        wall = time.perf_counter() - start
+        rows = []
+        for k in (1, *ks):
+            got = [r for _, rs in results for r in rs if r[1] == k]
+            if not got:
+                continue
+            pick = np.concatenate([r[2] for r in got])
+            own_sym = np.concatenate([r[3] for r in got])
+            fused = np.concatenate([r[4] for r in got])
+            off = np.concatenate([r[5] for r in got])
+            rows.append(
+                [
+                    str(k),
+                    str(len(pick)),
+                    f"{np.mean(pick < 0.05):.3f}",
+                    f"{np.mean(pick < 0.10):.3f}",
+                    f"{np.mean(own_sym < 0.10):.3f}",
+                    f"{np.mean(fused < 0.05):.3f}",
+                    f"{np.mean(fused < 0.10):.3f}",
+                    f"{100 * off.max():.1f}",
+                ]
+            )
+        print(
+            f"\nglide ground A B ... -p P ({label}: {len(who)} participants; each participant's "
+            "trial grounded with the next k-1 who built the figure; shipped params.json; "
+            f"{wall:.0f} s wall on {jobs} processes)"
+        )
+        print(
+            table(
+                rows,
+                [
+                    "k",
+                    "picks",
+                    "plan by pick <5 cm",
+                    "plan by pick <10 cm",
+                    "plan by symbol <10 cm",
+                    "map by symbol <5 cm",
+                    "map by symbol <10 cm",
+                    "max off plate cm",
+                ],
+            )
+        )
 
 
 if __name__ == "__main__":

@@ -89,11 +89,8 @@ def ground_several(
     if places is not None and not use_places:
         raise OptionError("--places and --no-places contradict each other")
     model_params = params if params is not None else task.params_for("exact")
-    known = places_for(task.files.problem, task.plan_set, places) if use_places else None
     programs = [load_fixations(f, table) for f in fixations]
-    # with known places, each demo's gaze offset against them is removed (it aligns
-    # the demos' frames: bench_gaipat, fusion with and without it)
-    options = FusionOptions(places=known, beam=beam, calibrate=known is not None)
+    options = fusion_options(task, places, use_places, beam)
     fused = ground_demos(programs, [task.plan_set], model_params, options)
     geometry = GeometryRecord(
         default_size_m=task.geometry.default_size_m, sizes_m=task.geometry.sizes_m
@@ -126,6 +123,26 @@ def ground_several(
     )
     _write_folder(out_dir, results, summary)
     return fused, results
+
+
+def fusion_options(
+    task: Task, places: Path | None = None, use_places: bool = True, beam: int | None = None
+) -> FusionOptions:
+    """How ``glide ground`` grounds several demonstrations of ``task`` jointly.
+
+    Args:
+        task: the task.
+        places: a known-places file (default: the problem's, if any).
+        use_places: ``False``: ignore known places.
+        beam: as ``glide ground --beam``.
+
+    Raises:
+        InputFileError: a bad known-places file (one line naming it).
+    """
+    known = places_for(task.files.problem, task.plan_set, places) if use_places else None
+    # with known places, each demo's gaze offset against them is removed (it aligns
+    # the demos' frames: bench_gaipat, fusion with and without it)
+    return FusionOptions(places=known, beam=beam, calibrate=known is not None)
 
 
 _DEMO_FILE = re.compile(r"demo-\d+\.json")
