@@ -8,7 +8,7 @@ fixations (0.81 cm on an item, 6.29 cm in a transition) yet writes the density a
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 from pydantic import BaseModel, Field, model_validator
 
@@ -18,6 +18,14 @@ if TYPE_CHECKING:  # numpy is imported where it is used: loading a task does not
     import numpy as np
 
 Likelihood = Literal["paper", "step"]
+#: A log density over the table (1/m²): beyond +-1000 no grid learnt from gaze goes (the
+#: shipped ones stay within +-5), and sums of such values over a recording overflow.
+LogDensity = Annotated[float, Field(ge=-1000.0, le=1000.0, allow_inf_nan=False)]
+#: A spread of gaze about a place (m): below 0.1 mm no eye tracker sees, and the
+#: Gaussians built from it become singular.
+SpreadM = Annotated[float, Field(ge=1e-4, le=10.0, allow_inf_nan=False)]
+#: A drift per stack level (m): a level is a few cm high.
+DriftM = Annotated[float, Field(ge=-1.0, le=1.0, allow_inf_nan=False)]
 
 
 class RolePrior(BaseModel):
@@ -33,9 +41,9 @@ class RolePrior(BaseModel):
     model_config = FILE_MODEL
 
     extent_m: tuple[CoordM, CoordM, CoordM, CoordM] = Field(description="xmin, ymin, xmax, ymax")
-    object: list[list[float]]
-    location: list[list[float]]
-    transition: list[list[float]]
+    object: list[list[LogDensity]]
+    location: list[list[LogDensity]]
+    transition: list[list[LogDensity]]
 
     @model_validator(mode="after")
     def _grids_agree(self) -> RolePrior:
@@ -130,7 +138,7 @@ class Glances(_Params):
 
     max_per_transition: int = Field(2, ge=0, le=20, description="most glances in one transition")
     prob: float = Field(0.2, gt=0, le=1, description="prior factor of each glance")
-    mean_s: float = Field(0.3, gt=0, le=60, description="mean duration of a glance (s)")
+    mean_s: float = Field(0.3, ge=1e-3, le=60, description="mean duration of a glance (s)")
     min_s: float = Field(0.0, ge=0, le=60, description="shortest glance (s)")
     prob_before_place: float | None = Field(
         None,
@@ -146,11 +154,9 @@ class Glances(_Params):
         description="compare each fixation of a look with the one this much later (s; "
         "items and glances last at least this long; null: off)",
     )
-    same_m: float = Field(
-        0.015, gt=0, le=10, description="mean distance within a look at lag_s (m)"
-    )
+    same_m: SpreadM = Field(0.015, description="mean distance within a look at lag_s (m)")
     apart_m: float = Field(
-        0.1, gt=0, le=100, description="mean distance of unrelated fixations (m)"
+        0.1, ge=1e-4, le=100, description="mean distance of unrelated fixations (m)"
     )
 
 
@@ -168,13 +174,13 @@ class Durations(_Params):
         0.0, ge=-5, le=5, description="mean log(interval / tempo) ending at a pick look"
     )
     object_log_sd: float = Field(
-        0.35, gt=0, le=5, description="spread of log(interval / tempo) ending at a pick look"
+        0.35, ge=1e-3, le=5, description="spread of log(interval / tempo) ending at a pick look"
     )
     location_log_mean: float = Field(
         0.0, ge=-5, le=5, description="mean log(interval / tempo) ending at a place look"
     )
     location_log_sd: float = Field(
-        0.35, gt=0, le=5, description="spread of log(interval / tempo) ending at a place look"
+        0.35, ge=1e-3, le=5, description="spread of log(interval / tempo) ending at a place look"
     )
     outlier_weight: float = Field(
         0.05, ge=0, lt=1, description="share of intervals from a log-uniform (pauses, slips)"
@@ -196,7 +202,7 @@ class ItemRise(_Params):
 
     stage_s: float | None = Field(
         None,
-        gt=0,
+        ge=1e-3,
         le=60,
         description="mean duration of a rising stage (s; null: min_item_s / stages, so "
         "that a task allowing shorter looks has a shorter soft minimum too)",
@@ -275,8 +281,8 @@ class SelfRefine(_Params):
     / area`` against ``1 / area`` per fixation).
     """
 
-    look_sigma_m: float = Field(
-        0.03, gt=0.0, le=10.0, description="spread of a look's fixations about its place (m)"
+    look_sigma_m: SpreadM = Field(
+        0.03, description="spread of a look's fixations about its place (m)"
     )
     look_weight: float = Field(
         0.5, gt=0.0, le=1.0, description="share of a look's fixations near its place"
@@ -296,7 +302,7 @@ class InstanceParams(_Params):
         le=10.0,
         description="spread of cluster means between looks at one instance (m)",
     )
-    level_drift_m: tuple[float, float] | None = Field(
+    level_drift_m: tuple[DriftM, DriftM] | None = Field(
         None,
         description="where gaze lands on a known place at stack level k, against the "
         "place: k times this (a stack seen at an angle; m per level; null: no drift)",
@@ -333,14 +339,14 @@ class ModelParams(_Params):
     instances: InstanceParams = InstanceParams()
     resample_hz: float | None = Field(
         None,
-        gt=0,
+        ge=1.0,
         le=10_000,
         description="bin the fixations to at most this rate before inference, so that the "
         "per-pair statistics hold at any tracker rate (Hz; null: as recorded)",
     )
     pair_weight_hz: float | None = Field(
         None,
-        gt=0,
+        ge=1.0,
         le=10_000,
         description="weight each pair of fixations (and each fixation's role-prior term) by "
         "the median sampling interval times this rate, so that evidence counts per second "
