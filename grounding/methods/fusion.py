@@ -44,6 +44,7 @@ from grounding.priors.known_places import (
     look_log_ratio,
     plan_set_symbols,
 )
+from grounding.priors.shared_map import LookError, SharedPlace, bind_to_map, on_table
 from perception.fixations.program import FixationProgram
 
 logger = logging.getLogger(__name__)
@@ -59,6 +60,9 @@ FUSE_RADIUS_M = 0.05
 #: Floor on a fused instance's standard deviation (m): demonstrations that agree
 #: closely still see the place through gaze with a few cm of calibration error.
 FUSED_SIGMA_FLOOR_M = 0.015
+#: Prior that a demonstration's look agrees with the others' place, when the scene
+#: gives no measure of it (no instance found by two demonstrations).
+P_SAME_LOOK = 0.9
 
 
 def refine(
@@ -114,7 +118,7 @@ def refine(
     keys = instance_keys(first.plan)
     per_step = [priors.get(k) for k in keys]
     if not any(p is not None for p in per_step):
-        return first
+        return on_table(first)
     area = program.table.area_m2
 
     def look_prior(xy: np.ndarray) -> list[np.ndarray]:
@@ -123,6 +127,7 @@ def refine(
     second = ground_exact(
         program, LinearPlan(first.plan), params, places=places, look_prior=look_prior
     )
+    second = on_table(second)  # the table supports every object
     return replace(
         second,
         top=first.top,
@@ -183,6 +188,7 @@ def fuse_instances(
     groundings: Sequence[Grounding],
     floor_m: float = FUSED_SIGMA_FLOOR_M,
     radius_m: float = FUSE_RADIUS_M,
+    error: LookError | None = None,
 ) -> dict[InstanceKey, KnownPlace]:
     """The start-of-task instances of several groundings of one scene, fused.
 
@@ -195,16 +201,85 @@ def fuse_instances(
     by those that agree; of two that disagree, the better supported wins. Its
     standard deviation is the weighted RMS distance of those estimates from the place
     over the square root of their number, floored at ``floor_m`` (one estimate alone:
-    ``max(floor_m, its own spread)``).
+    ``max(floor_m, its own spread)``); with the scene's look ``error``, that error
+    over the square root of their number instead (floored too).
 
     Args:
         groundings: groundings of demonstrations in one scene.
         floor_m: the smallest standard deviation of a fused instance (m).
         radius_m: how close two estimates must be to agree (m).
+        error: the scene's look error (:func:`look_error`), or None.
 
     Returns:
         ``{(symbol, 0): KnownPlace}``.
     """
+    out = {}
+    for key, estimates in _estimates(groundings).items():
+        centre, sigma, near = _fuse_one(estimates, floor_m, radius_m)
+        if error is not None:
+            sigma = max(floor_m, error.sigma_m / np.sqrt(int(near.sum())))
+        out[key] = KnownPlace(xy_m=(float(centre[0]), float(centre[1])), sigma_m=sigma)
+    return out
+
+
+def shared_places(
+    groundings: Sequence[Grounding],
+    error: LookError,
+    floor_m: float = FUSED_SIGMA_FLOOR_M,
+    radius_m: float = FUSE_RADIUS_M,
+) -> dict[InstanceKey, SharedPlace]:
+    """The start-of-task instances of other demonstrations, fused, with their support.
+
+    As :func:`fuse_instances` with the look error: the place is the densest agreement,
+    its standard deviation the look error over the square root of the number of
+    demonstrations that agree on it (at least ``floor_m``).
+    """
+    out = {}
+    for key, estimates in _estimates(groundings).items():
+        centre, _, near = _fuse_one(estimates, floor_m, radius_m)
+        n = int(near.sum())
+        sigma = max(floor_m, error.sigma_m / np.sqrt(n))
+        out[key] = SharedPlace(xy_m=(float(centre[0]), float(centre[1])), sigma_m=sigma, n_demos=n)
+    return out
+
+
+def look_error(
+    groundings: Sequence[Grounding],
+    floor_m: float = FUSED_SIGMA_FLOOR_M,
+    radius_m: float = FUSE_RADIUS_M,
+) -> LookError:
+    """How far one demonstration's look at an object falls from it, in this scene.
+
+    Measured on the demonstrations themselves (no ground truth): for every
+    start-of-task instance two or more of them found, the distances of their estimates
+    from the fused place (:func:`fuse_instances`), scaled by ``sqrt(n / (n - 1))`` for
+    the place being their own mean. Their median over the scene, over
+    ``sqrt(2 ln 2)`` (the median of a 2-D Gaussian's radius in standard deviations),
+    is the look error per axis (at least ``floor_m``); the share of estimates within
+    ``radius_m`` of their fused place is the prior that a look agrees with the map.
+    Fewer than two demonstrations of any instance: :data:`LOOK_SIGMA_M` and
+    :data:`P_SAME_LOOK`.
+    """
+    dists: list[float] = []
+    agree: list[bool] = []
+    for estimates in _estimates(groundings).values():
+        n = len(estimates)
+        if n < 2:
+            continue
+        centre, _, near = _fuse_one(estimates, floor_m, radius_m)
+        means = np.asarray([m for m, _, _ in estimates])
+        dists += (np.linalg.norm(means - centre, axis=1) * np.sqrt(n / (n - 1))).tolist()
+        agree += near.tolist()
+    if not dists:
+        return LookError(sigma_m=LOOK_SIGMA_M, p_same=P_SAME_LOOK)
+    sigma = max(floor_m, float(np.median(dists)) / np.sqrt(2 * np.log(2)))
+    return LookError(sigma_m=sigma, p_same=float(np.clip(np.mean(agree), 0.5, 0.99)))
+
+
+def _estimates(
+    groundings: Sequence[Grounding],
+) -> dict[InstanceKey, list[tuple[np.ndarray, float, float]]]:
+    """Per start-of-task instance: each grounding's mean, spread (m) and weight."""
     found: dict[InstanceKey, list[tuple[np.ndarray, float, float]]] = {}
     for g in groundings:
         for key, belief in g.instances.items():
@@ -213,22 +288,26 @@ def fuse_instances(
             spread = float(np.sqrt(np.trace(belief.cov_m2) / 2))
             weight = float(np.sqrt(max(float(belief.n_fixations), 1e-3)))
             found.setdefault(key, []).append((belief.mean_m, spread, weight))
-    out = {}
-    for key, estimates in found.items():
-        means = np.asarray([m for m, _, _ in estimates])
-        weights = np.asarray([w for _, _, w in estimates])
-        close = np.linalg.norm(means[:, None] - means[None], axis=2) < radius_m
-        mode = int(np.argmax(close @ weights + 1e-9 * weights))
-        near = close[mode]
-        centre = (weights[near, None] * means[near]).sum(axis=0) / weights[near].sum()
-        if len(estimates) == 1:
-            sigma = max(floor_m, estimates[0][1])
-        else:
-            d2 = ((means[near] - centre) ** 2).sum(axis=1)
-            rms = float(np.sqrt((weights[near] * d2).sum() / weights[near].sum()))
-            sigma = max(floor_m, rms / np.sqrt(int(near.sum())))
-        out[key] = KnownPlace(xy_m=(float(centre[0]), float(centre[1])), sigma_m=sigma)
-    return out
+    return found
+
+
+def _fuse_one(
+    estimates: list[tuple[np.ndarray, float, float]], floor_m: float, radius_m: float
+) -> tuple[np.ndarray, float, np.ndarray]:
+    """The densest agreement of one instance's estimates: place, sigma, which agree."""
+    means = np.asarray([m for m, _, _ in estimates])
+    weights = np.asarray([w for _, _, w in estimates])
+    close = np.linalg.norm(means[:, None] - means[None], axis=2) < radius_m
+    mode = int(np.argmax(close @ weights + 1e-9 * weights))
+    near = close[mode]
+    centre = (weights[near, None] * means[near]).sum(axis=0) / weights[near].sum()
+    if len(estimates) == 1:
+        sigma = max(floor_m, estimates[0][1])
+    else:
+        d2 = ((means[near] - centre) ** 2).sum(axis=1)
+        rms = float(np.sqrt((weights[near] * d2).sum() / weights[near].sum()))
+        sigma = max(floor_m, rms / np.sqrt(int(near.sum())))
+    return centre, sigma, near
 
 
 def ground_with_others(
@@ -241,13 +320,16 @@ def ground_with_others(
     look_weight: float = LOOK_WEIGHT,
     beam: int | None = None,
     calibrate: bool = False,
+    error: LookError | None = None,
 ) -> Grounding:
     """Ground one demonstration given other demonstrations of the same scene.
 
     The others' start-of-task instances, fused (:func:`fuse_instances`), become known
     places of the symbols no plan moves (in the plan posterior; the task's own known
     places win) and look priors of every start-of-task instance (in the refined
-    segmentation, :func:`refine`).
+    segmentation, :func:`refine`). Each start-of-task instance of the plan is then
+    bound to the others' place unless this demonstration's own look contradicts it
+    (:func:`~grounding.priors.shared_map.bind_to_map`, at the scene's look error).
 
     Args:
         program: this demonstration's fixations.
@@ -259,6 +341,8 @@ def ground_with_others(
         look_weight: share of a look's fixations near its place.
         beam: as :func:`~grounding.methods.exact.ground_exact`.
         calibrate: as :func:`refine`.
+        error: the scene's look error (:func:`look_error`; default: measured on
+            ``others``).
     """
     fused = fuse_instances(others)
     looked, moved = plan_set_symbols(plan_set)
@@ -269,8 +353,12 @@ def ground_with_others(
     }
     own = places.places if places is not None else {}
     demo_places = KnownPlaces(places={**shared, **own})
-    return refine(
+    grounding = refine(
         program, plan_set, params, demo_places, fused, look_sigma_m, look_weight, beam, calibrate
+    )
+    scene_error = error if error is not None else look_error(others)
+    return bind_to_map(
+        grounding, shared_places(others, scene_error), scene_error, keep=frozenset(own)
     )
 
 
@@ -346,6 +434,7 @@ def ground_demos(
     ]
     groundings = alone
     done = 0
+    error = look_error(alone) if len(programs) > 1 else None
     if opts.joint and len(programs) > 1:
         groundings = [
             ground_with_others(
@@ -358,8 +447,9 @@ def ground_demos(
                 look_weight,
                 beam,
                 calibrate,
+                error,
             )
             for i, (program, plan_set) in enumerate(zip(programs, sets, strict=True))
         ]
         done += 1
-    return FusedGrounding(groundings, fuse_instances(alone), done)
+    return FusedGrounding(groundings, fuse_instances(alone, error=error), done)

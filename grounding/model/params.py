@@ -24,6 +24,8 @@ LogDensity = Annotated[float, Field(ge=-1000.0, le=1000.0, allow_inf_nan=False)]
 #: A spread of gaze about a place (m): below 0.1 mm no eye tracker sees, and the
 #: Gaussians built from it become singular.
 SpreadM = Annotated[float, Field(ge=1e-4, le=10.0, allow_inf_nan=False)]
+#: The narrowest role-prior grid (m): a grid of one cell per gaze sample is far wider.
+MIN_EXTENT_M = 1e-3
 #: A drift per stack level (m): a level is a few cm high.
 DriftM = Annotated[float, Field(ge=-1.0, le=1.0, allow_inf_nan=False)]
 
@@ -48,9 +50,10 @@ class RolePrior(BaseModel):
     @model_validator(mode="after")
     def _grids_agree(self) -> RolePrior:
         xmin, ymin, xmax, ymax = self.extent_m
-        if not (xmin < xmax and ymin < ymax):
+        if not (xmax - xmin >= MIN_EXTENT_M and ymax - ymin >= MIN_EXTENT_M):
             raise ValueError(
-                "extent_m must be xmin, ymin, xmax, ymax with xmin < xmax, ymin < ymax"
+                "extent_m must be xmin, ymin, xmax, ymax with xmin < xmax, ymin < ymax "
+                "(at least 1 mm apart)"
             )
         import numpy as np
 

@@ -44,6 +44,10 @@ class Table(Protocol):
         """Which points lie on the table: shape ``(N, 2)`` -> boolean ``(N,)``."""
         ...
 
+    def nearest(self, table_xy_m: np.ndarray) -> np.ndarray:
+        """The nearest point on the table to each point: shape ``(N, 2)`` -> ``(N, 2)`` (m)."""
+        ...
+
     def describe(self) -> str:
         """The outline as the CLI option that makes it."""
         ...
@@ -96,6 +100,20 @@ class CircleTable:
         x, y = table_xy_m[:, 0], table_xy_m[:, 1]
         with np.errstate(invalid="ignore", over="ignore"):  # inf: off the table
             return np.asarray(x * x + y * y <= self.radius_m**2)
+
+    def nearest(self, table_xy_m: np.ndarray) -> np.ndarray:
+        """The nearest point on the table to each point (itself if on it).
+
+        Args:
+            table_xy_m: finite points, shape ``(N, 2)``, metres.
+
+        Returns:
+            Points on the table, shape ``(N, 2)``, metres.
+        """
+        xy = np.asarray(table_xy_m, dtype=float)
+        r = np.linalg.norm(xy, axis=1, keepdims=True)
+        scale = np.minimum(1.0, self.radius_m / np.maximum(r, 1e-300))
+        return np.asarray(xy * scale)
 
     #: The parameter a message about this outline names (``{param}``, see :meth:`describe`).
     parameter: ClassVar[str] = "table_radius_m"
@@ -159,6 +177,19 @@ class RectTable:
         xmin, ymin, xmax, ymax = self.rect_m
         with np.errstate(invalid="ignore"):
             return np.asarray((x >= xmin) & (x <= xmax) & (y >= ymin) & (y <= ymax))
+
+    def nearest(self, table_xy_m: np.ndarray) -> np.ndarray:
+        """The nearest point on the table to each point (itself if on it).
+
+        Args:
+            table_xy_m: finite points, shape ``(N, 2)``, metres.
+
+        Returns:
+            Points on the table, shape ``(N, 2)``, metres.
+        """
+        xmin, ymin, xmax, ymax = self.rect_m
+        xy = np.asarray(table_xy_m, dtype=float)
+        return np.stack([np.clip(xy[:, 0], xmin, xmax), np.clip(xy[:, 1], ymin, ymax)], axis=1)
 
     #: The parameter a message about this outline names (``{param}``, see :meth:`describe`).
     parameter: ClassVar[str] = "table_rect"
