@@ -60,9 +60,6 @@ FUSE_RADIUS_M = 0.05
 #: Floor on a fused instance's standard deviation (m): demonstrations that agree
 #: closely still see the place through gaze with a few cm of calibration error.
 FUSED_SIGMA_FLOOR_M = 0.015
-#: Prior that a demonstration's look agrees with the others' place, when the scene
-#: gives no measure of it (no instance found by two demonstrations).
-P_SAME_LOOK = 0.9
 
 
 def refine(
@@ -255,25 +252,20 @@ def look_error(
     from the fused place (:func:`fuse_instances`), scaled by ``sqrt(n / (n - 1))`` for
     the place being their own mean. Their median over the scene, over
     ``sqrt(2 ln 2)`` (the median of a 2-D Gaussian's radius in standard deviations),
-    is the look error per axis (at least ``floor_m``); the share of estimates within
-    ``radius_m`` of their fused place is the prior that a look agrees with the map.
-    Fewer than two demonstrations of any instance: :data:`LOOK_SIGMA_M` and
-    :data:`P_SAME_LOOK`.
+    is the look error per axis (at least ``floor_m``). Fewer than two demonstrations
+    of any instance: :data:`LOOK_SIGMA_M`.
     """
     dists: list[float] = []
-    agree: list[bool] = []
     for estimates in _estimates(groundings).values():
         n = len(estimates)
         if n < 2:
             continue
-        centre, _, near = _fuse_one(estimates, floor_m, radius_m)
+        centre, _, _ = _fuse_one(estimates, floor_m, radius_m)
         means = np.asarray([m for m, _, _ in estimates])
         dists += (np.linalg.norm(means - centre, axis=1) * np.sqrt(n / (n - 1))).tolist()
-        agree += near.tolist()
     if not dists:
-        return LookError(sigma_m=LOOK_SIGMA_M, p_same=P_SAME_LOOK)
-    sigma = max(floor_m, float(np.median(dists)) / np.sqrt(2 * np.log(2)))
-    return LookError(sigma_m=sigma, p_same=float(np.clip(np.mean(agree), 0.5, 0.99)))
+        return LookError(sigma_m=LOOK_SIGMA_M)
+    return LookError(sigma_m=max(floor_m, float(np.median(dists)) / np.sqrt(2 * np.log(2))))
 
 
 def _estimates(
