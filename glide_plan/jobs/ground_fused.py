@@ -14,14 +14,13 @@ import os
 import re
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field
-
 from glide_plan.jobs.ground_demo import GroundResult, load_fixations, task_record, write_grounded
 from glide_plan.task.loading import Task
 from grounding.methods.fusion import FusedGrounding, FusionOptions, ground_demos
 from grounding.model.instances import key_name
 from grounding.model.params import ModelParams
 from grounding.priors.known_places import places_for
+from grounding.report.fused_map import FUSED_FILENAME, FusedInstance, FusedInstancesFile
 from grounding.report.grounded_plan import GeometryRecord, to_model
 from perception.errors import OptionError
 from perception.geometry.table import TableOutline
@@ -29,29 +28,13 @@ from perception.io.output_files import atomic_write_text, staged_folder
 
 logger = logging.getLogger(__name__)
 
-FUSED_FILENAME = "fused.json"
-
-
-class FusedInstance(BaseModel):
-    """One instance as the demonstrations together place it (table frame, metres)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    mean_m: tuple[float, float]
-    sigma_m: float = Field(description="standard deviation per axis (m)")
-
-
-class FusedInstancesFile(BaseModel):
-    """``fused.json``: which demonstrations were fused and the instances they share."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    problem: str
-    demos: list[str] = Field(description="the fixation files, in order (demo-<i>.json)")
-    rounds: int = Field(description="1: each demo grounded again given the others")
-    instances: dict[str, FusedInstance] = Field(
-        description="start-of-task instances: the densest agreement of the demonstrations"
-    )
+__all__ = [
+    "FUSED_FILENAME",
+    "FusedInstance",
+    "FusedInstancesFile",
+    "fusion_options",
+    "ground_several",
+]
 
 
 def ground_several(

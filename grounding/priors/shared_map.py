@@ -133,6 +133,7 @@ def bind_to_map(
     error: LookError,
     keep: frozenset[str] = frozenset(),
     radius_m: float = AGREE_RADIUS_M,
+    prior: float = SCENE_SAME_PRIOR,
 ) -> Grounding:
     """The grounding's start-of-task instances given the other demonstrations' places.
 
@@ -153,6 +154,7 @@ def bind_to_map(
         keep: symbols whose instances stay as grounded (e.g. the task's known places,
             already priors of the grounding).
         radius_m: a look this far from its place or farther disagrees with it (m).
+        prior: prior probability that an object stood where the others saw it.
     """
     table = grounding.program.table
     candidates = {
@@ -174,7 +176,7 @@ def bind_to_map(
         place = shared[key]
         slip = (n_far - far[key] + 0.5) / (len(candidates) - 1 + 1.0)
         own_var = _estimate_var(belief)
-        p = p_same_look(belief.mean_m, own_var, place, error, slip, table.area_m2)
+        p = p_same_look(belief.mean_m, own_var, place, error, slip, table.area_m2, prior)
         bound = p >= 0.5
         slipped = bound and slipped_look(belief.mean_m, own_var, place, error, slip, table.area_m2)
         if slipped:  # the look tells nothing of where the object is: the map's place

@@ -33,7 +33,13 @@ class Backend(enum.StrEnum):
 @app.command("execute")
 @reports_errors
 def execute(
-    grounded: Annotated[Path, typer.Argument(help="Grounded plan JSON (from glide ground).")],
+    grounded: Annotated[
+        Path,
+        typer.Argument(
+            help="Grounded plan JSON (from glide ground), or the folder of glide ground A B ... "
+            "(its demo-0.json at its fused.json)."
+        ),
+    ],
     backend: Annotated[Backend, typer.Option("--backend", help="Robot backend.")] = Backend.dry_run,
     scene: Annotated[
         Path | None, typer.Option("--scene", help="Objects on the table (scene.json).")
@@ -51,6 +57,13 @@ def execute(
     no_refine: Annotated[
         bool, typer.Option("--no-refine", help="pybullet: act on the grounded positions only.")
     ] = False,
+    map_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--map",
+            help="fused.json of glide ground A B ...: act on the plan at the map's places.",
+        ),
+    ] = None,
 ) -> None:
     """Turn a grounded plan into robot pick/place targets and execute them.
 
@@ -58,12 +71,12 @@ def execute(
     """
     import json
 
+    from glide_plan.execution.at_map import read_plan_for_robot
     from glide_plan.execution.backends import execute as run_targets
     from glide_plan.execution.targets import make_targets, parse_table_pose, sizes_of
     from grounding.demos.demo_folder import read_scene
-    from grounding.report.grounded_plan import read_grounded
 
-    plan_file = read_grounded(grounded)
+    plan_file = read_plan_for_robot(grounded, map_file)
     targets = make_targets(
         plan_file,
         parse_table_pose(table_pose),

@@ -156,3 +156,88 @@ def test_cli_ground_gaipat_trial_uses_its_slots_places(tmp_path: Path) -> None:
     assert result.returncode == 1
     assert result.stderr.startswith(f"glide: {bad}: [d1] xy_m") and result.stderr.count("\n") == 1
     assert not (tmp_path / "b.json").exists()
+
+
+@pytest.fixture(scope="module")
+def fused_folder(
+    two_sort_demos: tuple[Path, Path, Path], tmp_path_factory: pytest.TempPathFactory
+) -> Path:
+    """The folder ``glide ground A B`` writes for the two sort-3 demos."""
+    a, b, places = two_sort_demos
+    out = tmp_path_factory.mktemp("joint") / "joint"
+    args = ["ground", str(a), str(b), "--domain", str(SORT), "--problem", str(SORT3)]
+    done = run_glide(*args, "--table-radius", "0.6", "--places", str(places), "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+def _targets(result_stdout: str) -> list[dict[str, object]]:
+    return list(json.loads(result_stdout)["targets"])
+
+
+@pytest.mark.parametrize("demo", [0, 1])
+def test_execute_acts_on_the_demos_plan_at_the_fused_places(fused_folder: Path, demo: int) -> None:
+    fused = json.loads((fused_folder / "fused.json").read_text())["instances"]
+    plan = GroundedPlan.model_validate_json((fused_folder / f"demo-{demo}.json").read_text())
+    args = ["execute", fused_folder] if demo == 0 else ["execute", fused_folder / "demo-1.json"]
+    if demo == 1:
+        args += ["--map", fused_folder / "fused.json"]
+    done = run_glide(*args, "--out", "-")
+    assert done.returncode == 0, done.stderr
+    targets = _targets(done.stdout)
+    picks = [t for t in targets if t["kind"] == "pick"]
+    # the demonstration's own order, each object taken where the map puts it
+    assert [t["object"] for t in picks] == [s.object for s in plan.plan.steps if s.kind == "pick"]
+    for t in picks:
+        place = fused[str(t["object"])]
+        pose = t["pose"]["pose"]["position"]  # type: ignore[index]
+        assert (pose["x"], pose["y"]) == pytest.approx(tuple(place["mean_m"]), abs=1e-9)
+        assert t["sigma_m"] == pytest.approx(place["sigma_m"])
+    alone = run_glide("execute", fused_folder / f"demo-{demo}.json", "--out", "-")
+    assert alone.returncode == 0
+    assert [t["object"] for t in _targets(alone.stdout)] == [t["object"] for t in targets]
+
+
+def test_execute_with_a_map_refuses_what_does_not_fit(fused_folder: Path, tmp_path: Path) -> None:
+    both = run_glide("execute", fused_folder, "--map", fused_folder / "fused.json")
+    assert both.returncode == 1
+    assert both.stderr == (
+        f"glide: {fused_folder}: a fused folder brings its own fused.json; give "
+        f"{fused_folder / 'demo-0.json'} --map FILE to act at another map\n"
+    )
+    empty = run_glide("execute", tmp_path)
+    assert empty.returncode == 1
+    assert empty.stderr == (
+        f"glide: {tmp_path}: not a folder of glide ground A B ... (no fused.json in it)\n"
+    )
+    not_a_map = run_glide(
+        "execute", fused_folder / "demo-0.json", "--map", fused_folder / "demo-1.json"
+    )
+    assert not_a_map.returncode == 1
+    assert not_a_map.stderr.startswith(f"glide: {fused_folder / 'demo-1.json'}: not a fused map:")
+    assert not_a_map.stderr.count("\n") == 1
+    other = json.loads((fused_folder / "fused.json").read_text())
+    other["instances"] = {"mug-9": {"mean_m": [0.1, 0.1], "sigma_m": 0.02}}
+    (tmp_path / "other.json").write_text(json.dumps(other))
+    out = tmp_path / "targets.json"
+    wrong = run_glide(
+        "execute", fused_folder / "demo-0.json", "--map", tmp_path / "other.json", "--out", out
+    )
+    assert wrong.returncode == 1
+    assert wrong.stderr == (
+        f"glide: {tmp_path / 'other.json'}: the fused map holds none of the plan's objects "
+        "(a map of another scene?)\n"
+    )
+    assert not out.exists()
+
+
+def test_joint_grounding_binds_to_the_map_and_stays_on_the_table(fused_folder: Path) -> None:
+    fused = json.loads((fused_folder / "fused.json").read_text())["instances"]
+    for i in range(2):
+        model = GroundedPlan.model_validate_json((fused_folder / f"demo-{i}.json").read_text())
+        assert all(np.hypot(*inst.mean) <= 0.6 for inst in model.instances.values())
+        for name, inst in model.instances.items():
+            if inst.version == 0 and name in fused and name.endswith(("-1",)):
+                # two clean demos agree: each binds its objects between its look and the map
+                dist = np.hypot(*(np.asarray(inst.mean) - np.asarray(fused[name]["mean_m"])))
+                assert dist < 0.03
