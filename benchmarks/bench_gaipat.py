@@ -31,6 +31,17 @@ same trials in the same run:
 * ``is`` (the paper's Algorithm 1, 10,000 samples),
 * equal time split (2L equal segments between the first and last sample),
 * the labelled oracle: the median gaze in the 800 ms before each grasp.
+
+Then several demonstrations of one figure, grounded jointly as ``glide ground A B ... -p
+P --table-rect 0,0,0.76,0.38`` does (the shipped model, the problem's known places): for
+k = 2, 3 and 5, each participant's trial with the next k - 1 participants who built the
+figure; both figures from the same groundings, so they cannot drift apart: the fused map
+(``fused.json``) by the names of the participant's picked blocks, and the participant's
+own grounded plan (``demo-0.json``) pick by pick in the order picked, with k = 1 (alone)
+for reference; and the farthest any instance lies off the plate. The same again on two
+halves of the participants (groups drawn within each half; ``--no-halves`` skips them).
+``--groups-only`` runs this part alone (the shipped model is used as shipped: it was
+fitted on these participants).
 """
 
 from __future__ import annotations
@@ -55,7 +66,12 @@ from glide_plan.jobs.gaipat_trials import import_many  # noqa: E402
 from glide_plan.jobs.ground_demo import ground  # noqa: E402
 from glide_plan.task.loading import load_task  # noqa: E402
 from grounding.demos.demo_folder import DemoTruth, read_truth  # noqa: E402
-from grounding.methods.fusion import fuse_instances, ground_with_others, refine  # noqa: E402
+from grounding.methods.fusion import (  # noqa: E402
+    fuse_instances,
+    ground_with_others,
+    look_error,
+    refine,
+)
 from grounding.model.params import PAPER, ROBUST, ModelParams, value_at, with_values  # noqa: E402
 from grounding.posterior.grounding_result import Grounding  # noqa: E402
 from grounding.priors.known_places import PLACES_FILENAME, read_places  # noqa: E402
@@ -83,7 +99,6 @@ SHIP_FITTED = (
 ROLES = "exact + role prior (fitted, other participants)"
 PLACES = ROLES + " + known places"
 OFFSET = PLACES + " + gaze offset"
-FUSION_KS = (1, 2, 3, 5)
 
 
 def pick_points(
@@ -339,11 +354,6 @@ def main() -> None:
         "--no-halves", action="store_true", help="groups: skip the two halves of the participants"
     )
     parser.add_argument(
-        "--no-fusion-offset",
-        action="store_true",
-        help="fusion without removing each demo's gaze offset (against the known slots)",
-    )
-    parser.add_argument(
         "--no-plan-check", action="store_true", help="skip the per-trial plan-posterior check"
     )
     args = parser.parse_args()
@@ -488,7 +498,7 @@ def main() -> None:
             )
         )
         if not args.no_fusion:
-            fusion_report(out, participants, roles, args.jobs, not args.no_fusion_offset)
+            group_report(out, participants, args.jobs, halves=not args.no_halves)
         quality = participant_quality(setup)
         if args.no_plan_check:
             print_participants(results, methods, participants, quality)
@@ -663,115 +673,6 @@ def _own_by_symbol(g: Grounding) -> dict[str, np.ndarray]:
     }
 
 
-def _fusion_job(
-    job: tuple[str, str, list[str], str, bool, tuple[int, ...]],
-) -> tuple[str, str, dict[int, tuple[list[float], list[float]]], float, float]:
-    """One participant's trial of one figure fused with the next participants' trials.
-
-    All trials of the group are grounded with the scored participant's model (fitted
-    without them). Returns, per k, the symbol errors of the participant's own grounding
-    given the k - 1 others, and of the instances fused over the k; and the seconds per
-    separate grounding and per joint one.
-    """
-    p, root, group, params_json, calibrate, ks = job
-    params = ModelParams.model_validate_json(params_json)
-    demos = [Path(root) / g for g in group]  # <participant>/<participant>/<figure>
-    loaded = []
-    for d in demos:
-        truth = read_truth(d / "truth.json")
-        domain, problem = task_files(truth, d)
-        loaded.append(
-            (
-                truth,
-                load_task(domain, problem).plan_set,
-                read_fixations(d / "fixations.csv", truth.table.outline()),
-            )
-        )
-    places = read_places(demos[0] / PLACES_FILENAME)
-    start = time.perf_counter()
-    alone = [refine(prog, ps, params, places, calibrate=calibrate) for _, ps, prog in loaded]
-    t_alone = (time.perf_counter() - start) / len(alone)
-    _, plan_set, program = loaded[0]
-    own0 = symbol_errors(demos[0], _own_by_symbol(alone[0]))
-    out = {1: (own0, own0)}
-    t_joint = []
-    for k in ks:
-        if k < 2 or len(group) < k:
-            continue
-        start = time.perf_counter()
-        g = ground_with_others(program, plan_set, alone[1:k], params, places, calibrate=calibrate)
-        t_joint.append(time.perf_counter() - start)
-        # fused over the k separate groundings (as ground_demos: each demo's own evidence once)
-        fused = {key[0]: np.asarray(v.xy_m) for key, v in fuse_instances(alone[:k]).items()}
-        out[k] = (symbol_errors(demos[0], _own_by_symbol(g)), symbol_errors(demos[0], fused))
-    return p, demos[0].name, out, t_alone, float(np.median(t_joint)) if t_joint else 0.0
-
-
-def fusion_report(
-    out: Path, participants: list[str], roles: dict[str, ModelParams], jobs: int, calibrate: bool
-) -> None:
-    """k participants' trials of one figure fused (same storage layout): accuracy by
-    symbol for k = 1, 2, 3, 5, each participant's picks scored with the next k - 1
-    participants (in id order, cyclically, among those who built the figure)."""
-    ks = FUSION_KS
-    tasks = []
-    figures = sorted({d.name for p in participants for d in demo_dirs(out / p)})
-    for fig in figures:
-        have = [q for q in participants if (out / q / q / fig / "truth.json").exists()]
-        for i, p in enumerate(have):
-            size = min(max(ks), len(have))
-            group = [
-                f"{have[(i + j) % len(have)]}/{have[(i + j) % len(have)]}/{fig}"
-                for j in range(size)
-            ]
-            tasks.append((p, str(out), group, roles[p].model_dump_json(), calibrate, ks))
-    start = time.perf_counter()
-    with Pool(jobs) as pool:
-        results = pool.map(_fusion_job, tasks, chunksize=1)
-    wall = time.perf_counter() - start
-    print(
-        f"\nseveral demonstrations fused ({len(tasks)} participant-figure trials; each "
-        "participant's picks by SYMBOL, with the next k-1 participants' trials of the figure; "
-        f"models fitted without the scored participant{'; gaze offsets removed' if calibrate else ''})"
-    )
-    rows = []
-    for k in ks:
-        if not any(k in r[2] for r in results):
-            continue
-        own = np.concatenate([r[2][k][0] for r in results if k in r[2]])
-        fused = np.concatenate([r[2][k][1] for r in results if k in r[2]])
-        rows.append(
-            [
-                str(k),
-                str(len(own)),
-                f"{np.mean(own < 0.05):.3f}",
-                f"{np.mean(own < 0.10):.3f}",
-                f"{np.mean(fused < 0.05):.3f}",
-                f"{np.mean(fused < 0.10):.3f}",
-            ]
-        )
-    print(
-        table(
-            rows,
-            ["k", "picks", "own <5 cm", "own <10 cm", "fused <5 cm", "fused <10 cm"],
-        )
-    )
-    prow = []
-    for p in participants:
-        row = [p]
-        for k in ks:
-            e = [x for r in results if r[0] == p and k in r[2] for x in r[2][k][1]]
-            row.append(f"{np.mean(np.asarray(e) < 0.10):.2f}" if e else "-")
-        prow.append(row)
-    print("per participant, fused, within 10 cm by symbol")
-    print(table(prow, ["participant", *(f"k={k}" for k in ks)]))
-    print(
-        f"   time: {np.median([r[3] for r in results]):.2f} s per separate grounding, "
-        f"{np.median([r[4] for r in results]):.2f} s per joint one (median); "
-        f"{wall:.0f} s wall on {jobs} processes"
-    )
-
-
 #: Group sizes of the demonstrations fused as ``glide ground A B ... -p P`` does.
 GROUP_KS = (2, 3, 5)
 
@@ -829,21 +730,23 @@ def _group_job(
             if k > len(have):
                 continue
             group = [have[(i + j) % len(have)] for j in range(k)]
-            others = [alone[q] for q in group[1:]]
+            # as ground_demos: the look error measured on the group's separate groundings
+            error = look_error([alone[q] for q in group])
             g = ground_with_others(
                 programs[p],
                 tasks[p].plan_set,
-                others,
+                [alone[q] for q in group[1:]],
                 params,
                 options.places,
                 options.look_sigma_m,
                 options.look_weight,
                 options.beam,
                 options.calibrate,
+                error,
             )
             fused = {
                 key[0]: np.asarray(v.xy_m)
-                for key, v in fuse_instances([alone[q] for q in group]).items()
+                for key, v in fuse_instances([alone[q] for q in group], error=error).items()
             }
             pick, _ = score(d, _pick_points(g))
             rows.append(
