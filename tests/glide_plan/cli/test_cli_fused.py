@@ -179,7 +179,10 @@ def _targets(result_stdout: str) -> list[dict[str, object]]:
 def test_execute_acts_on_the_demos_plan_at_the_fused_places(fused_folder: Path, demo: int) -> None:
     fused = json.loads((fused_folder / "fused.json").read_text())["instances"]
     plan = GroundedPlan.model_validate_json((fused_folder / f"demo-{demo}.json").read_text())
-    args = ["execute", fused_folder] if demo == 0 else ["execute", fused_folder / "demo-1.json"]
+    args: list[str | Path] = [
+        "execute",
+        fused_folder if demo == 0 else fused_folder / "demo-1.json",
+    ]
     if demo == 1:
         args += ["--map", fused_folder / "fused.json"]
     done = run_glide(*args, "--out", "-")

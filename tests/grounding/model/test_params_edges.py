@@ -207,7 +207,7 @@ def test_an_accepted_edge_grounds_a_demo(
         return
     fixations, places = sort_demo
     out = tmp_path / "grounded.json"
-    args = ["ground", fixations, "-d", SORT, "-p", SORT3, "--table-radius", "0.6"]
+    args: list[str | Path] = ["ground", fixations, "-d", SORT, "-p", SORT3, "--table-radius", "0.6"]
     done = run_glide(*args, "--places", places, "--params", file, "--out", out)
     assert done.returncode == 0, done.stderr
     _finite(json.loads(out.read_text(encoding="utf-8"), parse_constant=_refuse_constant))
@@ -221,7 +221,7 @@ def test_the_smallest_look_spread_grounds_and_a_smaller_one_is_refused(
     file = tmp_path / "params.json"
     leaf = ("instances", "self_refine", "look_sigma_m")
     file.write_text(json.dumps(_with(MODELS["durations"], leaf, 1e-300)), encoding="utf-8")
-    args = ["ground", fixations, "-d", SORT, "-p", SORT3, "--table-radius", "0.6"]
+    args: list[str | Path] = ["ground", fixations, "-d", SORT, "-p", SORT3, "--table-radius", "0.6"]
     done = run_glide(*args, "--places", places, "--params", file, "--out", tmp_path / "g.json")
     assert done.returncode == 1
     assert done.stderr.strip().splitlines() == [
