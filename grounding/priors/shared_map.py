@@ -140,7 +140,9 @@ def bind_to_map(
     Each instance ``(symbol, 0)`` with a shared place (``symbol`` not in ``keep``)
     becomes the product of its own estimate (at the look error) and the shared place
     when its look does not contradict the place (:func:`p_same_look` at least 1/2);
-    then every instance is moved onto the table (:meth:`nearest`). The
+    then every instance is moved onto the table (:meth:`nearest`). A look ``radius_m``
+    or farther from a place only one other demonstration supports is kept (of two
+    demonstrations that disagree, either may have slipped). The
     demonstration's slip share is measured on its other such instances: the share
     whose estimate lies ``radius_m`` or farther from the shared place (with half a
     look of each kind added, so that a few looks give a share between 0 and 1).
@@ -177,7 +179,9 @@ def bind_to_map(
         slip = (n_far - far[key] + 0.5) / (len(candidates) - 1 + 1.0)
         own_var = _estimate_var(belief)
         p = p_same_look(belief.mean_m, own_var, place, error, slip, table.area_m2, prior)
-        bound = p >= 0.5
+        # one other demonstration cannot outvote this one: of two that disagree, either
+        # may have slipped, so a far look is replaced only by a place two or more agree on
+        bound = p >= 0.5 and (place.n_demos >= 2 or not far[key])
         slipped = bound and slipped_look(belief.mean_m, own_var, place, error, slip, table.area_m2)
         if slipped:  # the look tells nothing of where the object is: the map's place
             var = place.sigma_m**2

@@ -145,3 +145,23 @@ def test_the_look_error_is_measured_on_the_demos_and_shrinks_the_map(grounding: 
         assert place.n_demos >= 3
         assert place.sigma_m == pytest.approx(max(0.015, error.sigma_m / np.sqrt(place.n_demos)))
         assert fused[key].sigma_m == pytest.approx(place.sigma_m)
+
+
+def test_one_other_demo_never_outvotes_a_far_look(grounding: Grounding) -> None:
+    keys = _starts(grounding)
+    shared = {
+        k: SharedPlace(
+            xy_m=(
+                float(-grounding.instances[k].mean_m[0]),
+                float(grounding.instances[k].mean_m[1]),
+            ),
+            sigma_m=0.02,
+            n_demos=1,
+        )
+        for k in keys
+    }  # two demonstrations that disagree everywhere: either may have slipped
+    bound = bind_to_map(grounding, shared, ERROR)
+    for k in keys:
+        if np.linalg.norm(grounding.instances[k].mean_m - shared[k].xy_m) >= 0.05:
+            assert bound.details["map_bound"][k[0]]["bound"] is False
+            np.testing.assert_allclose(bound.instances[k].mean_m, grounding.instances[k].mean_m)
