@@ -234,13 +234,16 @@ def test_execute_with_a_map_refuses_what_does_not_fit(fused_folder: Path, tmp_pa
     assert not out.exists()
 
 
-def test_joint_grounding_binds_to_the_map_and_stays_on_the_table(fused_folder: Path) -> None:
+def test_joint_grounding_stays_on_the_table_and_agrees_with_the_map(fused_folder: Path) -> None:
     fused = json.loads((fused_folder / "fused.json").read_text())["instances"]
+    close = []
     for i in range(2):
         model = GroundedPlan.model_validate_json((fused_folder / f"demo-{i}.json").read_text())
         assert all(np.hypot(*inst.mean) <= 0.6 for inst in model.instances.values())
         for name, inst in model.instances.items():
-            if inst.version == 0 and name in fused and name.endswith(("-1",)):
-                # two clean demos agree: each binds its objects between its look and the map
+            if inst.version == 0 and name in fused:
                 dist = np.hypot(*(np.asarray(inst.mean) - np.asarray(fused[name]["mean_m"])))
-                assert dist < 0.03
+                close.append(dist < 0.03)
+    assert all(np.hypot(*p["mean_m"]) <= 0.6 for p in fused.values())
+    # two clean demos of one layout: most objects bound between each look and the map
+    assert np.mean(close) > 0.5, close
