@@ -14,14 +14,13 @@ import os
 import re
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field
-
 from glide_plan.jobs.ground_demo import GroundResult, load_fixations, task_record, write_grounded
 from glide_plan.task.loading import Task
 from grounding.methods.fusion import FusedGrounding, FusionOptions, ground_demos
 from grounding.model.instances import key_name
 from grounding.model.params import ModelParams
 from grounding.priors.known_places import places_for
+from grounding.report.fused_map import FUSED_FILENAME, FusedInstance, FusedInstancesFile
 from grounding.report.grounded_plan import GeometryRecord, to_model
 from perception.errors import OptionError
 from perception.geometry.table import TableOutline
@@ -29,29 +28,13 @@ from perception.io.output_files import atomic_write_text, staged_folder
 
 logger = logging.getLogger(__name__)
 
-FUSED_FILENAME = "fused.json"
-
-
-class FusedInstance(BaseModel):
-    """One instance as the demonstrations together place it (table frame, metres)."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    mean_m: tuple[float, float]
-    sigma_m: float = Field(description="standard deviation per axis (m)")
-
-
-class FusedInstancesFile(BaseModel):
-    """``fused.json``: which demonstrations were fused and the instances they share."""
-
-    model_config = ConfigDict(frozen=True, extra="forbid")
-
-    problem: str
-    demos: list[str] = Field(description="the fixation files, in order (demo-<i>.json)")
-    rounds: int = Field(description="1: each demo grounded again given the others")
-    instances: dict[str, FusedInstance] = Field(
-        description="start-of-task instances: the densest agreement of the demonstrations"
-    )
+__all__ = [
+    "FUSED_FILENAME",
+    "FusedInstance",
+    "FusedInstancesFile",
+    "fusion_options",
+    "ground_several",
+]
 
 
 def ground_several(
@@ -89,11 +72,8 @@ def ground_several(
     if places is not None and not use_places:
         raise OptionError("--places and --no-places contradict each other")
     model_params = params if params is not None else task.params_for("exact")
-    known = places_for(task.files.problem, task.plan_set, places) if use_places else None
     programs = [load_fixations(f, table) for f in fixations]
-    # with known places, each demo's gaze offset against them is removed (it aligns
-    # the demos' frames: bench_gaipat, fusion with and without it)
-    options = FusionOptions(places=known, beam=beam, calibrate=known is not None)
+    options = fusion_options(task, places, use_places, beam)
     fused = ground_demos(programs, [task.plan_set], model_params, options)
     geometry = GeometryRecord(
         default_size_m=task.geometry.default_size_m,
@@ -128,6 +108,26 @@ def ground_several(
     )
     _write_folder(out_dir, results, summary)
     return fused, results
+
+
+def fusion_options(
+    task: Task, places: Path | None = None, use_places: bool = True, beam: int | None = None
+) -> FusionOptions:
+    """How ``glide ground`` grounds several demonstrations of ``task`` jointly.
+
+    Args:
+        task: the task.
+        places: a known-places file (default: the problem's, if any).
+        use_places: ``False``: ignore known places.
+        beam: as ``glide ground --beam``.
+
+    Raises:
+        InputFileError: a bad known-places file (one line naming it).
+    """
+    known = places_for(task.files.problem, task.plan_set, places) if use_places else None
+    # with known places, each demo's gaze offset against them is removed (it aligns
+    # the demos' frames: bench_gaipat, fusion with and without it)
+    return FusionOptions(places=known, beam=beam, calibrate=known is not None)
 
 
 _DEMO_FILE = re.compile(r"demo-\d+\.json")
