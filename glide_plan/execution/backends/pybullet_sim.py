@@ -10,7 +10,8 @@ hand sensed. With ``refine``, a
 camera above the table first learns each picked object's appearance at its grounded
 location and then finds it again in the image before the grasp (the paper's instance
 learning, used to correct the few centimetres of a gaze estimate). The world is
-:mod:`~glide_plan.execution.backends.pybullet_world`; the final check of the stacks is
+:mod:`~glide_plan.execution.backends.pybullet_world`; the run over the targets, shared
+with MuJoCo, is :mod:`~glide_plan.execution.backends.run_loop`; the checks are
 :mod:`~glide_plan.execution.backends.verify`.
 """
 
@@ -19,35 +20,30 @@ from __future__ import annotations
 import logging
 import time
 
-import numpy as np
-
 from glide_plan.errors import ExecutorError
-from glide_plan.execution.backends import ExecutionReport, StepOutcome
+from glide_plan.execution.backends import ExecutionReport
 from glide_plan.execution.backends.pybullet_skills import pick, place
 from glide_plan.execution.backends.pybullet_world import (
     CAMERA_HEIGHT_M,
     COLOURS,
-    GRASP_ABOVE_CENTRE_M,
     World,
-    target_quat,
-    target_xyz,
 )
-from glide_plan.execution.backends.verify import (
-    BinPlace,
-    BodyState,
-    Check,
-    stacks_of,
-    verify_outcome,
-    verify_pick,
-    verify_place,
-)
+from glide_plan.execution.backends.run_loop import Skills, run
 from glide_plan.execution.reach import check_targets
 from glide_plan.execution.targets import TargetPlan
 from grounding.demos.demo_folder import Scene
-from perception.appearance.crops import Appearance, appearance_of, associate, detect, object_blobs
-from perception.geometry.shapes import ObjectShape
 
 logger = logging.getLogger(__name__)
+
+#: The pybullet skills, camera and settle times the shared run uses.
+SKILLS = Skills(
+    backend="pybullet",
+    pick=pick,
+    place=place,
+    camera_height_m=CAMERA_HEIGHT_M,
+    settle_after_place=60,
+    settle_at_end=120,
+)
 
 
 def execute(
@@ -90,242 +86,6 @@ def execute(
     start_wall = time.perf_counter()
     sim = World(plan, scene, gui=gui)
     try:
-        return _run(sim, plan, refine, search_radius_m, start_wall)
+        return run(sim, plan, refine, search_radius_m, start_wall, SKILLS)
     finally:
         sim.close()
-
-
-def _body_near(sim: World, xyz: np.ndarray, exclude: set[str]) -> str | None:
-    """The body whose centre is nearest ``xyz`` on the table plane, within its size."""
-    best, best_d = None, float("inf")
-    for name in sim.objects:
-        if name in exclude:
-            continue
-        d = float(np.hypot(*(sim.position(name)[:2] - xyz[:2])))
-        if d < best_d and d < max(sim.shapes[name].radius_m, 0.03):
-            best, best_d = name, d
-    return best
-
-
-def _by_symbol(
-    sim: World, bound: dict[str, str], bound_bins: dict[str, str]
-) -> tuple[dict[str, BodyState], dict[str, ObjectShape], dict[str, BinPlace]]:
-    """The world by plan symbol: each symbol the robot acted on is the body (bin) it found.
-
-    A body no symbol is bound to keeps its scene name, primed if a symbol took it.
-    """
-
-    def rename(names: list[str], symbol_of: dict[str, str]) -> dict[str, str]:
-        taken = set(symbol_of.values())
-        return {n: symbol_of.get(n, n + "'" if n in taken else n) for n in names}
-
-    objects = rename(list(sim.objects), {b: s for s, b in bound.items()})
-    holders = rename(list(sim.bins), {b: s for s, b in bound_bins.items()})
-    return (
-        {objects[n]: st for n, st in sim.states().items()},
-        {objects[n]: sh for n, sh in sim.shapes.items()},
-        {holders[n]: place for n, place in sim.bins.items()},
-    )
-
-
-def _key(symbol: str, bound: dict[str, str], states: dict[str, BodyState]) -> str:
-    """A symbol's key in :func:`_by_symbol`'s states (unbound and its name taken: primed)."""
-    return symbol if symbol in bound or symbol + "'" not in states else symbol + "'"
-
-
-def _bin_near(sim: World, xyz: np.ndarray) -> str | None:
-    """The bin holding ``xyz`` on the table plane (or within 3 cm of its wall), nearest first."""
-    near = [
-        (float(np.hypot(xyz[0] - b.xy_m[0], xyz[1] - b.xy_m[1])), name)
-        for name, b in sim.bins.items()
-        if b.holds(xyz[:2], margin_m=-0.03)
-    ]
-    return min(near)[1] if near else None
-
-
-def _height(sim: World, name: str | None) -> float:
-    """An object's height (m; a 6.5 cm cube's for one the world does not hold)."""
-    return sim.shapes[name].height_m if name in sim.shapes else 0.065
-
-
-def _alias(symbol: str, body: str) -> str:
-    return "" if body == symbol else f" (the scene's {body}: the instance at the grounded place)"
-
-
-def _run(
-    sim: World, plan: TargetPlan, refine: bool, search_radius_m: float, start_wall: float
-) -> ExecutionReport:
-    cam = sim.camera()
-    appearances: dict[str, Appearance] = {}
-    seen_at: dict[str, tuple[float, float]] = {}  # where the camera first saw each object
-    if refine:
-        # Instance learning: each object to pick is matched to one distinct blob of
-        # an object's size near its grounded location (one blob per instance), whose
-        # colour becomes its appearance.
-        sim.upright()
-        first, robot_px = sim.image_bgr(cam)
-        picks = [t for t in plan.targets if t.kind == "pick" and t.level == 0]
-        picks = list({t.object: t for t in reversed(picks)}.values())[::-1]
-        side = min((min(sh.footprint_m) for sh in sim.shapes.values()), default=0.065)
-        side_px = side * cam.fx_px / CAMERA_HEIGHT_M
-        blobs = object_blobs(first, side_px**2, ignore=robot_px)
-        guesses = [
-            tuple(
-                cam.project(
-                    target_xyz(t)[None, :] + np.array([[0, 0, _height(sim, t.object) / 2]])
-                )[0]
-            )
-            for t in picks
-        ]
-        max_px = search_radius_m * cam.fx_px / CAMERA_HEIGHT_M
-        for t, k in zip(picks, associate(guesses, blobs, max_px), strict=True):
-            if k is None:
-                logger.info("no object seen near the grounded %s", t.object)
-                continue
-            appearances[t.object] = appearance_of(blobs[k], first)
-            seen_at[t.object] = blobs[k].centroid_uv
-    outcomes: list[StepOutcome] = []
-    released_at: dict[str, np.ndarray] = {}  # where the hand let go of each object
-    # plan symbol -> the simulated body grasped for it at its grounded place: the
-    # robot acts on instances, not on names (gaze may not tell same-looking
-    # objects, or the bins they go to, apart)
-    bound: dict[str, str] = {}
-    bound_bins: dict[str, str] = {}  # ... and each bin symbol to the bin there
-    transit = max(0.30, sim.table_z + 0.12 + sum(sh.height_m for sh in sim.shapes.values()))
-    for t in plan.targets:
-        goal = target_xyz(t)
-        note = ""
-        if t.kind == "pick" and t.object in appearances:
-            top = goal + np.array([0, 0, _height(sim, t.object) / 2])
-            sim.upright()
-            image, robot_px = sim.image_bgr(cam)
-            # look again where the object was seen: it may have been bumped since
-            near = seen_at[t.object]
-            found = detect(
-                image,
-                appearances[t.object],
-                near,
-                0.05 * cam.fx_px / CAMERA_HEIGHT_M,
-                ignore=robot_px,
-            )
-            if found is not None:
-                hit = cam.ray_to_plane(np.array([found]), float(top[2]))[0]
-                moved_cm = np.linalg.norm(hit[:2] - goal[:2]) * 100
-                note = f" (camera moved the target by {moved_cm:.1f} cm)"
-                goal = np.array([hit[0], hit[1], goal[2]])
-        if t.kind == "place" and t.support in released_at:
-            # stack on the support where the robot itself put it down
-            base = released_at[t.support]
-            # ... and at the height it rests at, not the height the plan assumed
-            height = base[2] + (_height(sim, t.support) + _height(sim, t.object)) / 2
-            goal = np.array([base[0], base[1], height])
-        quat = target_quat(t)
-        above = np.array([goal[0], goal[1], transit])
-        if t.kind == "place":
-            sim.transit(above, quat)  # carrying: keep to the transit height
-        # a pick: the hand is empty, the skill moves there in joint space
-        if t.kind == "pick":
-            # the instance: the body at the grounded place, whatever its name
-            expected = bound.get(t.object) or _body_near(sim, goal, exclude=set(bound.values()))
-            grasp = goal + np.array([0, 0, GRASP_ABOVE_CENTRE_M])
-            before = sim.states()
-            record = pick(sim, grasp, quat, above)
-            held = record.held
-            body = expected or (held[0] if len(held) == 1 else t.object)
-            if body not in sim.objects:
-                check = Check(False, "grasp", f"no object at the grounded place of {t.object}")
-            else:
-                hand = sim.hand()
-                check = verify_pick(
-                    body,
-                    held,
-                    before[body],
-                    sim.state(body),
-                    float(hand[2] - grasp[2]),
-                    (float(hand[0]), float(hand[1])),
-                    sim.shapes[body].grasp_width_m(),
-                )
-            ok = check.ok
-            if ok:
-                bound[t.object] = body
-                msg = "grasped" + _alias(t.object, body) + note
-            else:
-                msg = f"{check.check}: {check.message}{note}"
-        elif t.object not in bound:  # its pick failed: nothing of it to put down
-            ok, msg = False, "not held: its pick failed"
-        else:
-            body = bound[t.object]
-            support = None if t.support is None else bound.get(t.support, t.support)
-            # the tool point when the object rests as planned (the fingers grip 1 cm
-            # above its centre)
-            release = goal + np.array([0, 0, GRASP_ABOVE_CENTRE_M])
-            centre = sim.position(support)[:2] if support in sim.objects else goal[:2]
-            record_place = place(sim, body, release, quat, above, centre)
-            released_at[t.object] = sim.position(body)
-            sim.settle(60)
-            container = None
-            if t.support is None and t.location in plan.containers:
-                # the bin at the grounded place, whatever its name (as for objects)
-                container = bound_bins.get(t.location) or _bin_near(sim, goal)
-            if container is not None:
-                bound_bins[t.location] = container
-            states, shapes, bins = _by_symbol(sim, bound, bound_bins)
-
-            check = verify_place(
-                _key(t.object, bound, states),
-                states,
-                shapes,
-                sim.table_z,
-                support=_key(t.support, bound, states)
-                if t.support is not None and support in sim.objects
-                else None,
-                container=None if container is None else t.location,
-                bins=bins,
-                still_held=record_place.still_held,
-            )
-            ok = check.ok
-            if ok:
-                msg = check.message
-                if container is not None and container != t.location:
-                    msg += f" (the scene's {container}: the bin at the grounded place)"
-                elif support is not None and support != t.support:
-                    msg += f" (the scene's {support})"
-            else:
-                msg = f"{check.check}: {check.message} ({record_place.describe()})"
-        pos = sim.position(bound.get(t.object, t.object))
-        outcomes.append(
-            StepOutcome(
-                t.step,
-                t.kind,
-                t.object,
-                bool(ok),
-                msg,
-                (float(pos[0]), float(pos[1]), float(pos[2])),
-            )
-        )
-    sim.settle(120)
-    final = {n: st.xyz_m for n, st in sim.states().items()}
-    by_symbol, shapes, bins = _by_symbol(sim, bound, bound_bins)
-    stacks = stacks_of(plan, by_symbol, shapes, sim.table_z, bins)
-    ok_steps = all(o.success for o in outcomes)
-    wrong = verify_outcome(plan, by_symbol, shapes, sim.table_z, bins)
-    success = bool(ok_steps and not wrong)
-    if success:
-        message = "every object rests where the plan needs it"
-    elif not ok_steps:
-        failed = [o for o in outcomes if not o.success]
-        message = f"{len(failed)} step(s) failed, first step {failed[0].step}"
-        if wrong:
-            message += f"; {wrong[0].message}"
-    else:
-        message = f"not as planned: {wrong[0].message}"
-    return ExecutionReport(
-        "pybullet",
-        success,
-        outcomes,
-        final,
-        stacks,
-        message,
-        time.perf_counter() - start_wall,
-        sim.sim_s,
-    )
