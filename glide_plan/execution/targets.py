@@ -12,8 +12,9 @@ since the demonstration's start, the grounded plan's ``t_start_s``).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -34,7 +35,7 @@ from glide_plan.execution.poses import (
     transform,
 )
 from grounding.demos.demo_folder import Scene
-from grounding.report.grounded_plan import GroundedPlan, GroundedStep
+from grounding.report.grounded_plan import GroundedPlan, GroundedStep, Instance
 from perception.errors import OptionError
 from perception.geometry.robot_base import RobotPose
 from perception.geometry.shapes import BIN_FLOOR_M, ObjectShape, slots_in
@@ -239,17 +240,69 @@ def make_targets(
     Raises:
         ExecutorError: a step whose instance is missing, or (strict) too uncertain.
     """
-    if world_from_table is None:
-        world_from_table = transform((0.0, 0.0, 0.0), 0.0)
     if sizes is None:
         sizes = sizes_of(grounded)
-    rot = world_from_table[:3, :3]
-    table_z = float(world_from_table[2, 3])
-
     if shapes is None:
         shapes = {k: v for k, v in grounded.geometry.shapes.items() if v.kind != "bin"}
     if containers is None:
         containers = {k: v for k, v in grounded.geometry.shapes.items() if v.kind == "bin"}
+    return targets_of_steps(
+        grounded.plan.steps,
+        grounded.instances,
+        world_from_table,
+        sizes,
+        frame_id=frame_id,
+        max_sigma_m=max_sigma_m,
+        strict=strict,
+        robot=robot,
+        shapes=shapes,
+        containers=containers,
+        known_places=grounded.parameters.get("known_places") or {},
+    )
+
+
+def targets_of_steps(
+    steps: Sequence[GroundedStep],
+    instances: Mapping[str, Instance],
+    world_from_table: np.ndarray | None,
+    sizes: dict[str, float],
+    frame_id: str = "world",
+    max_sigma_m: float | None = None,
+    strict: bool = False,
+    robot: RobotPose | None = None,
+    shapes: dict[str, ObjectShape] | None = None,
+    containers: dict[str, ObjectShape] | None = None,
+    known_places: Mapping[str, Any] | None = None,
+) -> TargetPlan:
+    """Ordered pick/place targets of plan steps whose symbols are bound to instances.
+
+    What :func:`make_targets` does for a grounded plan, on its parts: the steps (in
+    order, ``index`` 0, 1, ...) and the instances they name, so a plan known only in
+    part (the steps of ``glide live`` updates so far) gets its targets too.
+
+    Args:
+        steps: the plan steps, in order.
+        instances: the instance beliefs by key (table frame, metres and m²).
+        world_from_table: 4x4 transform, table frame to world (default: the same).
+        sizes: object sizes (m), ``"*"`` the default.
+        frame_id: the world frame's name in the poses.
+        max_sigma_m: the uncertainty threshold (m; default: half the object's size).
+        strict: refuse to make targets if any step is flagged.
+        robot: the robot pose ``world_from_table`` came from.
+        shapes: shapes of named objects (an object not named: a cube of its size).
+        containers: locations that are bins, with their shapes.
+        known_places: fixed places by symbol, ``{"xy_m": [x, y]}`` (table frame, m).
+
+    Raises:
+        ExecutorError: a step whose instance is missing, or (strict) too uncertain.
+    """
+    if world_from_table is None:
+        world_from_table = transform((0.0, 0.0, 0.0), 0.0)
+    rot = world_from_table[:3, :3]
+    table_z = float(world_from_table[2, 3])
+    shapes = shapes or {}
+    containers = containers or {}
+    places = known_places or {}
 
     def size_of(obj: str) -> float:
         """The object's height (its size, for a cube)."""
@@ -265,9 +318,9 @@ def make_targets(
         """An object the plan has not moved: its level times its height."""
         return state.level.get(obj, 0) * size_of(obj)
 
-    movable = {s.object for s in grounded.plan.steps}  # objects, not locations
+    movable = {s.object for s in steps}  # objects, not locations
     state = WorldState()
-    for name, start in grounded.instances.items():
+    for name, start in instances.items():
         if start.version == 0:
             state = WorldState(
                 {**state.xy_m, name: start.mean}, {**state.level, name: 0}, state.on_top
@@ -275,12 +328,12 @@ def make_targets(
     targets: list[Target] = []
     flagged: list[int] = []
     held: str | None = None
-    for step in grounded.plan.steps:
+    for step in steps:
         text = f"({step.action} {step.object} {step.location})"
         header = Header(frame_id=frame_id, stamp=Time.from_s(step.t_start_s))
         down = Vector3Stamped(header=header, vector=Vector3(x=0.0, y=0.0, z=-1.0))
         up = Vector3Stamped(header=header, vector=Vector3(x=0.0, y=0.0, z=1.0))
-        inst = grounded.instances.get(step.instance)
+        inst = instances.get(step.instance)
         if inst is None:
             raise ExecutorError(
                 f"step {step.index} {text}: the grounded plan has no instance '{step.instance}'"
@@ -313,7 +366,7 @@ def make_targets(
                 elif step.kind == "pick":
                     xy = np.asarray(inst.mean)
                 else:
-                    xy = _source_xy(grounded, state, step, text)
+                    xy = _source_xy(instances, places, state, step, text)
                 level = state.level.get(step.object, 0)
                 support = None
                 others = [np.asarray(v) for k, v in state.xy_m.items() if k != step.object]
@@ -403,7 +456,11 @@ def make_targets(
 
 
 def _source_xy(
-    grounded: GroundedPlan, state: WorldState, step: GroundedStep, text: str
+    instances: Mapping[str, Instance],
+    known_places: Mapping[str, Any],
+    state: WorldState,
+    step: GroundedStep,
+    text: str,
 ) -> np.ndarray:
     """Where a moving step's object lies before it: on top of its source, in the table frame.
 
@@ -416,10 +473,10 @@ def _source_xy(
     source = step.source
     if source in state.xy_m:  # the source is an object, or holds one the robot put there
         return np.asarray(state.xy_m[source])
-    start = grounded.instances.get(source)
+    start = instances.get(source)
     if start is not None:
         return np.asarray(start.mean)
-    known = (grounded.parameters.get("known_places") or {}).get(source)
+    known = known_places.get(source)
     if known is not None:  # a fixed source the grounding knew the place of (--places)
         return np.asarray(known["xy_m"], dtype=float)
     raise ExecutorError(
