@@ -10,15 +10,18 @@ import typer
 
 from glide_plan.cli.support import (
     EXIT_ROBOT_FAILED,
+    DomainOpt,
     FrameIdOpt,
     MaxSigmaOpt,
     ObjectSizeOpt,
+    RolesOpt,
     TablePoseOpt,
     command_app,
     is_stdout,
     reports_errors,
     write_document,
 )
+from perception.errors import OptionError
 
 app = command_app()
 
@@ -35,12 +38,12 @@ class Backend(enum.StrEnum):
 @reports_errors
 def execute(
     grounded: Annotated[
-        Path,
+        Path | None,
         typer.Argument(
             help="Grounded plan JSON (from glide ground), or the folder of glide ground A B ... "
-            "(its demo-0.json at its fused.json)."
+            "(its demo-0.json at its fused.json). Not with --follow."
         ),
-    ],
+    ] = None,
     backend: Annotated[Backend, typer.Option("--backend", help="Robot backend.")] = Backend.dry_run,
     scene: Annotated[
         Path | None, typer.Option("--scene", help="Objects on the table (scene.json).")
@@ -65,8 +68,40 @@ def execute(
             help="fused.json of glide ground A B ...: act on the plan at the map's places.",
         ),
     ] = None,
+    follow: Annotated[
+        Path | None,
+        typer.Option(
+            "--follow",
+            help="Act on the updates glide live writes (JSONL) as they come: commit to a step "
+            "once a later one is under way with --threshold; stops at a line 'end' or after "
+            "--idle-timeout seconds without a new line. Needs --problem; dry-run only.",
+        ),
+    ] = None,
+    problem: Annotated[
+        Path | None, typer.Option("--problem", "-p", help="--follow: the PDDL problem file.")
+    ] = None,
+    domain: DomainOpt = None,
+    roles: RolesOpt = None,
+    threshold: Annotated[
+        float,
+        typer.Option(
+            "--threshold",
+            min=0.0,
+            max=1.0,
+            help="--follow: the step_p a later step needs before the steps before it are acted on.",
+        ),
+    ] = 0.9,
+    idle_timeout: Annotated[
+        float,
+        typer.Option(
+            "--idle-timeout", min=0.1, max=3600.0, help="--follow: stop after S idle seconds."
+        ),
+    ] = 5.0,
 ) -> None:
     """Turn a grounded plan into robot pick/place targets and execute them.
+
+    With --follow, act on glide live's updates while the person works: one line per
+    committed step (its index, text, when it was committed, its targets).
 
     Exit code 3: the robot failed a step (the input was fine).
     """
@@ -77,6 +112,30 @@ def execute(
     from glide_plan.execution.targets import make_targets, robot_frame, sizes_of
     from grounding.demos.demo_folder import read_scene
 
+    if follow is not None:
+        if grounded is not None or map_file is not None:
+            raise OptionError("--follow reads glide live's updates: give no GROUNDED file or --map")
+        if backend is not Backend.dry_run:
+            raise OptionError("--follow runs on --backend dry-run only")
+        if problem is None:
+            raise OptionError("--follow needs --problem (the task the updates are steps of)")
+        _follow(
+            follow,
+            problem,
+            domain,
+            roles,
+            threshold,
+            idle_timeout,
+            scene,
+            table_pose,
+            frame_id,
+            object_size,
+            max_sigma,
+            out,
+        )
+        return
+    if grounded is None:
+        raise OptionError("give a GROUNDED plan file (or --follow UPDATES)")
     plan_file = read_plan_for_robot(grounded, map_file)
     scene_model = read_scene(scene) if scene is not None else None
     world_from_table, robot = robot_frame(scene_model, table_pose)
@@ -149,3 +208,71 @@ def execute(
     )
     if not report.success:
         raise typer.Exit(EXIT_ROBOT_FAILED)
+
+
+def _follow(
+    updates: Path,
+    problem: Path,
+    domain: Path | None,
+    roles: Path | None,
+    threshold: float,
+    idle_timeout_s: float,
+    scene: Path | None,
+    table_pose: str | None,
+    frame_id: str,
+    object_size: float | None,
+    max_sigma: float | None,
+    out: Path | None,
+) -> None:
+    """``--follow``: commit to the steps of glide live's updates on the dry-run backend."""
+    from glide_plan.execution.follow import Commit, committed_plan, follow_updates, task_steps
+    from glide_plan.execution.targets import robot_frame
+    from glide_plan.task.loading import load_task
+    from grounding.demos.demo_folder import read_scene
+
+    task = load_task(domain, problem, roles)
+    scene_model = read_scene(scene) if scene is not None else None
+    world_from_table, robot = robot_frame(scene_model, table_pose)
+    geometry = task.geometry
+    sizes = (
+        {"*": object_size}
+        if object_size is not None
+        else {"*": geometry.default_size_m, **geometry.sizes_m}
+    )
+    shapes = {k: v for k, v in task.object_shapes.items() if v.kind != "bin"}
+    containers = {k: v for k, v in task.object_shapes.items() if v.kind == "bin"}
+    err = is_stdout(out)
+
+    def show(commit: Commit) -> None:
+        where = "; ".join(
+            f"{t.kind} {t.object} at ({t.pose.pose.position.x:.3f}, "
+            f"{t.pose.pose.position.y:.3f}, {t.pose.pose.position.z:.3f})"
+            for t in commit.targets
+        )
+        typer.echo(f"step {commit.step:2d} {commit.text} at t={commit.t_s:g} s: {where}", err=err)
+
+    options = {
+        "frame_id": frame_id,
+        "max_sigma_m": max_sigma,
+        "robot": robot,
+        "shapes": shapes,
+        "containers": containers,
+    }
+    follower = follow_updates(
+        updates,
+        task_steps(task),
+        threshold=threshold,
+        idle_timeout_s=idle_timeout_s,
+        world_from_table=world_from_table,
+        sizes=sizes,
+        on_commit=show,
+        on_warning=lambda line: typer.echo(line, err=True),
+        **options,  # type: ignore[arg-type]
+    )
+    plan = committed_plan(follower, world_from_table, sizes, **options)
+    if out is not None:
+        write_document(out, plan.model_dump_json(indent=2) + "\n")
+    where = "" if out is None else f" -> {'stdout' if err else out}"
+    typer.echo(
+        f"{len(follower.commits)} steps committed, {len(plan.targets)} targets{where}", err=True
+    )

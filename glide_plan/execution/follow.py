@@ -1,0 +1,357 @@
+"""Acting on ``glide live`` updates as they come: an assistant that commits to done steps.
+
+:func:`follow_updates` reads the JSON Lines file ``glide live --out`` writes while a
+person works (one update per line; it stops at a line ``end`` or after an idle
+timeout, as ``glide live --follow`` does). A step ``i`` is committed once a later step
+is under way with probability ``step_p`` at least the threshold and the update's plan
+so far (``prefix``) agrees on step ``i``: steps are committed in order, each once; at
+a line ``end`` (the person is done) the rest of the last update's plan is committed. A
+committed step's pick/place targets come from that update's instance means, with the
+world state of the steps committed before it (:func:`~glide_plan.execution.targets.
+targets_of_steps`). A later prefix that revises a committed step is reported, not undone.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from glide_plan.execution.targets import Target, TargetPlan, targets_of_steps
+from grounding.model.plan_protocol import Step
+from grounding.report.grounded_plan import GroundedStep, Instance
+from perception.errors import InputFileError
+from perception.fixations.stream import END_MARKER
+from perception.geometry.robot_base import RobotPose
+from perception.geometry.shapes import ObjectShape
+
+if TYPE_CHECKING:
+    from glide_plan.task.loading import Task
+
+
+@dataclass(frozen=True)
+class Update:
+    """The fields of one update line the robot acts on.
+
+    Attributes:
+        line: the line's number in the file (1-based).
+        t_s: the sample's time on the demo clock (s).
+        step: index of the step under way.
+        step_p: its probability.
+        prefix: the MAP plan so far, step texts ``(action object location)``.
+        instances: instance beliefs by name (table frame; mean m, covariance m²).
+    """
+
+    line: int
+    t_s: float
+    step: int
+    step_p: float
+    prefix: tuple[str, ...]
+    instances: dict[str, Instance]
+
+
+@dataclass(frozen=True)
+class Commit:
+    """A step the robot acted on.
+
+    Attributes:
+        step: its index in the plan.
+        text: ``(action object location)``.
+        t_s: the update's time when it was committed (demo clock, s).
+        line: the update line that committed it.
+        targets: its pick/place targets.
+    """
+
+    step: int
+    text: str
+    t_s: float
+    line: int
+    targets: list[Target]
+
+
+@dataclass
+class Follower:
+    """The commitments made so far, fed one update at a time.
+
+    Attributes:
+        steps: the task's steps by text (``str(step)``).
+        threshold: the ``step_p`` a later step needs for the steps before it to commit.
+        make_plan: targets of the steps so far from their instances
+            (:func:`~glide_plan.execution.targets.targets_of_steps` with the robot's frame).
+        commits: the committed steps, in order.
+        warnings: one line per committed step a later prefix revised.
+    """
+
+    steps: Mapping[str, Step]
+    threshold: float
+    make_plan: Callable[[list[GroundedStep], dict[str, Instance]], TargetPlan]
+    commits: list[Commit] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    _started_s: dict[int, float] = field(default_factory=dict)
+    _revised: set[int] = field(default_factory=set)
+    _last: Update | None = None
+
+    def feed(self, update: Update, source: str) -> list[Commit]:
+        """Take one update; returns the steps it commits (in order, maybe none).
+
+        Raises:
+            InputFileError: a step text the task has no step for.
+            ExecutorError: a committed step whose instance the update lacks.
+        """
+        for text in update.prefix:
+            if text not in self.steps:
+                raise InputFileError(
+                    f"line {update.line}: step '{text}' is no step of the task", source
+                )
+        self._started_s.setdefault(update.step, update.t_s)
+        for c in self.commits:
+            revised = c.step < len(update.prefix) and update.prefix[c.step] != c.text
+            if revised and c.step not in self._revised:
+                self._revised.add(c.step)
+                self.warnings.append(
+                    f"warning: step {c.step} {c.text} was acted on at t={c.t_s:g} s; the "
+                    f"plan so far now has {update.prefix[c.step]} there (line {update.line})"
+                )
+        self._last = update
+        if update.step_p < self.threshold:
+            return []
+        return self._commit_until(min(update.step, len(update.prefix)), update)
+
+    def finish(self) -> list[Commit]:
+        """The person is done (a line ``end``): commit the rest of the last update's plan."""
+        if self._last is None:
+            return []
+        return self._commit_until(len(self._last.prefix), self._last)
+
+    def _commit_until(self, stop: int, update: Update) -> list[Commit]:
+        """Commit the steps before ``stop`` not yet committed, from ``update``."""
+        new: list[Commit] = []
+        while len(self.commits) < stop:
+            i = len(self.commits)
+            texts = [c.text for c in self.commits] + [update.prefix[i]]
+            grounded = [self._grounded(j, t, update) for j, t in enumerate(texts)]
+            plan = self.make_plan(grounded, update.instances)
+            commit = Commit(
+                step=i,
+                text=texts[i],
+                t_s=update.t_s,
+                line=update.line,
+                targets=[t for t in plan.targets if t.step == i],
+            )
+            self.commits.append(commit)
+            new.append(commit)
+        return new
+
+    def _grounded(self, index: int, text: str, update: Update) -> GroundedStep:
+        """Step ``index`` as a grounded step bound to the update's instance that looks at it."""
+        step = self.steps[text]
+        names = [name for name, inst in update.instances.items() if index in inst.steps]
+        t_s = self._started_s.get(index, update.t_s)
+        return GroundedStep(
+            index=index,
+            action=step.action,
+            object=step.object,
+            location=step.location,
+            kind="pick" if step.looks_at == "object" else "place",
+            moves=step.moves,
+            source=step.source,
+            item=step.item,
+            instance=names[0] if names else step.item,
+            pddl=step.pddl,
+            t_start_s=t_s,
+            t_end_s=t_s,
+            n_fixations=0.0,
+        )
+
+
+def parse_update(text: str, line: int, source: str) -> Update:
+    """One update line of ``glide live --out``.
+
+    Raises:
+        InputFileError: not a JSON object with the fields, or a non-finite number.
+    """
+
+    def bad(problem: str) -> InputFileError:
+        return InputFileError(f"line {line}: {problem}", source)
+
+    try:
+        raw = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise bad(f"not a JSON update ({err.msg})") from None
+    if not isinstance(raw, dict):
+        raise bad("not a JSON object")
+    for key in ("t_s", "step", "step_p", "prefix", "instances"):
+        if key not in raw:
+            raise bad(f"no field '{key}'")
+    try:
+        t_s, step_p, step = float(raw["t_s"]), float(raw["step_p"]), raw["step"]
+        if not (math.isfinite(t_s) and 0.0 <= step_p <= 1.0):
+            raise bad("t_s must be finite and step_p a probability (0 to 1)")
+        if not isinstance(step, int) or isinstance(step, bool) or step < 0:
+            raise bad(f"step must be a step index (0, 1, ...), got {step!r}")
+        prefix = raw["prefix"]
+        if not isinstance(prefix, list) or not all(isinstance(p, str) for p in prefix):
+            raise bad("prefix must be a list of step texts")
+        instances: dict[str, Instance] = {}
+        for item in raw["instances"]:
+            name = str(item["name"])
+            symbol, _, version = name.partition("@")
+            instances[name] = Instance(
+                symbol=symbol,
+                version=int(version or 0),
+                mean=tuple(float(v) for v in item["mean_m"]),  # type: ignore[arg-type]
+                cov=tuple(tuple(float(v) for v in row) for row in item["cov_m2"]),  # type: ignore[arg-type]
+                n_fixations=0.0,
+                steps=[int(s) for s in item["steps"]],
+                segments_s=[],
+            )
+    except InputFileError:
+        raise
+    except (TypeError, ValueError, KeyError) as err:
+        problem = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise bad(f"bad instances ({problem})") from None
+    return Update(line, t_s, step, step_p, tuple(prefix), instances)
+
+
+def follow_lines(
+    path: str | Path,
+    idle_timeout_s: float = 5.0,
+    poll_s: float = 0.02,
+    sleep: Callable[[float], None] = time.sleep,
+    clock: Callable[[], float] = time.monotonic,
+) -> Iterator[tuple[int, str]]:
+    """The complete, non-blank lines of a file another program appends to, numbered.
+
+    Stops after a line ``end`` (yielded as :data:`END_MARKER`) or when nothing new has
+    come for ``idle_timeout_s`` (the file need not exist at first: it is waited for as
+    long).
+
+    Raises:
+        InputFileError: the file never came.
+    """
+    path = Path(path)
+    last = clock()
+    while not path.is_file():
+        if clock() - last > idle_timeout_s:
+            raise InputFileError(f"no such file after waiting {idle_timeout_s:g} s", path)
+        sleep(poll_s)
+    pending = ""
+    number = 0
+    with path.open("r", encoding="utf-8", newline="") as f:
+        while True:
+            chunk = f.read()
+            if chunk:
+                last = clock()
+                pending += chunk
+                *complete, pending = pending.split("\n")
+                for line in complete:
+                    number += 1
+                    if line.strip().lower() == END_MARKER:
+                        yield number, END_MARKER
+                        return
+                    if line.strip():
+                        yield number, line
+                continue
+            if clock() - last > idle_timeout_s:
+                return
+            sleep(poll_s)
+
+
+def follow_updates(
+    path: str | Path,
+    steps: Mapping[str, Step],
+    *,
+    threshold: float = 0.9,
+    idle_timeout_s: float = 5.0,
+    world_from_table: np.ndarray | None = None,
+    sizes: dict[str, float],
+    shapes: dict[str, ObjectShape] | None = None,
+    containers: dict[str, ObjectShape] | None = None,
+    frame_id: str = "world",
+    max_sigma_m: float | None = None,
+    robot: RobotPose | None = None,
+    on_commit: Callable[[Commit], None] | None = None,
+    on_warning: Callable[[str], None] | None = None,
+    poll_s: float = 0.02,
+) -> Follower:
+    """Follow a ``glide live`` updates file, committing to steps as they are done.
+
+    Args:
+        path: the JSON Lines file of updates.
+        steps: the task's steps by text (``(action object location)``).
+        threshold: a later step's ``step_p`` needed to commit the steps before it.
+        idle_timeout_s: stop after this long without a new line (s).
+        world_from_table: 4x4 transform, table frame to the robot's world.
+        sizes: object sizes (m), ``"*"`` the default.
+        shapes: shapes of named objects.
+        containers: locations that are bins, with their shapes.
+        frame_id: the world frame's name in the poses.
+        max_sigma_m: the uncertainty threshold (m; default: half the object's size).
+        robot: the robot pose ``world_from_table`` came from.
+        on_commit: called with each commitment as it is made.
+        on_warning: called with each warning line as it comes.
+        poll_s: how often to look for new lines (s).
+
+    Returns:
+        The follower, its ``commits`` and ``warnings``.
+
+    Raises:
+        InputFileError: the file never came, a malformed line, a step the task lacks.
+        ExecutorError: a committed step whose instance the update lacks.
+    """
+    source = str(path)
+
+    def make_plan(grounded: list[GroundedStep], instances: dict[str, Instance]) -> TargetPlan:
+        return targets_of_steps(
+            grounded,
+            instances,
+            world_from_table,
+            sizes,
+            frame_id=frame_id,
+            max_sigma_m=max_sigma_m,
+            robot=robot,
+            shapes=shapes,
+            containers=containers,
+        )
+
+    follower = Follower(steps, threshold, make_plan)
+    for number, line in follow_lines(path, idle_timeout_s, poll_s):
+        warned = len(follower.warnings)
+        done = line == END_MARKER
+        made = (
+            follower.finish() if done else follower.feed(parse_update(line, number, source), source)
+        )
+        for commit in made:
+            if on_commit is not None:
+                on_commit(commit)
+        if on_warning is not None:
+            for text in follower.warnings[warned:]:
+                on_warning(text)
+    return follower
+
+
+def committed_plan(
+    follower: Follower,
+    world_from_table: np.ndarray | None,
+    sizes: dict[str, float],
+    **options: Any,
+) -> TargetPlan:
+    """All committed targets as one target plan (the frame and sizes as followed)."""
+    empty = targets_of_steps([], {}, world_from_table, sizes, **options)
+    targets = [t for c in follower.commits for t in c.targets]
+    flagged = sorted({t.step for t in targets if t.uncertain})
+    return empty.model_copy(update={"targets": targets, "uncertain_steps": flagged})
+
+
+def task_steps(task: Task) -> dict[str, Step]:
+    """The task's steps by text, ``(action object location)`` (the first of a repeated text)."""
+    steps: dict[str, Step] = {}
+    for op in task.strips.operators:
+        steps.setdefault(str(op.step), op.step)
+    return steps
