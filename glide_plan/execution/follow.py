@@ -205,8 +205,8 @@ def parse_update(text: str, line: int, source: str) -> Update:
             instances[name] = Instance(
                 symbol=symbol,
                 version=int(version or 0),
-                mean=tuple(float(v) for v in item["mean_m"]),  # type: ignore[arg-type]
-                cov=tuple(tuple(float(v) for v in row) for row in item["cov_m2"]),  # type: ignore[arg-type]
+                mean=tuple(float(v) for v in item["mean_m"]),
+                cov=tuple(tuple(float(v) for v in row) for row in item["cov_m2"]),
                 n_fixations=0.0,
                 steps=[int(s) for s in item["steps"]],
                 segments_s=[],

@@ -1,0 +1,180 @@
+"""``glide execute --follow``: acting on ``glide live`` updates, from a file complete or growing.
+
+A simulated tower-3 demo is replayed by ``glide live``; its updates (with a line ``end``
+appended, as a program that is done writes) are followed by ``glide execute --follow``
+on the dry-run backend: steps are committed in order, once each, and by the end they
+are the final plan's steps. The same updates appended by a thread while following give
+the same commitments. A malformed line, a step the task lacks, a missing file and a
+physics backend end in one line and exit 1.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from support.paths import DOMAINS
+from typer.testing import CliRunner
+
+from glide_plan.cli.app import app
+from glide_plan.execution.follow import Follower, follow_updates, parse_update, task_steps
+from glide_plan.execution.targets import targets_of_steps
+from glide_plan.task.loading import load_task
+
+TOWER3 = DOMAINS / "tower" / "problems" / "tower-3.pddl"
+
+
+@pytest.fixture(scope="module")
+def live_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[str]]:
+    """The updates of a replayed live run (ending in ``end``) and the final plan's steps."""
+    folder = tmp_path_factory.mktemp("follow")
+    demo, out, grounded = folder / "demo", folder / "updates.jsonl", folder / "live.json"
+    runner = CliRunner()
+    done = runner.invoke(
+        app,
+        ["simulate", "-p", str(TOWER3), "--out", str(demo), "--seed", "4",
+         "--table-radius", "0.6"],
+    )  # fmt: skip
+    assert done.exit_code == 0, done.output
+    done = runner.invoke(
+        app,
+        ["live", "-p", str(TOWER3), "--replay", str(demo), "--out", str(out),
+         "--grounded", str(grounded)],
+    )  # fmt: skip
+    assert done.exit_code == 0, done.output
+    with out.open("a") as f:
+        f.write("end\n")
+    final = json.loads(grounded.read_text())["plan"]["steps"]
+    return out, [f"({s['action']} {s['object']} {s['location']})" for s in final]
+
+
+def _follow(*args: str) -> tuple[int, str, str]:
+    done = CliRunner().invoke(app, ["execute", "-p", str(TOWER3), *args])
+    return done.exit_code, done.stdout, done.stderr
+
+
+def test_a_complete_file_commits_the_final_plan_in_order(
+    live_run: tuple[Path, list[str]], tmp_path: Path
+) -> None:
+    updates, final_steps = live_run
+    out = tmp_path / "targets.json"
+    code, stdout, stderr = _follow(
+        "--follow", str(updates), "--threshold", "0.8", "--out", str(out)
+    )
+    assert code == 0, stderr
+    lines = stdout.splitlines()
+    assert [line.split(" at t=")[0] for line in lines] == [
+        f"step {i:2d} {text}" for i, text in enumerate(final_steps)
+    ]
+    # commitments come as the person works: not all at the end of the stream
+    times = [float(line.split(" at t=")[1].split(" s:")[0]) for line in lines]
+    assert times == sorted(times) and times[0] < times[-1]
+    plan = json.loads(out.read_text())
+    assert [t["step_text"] for t in plan["targets"]] == final_steps  # one pick or place each
+    assert [t["step"] for t in plan["targets"]] == list(range(len(final_steps)))
+    assert f"{len(final_steps)} steps committed, {len(final_steps)} targets" in stderr
+    # the tower: each place on the one before, one cube higher
+    places = [t for t in plan["targets"] if t["kind"] == "place"]
+    assert [t["level"] for t in places] == [0, 1, 2]
+
+
+def test_a_file_grown_while_following_gives_the_same_commitments(
+    live_run: tuple[Path, list[str]], tmp_path: Path
+) -> None:
+    updates, final_steps = live_run
+    lines = updates.read_text().splitlines(keepends=True)
+    growing = tmp_path / "growing.jsonl"
+
+    def write() -> None:
+        with growing.open("w") as f:
+            for k, line in enumerate(lines):
+                f.write(line)
+                f.flush()
+                if k % 50 == 0:
+                    time.sleep(0.02)
+
+    steps = task_steps(load_task(None, TOWER3))
+    writer = threading.Thread(target=write)
+    writer.start()
+    seen: list[int] = []
+    follower = follow_updates(
+        growing,
+        steps,
+        threshold=0.8,
+        idle_timeout_s=5.0,
+        sizes={"*": 0.065},
+        on_commit=lambda c: seen.append(c.step),
+        poll_s=0.005,
+    )
+    writer.join()
+    assert seen == list(range(len(final_steps)))
+    assert [c.text for c in follower.commits] == final_steps
+    whole = follow_updates(updates, steps, threshold=0.8, sizes={"*": 0.065})
+    assert [(c.step, c.t_s, c.line) for c in follower.commits] == [
+        (c.step, c.t_s, c.line) for c in whole.commits
+    ]
+
+
+def test_a_revised_step_is_reported_once_and_not_undone(live_run: tuple[Path, list[str]]) -> None:
+    updates, _ = live_run
+    steps = task_steps(load_task(None, TOWER3))
+    follower = Follower(steps, 0.5, lambda g, i: targets_of_steps(g, i, None, {"*": 0.065}))
+    raw = [json.loads(line) for line in updates.read_text().splitlines()[:-1]]
+    later = next(u for u in raw if u["step"] >= 1 and u["step_p"] >= 0.5)
+    follower.feed(parse_update(json.dumps(later), 1, "u.jsonl"), "u.jsonl")
+    assert [c.step for c in follower.commits] == [0]
+    revised = {**later, "prefix": ["(pick red-1 table)", *later["prefix"][1:]], "step_p": 0.1}
+    for n in (2, 3):
+        follower.feed(parse_update(json.dumps(revised), n, "u.jsonl"), "u.jsonl")
+    assert follower.warnings == [
+        f"warning: step 0 (pick blue-1 table) was acted on at t={later['t_s']:g} s; the plan "
+        "so far now has (pick red-1 table) there (line 2)"
+    ]
+    assert [c.text for c in follower.commits] == ["(pick blue-1 table)"]
+
+
+@pytest.mark.parametrize(
+    ("second", "message"),
+    [
+        ("{not json", "updates.jsonl: line 2: not a JSON update"),
+        ('{"t_s": 1.0}', "updates.jsonl: line 2: no field 'step'"),
+        ("UNKNOWN", "updates.jsonl: line 2: step '(pick purple-9 table)' is no step of the task"),
+        ("NAN", "updates.jsonl: line 2: t_s must be finite and step_p a probability (0 to 1)"),
+    ],
+)
+def test_bad_lines_end_in_one_line(
+    live_run: tuple[Path, list[str]], tmp_path: Path, second: str, message: str
+) -> None:
+    first = live_run[0].read_text().splitlines()[0]
+    raw = json.loads(first)
+    if second == "UNKNOWN":
+        second = json.dumps({**raw, "prefix": ["(pick purple-9 table)"]})
+    elif second == "NAN":
+        second = json.dumps({**raw, "t_s": float("nan")})
+    bad = tmp_path / "updates.jsonl"
+    bad.write_text(f"{first}\n{second}\nend\n")
+    out = tmp_path / "targets.json"
+    code, _, stderr = _follow("--follow", str(bad), "--out", str(out))
+    assert code == 1
+    assert stderr.count("\n") == 1 and message in stderr
+    assert not out.exists()  # nothing half-written
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--follow", "MISSING", "--idle-timeout", "0.1"], "no such file after waiting 0.1 s"),
+        (["--follow", "UPDATES", "--backend", "pybullet"], "--follow runs on --backend dry-run"),
+        (["--follow", "UPDATES", "GROUNDED.json"], "--follow reads glide live's updates"),
+    ],
+)
+def test_options_are_checked(
+    live_run: tuple[Path, list[str]], tmp_path: Path, args: list[str], message: str
+) -> None:
+    names = {"MISSING": str(tmp_path / "none.jsonl"), "UPDATES": str(live_run[0])}
+    code, _, stderr = _follow(*(names.get(a, a) for a in args))
+    assert code == 1
+    assert stderr.count("\n") == 1 and message in stderr
