@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -337,14 +337,22 @@ def follow_updates(
 
 
 def committed_plan(
-    follower: Follower,
+    commits: Sequence[Commit],
     world_from_table: np.ndarray | None,
     sizes: dict[str, float],
     **options: Any,
 ) -> TargetPlan:
-    """All committed targets as one target plan (the frame and sizes as followed)."""
+    """The targets of ``commits`` as one target plan (in the frame and sizes followed).
+
+    Args:
+        commits: committed steps (one, to execute it; all, to write them).
+        world_from_table: 4x4 transform, table frame to world.
+        sizes: object sizes (m), ``"*"`` the default.
+        **options: the other arguments of :func:`~glide_plan.execution.targets.
+            targets_of_steps` the targets were made with.
+    """
     empty = targets_of_steps([], {}, world_from_table, sizes, **options)
-    targets = [t for c in follower.commits for t in c.targets]
+    targets = [t for c in commits for t in c.targets]
     flagged = sorted({t.step for t in targets if t.uncertain})
     return empty.model_copy(update={"targets": targets, "uncertain_steps": flagged})
 

@@ -225,6 +225,7 @@ def _follow(
     out: Path | None,
 ) -> None:
     """``--follow``: commit to the steps of glide live's updates on the dry-run backend."""
+    from glide_plan.execution.backends import execute as run_targets
     from glide_plan.execution.follow import Commit, committed_plan, follow_updates, task_steps
     from glide_plan.execution.targets import robot_frame
     from glide_plan.task.loading import load_task
@@ -242,15 +243,7 @@ def _follow(
     shapes = {k: v for k, v in task.object_shapes.items() if v.kind != "bin"}
     containers = {k: v for k, v in task.object_shapes.items() if v.kind == "bin"}
     err = is_stdout(out)
-
-    def show(commit: Commit) -> None:
-        where = "; ".join(
-            f"{t.kind} {t.object} at ({t.pose.pose.position.x:.3f}, "
-            f"{t.pose.pose.position.y:.3f}, {t.pose.pose.position.z:.3f})"
-            for t in commit.targets
-        )
-        typer.echo(f"step {commit.step:2d} {commit.text} at t={commit.t_s:g} s: {where}", err=err)
-
+    placed = scene_model is not None or table_pose is not None
     options = {
         "frame_id": frame_id,
         "max_sigma_m": max_sigma,
@@ -258,6 +251,17 @@ def _follow(
         "shapes": shapes,
         "containers": containers,
     }
+
+    def show(commit: Commit) -> None:
+        step = committed_plan([commit], world_from_table, sizes, **options)
+        run_targets(step, "dry-run", scene_model, check_reach=placed)
+        where = "; ".join(
+            f"{t.kind} {t.object} at ({t.pose.pose.position.x:.3f}, "
+            f"{t.pose.pose.position.y:.3f}, {t.pose.pose.position.z:.3f})"
+            for t in commit.targets
+        )
+        typer.echo(f"step {commit.step:2d} {commit.text} at t={commit.t_s:g} s: {where}", err=err)
+
     follower = follow_updates(
         updates,
         task_steps(task),
@@ -269,10 +273,19 @@ def _follow(
         on_warning=lambda line: typer.echo(line, err=True),
         **options,  # type: ignore[arg-type]
     )
-    plan = committed_plan(follower, world_from_table, sizes, **options)
+    plan = committed_plan(follower.commits, world_from_table, sizes, **options)
     if out is not None:
         write_document(out, plan.model_dump_json(indent=2) + "\n")
     where = "" if out is None else f" -> {'stdout' if err else out}"
     typer.echo(
         f"{len(follower.commits)} steps committed, {len(plan.targets)} targets{where}", err=True
     )
+    for flagged in plan.uncertain_steps:
+        typer.echo(
+            f"warning: step {flagged} is uncertain (instance 1-sigma above --max-sigma)", err=True
+        )
+    if not placed:
+        typer.echo(
+            "note: reach not checked: the robot's place is unknown (give --scene or --table-pose)",
+            err=True,
+        )

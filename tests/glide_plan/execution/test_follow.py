@@ -5,7 +5,7 @@ appended, as a program that is done writes) are followed by ``glide execute --fo
 on the dry-run backend: steps are committed in order, once each, and by the end they
 are the final plan's steps. The same updates appended by a thread while following give
 the same commitments. A malformed line, a step the task lacks, a missing file and a
-physics backend end in one line and exit 1.
+physics backend and a committed step out of the robot's reach end in one line and exit 1.
 """
 
 from __future__ import annotations
@@ -169,6 +169,10 @@ def test_bad_lines_end_in_one_line(
         (["--follow", "MISSING", "--idle-timeout", "0.1"], "no such file after waiting 0.1 s"),
         (["--follow", "UPDATES", "--backend", "pybullet"], "--follow runs on --backend dry-run"),
         (["--follow", "UPDATES", "GROUNDED.json"], "--follow reads glide live's updates"),
+        (
+            ["--follow", "UPDATES", "--table-pose", "3,0,0.7,180"],
+            "step 0 (pick blue-1 table): the pick target of 'blue-1' is 3.14 m from the arm's",
+        ),
     ],
 )
 def test_options_are_checked(
