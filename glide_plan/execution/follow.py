@@ -5,7 +5,8 @@ person works (one update per line; it stops at a line ``end`` or after an idle
 timeout, as ``glide live --follow`` does). A step ``i`` is committed once a later step
 is under way with probability ``step_p`` at least the threshold and the update's plan
 so far (``prefix``) agrees on step ``i``: steps are committed in order, each once; at
-a line ``end`` (the person is done) the rest of the last update's plan is committed. A
+a line ``end`` (the person is done) the rest of the last update's plan is committed, with
+the steps only one plan of the task goes on with (a last look not yet reported). A
 committed step's pick/place targets come from that update's instance means, with the
 world state of the steps committed before it (:func:`~glide_plan.execution.targets.
 targets_of_steps`). A later prefix that revises a committed step is reported, not undone.
@@ -17,14 +18,14 @@ import json
 import math
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from glide_plan.execution.targets import Target, TargetPlan, targets_of_steps
-from grounding.model.plan_protocol import Step
+from grounding.model.plan_protocol import PlanSet, Step
 from grounding.report.grounded_plan import GroundedStep, Instance
 from perception.errors import InputFileError
 from perception.fixations.stream import END_MARKER
@@ -66,6 +67,7 @@ class Commit:
         t_s: the update's time when it was committed (demo clock, s).
         line: the update line that committed it.
         targets: its pick/place targets.
+        at_end: committed at the line ``end`` (the person done), not while working.
     """
 
     step: int
@@ -73,6 +75,7 @@ class Commit:
     t_s: float
     line: int
     targets: list[Target]
+    at_end: bool = False
 
 
 @dataclass
@@ -82,6 +85,8 @@ class Follower:
     Attributes:
         steps: the task's steps by text (``str(step)``).
         threshold: the ``step_p`` a later step needs for the steps before it to commit.
+        plan_set: the task's plans: a prefix none of them starts with is refused, and at
+            the end a plan so far that only one way completes is completed.
         make_plan: targets of the steps so far from their instances
             (:func:`~glide_plan.execution.targets.targets_of_steps` with the robot's frame).
         commits: the committed steps, in order.
@@ -95,6 +100,7 @@ class Follower:
     warnings: list[str] = field(default_factory=list)
     _started_s: dict[int, float] = field(default_factory=dict)
     _revised: set[int] = field(default_factory=set)
+    plan_set: PlanSet | None = None
     _last: Update | None = None
 
     def feed(self, update: Update, source: str) -> list[Commit]:
@@ -109,6 +115,12 @@ class Follower:
                 raise InputFileError(
                     f"line {update.line}: step '{text}' is no step of the task", source
                 )
+        if self.plan_set is not None and self._walk(update.prefix) is None:
+            raise InputFileError(
+                f"line {update.line}: no plan of the task starts with the plan so far "
+                f"({' '.join(update.prefix)})",
+                source,
+            )
         self._started_s.setdefault(update.step, update.t_s)
         for c in self.commits:
             revised = c.step < len(update.prefix) and update.prefix[c.step] != c.text
@@ -125,11 +137,38 @@ class Follower:
 
     def finish(self) -> list[Commit]:
         """The person is done (a line ``end``): commit the rest of the last update's plan."""
-        if self._last is None:
+        last = self._last
+        if last is None:
             return []
-        return self._commit_until(len(self._last.prefix), self._last)
+        prefix = last.prefix + tuple(self._completion(last.prefix))
+        return self._commit_until(len(prefix), replace(last, prefix=prefix), at_end=True)
 
-    def _commit_until(self, stop: int, update: Update) -> list[Commit]:
+    def _walk(self, prefix: Sequence[str]) -> int | None:
+        """The plan-set node ``prefix`` leads to (``None``: no plan starts with it)."""
+        assert self.plan_set is not None
+        node = self.plan_set.root
+        for text in prefix:
+            nxt = next((c for step, c in self.plan_set.successors(node) if str(step) == text), None)
+            if nxt is None:
+                return None
+            node = nxt
+        return node
+
+    def _completion(self, prefix: Sequence[str]) -> list[str]:
+        """The steps after ``prefix`` while only one plan goes on (none: not known)."""
+        if self.plan_set is None:
+            return []
+        node = self._walk(prefix)
+        rest: list[str] = []
+        while node is not None and not self.plan_set.is_final(node):
+            texts = {str(step): child for step, child in self.plan_set.successors(node)}
+            if len(texts) != 1:
+                break
+            ((text, node),) = texts.items()
+            rest.append(text)
+        return rest
+
+    def _commit_until(self, stop: int, update: Update, at_end: bool = False) -> list[Commit]:
         """Commit the steps before ``stop`` not yet committed, from ``update``."""
         new: list[Commit] = []
         while len(self.commits) < stop:
@@ -143,6 +182,7 @@ class Follower:
                 t_s=update.t_s,
                 line=update.line,
                 targets=[t for t in plan.targets if t.step == i],
+                at_end=at_end,
             )
             self.commits.append(commit)
             new.append(commit)
@@ -279,6 +319,7 @@ def follow_updates(
     on_commit: Callable[[Commit], None] | None = None,
     on_warning: Callable[[str], None] | None = None,
     poll_s: float = 0.02,
+    plan_set: PlanSet | None = None,
 ) -> Follower:
     """Follow a ``glide live`` updates file, committing to steps as they are done.
 
@@ -297,6 +338,9 @@ def follow_updates(
         on_commit: called with each commitment as it is made.
         on_warning: called with each warning line as it comes.
         poll_s: how often to look for new lines (s).
+        plan_set: the task's plans (``task.plan_set``): a plan so far none of them starts
+            with is refused, and at the line ``end`` a plan so far only one way completes
+            (its last look not yet reported) is completed.
 
     Returns:
         The follower, its ``commits`` and ``warnings``.
@@ -320,7 +364,7 @@ def follow_updates(
             containers=containers,
         )
 
-    follower = Follower(steps, threshold, make_plan)
+    follower = Follower(steps, threshold, make_plan, plan_set=plan_set)
     for number, line in follow_lines(path, idle_timeout_s, poll_s):
         warned = len(follower.warnings)
         done = line == END_MARKER

@@ -260,7 +260,8 @@ def _follow(
             f"{t.pose.pose.position.y:.3f}, {t.pose.pose.position.z:.3f})"
             for t in commit.targets
         )
-        typer.echo(f"step {commit.step:2d} {commit.text} at t={commit.t_s:g} s: {where}", err=err)
+        when = f"t={commit.t_s:g} s" + (" (end)" if commit.at_end else "")
+        typer.echo(f"step {commit.step:2d} {commit.text} at {when}: {where}", err=err)
 
     follower = follow_updates(
         updates,
@@ -271,6 +272,7 @@ def _follow(
         sizes=sizes,
         on_commit=show,
         on_warning=lambda line: typer.echo(line, err=True),
+        plan_set=task.plan_set,
         **options,  # type: ignore[arg-type]
     )
     plan = committed_plan(follower.commits, world_from_table, sizes, **options)

@@ -70,7 +70,7 @@ def test_a_complete_file_commits_the_final_plan_in_order(
         f"step {i:2d} {text}" for i, text in enumerate(final_steps)
     ]
     # commitments come as the person works: not all at the end of the stream
-    times = [float(line.split(" at t=")[1].split(" s:")[0]) for line in lines]
+    times = [float(line.split(" at t=")[1].split(" s")[0]) for line in lines]
     assert times == sorted(times) and times[0] < times[-1]
     plan = json.loads(out.read_text())
     assert [t["step_text"] for t in plan["targets"]] == final_steps  # one pick or place each
@@ -96,7 +96,8 @@ def test_a_file_grown_while_following_gives_the_same_commitments(
                 if k % 50 == 0:
                     time.sleep(0.02)
 
-    steps = task_steps(load_task(None, TOWER3))
+    task = load_task(None, TOWER3)
+    steps = task_steps(task)
     writer = threading.Thread(target=write)
     writer.start()
     seen: list[int] = []
@@ -108,14 +109,39 @@ def test_a_file_grown_while_following_gives_the_same_commitments(
         sizes={"*": 0.065},
         on_commit=lambda c: seen.append(c.step),
         poll_s=0.005,
+        plan_set=task.plan_set,
     )
     writer.join()
     assert seen == list(range(len(final_steps)))
     assert [c.text for c in follower.commits] == final_steps
-    whole = follow_updates(updates, steps, threshold=0.8, sizes={"*": 0.065})
+    whole = follow_updates(
+        updates, steps, threshold=0.8, sizes={"*": 0.065}, plan_set=task.plan_set
+    )
     assert [(c.step, c.t_s, c.line) for c in follower.commits] == [
         (c.step, c.t_s, c.line) for c in whole.commits
     ]
+
+
+def test_at_the_end_a_plan_only_one_way_completes_is_completed(
+    live_run: tuple[Path, list[str]], tmp_path: Path
+) -> None:
+    updates, final_steps = live_run
+    # the stream ends while the last look is not yet reported: the plan so far has five
+    # steps, and only one step completes a tower-3 plan after them
+    short = [
+        line
+        for line in updates.read_text().splitlines()[:-1]
+        if len(json.loads(line)["prefix"]) < len(final_steps)
+    ]
+    cut = tmp_path / "short.jsonl"
+    cut.write_text("\n".join([*short, "end"]) + "\n")
+    code, stdout, stderr = _follow("--follow", str(cut), "--threshold", "0.8")
+    assert code == 0, stderr
+    lines = stdout.splitlines()[: len(final_steps)]
+    assert [line.split(" at t=")[0] for line in lines] == [
+        f"step {i:2d} {text}" for i, text in enumerate(final_steps)
+    ]
+    assert lines[-1].split(": ")[0].endswith("(end)")
 
 
 def test_a_revised_step_is_reported_once_and_not_undone(live_run: tuple[Path, list[str]]) -> None:
@@ -143,6 +169,11 @@ def test_a_revised_step_is_reported_once_and_not_undone(live_run: tuple[Path, li
         ('{"t_s": 1.0}', "updates.jsonl: line 2: no field 'step'"),
         ("UNKNOWN", "updates.jsonl: line 2: step '(pick purple-9 table)' is no step of the task"),
         ("NAN", "updates.jsonl: line 2: t_s must be finite and step_p a probability (0 to 1)"),
+        (
+            "NOPLAN",
+            "updates.jsonl: line 2: no plan of the task starts with the plan so far "
+            "((pick blue-1 table) (pick red-1 table))",
+        ),
     ],
 )
 def test_bad_lines_end_in_one_line(
@@ -152,6 +183,8 @@ def test_bad_lines_end_in_one_line(
     raw = json.loads(first)
     if second == "UNKNOWN":
         second = json.dumps({**raw, "prefix": ["(pick purple-9 table)"]})
+    elif second == "NOPLAN":
+        second = json.dumps({**raw, "prefix": ["(pick blue-1 table)", "(pick red-1 table)"]})
     elif second == "NAN":
         second = json.dumps({**raw, "t_s": float("nan")})
     bad = tmp_path / "updates.jsonl"
