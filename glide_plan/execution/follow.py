@@ -4,7 +4,8 @@
 person works (one update per line; it stops at a line ``end`` or after an idle
 timeout, as ``glide live --follow`` does). A step ``i`` is committed once a later step
 is under way with probability ``step_p`` at least the threshold and the update's plan
-so far (``prefix``) agrees on step ``i``: steps are committed in order, each once; at
+so far (``prefix``) agrees on the steps committed before: steps are committed in order,
+each once; at
 a line ``end`` (the person is done) the rest of the last update's plan is committed, with
 the steps only one plan of the task goes on with (a last look not yet reported). A
 committed step's pick/place targets come from that update's instance means, with the
@@ -122,23 +123,37 @@ class Follower:
                 source,
             )
         self._started_s.setdefault(update.step, update.t_s)
-        for c in self.commits:
-            revised = c.step < len(update.prefix) and update.prefix[c.step] != c.text
-            if revised and c.step not in self._revised:
+        disagree = self._disagreeing(update)
+        for c in disagree:
+            if c.step not in self._revised:
                 self._revised.add(c.step)
                 self.warnings.append(
                     f"warning: step {c.step} {c.text} was acted on at t={c.t_s:g} s; the "
                     f"plan so far now has {update.prefix[c.step]} there (line {update.line})"
                 )
         self._last = update
-        if update.step_p < self.threshold:
+        if update.step_p < self.threshold or disagree:  # no step after a revised one
             return []
         return self._commit_until(min(update.step, len(update.prefix)), update)
+
+    def _disagreeing(self, update: Update) -> list[Commit]:
+        """The committed steps ``update``'s plan so far has another step in place of."""
+        return [
+            c
+            for c in self.commits
+            if c.step < len(update.prefix) and update.prefix[c.step] != c.text
+        ]
 
     def finish(self) -> list[Commit]:
         """The person is done (a line ``end``): commit the rest of the last update's plan."""
         last = self._last
         if last is None:
+            return []
+        if self._disagreeing(last):
+            self.warnings.append(
+                f"warning: steps {len(self.commits)} and after not acted on: the plan so far "
+                f"at the end (line {last.line}) revises steps already acted on"
+            )
             return []
         prefix = last.prefix + tuple(self._completion(last.prefix))
         return self._commit_until(len(prefix), replace(last, prefix=prefix), at_end=True)
@@ -233,8 +248,8 @@ def parse_update(text: str, line: int, source: str) -> Update:
         t_s, step_p, step = float(raw["t_s"]), float(raw["step_p"]), raw["step"]
         if not (math.isfinite(t_s) and 0.0 <= step_p <= 1.0):
             raise bad("t_s must be finite and step_p a probability (0 to 1)")
-        if not isinstance(step, int) or isinstance(step, bool) or step < 0:
-            raise bad(f"step must be a step index (0, 1, ...), got {step!r}")
+        if not isinstance(step, int) or isinstance(step, bool) or step < -1:
+            raise bad(f"step must be a step index (-1: none yet, 0, 1, ...), got {step!r}")
         prefix = raw["prefix"]
         if not isinstance(prefix, list) or not all(isinstance(p, str) for p in prefix):
             raise bad("prefix must be a list of step texts")

@@ -152,14 +152,25 @@ def test_a_revised_step_is_reported_once_and_not_undone(live_run: tuple[Path, li
     later = next(u for u in raw if u["step"] >= 1 and u["step_p"] >= 0.5)
     follower.feed(parse_update(json.dumps(later), 1, "u.jsonl"), "u.jsonl")
     assert [c.step for c in follower.commits] == [0]
-    revised = {**later, "prefix": ["(pick red-1 table)", *later["prefix"][1:]], "step_p": 0.1}
+    # another plan's start, with the step after it under way and sure
+    revised = {
+        **later,
+        "step": 1,
+        "step_p": 0.99,
+        "prefix": ["(pick red-1 table)", "(place red-1 building-area)"],
+    }
     for n in (2, 3):
         follower.feed(parse_update(json.dumps(revised), n, "u.jsonl"), "u.jsonl")
     assert follower.warnings == [
         f"warning: step 0 (pick blue-1 table) was acted on at t={later['t_s']:g} s; the plan "
         "so far now has (pick red-1 table) there (line 2)"
     ]
-    assert [c.text for c in follower.commits] == ["(pick blue-1 table)"]
+    assert [c.text for c in follower.commits] == ["(pick blue-1 table)"]  # nothing after it
+    assert follower.finish() == []
+    assert follower.warnings[-1] == (
+        "warning: steps 1 and after not acted on: the plan so far at the end (line 3) "
+        "revises steps already acted on"
+    )
 
 
 @pytest.mark.parametrize(
