@@ -330,6 +330,7 @@ def follow_updates(
     containers: dict[str, ObjectShape] | None = None,
     frame_id: str = "world",
     max_sigma_m: float | None = None,
+    strict: bool = False,
     robot: RobotPose | None = None,
     on_commit: Callable[[Commit], None] | None = None,
     on_warning: Callable[[str], None] | None = None,
@@ -349,6 +350,7 @@ def follow_updates(
         containers: locations that are bins, with their shapes.
         frame_id: the world frame's name in the poses.
         max_sigma_m: the uncertainty threshold (m; default: half the object's size).
+        strict: refuse a committed step whose instance is too uncertain.
         robot: the robot pose ``world_from_table`` came from.
         on_commit: called with each commitment as it is made.
         on_warning: called with each warning line as it comes.
@@ -374,6 +376,7 @@ def follow_updates(
             sizes,
             frame_id=frame_id,
             max_sigma_m=max_sigma_m,
+            strict=strict,
             robot=robot,
             shapes=shapes,
             containers=containers,

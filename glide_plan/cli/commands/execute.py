@@ -131,6 +131,7 @@ def execute(
             frame_id,
             object_size,
             max_sigma,
+            strict,
             out,
         )
         return
@@ -222,6 +223,7 @@ def _follow(
     frame_id: str,
     object_size: float | None,
     max_sigma: float | None,
+    strict: bool,
     out: Path | None,
 ) -> None:
     """``--follow``: commit to the steps of glide live's updates on the dry-run backend."""
@@ -247,6 +249,7 @@ def _follow(
     options = {
         "frame_id": frame_id,
         "max_sigma_m": max_sigma,
+        "strict": strict,
         "robot": robot,
         "shapes": shapes,
         "containers": containers,
