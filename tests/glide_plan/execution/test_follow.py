@@ -214,6 +214,10 @@ def test_bad_lines_end_in_one_line(
         (["--follow", "UPDATES", "--backend", "pybullet"], "--follow runs on --backend dry-run"),
         (["--follow", "UPDATES", "GROUNDED.json"], "--follow reads glide live's updates"),
         (
+            ["--follow", "UPDATES", "--strict", "--max-sigma", "0.01"],
+            "step 0 (pick blue-1 table): instance 'blue-1' is too uncertain to act on",
+        ),
+        (
             ["--follow", "UPDATES", "--table-pose", "3,0,0.7,180"],
             "step 0 (pick blue-1 table): the pick target of 'blue-1' is 3.14 m from the arm's",
         ),
