@@ -5,12 +5,12 @@ person works (one update per line; it stops at a line ``end`` or after an idle
 timeout, as ``glide live --follow`` does). A step ``i`` is committed once a later step
 is under way with probability ``step_p`` at least the threshold and the update's plan
 so far (``prefix``) agrees on the steps committed before: steps are committed in order,
-each once; at
-a line ``end`` (the person is done) the rest of the last update's plan is committed, with
-the steps only one plan of the task goes on with (a last look not yet reported). A
-committed step's pick/place targets come from that update's instance means, with the
-world state of the steps committed before it (:func:`~glide_plan.execution.targets.
-targets_of_steps`). A later prefix that revises a committed step is reported, not undone.
+each once. At a line ``end`` (the person is done) the rest of the last update's plan is
+committed, with the steps only one plan of the task goes on with (a last look not yet
+reported). A committed step's pick/place targets come from that update's instance
+means, with the world state of the steps committed before it
+(:func:`~glide_plan.execution.targets.targets_of_steps`). A later prefix that revises
+a committed step is reported, not undone.
 """
 
 from __future__ import annotations
@@ -410,8 +410,9 @@ def committed_plan(
         commits: committed steps (one, to execute it; all, to write them).
         world_from_table: 4x4 transform, table frame to world.
         sizes: object sizes (m), ``"*"`` the default.
-        **options: the other arguments of :func:`~glide_plan.execution.targets.
-            targets_of_steps` the targets were made with.
+        **options: the other arguments of
+            :func:`~glide_plan.execution.targets.targets_of_steps` the targets were made
+            with.
     """
     empty = targets_of_steps([], {}, world_from_table, sizes, **options)
     targets = [t for c in commits for t in c.targets]
