@@ -25,9 +25,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from glide_plan.execution.targets import Target, TargetPlan, targets_of_steps
+from glide_plan.execution.targets import Target, TargetPlan, sizes_from, targets_of_steps
 from grounding.model.plan_protocol import PlanSet, Step
-from grounding.report.grounded_plan import GroundedStep, Instance
+from grounding.report.grounded_plan import GeometryRecord, GroundedStep, Instance
 from perception.errors import InputFileError
 from perception.fixations.stream import END_MARKER
 from perception.geometry.robot_base import RobotPose
@@ -426,3 +426,36 @@ def task_steps(task: Task) -> dict[str, Step]:
     for op in task.strips.operators:
         steps.setdefault(str(op.step), op.step)
     return steps
+
+
+def task_geometry(
+    task: Task, object_size_m: float | None = None
+) -> tuple[dict[str, float], dict[str, ObjectShape], dict[str, ObjectShape]]:
+    """The task's object sizes (m, ``"*"``: the default), shapes and bins, for targets.
+
+    Args:
+        task: the task (its ``geometry.toml``).
+        object_size_m: every object of this size instead (``--object-size``).
+
+    Raises:
+        OptionError: ``object_size_m`` not a size in metres.
+    """
+    geometry = task.geometry
+    record = GeometryRecord(
+        default_size_m=geometry.default_size_m, sizes_m=geometry.sizes_m, shapes={}
+    )
+    sizes = sizes_from(record, object_size_m)
+    shapes = {k: v for k, v in task.object_shapes.items() if v.kind != "bin"}
+    containers = {k: v for k, v in task.object_shapes.items() if v.kind == "bin"}
+    return sizes, shapes, containers
+
+
+def commit_line(commit: Commit) -> str:
+    """One line for a committed step: index, text, when, targets (world frame, m)."""
+    where = "; ".join(
+        f"{t.kind} {t.object} at ({t.pose.pose.position.x:.3f}, "
+        f"{t.pose.pose.position.y:.3f}, {t.pose.pose.position.z:.3f})"
+        for t in commit.targets
+    )
+    when = f"t={commit.t_s:g} s" + (" (end)" if commit.at_end else "")
+    return f"step {commit.step:2d} {commit.text} at {when}: {where}"

@@ -35,7 +35,12 @@ from glide_plan.execution.poses import (
     transform,
 )
 from grounding.demos.demo_folder import Scene
-from grounding.report.grounded_plan import GroundedPlan, GroundedStep, Instance
+from grounding.report.grounded_plan import (
+    GeometryRecord,
+    GroundedPlan,
+    GroundedStep,
+    Instance,
+)
 from perception.errors import OptionError
 from perception.geometry.robot_base import RobotPose
 from perception.geometry.shapes import BIN_FLOOR_M, ObjectShape, slots_in
@@ -160,6 +165,19 @@ def sizes_of(grounded: GroundedPlan, object_size_m: float | None = None) -> dict
     Raises:
         OptionError: ``object_size_m`` not a positive number.
     """
+    return sizes_from(grounded.geometry, object_size_m)
+
+
+def sizes_from(geometry: GeometryRecord, object_size_m: float | None = None) -> dict[str, float]:
+    """The object sizes a geometry record gives (metres; ``"*"``: the default).
+
+    Args:
+        geometry: the sizes (a grounded plan's ``geometry``, or a task's).
+        object_size_m: every object of this size instead (``--object-size``).
+
+    Raises:
+        OptionError: ``object_size_m`` not a positive number.
+    """
     if object_size_m is not None:
         if not (math.isfinite(object_size_m) and 1e-4 <= object_size_m <= 10.0):
             raise OptionError(
@@ -167,7 +185,7 @@ def sizes_of(grounded: GroundedPlan, object_size_m: float | None = None) -> dict
                 parameter="object_size_m",
             )
         return {"*": object_size_m}
-    return {"*": grounded.geometry.default_size_m, **grounded.geometry.sizes_m}
+    return {"*": geometry.default_size_m, **geometry.sizes_m}
 
 
 def _grasp_yaw(

@@ -228,7 +228,14 @@ def _follow(
 ) -> None:
     """``--follow``: commit to the steps of glide live's updates on the dry-run backend."""
     from glide_plan.execution.backends import execute as run_targets
-    from glide_plan.execution.follow import Commit, committed_plan, follow_updates, task_steps
+    from glide_plan.execution.follow import (
+        Commit,
+        commit_line,
+        committed_plan,
+        follow_updates,
+        task_geometry,
+        task_steps,
+    )
     from glide_plan.execution.targets import robot_frame
     from glide_plan.task.loading import load_task
     from grounding.demos.demo_folder import read_scene
@@ -236,14 +243,7 @@ def _follow(
     task = load_task(domain, problem, roles)
     scene_model = read_scene(scene) if scene is not None else None
     world_from_table, robot = robot_frame(scene_model, table_pose)
-    geometry = task.geometry
-    sizes = (
-        {"*": object_size}
-        if object_size is not None
-        else {"*": geometry.default_size_m, **geometry.sizes_m}
-    )
-    shapes = {k: v for k, v in task.object_shapes.items() if v.kind != "bin"}
-    containers = {k: v for k, v in task.object_shapes.items() if v.kind == "bin"}
+    sizes, shapes, containers = task_geometry(task, object_size)
     err = is_stdout(out)
     placed = scene_model is not None or table_pose is not None
     options = {
@@ -258,13 +258,7 @@ def _follow(
     def show(commit: Commit) -> None:
         step = committed_plan([commit], world_from_table, sizes, **options)
         run_targets(step, "dry-run", scene_model, check_reach=placed)
-        where = "; ".join(
-            f"{t.kind} {t.object} at ({t.pose.pose.position.x:.3f}, "
-            f"{t.pose.pose.position.y:.3f}, {t.pose.pose.position.z:.3f})"
-            for t in commit.targets
-        )
-        when = f"t={commit.t_s:g} s" + (" (end)" if commit.at_end else "")
-        typer.echo(f"step {commit.step:2d} {commit.text} at {when}: {where}", err=err)
+        typer.echo(commit_line(commit), err=err)
 
     follower = follow_updates(
         updates,
