@@ -230,3 +230,24 @@ def test_options_are_checked(
     code, _, stderr = _follow(*(names.get(a, a) for a in args))
     assert code == 1
     assert stderr.count("\n") == 1 and message in stderr
+
+
+def test_without_end_the_steps_not_yet_done_stay_undone(
+    live_run: tuple[Path, list[str]], tmp_path: Path
+) -> None:
+    updates, final_steps = live_run
+    open_ended = tmp_path / "open.jsonl"
+    open_ended.write_text("\n".join(updates.read_text().splitlines()[:-1]) + "\n")
+    task = load_task(None, TOWER3)
+    follower = follow_updates(
+        open_ended,
+        task_steps(task),
+        threshold=0.8,
+        idle_timeout_s=0.1,
+        sizes={"*": 0.065},
+        plan_set=task.plan_set,
+    )
+    done = [c.text for c in follower.commits]
+    assert 0 < len(done) < len(final_steps)  # the last step has no later one under way
+    assert done == final_steps[: len(done)]
+    assert not any(c.at_end for c in follower.commits)
