@@ -1,0 +1,146 @@
+"""Does a recording fit the task it was grounded against?
+
+Grounding always returns the best plan of the task's plan set, even for a recording of
+another task: the posterior is relative to the plans, so the best plan of a wrong task
+can still have probability 1. Two figures the grounding already holds tell a misfit:
+
+* **dwells against steps**: a demonstration of the task shows about one look (a dwell:
+  consecutive fixations on one place) per plan step; many more or many fewer dwells
+  than steps means the recording shows something else;
+* **explained share**: the share of the fixations that lie within the look radius of
+  the instance their MAP step looks at; a recording of another task leaves many
+  fixations away from every step's instance.
+
+:func:`recording_fit` computes both and a one-line warning when either is out of the
+range simulated demonstrations of the task never leave (``benchmarks/recording_fit.py``
+measures it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from grounding.posterior.grounding_result import Grounding
+
+#: Largest step between consecutive fixations of one dwell (m).
+DWELL_STEP_M = 0.025
+#: Consecutive runs whose medians lie closer than this are one dwell (m).
+DWELL_MERGE_M = 0.03
+#: Shortest dwell counted: shorter runs are glances or saccades (s).
+DWELL_MIN_S = 0.25
+#: A fixation within this distance of its step's instance is explained by it (m).
+LOOK_RADIUS_M = 0.05
+#: Warn when dwells / steps falls below this.
+MIN_DWELLS_PER_STEP = 0.5
+#: Warn when dwells / steps exceeds this.
+MAX_DWELLS_PER_STEP = 2.0
+#: Warn when the explained share falls below this.
+MIN_EXPLAINED_SHARE = 0.5
+
+
+@dataclass(frozen=True)
+class RecordingFit:
+    """How well a recording fits the task it was grounded against.
+
+    Attributes:
+        dwells: looks in the recording (dwells of at least :data:`DWELL_MIN_S`).
+        steps: steps of the MAP plan.
+        explained_share: share of the fixations within :data:`LOOK_RADIUS_M` of the
+            instance of the step the MAP segmentation gives them (0..1).
+        warning: one line naming the figures out of range; ``""``: the recording fits.
+    """
+
+    dwells: int
+    steps: int
+    explained_share: float
+    warning: str
+
+
+def count_dwells(
+    t_s: np.ndarray,
+    table_xy_m: np.ndarray,
+    step_m: float = DWELL_STEP_M,
+    merge_m: float = DWELL_MERGE_M,
+    min_s: float = DWELL_MIN_S,
+) -> int:
+    """The looks in a fixation program: dwells lasting at least ``min_s``.
+
+    Consecutive fixations closer than ``step_m`` form runs; consecutive runs whose
+    medians lie within ``merge_m`` of each other are one dwell (a look broken by a
+    blink or a jitter).
+
+    Args:
+        t_s: fixation times, shape ``(T,)``, seconds.
+        table_xy_m: fixations, shape ``(T, 2)``, metres, table frame.
+        step_m: largest step inside a run (m).
+        merge_m: largest distance between the medians of consecutive runs of a dwell (m).
+        min_s: shortest dwell counted (s).
+
+    Returns:
+        The number of dwells.
+    """
+    n = t_s.shape[0]
+    if n == 0:
+        return 0
+    steps_m = np.hypot(*np.diff(table_xy_m, axis=0).T) if n > 1 else np.zeros(0)
+    runs = np.split(np.arange(n), np.flatnonzero(steps_m >= step_m) + 1)
+    dwells: list[tuple[int, int, np.ndarray]] = []  # first, last index, median of last run
+    for run in runs:
+        median = np.median(table_xy_m[run], axis=0)
+        if dwells and np.hypot(*(dwells[-1][2] - median)) < merge_m:
+            dwells[-1] = (dwells[-1][0], int(run[-1]), median)
+        else:
+            dwells.append((int(run[0]), int(run[-1]), median))
+    return sum(1 for a, b, _ in dwells if t_s[b] - t_s[a] >= min_s)
+
+
+def explained_share(grounding: Grounding, radius_m: float = LOOK_RADIUS_M) -> float:
+    """Share of the fixations within ``radius_m`` of their MAP step's instance.
+
+    Fixations of a transition (odd segment labels) are explained when they lie within
+    ``radius_m`` of the instance of the step before or after it.
+
+    Args:
+        grounding: a grounding (its labels, step instances and beliefs).
+        radius_m: the look radius (m).
+
+    Returns:
+        The share, 0..1 (0 for an empty program).
+    """
+    xy = grounding.program.table_xy_m
+    labels = np.asarray(grounding.labels, dtype=np.int64)
+    if xy.shape[0] == 0:
+        return 0.0
+    means = np.array([grounding.instances[k].mean_m for k in grounding.step_keys], dtype=float)
+    before = np.clip(labels // 2, 0, len(means) - 1)
+    after = np.clip((labels + 1) // 2, 0, len(means) - 1)
+    near_before = np.hypot(*(xy - means[before]).T) <= radius_m
+    near_after = np.hypot(*(xy - means[after]).T) <= radius_m
+    return float(np.mean(near_before | near_after))
+
+
+def recording_fit(grounding: Grounding) -> RecordingFit:
+    """The recording's fit to the task: dwells, steps, explained share and a warning.
+
+    Args:
+        grounding: the grounding of the recording against the task.
+
+    Returns:
+        The figures, with a one-line ``warning`` when the recording may not show the task.
+    """
+    program = grounding.program
+    dwells = count_dwells(program.t_s, program.table_xy_m)
+    steps = len(grounding.plan)
+    share = explained_share(grounding)
+    problems = []
+    if steps and not MIN_DWELLS_PER_STEP <= dwells / steps <= MAX_DWELLS_PER_STEP:
+        problems.append(f"{dwells} dwells for a plan of {steps} steps")
+    if share < MIN_EXPLAINED_SHARE:
+        problems.append(
+            f"the plan's instances explain {share:.0%} of the fixations "
+            f"(within {LOOK_RADIUS_M * 100:g} cm)"
+        )
+    warning = "; ".join(problems) + ": the recording may not show this task" if problems else ""
+    return RecordingFit(dwells=dwells, steps=steps, explained_share=share, warning=warning)
