@@ -30,14 +30,14 @@ DWELL_STEP_M = 0.025
 DWELL_MERGE_M = 0.03
 #: Shortest dwell counted: shorter runs are glances or saccades (s).
 DWELL_MIN_S = 0.25
-#: A fixation within this distance of its step's instance is explained by it (m).
+#: A fixation within this distance of its step's look is explained by it (m).
 LOOK_RADIUS_M = 0.05
 #: Warn when dwells / steps falls below this.
-MIN_DWELLS_PER_STEP = 0.5
+MIN_DWELLS_PER_STEP = 0.95
 #: Warn when dwells / steps exceeds this.
-MAX_DWELLS_PER_STEP = 2.0
+MAX_DWELLS_PER_STEP = 1.8
 #: Warn when the explained share falls below this.
-MIN_EXPLAINED_SHARE = 0.5
+MIN_EXPLAINED_SHARE = 0.7
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,7 @@ class RecordingFit:
         dwells: looks in the recording (dwells of at least :data:`DWELL_MIN_S`).
         steps: steps of the MAP plan.
         explained_share: share of the fixations within :data:`LOOK_RADIUS_M` of the
-            instance of the step the MAP segmentation gives them (0..1).
+            look of the step the MAP segmentation gives them (0..1).
         warning: one line naming the figures out of range; ``""``: the recording fits.
     """
 
@@ -97,13 +97,16 @@ def count_dwells(
 
 
 def explained_share(grounding: Grounding, radius_m: float = LOOK_RADIUS_M) -> float:
-    """Share of the fixations within ``radius_m`` of their MAP step's instance.
+    """Share of the fixations within ``radius_m`` of their MAP step's look.
 
+    A step's look is the (trimmed) mean of its item segment, where the person looked
+    during the step (an instance on a tower is seen a little off its base, one look
+    per level: the look, not the pooled instance, is what the step explains).
     Fixations of a transition (odd segment labels) are explained when they lie within
-    ``radius_m`` of the instance of the step before or after it.
+    ``radius_m`` of the look of the step before or after it.
 
     Args:
-        grounding: a grounding (its labels, step instances and beliefs).
+        grounding: a grounding (its labels and segment summary).
         radius_m: the look radius (m).
 
     Returns:
@@ -113,7 +116,7 @@ def explained_share(grounding: Grounding, radius_m: float = LOOK_RADIUS_M) -> fl
     labels = np.asarray(grounding.labels, dtype=np.int64)
     if xy.shape[0] == 0:
         return 0.0
-    means = np.array([grounding.instances[k].mean_m for k in grounding.step_keys], dtype=float)
+    means = np.asarray(grounding.summary.mean_m, dtype=float)
     before = np.clip(labels // 2, 0, len(means) - 1)
     after = np.clip((labels + 1) // 2, 0, len(means) - 1)
     near_before = np.hypot(*(xy - means[before]).T) <= radius_m
@@ -139,7 +142,7 @@ def recording_fit(grounding: Grounding) -> RecordingFit:
         problems.append(f"{dwells} dwells for a plan of {steps} steps")
     if share < MIN_EXPLAINED_SHARE:
         problems.append(
-            f"the plan's instances explain {share:.0%} of the fixations "
+            f"its looks explain {share:.0%} of the fixations "
             f"(within {LOOK_RADIUS_M * 100:g} cm)"
         )
     warning = "; ".join(problems) + ": the recording may not show this task" if problems else ""
