@@ -17,6 +17,7 @@ from pydantic import BaseModel, Field, model_validator
 from grounding.demos.demo_folder import resolve
 from grounding.model.instances import key_name
 from grounding.posterior.grounding_result import Grounding
+from grounding.report.fit import DWELL_MIN_S, LOOK_RADIUS_M, recording_fit
 from perception.geometry.shapes import ObjectShape
 from perception.geometry.table import CircleTable
 from perception.io.files import read_json_model
@@ -155,6 +156,22 @@ class Posterior(BaseModel):
     )
 
 
+class Fit(BaseModel):
+    """Whether the recording fits the task (:mod:`grounding.report.fit`)."""
+
+    model_config = FILE_MODEL
+
+    dwells: int = Field(ge=0, description=f"looks in the recording (dwells of at least {DWELL_MIN_S:g} s)")
+    steps: int = Field(ge=0, description="steps of the MAP plan")
+    explained_share: Probability = Field(
+        description=f"share of the fixations within {LOOK_RADIUS_M * 100:g} cm of the look "
+        "of their MAP step"
+    )
+    warning: str = Field(
+        "", description="why the recording may not show this task ('': it fits)"
+    )
+
+
 class FixationsInfo(BaseModel):
     """Which fixations were used."""
 
@@ -215,6 +232,12 @@ class GroundedPlan(BaseModel):
     plan: Plan
     instances: dict[str, Instance]
     posterior: Posterior
+    fit: Fit | None = Field(
+        None,
+        description="dwells against steps and the share of fixations the plan's looks "
+        "explain, with a warning when the recording may not show this task (null: files "
+        "written before it was recorded)",
+    )
 
     @model_validator(mode="after")
     def _steps_name_instances(self) -> GroundedPlan:
@@ -283,6 +306,7 @@ def to_model(
         table_info["radius_m"] = table.radius_m
     else:
         table_info["rect_m"] = list(table.bounds_m)
+    fit = recording_fit(grounding)
     top = [
         RankedPlan(probability=float(math.exp(p.log_prob)), steps=[str(s) for s in p.steps])
         for p in grounding.top
@@ -321,6 +345,12 @@ def to_model(
             interchangeable=grounding.details.get("interchangeable"),
             beam=grounding.details.get("beam"),
             approximate=bool(grounding.details.get("pruned", False)),
+        ),
+        fit=Fit(
+            dwells=fit.dwells,
+            steps=fit.steps,
+            explained_share=fit.explained_share,
+            warning=fit.warning,
         ),
     )
 
