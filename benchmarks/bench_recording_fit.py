@@ -5,8 +5,8 @@ Run: ``python benchmarks/bench_recording_fit.py`` (``--seeds N``, default 5).
 Simulates demos (``glide simulate``, with up to 2 glances per pick, at 60 and 200 Hz)
 of tower-3, tower-5 and sort-6, grounds every demo against every one of those tasks
 (:func:`glide_plan.jobs.ground_demo.ground`, the exact method) and prints, per pair,
-the dwells, steps, explained share and whether :func:`grounding.report.fit.recording_fit`
-warned. Summary: the false warning rate (demo of the task it is grounded against) and
+the dwells, steps, explained share and whether
+:func:`grounding.report.recording_fit.recording_fit` warned. Summary: the false warning rate (demo of the task it is grounded against) and
 the hit rate (demo of another task).
 """
 
@@ -20,7 +20,7 @@ from pathlib import Path
 
 from glide_plan.jobs.ground_demo import ground
 from glide_plan.task.loading import load_task
-from grounding.report.fit import recording_fit
+from grounding.report.recording_fit import recording_fit
 from perception.geometry.table import CircleTable
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -17,7 +17,7 @@ from pydantic import BaseModel, Field, model_validator
 from grounding.demos.demo_folder import resolve
 from grounding.model.instances import key_name
 from grounding.posterior.grounding_result import Grounding
-from grounding.report.fit import DWELL_MIN_S, LOOK_RADIUS_M, recording_fit
+from grounding.report.recording_fit import DWELL_MIN_S, LOOK_RADIUS_M, recording_fit
 from perception.geometry.shapes import ObjectShape
 from perception.geometry.table import CircleTable
 from perception.io.files import read_json_model
@@ -157,19 +157,19 @@ class Posterior(BaseModel):
 
 
 class Fit(BaseModel):
-    """Whether the recording fits the task (:mod:`grounding.report.fit`)."""
+    """Whether the recording fits the task (:mod:`grounding.report.recording_fit`)."""
 
     model_config = FILE_MODEL
 
-    dwells: int = Field(ge=0, description=f"looks in the recording (dwells of at least {DWELL_MIN_S:g} s)")
+    dwells: int = Field(
+        ge=0, description=f"looks in the recording (dwells of at least {DWELL_MIN_S:g} s)"
+    )
     steps: int = Field(ge=0, description="steps of the MAP plan")
     explained_share: Probability = Field(
         description=f"share of the fixations within {LOOK_RADIUS_M * 100:g} cm of the look "
         "of their MAP step"
     )
-    warning: str = Field(
-        "", description="why the recording may not show this task ('': it fits)"
-    )
+    warning: str = Field("", description="why the recording may not show this task ('': it fits)")
 
 
 class FixationsInfo(BaseModel):

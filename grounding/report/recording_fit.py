@@ -142,8 +142,7 @@ def recording_fit(grounding: Grounding) -> RecordingFit:
         problems.append(f"{dwells} dwells for a plan of {steps} steps")
     if share < MIN_EXPLAINED_SHARE:
         problems.append(
-            f"its looks explain {share:.0%} of the fixations "
-            f"(within {LOOK_RADIUS_M * 100:g} cm)"
+            f"its looks explain {share:.0%} of the fixations (within {LOOK_RADIUS_M * 100:g} cm)"
         )
     warning = "; ".join(problems) + ": the recording may not show this task" if problems else ""
     return RecordingFit(dwells=dwells, steps=steps, explained_share=share, warning=warning)

@@ -12,7 +12,7 @@ from support.paths import DOMAINS
 
 from glide_plan.jobs.ground_demo import ground
 from glide_plan.task.loading import load_task
-from grounding.report.fit import count_dwells, recording_fit
+from grounding.report.recording_fit import count_dwells, recording_fit
 from perception.geometry.table import CircleTable
 
 TOWER3 = DOMAINS / "tower" / "problems" / "tower-3.pddl"
