@@ -59,7 +59,7 @@ def main() -> None:
                         print(
                             f"{name:8} {rate:3d} Hz {demo.name} against {against:8} "
                             f"dwells {fit.dwells:3d} steps {fit.steps:3d} "
-                            f"explained {fit.explained_share:.2f} "
+                            f"explained {fit.explained_share:.2f} revisit {fit.revisit_m * 100:4.1f} cm "
                             f"{'WARN' if fit.warning else 'ok'}"
                         )
     print(f"false warnings on fitting demos: {fits[0]}/{fits[1]}")

@@ -169,6 +169,13 @@ class Fit(BaseModel):
         description=f"share of the fixations within {LOOK_RADIUS_M * 100:g} cm of the look "
         "of their MAP step"
     )
+    revisit_m: float | None = Field(
+        None,
+        ge=0.0,
+        le=MAX_COORD_M,
+        description="largest distance between consecutive looks of the MAP plan's steps "
+        "at one instance (m)",
+    )
     warning: str = Field("", description="why the recording may not show this task ('': it fits)")
 
 
@@ -350,6 +357,7 @@ def to_model(
             dwells=fit.dwells,
             steps=fit.steps,
             explained_share=fit.explained_share,
+            revisit_m=fit.revisit_m,
             warning=fit.warning,
         ),
     )

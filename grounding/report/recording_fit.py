@@ -9,7 +9,10 @@ can still have probability 1. Two figures the grounding already holds tell a mis
   than steps means the recording shows something else;
 * **explained share**: the share of the fixations that lie within the look radius of
   the instance their MAP step looks at; a recording of another task leaves many
-  fixations away from every step's instance.
+  fixations away from every step's instance;
+* **revisits**: the steps that look at one instance (the plan says they look at one
+  place: the building area of a tower, the bin a second object goes into) should
+  look at one place; the largest distance between consecutive looks at one instance.
 
 :func:`recording_fit` computes both and a one-line warning when either is out of the
 range simulated demonstrations of the task never leave (``benchmarks/recording_fit.py``
@@ -38,6 +41,9 @@ MIN_DWELLS_PER_STEP = 0.95
 MAX_DWELLS_PER_STEP = 1.8
 #: Warn when the explained share falls below this.
 MIN_EXPLAINED_SHARE = 0.7
+#: Warn when two consecutive looks at one instance lie farther apart than this (m): a
+#: tower seen at an angle moves the look a few centimetres per level, a bin spans less.
+MAX_REVISIT_M = 0.25
 
 
 @dataclass(frozen=True)
@@ -49,12 +55,15 @@ class RecordingFit:
         steps: steps of the MAP plan.
         explained_share: share of the fixations within :data:`LOOK_RADIUS_M` of the
             look of the step the MAP segmentation gives them (0..1).
+        revisit_m: largest distance between consecutive looks of the MAP plan's steps
+            at one instance (m; 0: no instance is looked at twice).
         warning: one line naming the figures out of range; ``""``: the recording fits.
     """
 
     dwells: int
     steps: int
     explained_share: float
+    revisit_m: float
     warning: str
 
 
@@ -124,6 +133,28 @@ def explained_share(grounding: Grounding, radius_m: float = LOOK_RADIUS_M) -> fl
     return float(np.mean(near_before | near_after))
 
 
+def largest_revisit_m(grounding: Grounding) -> float:
+    """The largest distance between consecutive looks at one instance (m).
+
+    A step's look is the (trimmed) mean of its item segment; steps whose MAP
+    instance is the same (one place by the plan) are taken in plan order.
+
+    Args:
+        grounding: a grounding (its step instances and segment summary).
+
+    Returns:
+        The distance in metres (0 when no instance is looked at by two steps).
+    """
+    looks = np.asarray(grounding.summary.mean_m, dtype=float)
+    last: dict[object, np.ndarray] = {}
+    largest = 0.0
+    for key, look in zip(grounding.step_keys, looks, strict=True):
+        if key in last:
+            largest = max(largest, float(np.hypot(*(look - last[key]))))
+        last[key] = look
+    return largest
+
+
 def recording_fit(grounding: Grounding) -> RecordingFit:
     """The recording's fit to the task: dwells, steps, explained share and a warning.
 
@@ -137,6 +168,7 @@ def recording_fit(grounding: Grounding) -> RecordingFit:
     dwells = count_dwells(program.t_s, program.table_xy_m)
     steps = len(grounding.plan)
     share = explained_share(grounding)
+    revisit_m = largest_revisit_m(grounding)
     problems = []
     if steps and not MIN_DWELLS_PER_STEP <= dwells / steps <= MAX_DWELLS_PER_STEP:
         problems.append(f"{dwells} dwells for a plan of {steps} steps")
@@ -144,5 +176,10 @@ def recording_fit(grounding: Grounding) -> RecordingFit:
         problems.append(
             f"its looks explain {share:.0%} of the fixations (within {LOOK_RADIUS_M * 100:g} cm)"
         )
+    if revisit_m > MAX_REVISIT_M:
+        problems.append(
+            f"two looks at one place lie {revisit_m * 100:.0f} cm apart "
+            f"(over {MAX_REVISIT_M * 100:g} cm)"
+        )
     warning = "; ".join(problems) + ": the recording may not show this task" if problems else ""
-    return RecordingFit(dwells=dwells, steps=steps, explained_share=share, warning=warning)
+    return RecordingFit(dwells, steps, share, revisit_m, warning)

@@ -12,7 +12,7 @@ from support.paths import DOMAINS
 
 from glide_plan.jobs.ground_demo import ground
 from glide_plan.task.loading import load_task
-from grounding.report.recording_fit import count_dwells, recording_fit
+from grounding.report.recording_fit import count_dwells, largest_revisit_m, recording_fit
 from perception.geometry.table import CircleTable
 
 TOWER3 = DOMAINS / "tower" / "problems" / "tower-3.pddl"
@@ -44,6 +44,7 @@ def test_a_fitting_demo_does_not_warn(tower5_demo: Path) -> None:
     assert fit.warning == ""
     assert fit.steps == 10 and 10 <= fit.dwells <= 18
     assert fit.explained_share > 0.7
+    assert 0.0 < fit.revisit_m < 0.25  # the tower's levels: a few cm apart
 
 
 def test_a_demo_of_another_task_warns_with_its_numbers(tower5_demo: Path) -> None:
@@ -52,6 +53,15 @@ def test_a_demo_of_another_task_warns_with_its_numbers(tower5_demo: Path) -> Non
     assert fit is not None and fit.steps == 6 and fit.dwells > 1.8 * 6
     assert fit.warning.startswith(f"{fit.dwells} dwells for a plan of 6 steps")
     assert fit.warning.endswith(": the recording may not show this task")
+    assert f"{fit.revisit_m * 100:.0f} cm apart" in fit.warning  # its 6 steps span 5 places
+
+
+def test_largest_revisit_is_between_looks_at_one_instance(tower5_demo: Path) -> None:
+    grounding = ground(load_task(None, TOWER5), tower5_demo, TABLE).grounding
+    looks = grounding.summary.mean_m
+    at_tower = [j for j, k in enumerate(grounding.step_keys) if k == grounding.step_keys[1]]
+    gaps = [float(np.hypot(*(looks[b] - looks[a]))) for a, b in zip(at_tower, at_tower[1:])]
+    assert len(at_tower) == 5 and largest_revisit_m(grounding) == pytest.approx(max(gaps))
 
 
 def test_glide_ground_warns_on_stderr_and_in_the_file(tower5_demo: Path, tmp_path: Path) -> None:
