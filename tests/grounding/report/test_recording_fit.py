@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 
@@ -60,7 +61,7 @@ def test_largest_revisit_is_between_looks_at_one_instance(tower5_demo: Path) -> 
     grounding = ground(load_task(None, TOWER5), tower5_demo, TABLE).grounding
     looks = grounding.summary.mean_m
     at_tower = [j for j, k in enumerate(grounding.step_keys) if k == grounding.step_keys[1]]
-    gaps = [float(np.hypot(*(looks[b] - looks[a]))) for a, b in zip(at_tower, at_tower[1:])]
+    gaps = [float(np.hypot(*(looks[b] - looks[a]))) for a, b in itertools.pairwise(at_tower)]
     assert len(at_tower) == 5 and largest_revisit_m(grounding) == pytest.approx(max(gaps))
 
 
