@@ -54,7 +54,9 @@ def test_a_demo_of_another_task_warns_with_its_numbers(tower5_demo: Path) -> Non
     assert fit is not None and fit.steps == 6 and fit.dwells > 1.8 * 6
     assert fit.warning.startswith(f"{fit.dwells} dwells for a plan of 6 steps")
     assert fit.warning.endswith(": the recording may not show this task")
-    assert f"{fit.revisit_m * 100:.0f} cm apart" in fit.warning  # its 6 steps span 5 places
+    # tower-3's building-area steps bound to looks at different places of tower-5's demo
+    assert fit.revisit_m is not None and fit.revisit_m > 0.25
+    assert f"{fit.revisit_m * 100:.0f} cm apart (over 25 cm)" in fit.warning
 
 
 def test_largest_revisit_is_between_looks_at_one_instance(tower5_demo: Path) -> None:
