@@ -93,16 +93,20 @@ def count_dwells(
     n = t_s.shape[0]
     if n == 0:
         return 0
-    steps_m = np.hypot(*np.diff(table_xy_m, axis=0).T) if n > 1 else np.zeros(0)
-    runs = np.split(np.arange(n), np.flatnonzero(steps_m >= step_m) + 1)
-    dwells: list[tuple[int, int, np.ndarray]] = []  # first, last index, median of last run
-    for run in runs:
-        median = np.median(table_xy_m[run], axis=0)
-        if dwells and np.hypot(*(dwells[-1][2] - median)) < merge_m:
-            dwells[-1] = (dwells[-1][0], int(run[-1]), median)
-        else:
-            dwells.append((int(run[0]), int(run[-1]), median))
-    return sum(1 for a, b, _ in dwells if t_s[b] - t_s[a] >= min_s)
+    steps_m = np.hypot(*np.diff(table_xy_m, axis=0).T)
+    new_run = np.concatenate([[True], steps_m >= step_m])
+    run_id = np.cumsum(new_run) - 1
+    starts = np.flatnonzero(new_run)
+    sizes = np.diff(np.append(starts, n))
+    medians = np.empty((starts.shape[0], 2))
+    for axis in (0, 1):  # the median of each run: sorted within runs, its middle value(s)
+        ordered = table_xy_m[np.lexsort((table_xy_m[:, axis], run_id)), axis]
+        medians[:, axis] = 0.5 * (ordered[starts + (sizes - 1) // 2] + ordered[starts + sizes // 2])
+    # a run starts a new dwell unless its median is within merge_m of the previous run's
+    new_dwell = np.concatenate([[True], np.hypot(*np.diff(medians, axis=0).T) >= merge_m])
+    first = starts[new_dwell]
+    last = np.append(first[1:], n) - 1
+    return int(np.count_nonzero(t_s[last] - t_s[first] >= min_s))
 
 
 def explained_share(grounding: Grounding, radius_m: float = LOOK_RADIUS_M) -> float:
