@@ -176,6 +176,12 @@ class Fit(BaseModel):
         description="largest distance between consecutive looks of the MAP plan's steps "
         "at one instance (m)",
     )
+    closest_steps_m: float | None = Field(
+        None,
+        ge=0.0,
+        description="smallest distance between the looks of consecutive steps at "
+        "different instances (m; null: no such steps)",
+    )
     warning: str = Field("", description="why the recording may not show this task ('': it fits)")
 
 
@@ -358,6 +364,7 @@ def to_model(
             steps=fit.steps,
             explained_share=fit.explained_share,
             revisit_m=fit.revisit_m,
+            closest_steps_m=fit.split_m if math.isfinite(fit.split_m) else None,
             warning=fit.warning,
         ),
     )

@@ -12,7 +12,10 @@ can still have probability 1. Two figures the grounding already holds tell a mis
   fixations away from every step's instance;
 * **revisits**: the steps that look at one instance (the plan says they look at one
   place: the building area of a tower, the bin a second object goes into) should
-  look at one place; the largest distance between consecutive looks at one instance.
+  look at one place; the largest distance between consecutive looks at one instance;
+* **split looks**: consecutive steps at different instances look at different
+  places; two such looks closer than a dwell's extent (:data:`DWELL_MERGE_M`) are one
+  look the plan splits into two steps.
 
 :func:`recording_fit` computes both and a one-line warning when either is out of the
 range simulated demonstrations of the task never leave (``benchmarks/recording_fit.py``
@@ -21,6 +24,7 @@ measures it).
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,6 +61,9 @@ class RecordingFit:
             look of the step the MAP segmentation gives them (0..1).
         revisit_m: largest distance between consecutive looks of the MAP plan's steps
             at one instance (m; 0: no instance is looked at twice).
+        split_step: the first of the two consecutive steps at different instances
+            whose looks lie closest (``-1``: a plan of one step).
+        split_m: the distance between those two looks (m; ``inf``: none).
         warning: one line naming the figures out of range; ``""``: the recording fits.
     """
 
@@ -64,6 +71,8 @@ class RecordingFit:
     steps: int
     explained_share: float
     revisit_m: float
+    split_step: int
+    split_m: float
     warning: str
 
 
@@ -159,6 +168,27 @@ def largest_revisit_m(grounding: Grounding) -> float:
     return largest
 
 
+def closest_steps(grounding: Grounding) -> tuple[int, float]:
+    """The consecutive steps at different instances whose looks lie closest.
+
+    Args:
+        grounding: a grounding (its step instances and segment summary).
+
+    Returns:
+        ``(j, distance_m)``: steps ``j`` and ``j + 1`` (0-based), their looks'
+        distance in metres; ``(-1, inf)`` when no two consecutive steps look at
+        different instances.
+    """
+    looks = np.asarray(grounding.summary.mean_m, dtype=float)
+    keys = grounding.step_keys
+    gaps = np.hypot(*np.diff(looks, axis=0).T) if len(keys) > 1 else np.zeros(0)
+    gaps = np.where([a != b for a, b in itertools.pairwise(keys)], gaps, np.inf)
+    if gaps.size == 0 or not np.isfinite(gaps.min()):
+        return -1, float("inf")
+    j = int(np.argmin(gaps))
+    return j, float(gaps[j])
+
+
 def recording_fit(grounding: Grounding) -> RecordingFit:
     """The recording's fit to the task: dwells, steps, explained share and a warning.
 
@@ -173,6 +203,7 @@ def recording_fit(grounding: Grounding) -> RecordingFit:
     steps = len(grounding.plan)
     share = explained_share(grounding)
     revisit_m = largest_revisit_m(grounding)
+    split_step, split_m = closest_steps(grounding)
     problems = []
     if steps and not MIN_DWELLS_PER_STEP <= dwells / steps <= MAX_DWELLS_PER_STEP:
         problems.append(f"{dwells} dwells for a plan of {steps} steps")
@@ -185,5 +216,10 @@ def recording_fit(grounding: Grounding) -> RecordingFit:
             f"two looks at one place lie {revisit_m * 100:.0f} cm apart "
             f"(over {MAX_REVISIT_M * 100:g} cm)"
         )
+    if split_m < DWELL_MERGE_M:
+        problems.append(
+            f"steps {split_step + 1} and {split_step + 2} look at places "
+            f"{split_m * 100:.1f} cm apart (one look; under {DWELL_MERGE_M * 100:g} cm)"
+        )
     warning = "; ".join(problems) + ": the recording may not show this task" if problems else ""
-    return RecordingFit(dwells, steps, share, revisit_m, warning)
+    return RecordingFit(dwells, steps, share, revisit_m, split_step, split_m, warning)

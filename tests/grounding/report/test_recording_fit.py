@@ -9,11 +9,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 from support.cli import run_glide
-from support.paths import DOMAINS
+from support.paths import DOMAINS, ROOT
 
 from glide_plan.jobs.ground_demo import ground
 from glide_plan.task.loading import load_task
-from grounding.report.recording_fit import count_dwells, largest_revisit_m, recording_fit
+from grounding.report.recording_fit import (
+    closest_steps,
+    count_dwells,
+    largest_revisit_m,
+    recording_fit,
+)
 from perception.geometry.table import CircleTable
 
 TOWER3 = DOMAINS / "tower" / "problems" / "tower-3.pddl"
@@ -79,3 +84,29 @@ def test_glide_ground_warns_on_stderr_and_in_the_file(tower5_demo: Path, tmp_pat
     fits = run_glide("ground", tower5_demo, "-p", TOWER5, "--table-radius", "0.6", "--out", out)
     assert fits.returncode == 0 and "warning" not in fits.stderr, fits.stderr
     assert json.loads(out.read_text())["fit"]["warning"] == ""
+
+
+def test_the_marker_mapper_recording_does_not_fit_tower_3(tmp_path: Path) -> None:
+    """The Marker Mapper test recording (another scene) has one look per step, but the
+    tower-3 plan must split one of its looks into a pick and a place."""
+    source = ROOT / "tests" / "data" / "recordings" / "neon-surface"
+    imported = run_glide(
+        "import", "neon-surface", source, "--out", tmp_path / "d", "--surface-size", "0.6,0.4"
+    )
+    assert imported.returncode == 0, imported.stderr
+    table = ("--table-rect", "0,0,0.6,0.4")
+    out = tmp_path / "g.json"
+    run = run_glide("ground", tmp_path / "d" / "fixations.csv", "-p", TOWER3, *table, "--out", out)
+    assert run.returncode == 0, run.stderr
+    fit = json.loads(out.read_text())["fit"]
+    assert fit["closest_steps_m"] < 0.03
+    line = f"steps 1 and 2 look at places {fit['closest_steps_m'] * 100:.1f} cm apart"
+    assert f"warning: {line} (one look; under 3 cm)" in run.stderr
+
+
+def test_closest_steps_skip_steps_at_one_instance(tower5_demo: Path) -> None:
+    grounding = ground(load_task(None, TOWER5), tower5_demo, TABLE).grounding
+    j, gap_m = closest_steps(grounding)
+    keys, looks = grounding.step_keys, grounding.summary.mean_m
+    assert keys[j] != keys[j + 1]
+    assert gap_m == pytest.approx(float(np.hypot(*(looks[j + 1] - looks[j])))) and gap_m > 0.03
