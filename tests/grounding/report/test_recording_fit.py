@@ -86,6 +86,7 @@ def test_glide_ground_warns_on_stderr_and_in_the_file(tower5_demo: Path, tmp_pat
     assert json.loads(out.read_text())["fit"]["warning"] == ""
 
 
+@pytest.mark.slow  # the import takes about 2 s
 def test_the_marker_mapper_recording_does_not_fit_tower_3(tmp_path: Path) -> None:
     """The Marker Mapper test recording (another scene) has one look per step, but the
     tower-3 plan must split one of its looks into a pick and a place."""
