@@ -5,7 +5,7 @@ Run: ``python benchmarks/bench_recording_fit.py`` (``--seeds N``, default 5).
 Simulates demos (``glide simulate``, with up to 2 glances per pick, at 60 and 200 Hz)
 of tower-3, tower-5 and sort-6, grounds every demo against every one of those tasks
 (:func:`glide_plan.jobs.ground_demo.ground`, the exact method) and prints, per pair,
-the dwells, steps, explained share and whether
+the dwells, steps, explained share, largest revisit, closest steps and whether
 :func:`grounding.report.recording_fit.recording_fit` warned. Summary: the false warning rate (demo of the task it is grounded against) and
 the hit rate (demo of another task).
 """
@@ -60,6 +60,7 @@ def main() -> None:
                             f"{name:8} {rate:3d} Hz {demo.name} against {against:8} "
                             f"dwells {fit.dwells:3d} steps {fit.steps:3d} "
                             f"explained {fit.explained_share:.2f} revisit {fit.revisit_m * 100:4.1f} cm "
+                            f"closest {fit.split_m * 100:4.1f} cm "
                             f"{'WARN' if fit.warning else 'ok'}"
                         )
     print(f"false warnings on fitting demos: {fits[0]}/{fits[1]}")
