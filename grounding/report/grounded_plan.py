@@ -17,7 +17,6 @@ from pydantic import BaseModel, Field, model_validator
 from grounding.demos.demo_folder import resolve
 from grounding.model.instances import key_name
 from grounding.posterior.grounding_result import Grounding
-from grounding.report.recording_fit import DWELL_MIN_S, LOOK_RADIUS_M, recording_fit
 from perception.geometry.shapes import ObjectShape
 from perception.geometry.table import CircleTable
 from perception.io.files import read_json_model
@@ -156,35 +155,6 @@ class Posterior(BaseModel):
     )
 
 
-class Fit(BaseModel):
-    """Whether the recording fits the task (:mod:`grounding.report.recording_fit`)."""
-
-    model_config = FILE_MODEL
-
-    dwells: int = Field(
-        ge=0, description=f"looks in the recording (dwells of at least {DWELL_MIN_S:g} s)"
-    )
-    steps: int = Field(ge=0, description="steps of the MAP plan")
-    explained_share: Probability = Field(
-        description=f"share of the fixations within {LOOK_RADIUS_M * 100:g} cm of the look "
-        "of their MAP step"
-    )
-    revisit_m: float | None = Field(
-        None,
-        ge=0.0,
-        le=MAX_COORD_M,
-        description="largest distance between consecutive looks of the MAP plan's steps "
-        "at one instance (m)",
-    )
-    closest_steps_m: float | None = Field(
-        None,
-        ge=0.0,
-        description="smallest distance between the looks of consecutive steps at "
-        "different instances (m; null: no such steps)",
-    )
-    warning: str = Field("", description="why the recording may not show this task ('': it fits)")
-
-
 class FixationsInfo(BaseModel):
     """Which fixations were used."""
 
@@ -245,12 +215,6 @@ class GroundedPlan(BaseModel):
     plan: Plan
     instances: dict[str, Instance]
     posterior: Posterior
-    fit: Fit | None = Field(
-        None,
-        description="dwells against steps and the share of fixations the plan's looks "
-        "explain, with a warning when the recording may not show this task (null: files "
-        "written before it was recorded)",
-    )
 
     @model_validator(mode="after")
     def _steps_name_instances(self) -> GroundedPlan:
@@ -319,7 +283,6 @@ def to_model(
         table_info["radius_m"] = table.radius_m
     else:
         table_info["rect_m"] = list(table.bounds_m)
-    fit = recording_fit(grounding)
     top = [
         RankedPlan(probability=float(math.exp(p.log_prob)), steps=[str(s) for s in p.steps])
         for p in grounding.top
@@ -358,14 +321,6 @@ def to_model(
             interchangeable=grounding.details.get("interchangeable"),
             beam=grounding.details.get("beam"),
             approximate=bool(grounding.details.get("pruned", False)),
-        ),
-        fit=Fit(
-            dwells=fit.dwells,
-            steps=fit.steps,
-            explained_share=fit.explained_share,
-            revisit_m=fit.revisit_m,
-            closest_steps_m=fit.split_m if math.isfinite(fit.split_m) else None,
-            warning=fit.warning,
         ),
     )
 

@@ -165,8 +165,6 @@ def ground(
     )
     if post.map_ties is not None and post.map_ties > 1:
         typer.echo(ties_sentence(post, appearance is not None), err=True)
-    if result.model.fit is not None and result.model.fit.warning:
-        typer.echo(f"warning: {result.model.fit.warning}", err=True)
 
 
 def ties_sentence(post: Any, with_appearance: bool) -> str:
