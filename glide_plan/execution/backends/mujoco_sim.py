@@ -13,12 +13,10 @@ from __future__ import annotations
 import logging
 import time
 
-from glide_plan.errors import ExecutorError
 from glide_plan.execution.backends import ExecutionReport
 from glide_plan.execution.backends.mujoco_skills import pick, place
 from glide_plan.execution.backends.mujoco_world import CAMERA_HEIGHT_M, COLOURS, World
-from glide_plan.execution.backends.run_loop import Skills, run
-from glide_plan.execution.reach import check_targets
+from glide_plan.execution.backends.run_loop import Skills, check_scene, run
 from glide_plan.execution.targets import TargetPlan
 from grounding.demos.demo_folder import Scene
 
@@ -55,22 +53,7 @@ def execute(
             the simulator cannot draw, a target out of reach, an object wider than
             the gripper opens, mujoco missing, or no offscreen rendering with ``refine``.
     """
-    if scene is None:
-        raise ExecutorError("the mujoco backend needs --scene (the objects on the table)")
-    missing = sorted({t.object for t in plan.targets} - set(scene.objects))
-    if missing:
-        raise ExecutorError(
-            f"scene does not match the plan: no object '{missing[0]}' "
-            f"(scene has: {', '.join(sorted(scene.objects)) or 'nothing'})"
-        )
-    unknown = {n: o.colour for n, o in scene.objects.items() if o.colour not in (None, *COLOURS)}
-    if unknown:
-        name, colour = sorted(unknown.items())[0]
-        raise ExecutorError(
-            f"scene object '{name}' has colour '{colour}', which the simulator cannot draw "
-            f"(it knows {', '.join(COLOURS)}; leave it out for grey)"
-        )
-    check_targets(plan, scene)
+    scene = check_scene(plan, scene, SKILLS.backend, COLOURS)
     start_wall = time.perf_counter()
     sim = World(plan, scene)
     try:

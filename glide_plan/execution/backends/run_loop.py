@@ -17,12 +17,13 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from glide_plan.errors import ExecutorError
 from glide_plan.execution.backends import ExecutionReport, StepOutcome
 from glide_plan.execution.backends.pybullet_world import (
     GRASP_ABOVE_CENTRE_M,
@@ -38,7 +39,9 @@ from glide_plan.execution.backends.verify import (
     verify_pick,
     verify_place,
 )
+from glide_plan.execution.reach import check_targets
 from glide_plan.execution.targets import TargetPlan
+from grounding.demos.demo_folder import Scene
 from perception.appearance.crops import Appearance, appearance_of, associate, detect, object_blobs
 from perception.geometry.shapes import ObjectShape
 
@@ -65,6 +68,37 @@ class Skills:
     camera_height_m: float
     settle_after_place: float
     settle_at_end: float
+
+
+def check_scene(
+    plan: TargetPlan, scene: Scene | None, backend: str, colours: Collection[str]
+) -> Scene:
+    """The scene, checked before anything moves.
+
+    It must hold the plan's objects in colours the simulator draws, and every target
+    must be within reach and grasp.
+
+    Raises:
+        ExecutorError: no scene, an object of the plan missing from it, a colour the
+            simulator cannot draw, a target out of reach or too wide to grasp.
+    """
+    if scene is None:
+        raise ExecutorError(f"the {backend} backend needs --scene (the objects on the table)")
+    missing = sorted({t.object for t in plan.targets} - set(scene.objects))
+    if missing:
+        raise ExecutorError(
+            f"scene does not match the plan: no object '{missing[0]}' "
+            f"(scene has: {', '.join(sorted(scene.objects)) or 'nothing'})"
+        )
+    unknown = {n: o.colour for n, o in scene.objects.items() if o.colour not in (None, *colours)}
+    if unknown:
+        name, colour = sorted(unknown.items())[0]
+        raise ExecutorError(
+            f"scene object '{name}' has colour '{colour}', which the simulator cannot draw "
+            f"(it knows {', '.join(colours)}; leave it out for grey)"
+        )
+    check_targets(plan, scene)
+    return scene
 
 
 def _body_near(sim: Any, xyz: np.ndarray, exclude: set[str]) -> str | None:
