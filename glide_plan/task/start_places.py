@@ -22,7 +22,7 @@ from collections.abc import Iterator
 
 from glide_plan.pddl.operators import StripsTask
 from grounding.demos.simulator import StartPlace
-from grounding.model.plan_protocol import PlanSet
+from grounding.model.plan_protocol import PlanSet, edge_steps
 
 
 def _bits(mask: int) -> Iterator[int]:
@@ -109,20 +109,11 @@ def fixed_locations(plan_set: PlanSet) -> list[str]:
     """
     looked: set[str] = set()
     moved: set[str] = set()
-    seen = {plan_set.root}
-    frontier = [plan_set.root]
-    while frontier:
-        nxt = []
-        for node in frontier:
-            for step, child in plan_set.successors(node):
-                if step.looks_at == "location" and step.location:
-                    looked.add(step.location)
-                if step.source:
-                    looked.add(step.source)
-                if step.moves:
-                    moved.add(step.object)
-                if child not in seen:
-                    seen.add(child)
-                    nxt.append(child)
-        frontier = nxt
+    for step in edge_steps(plan_set):
+        if step.looks_at == "location" and step.location:
+            looked.add(step.location)
+        if step.source:
+            looked.add(step.source)
+        if step.moves:
+            moved.add(step.object)
     return sorted(looked - moved)

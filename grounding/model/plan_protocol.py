@@ -6,7 +6,7 @@ relies on this protocol, so the arrows between packages run one way.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal, Protocol
 
@@ -88,6 +88,21 @@ class PlanSet(Protocol):
     def sample(self, rng: np.random.Generator) -> list[Step]:
         """One plan drawn uniformly from the plan set."""
         ...
+
+
+def edge_steps(plan_set: PlanSet) -> Iterator[Step]:
+    """The step of every edge of ``plan_set``, each edge once (breadth-first from the root)."""
+    seen = {plan_set.root}
+    frontier = [plan_set.root]
+    while frontier:
+        nxt = []
+        for node in frontier:
+            for step, child in plan_set.successors(node):
+                yield step
+                if child not in seen:
+                    seen.add(child)
+                    nxt.append(child)
+        frontier = nxt
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from grounding.model.instances import SegmentSummary
-from grounding.model.plan_protocol import PlanSet
+from grounding.model.plan_protocol import PlanSet, edge_steps
 from grounding.posterior.plan_posterior import GroupEvidence
 from perception.errors import InputFileError, OptionError
 from perception.io.json_toml import load_toml
@@ -177,21 +177,12 @@ def plan_set_symbols(plan_set: PlanSet) -> tuple[set[str], set[str]]:
     """
     looked: set[str] = set()
     moved: set[str] = set()
-    seen = {plan_set.root}
-    frontier = [plan_set.root]
-    while frontier:
-        nxt = []
-        for node in frontier:
-            for step, child in plan_set.successors(node):
-                looked.add(step.item)
-                if step.source:
-                    looked.add(step.source)
-                if step.moves:
-                    moved.add(step.object)
-                if child not in seen:
-                    seen.add(child)
-                    nxt.append(child)
-        frontier = nxt
+    for step in edge_steps(plan_set):
+        looked.add(step.item)
+        if step.source:
+            looked.add(step.source)
+        if step.moves:
+            moved.add(step.object)
     return looked, moved
 
 
