@@ -56,12 +56,15 @@ class ImuSamples:
             second (right-handed about each axis).
         camera_from_imu: rotation taking IMU-axis vectors to scene-camera axes, ``(3, 3)``.
         source: the file read.
+        sensor: what measured the rates: ``"gyroscope"`` (the glasses' IMU) or
+            :data:`perception.fixations.scene_flow.OPTIC_FLOW_SENSOR` (the scene video).
     """
 
     t_s: np.ndarray
     gyro_deg_s: np.ndarray
     camera_from_imu: np.ndarray
     source: str
+    sensor: str = "gyroscope"
 
     def __post_init__(self) -> None:
         if self.gyro_deg_s.shape != (self.t_s.shape[0], 3):

@@ -28,6 +28,7 @@ from perception.fixations.detection import (
     events_from_intervals,
 )
 from perception.fixations.head_motion import detect_ivat, parameters_for
+from perception.fixations.scene_flow import OPTIC_FLOW_SENSOR
 from perception.recordings.recording import (
     DetectorModel,
     Recording,
@@ -37,8 +38,10 @@ from perception.recordings.recording import (
 
 logger = logging.getLogger(__name__)
 
-FixationMethod = Literal["idt", "ivt", "vendor", "vendor-like", "none"]
-FIXATION_METHODS: tuple[FixationMethod, ...] = ("idt", "ivt", "vendor", "vendor-like", "none")
+FixationMethod = Literal["idt", "ivt", "vendor", "vendor-like", "vendor-like-flow", "none"]
+FIXATION_METHODS: tuple[FixationMethod, ...] = (
+    "idt", "ivt", "vendor", "vendor-like", "vendor-like-flow", "none",
+)  # fmt: skip
 
 #: I-DT as in Pupil Player (its defaults).
 IDT_PARAMETERS: dict[str, float] = {
@@ -84,14 +87,18 @@ def detect_fixations(
 
     Args:
         recording: the samples.
-        method: ``idt``, ``ivt``, ``vendor``, ``vendor-like`` or ``none``.
+        method: ``idt``, ``ivt``, ``vendor``, ``vendor-like``, ``vendor-like-flow`` or
+            ``none``. ``vendor-like-flow`` is ``vendor-like`` with the head's rotation
+            from the scene video: the recording's ``imu`` must hold it
+            (:func:`perception.gaze3d.video_head_motion.with_video_head_rotation`).
 
     Returns:
         The events (None for ``none``) and the detector's description.
 
     Raises:
-        OptionError: an unknown method, ``vendor`` for an export without fixations, or
-            ``vendor-like`` for Neon / Invisible gaze already on a surface.
+        OptionError: an unknown method, ``vendor`` for an export without fixations,
+            ``vendor-like`` for Neon / Invisible gaze already on a surface, or
+            ``vendor-like-flow`` without the video's rotation.
     """
     if method not in FIXATION_METHODS:
         raise OptionError(
@@ -101,11 +108,20 @@ def detect_fixations(
     params: dict[str, float | str]
     if method == "none":
         return None, DetectorModel(name="none", parameters={}, n_fixations=None)
-    if method == "vendor-like":
+    if method == "vendor-like-flow" and (
+        recording.imu is None or recording.imu.sensor != OPTIC_FLOW_SENSOR
+    ):
+        raise OptionError(
+            "{param} vendor-like-flow needs the head's rotation measured in the scene video "
+            "(perception.gaze3d.video_head_motion.with_video_head_rotation)",
+            parameter="fixations",
+        )
+    if method in ("vendor-like", "vendor-like-flow"):
+        asked = method
         method, ivat = _vendor_like(recording)
         if ivat is not None:
             return ivat, DetectorModel(
-                name="vendor-like", parameters=_ivat_parameters(recording), n_fixations=len(ivat)
+                name=asked, parameters=_ivat_parameters(recording), n_fixations=len(ivat)
             )
     rays = recording.gaze_rays()
     angles = (
@@ -178,6 +194,10 @@ def _ivat_parameters(recording: Recording) -> dict[str, float | str]:
     }
     if recording.imu is None:
         params["head_motion"] = "not compensated: the recording has no IMU"
+    elif recording.imu.sensor == OPTIC_FLOW_SENSOR:
+        params["head_motion"] = "scene video optic flow, a camera rotation per frame pair"
+        params["flow_source"] = recording.imu.source
+        params["flow_rate_hz"] = round(recording.imu.rate_hz, 3)
     else:
         params["head_motion"] = "IMU gyroscope, documented IMU-to-scene-camera rotation"
         params["imu_source"] = recording.imu.source
@@ -197,7 +217,8 @@ def import_recording(
     Args:
         recording: what a vendor reader returned.
         out_dir: the demo folder (replaced as a unit if it is an earlier import).
-        fixations: ``idt``, ``ivt``, ``vendor``, ``vendor-like`` or ``none``.
+        fixations: ``idt``, ``ivt``, ``vendor``, ``vendor-like``, ``vendor-like-flow``
+            or ``none`` (see :func:`detect_fixations`).
         surface: the surface placement, recorded in ``recording.json`` (surface imports).
         viewing_distance_m: for gaze on the table, the eye's distance from it, used for
             the detectors' angles (metres).

@@ -307,7 +307,7 @@ class DetectorModel(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid")
 
-    name: Literal["idt", "ivt", "vendor", "vendor-like", "none"]
+    name: Literal["idt", "ivt", "vendor", "vendor-like", "vendor-like-flow", "none"]
     parameters: dict[str, float | str]
     n_fixations: int | None
 

@@ -2,9 +2,9 @@
 
 Each command parses its options, reads the recording with its vendor's reader and
 calls :func:`perception.recordings.import_demo.import_recording`, which detects fixations
-(``--fixations idt|ivt|vendor|vendor-like|none``) and writes the demo folder ``--out DEMO_DIR``
-(``fixations.csv`` on the table for surface exports, ``gaze_camera.csv`` in the scene
-camera otherwise, and ``recording.json``).
+(``--fixations idt|ivt|vendor|vendor-like|vendor-like-flow|none``) and writes the demo
+folder ``--out DEMO_DIR`` (``fixations.csv`` on the table for surface exports,
+``gaze_camera.csv`` in the scene camera otherwise, and ``recording.json``).
 
 Commands:
 
@@ -19,11 +19,14 @@ Commands:
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from glide_plan.cli.support import command_app, progress_bar, reports_errors
+
+if TYPE_CHECKING:
+    from perception.recordings.recording import Recording
 
 SrcArg = Annotated[Path, typer.Argument(help="The export or recording folder (or file).")]
 OutOpt = Annotated[Path, typer.Option("--out", help="Demo folder to write (replaced as a unit).")]
@@ -34,7 +37,8 @@ FixationsOpt = Annotated[
         help="Fixation detector: idt (Pupil Player's I-DT), ivt (Tobii's I-VT), vendor "
         "(the export's own fixations), vendor-like (the device software's algorithm: for "
         "Neon / Invisible Pupil Labs' velocity threshold, head motion compensated from "
-        "the IMU) or none (every sample).",
+        "the IMU), vendor-like-flow (the same, head motion from the scene video's optic "
+        "flow: Pupil Cloud exports) or none (every sample).",
     ),
 ]
 SurfaceFixationsOpt = Annotated[
@@ -53,7 +57,8 @@ SceneFixationsOpt = Annotated[
         help="Fixation detector: idt (Pupil Player's I-DT), ivt (Tobii's I-VT), vendor "
         "(the export's own fixations), vendor-like (the device software's algorithm: for "
         "Neon / Invisible Pupil Labs' velocity threshold, head motion compensated from "
-        "the IMU) or none (every sample). Default: idt (ivt for "
+        "the IMU), vendor-like-flow (the same, head motion from the scene video's optic "
+        "flow: Pupil Cloud exports) or none (every sample). Default: idt (ivt for "
         "tobii); with --markers none, so fixations.csv holds every sample on the table "
         "(grounding models the sample stream, as for surface imports).",
     ),
@@ -133,6 +138,16 @@ def _report(result: object) -> None:
     )
 
 
+def _with_flow(rec: Recording, src: Path, fixations: str | None) -> Recording:
+    """``--fixations vendor-like-flow``: the recording with its scene video's head rotation."""
+    if fixations != "vendor-like-flow":
+        return rec
+    from perception.gaze3d.video_head_motion import with_video_head_rotation
+
+    with progress_bar("optic flow of the scene video") as progress:
+        return with_video_head_rotation(rec, src, progress=progress)
+
+
 def _scene_import(
     rec: object,
     src: Path,
@@ -151,14 +166,16 @@ def _scene_import(
     ``detector``: the fixation detector without ``--markers`` when none is asked for
     (with markers, ``fixations.csv`` holds every placed sample unless one is).
     """
+    from perception.recordings.recording import Recording
+
+    assert isinstance(rec, Recording)
+    rec = _with_flow(rec, src, fixations)
     if markers is not None:
         args = (max_gap_frames, max_reproj_px, poses, figure, tracking)
         _on_table(rec, src, out, markers, fixations or "none", *args)
         return
     from perception.recordings.import_demo import import_recording
-    from perception.recordings.recording import Recording
 
-    assert isinstance(rec, Recording)
     _report(import_recording(rec, out, fixations or detector))
 
 
@@ -288,7 +305,8 @@ def register(import_app: typer.Typer) -> None:
         from perception.recordings.import_demo import import_recording
         from perception.recordings.neon import read_neon_native
 
-        _report(import_recording(read_neon_native(src), out, fixations))
+        rec = _with_flow(read_neon_native(src), src, fixations)
+        _report(import_recording(rec, out, fixations))
 
     @import_app.command("pupil-player")
     @reports_errors
