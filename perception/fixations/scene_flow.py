@@ -60,13 +60,13 @@ class FlowOptions:
     """
 
     width_px: int = 320
-    max_features: int = 300
+    max_features: int = 150
     min_inliers: int = 12
     max_residual_deg: float = 0.6
     max_back_error_px: float = 1.0
     ransac_iterations: int = 40
-    lk_window_px: int = 21
-    lk_levels: int = 3
+    lk_window_px: int = 15
+    lk_levels: int = 2
 
 
 @dataclass(frozen=True)
