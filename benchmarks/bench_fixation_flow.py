@@ -21,9 +21,16 @@ renders and the ratio of each detector's medians to the baseline's. Target (the
 vendor's own agreement asked of a video-compensated detector): F1 >= 0.9 and kappa >=
 0.8 against the truth.
 
+First, the one real recording with a scene video found with a permissive licence
+(``tests/data/recordings/neon-cloud-video``: a real Neon recording, 4.7 s, its video
+re-encoded at 400x300, its gyroscope kept; no vendor fixations): the flow's rate
+against the recording's gyroscope per frame pair, and ``vendor-like-flow`` and
+``vendor-like`` without the gyroscope against ``vendor-like`` with it.
+
 Run: ``python benchmarks/bench_fixation_flow.py`` (``--seeds 1 2 3``, ``--seconds 15``,
-``--noise 0.1 0.3``, ``--peak 20 100``, ``--size 1600x1200``, ``--keep DIR``). About
-2 minutes per render on one core.
+``--noise 0.1 0.3``, ``--peak 20 100``, ``--size 1600x1200``, ``--keep DIR``;
+``--real-only``: the real recording only, a few seconds). About 2-5 minutes per render
+on one core.
 """
 
 from __future__ import annotations
@@ -51,7 +58,10 @@ from common import table  # noqa: E402
 
 from perception.fixations.agreement import agreement  # noqa: E402
 from perception.gaze3d.video_head_motion import recording_scene_flow  # noqa: E402
+from perception.recordings.import_demo import detect_fixations  # noqa: E402
 from perception.recordings.neon import read_cloud_timeseries  # noqa: E402
+
+REAL = ROOT / "tests" / "data" / "recordings" / "neon-cloud-video"
 
 DETECTORS = ("vendor-like-flow", "vendor-like, IMU", "vendor-like, no IMU")
 
@@ -131,6 +141,43 @@ def flow_errors(
     )
 
 
+def real_recording() -> None:
+    """The real Neon recording with its scene video: flow against its own gyroscope."""
+    rec = read_cloud_timeseries(REAL)
+    assert rec.imu is not None
+    flow = recording_scene_flow(rec, REAL)
+    ok = flow.measured & rec.imu.covered(flow.t_s)
+    gyro = np.degrees(rec.imu.camera_rate_rad_s(flow.t_s))
+    err = np.linalg.norm(flow.rate_deg_s[ok] - gyro[ok], axis=1)
+    speed = np.linalg.norm(gyro[ok], axis=1)
+    print(f"{REAL.name} (a real Neon recording, 400x300 re-encoded scene video, "
+          f"{flow.t_s.shape[0] + 1} frames, {len(rec)} gaze samples): rotation in "
+          f"{flow.measured.mean():.1%} of the frame pairs; against the recording's gyroscope "
+          f"(head speed median {np.median(speed):.1f}, p95 {np.percentile(speed, 95):.1f} "
+          f"deg/s) the flow's rate is off by a median {np.median(err):.2f} deg/s, p95 "
+          f"{np.percentile(err, 95):.2f} deg/s")  # fmt: skip
+    from dataclasses import replace
+
+    found = {
+        "vendor-like-flow": detect_fixations(replace(rec, imu=flow.head_rotation()),
+                                             "vendor-like-flow")[0],
+        "vendor-like, IMU": detect_fixations(rec, "vendor-like")[0],
+        "vendor-like, no IMU": detect_fixations(replace(rec, imu=None), "vendor-like")[0],
+    }  # fmt: skip
+    ref = found["vendor-like, IMU"]
+    assert ref is not None
+    rows = []
+    for det in ("vendor-like-flow", "vendor-like, no IMU"):
+        ev = found[det]
+        assert ev is not None
+        a = agreement(rec.t_s, ev.start_t_s, ev.end_t_s, ref.start_t_s, ref.end_t_s)
+        rows.append([det, f"{a.n_detected}", f"{a.n_reference}", f"{a.n_matched}",
+                     f"{a.f1:.3f}", f"{a.kappa:.3f}"])  # fmt: skip
+    print("Its fixations against vendor-like with its gyroscope (it has no vendor fixations):")
+    print(table(rows, ["detector", "detected", "vendor-like, IMU", "matched", "F1@0.5",
+                       "kappa"]))  # fmt: skip
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, nargs="*", default=[1, 2])
@@ -139,7 +186,14 @@ def main() -> None:
     parser.add_argument("--peak", type=float, nargs=2, default=[20.0, 100.0])
     parser.add_argument("--size", default="1600x1200", help="video WxH (Neon's is 1600x1200)")
     parser.add_argument("--keep", type=Path, default=None, help="keep exports and demos here")
+    parser.add_argument(
+        "--real-only", action="store_true", help="only the real recording with a scene video"
+    )
     args = parser.parse_args()
+    real_recording()
+    print()
+    if args.real_only:
+        return
     w, h = (int(v) for v in args.size.split("x"))
     rows: list[list[str]] = []
     flow_rows: list[list[str]] = []

@@ -19,7 +19,10 @@ velocity exactly as it subtracts a gyroscope's:
    would read.
 
 A pair with fewer than ``min_inliers`` inliers (a blank wall, motion blur, a dark
-frame) gives no rate; the detector then uses no correction there, as without an IMU.
+frame), or whose later frame repeats the earlier one (a stalled scene camera writes the
+same image again: real Neon videos have such frames), gives no rate; the detector
+interpolates across a gap of up to 0.1 s and beyond it uses no correction, as without
+an IMU.
 Head translation (parallax of the near table) is absorbed by the fitted rotation as
 far as a rotation can describe it; independently moving things (hands) are outliers.
 """
@@ -57,6 +60,10 @@ class FlowOptions:
         ransac_iterations: two-ray samples tried per pair.
         lk_window_px: Lucas-Kanade window side, downscaled pixels.
         lk_levels: pyramid levels above the base.
+        repeated_max_diff: a frame whose mean absolute difference from the one before
+            is below this (grey levels of the downscaled frame) is a repeat (a stalled
+            camera writes the same image again under a new timestamp): its pair gives
+            no rate.
     """
 
     width_px: int = 320
@@ -67,6 +74,7 @@ class FlowOptions:
     ransac_iterations: int = 40
     lk_window_px: int = 15
     lk_levels: int = 2
+    repeated_max_diff: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -228,7 +236,10 @@ def scene_flow(
             )
         grey = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY) if frame.ndim == 3 else frame
         small = grey if scale == 1.0 else cv2.resize(grey, size, interpolation=cv2.INTER_AREA)
-        if prev is not None:
+        repeated = prev is not None and float(np.mean(cv2.absdiff(small, prev))) < (
+            opts.repeated_max_diff
+        )
+        if prev is not None and not repeated:
             dt = float(frame_t_s[i] - frame_t_s[i - 1])
             got = _pair_rotation(prev, small, camera, scale, opts, lk, min_distance, rng)
             if got is not None and dt > 0:

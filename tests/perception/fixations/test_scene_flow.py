@@ -73,15 +73,16 @@ def _frames(camera: CameraModel, frame_t_s: np.ndarray) -> list[np.ndarray]:
     k0[1, 2] += camera.height_px / 2
     scene = _scene(wide)
     k_inv = np.linalg.inv(camera.camera_matrix)
+    noise = np.random.default_rng(4)
     out = []
     for rot in _world_from_camera(frame_t_s):
         m = k0 @ rot @ k_inv  # this frame's pixel -> the scene's pixel
-        out.append(
-            cv2.warpPerspective(
-                scene, m, (camera.width_px, camera.height_px), flags=cv2.WARP_INVERSE_MAP
-                | cv2.INTER_LINEAR,
-            )
+        sensor = noise.normal(0.0, 2.0, (camera.height_px, camera.width_px))  # no two alike
+        seen = cv2.warpPerspective(
+            scene, m, (camera.width_px, camera.height_px),
+            flags=cv2.WARP_INVERSE_MAP | cv2.INTER_LINEAR,
         )  # fmt: skip
+        out.append(np.clip(seen + sensor, 0, 255).astype(np.uint8))
     return out
 
 
@@ -304,3 +305,42 @@ def test_detect_fixations_needs_the_videos_rotation_for_vendor_like_flow() -> No
     rec = read_cloud_timeseries(REC / "invisible-cloud")  # its IMU is a gyroscope
     with pytest.raises(OptionError, match="vendor-like-flow needs the head's rotation"):
         detect_fixations(rec, "vendor-like-flow")
+
+
+REAL = REC / "neon-cloud-video"
+
+
+def test_flow_agrees_with_the_gyroscope_on_a_real_neon_video() -> None:
+    """The first second of a real Neon scene video (head turning at up to 40 deg/s)."""
+    rec = read_cloud_timeseries(REAL)
+    assert rec.imu is not None and rec.imu.sensor == "gyroscope" and rec.camera is not None
+    frame_ns = np.array(
+        [int(line.rsplit(",", 1)[1]) for line in
+         (REAL / "world_timestamps.csv").read_text().splitlines()[1:31]]
+    )  # fmt: skip
+    assert rec.start_unix_ns is not None
+    frame_t = (frame_ns - rec.start_unix_ns) / 1e9
+    cap = cv2.VideoCapture(str(REAL / "scene.mp4"))
+    frames = [cap.read()[1] for _ in range(frame_t.shape[0])]
+    cap.release()
+    camera = rec.camera.scaled(frames[0].shape[1] / rec.camera.width_px)
+    flow = scene_flow(frames, frame_t, camera)
+    ok = flow.measured & rec.imu.covered(flow.t_s)
+    gyro = np.degrees(rec.imu.camera_rate_rad_s(flow.t_s))
+    err = np.linalg.norm(flow.rate_deg_s[ok] - gyro[ok], axis=1)
+    assert ok.sum() >= 25 and np.percentile(np.linalg.norm(gyro[ok], axis=1), 90) > 15.0
+    assert np.median(err) < 3.0 and np.percentile(err, 90) < 6.0
+
+
+@pytest.mark.slow
+def test_import_a_real_neon_recording_with_vendor_like_flow(tmp_path: Path) -> None:
+    code, output = _import(REAL, tmp_path / "flow", "vendor-like-flow")
+    assert code == 0, output
+    code, output = _import(REAL, tmp_path / "imu", "vendor-like")
+    assert code == 0, output
+    flow = json.loads((tmp_path / "flow" / "recording.json").read_text())["fixation_detector"]
+    imu = json.loads((tmp_path / "imu" / "recording.json").read_text())["fixation_detector"]
+    assert flow["parameters"]["head_motion"].startswith("scene video optic flow")
+    assert imu["parameters"]["head_motion"].startswith("IMU gyroscope")
+    # a slow head (median 7 deg/s): both find the same 7 fixations
+    assert flow["n_fixations"] == imu["n_fixations"] == 7
