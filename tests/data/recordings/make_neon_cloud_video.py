@@ -89,8 +89,8 @@ def read_extimu(path: Path) -> np.ndarray:
         i += 2 + n
         acc = _fields(bytes(packet.get(2, b"")))  # type: ignore[arg-type]
         gyro = _fields(bytes(packet.get(3, b"")))  # type: ignore[arg-type]
-        rows.append([float(gyro.get(k, 0.0)) for k in (1, 2, 3)]  # type: ignore[arg-type]
-                    + [float(acc.get(k, 0.0)) for k in (1, 2, 3)])  # type: ignore[arg-type]  # fmt: skip
+        values = [gyro.get(k, 0.0) for k in (1, 2, 3)] + [acc.get(k, 0.0) for k in (1, 2, 3)]
+        rows.append([v if isinstance(v, float) else 0.0 for v in values])
     return np.array(rows)
 
 
