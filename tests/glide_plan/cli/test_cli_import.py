@@ -139,7 +139,7 @@ BAD = [
         "neon",
         "invisible-cloud",
         ["--fixations", "best"],
-        "--fixations must be one of idt, ivt, vendor, vendor-like, none",
+        "--fixations must be one of idt, ivt, vendor, vendor-like, vendor-like-flow, none",
     ),
     (
         "neon-surface",
