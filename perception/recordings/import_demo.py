@@ -2,7 +2,7 @@
 
 ``glide import <format>`` reads a recording with its vendor's reader and hands it to
 :func:`import_recording`, which detects fixations (``idt``, ``ivt``, the vendor's own,
-``vendor-like`` or ``none``) and writes the demo folder
+``vendor-like``, ``vendor-like-flow`` or ``none``) and writes the demo folder
 (:func:`perception.recordings.recording.write_demo_folder`).
 
 ``vendor-like`` runs the algorithm the device's own software runs, with its published
