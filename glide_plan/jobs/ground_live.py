@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +53,7 @@ def run_live(
     source: str = "<stream>",
     places: str | Path | None = None,
     use_places: bool = True,
+    beam: int | None = None,
 ) -> LiveRun:
     """Ground a stream of samples online, writing an update line per prepared sample.
 
@@ -66,6 +67,8 @@ def run_live(
         source: the stream's name for messages.
         places: a known-places file (online grounding refuses known places).
         use_places: ``False``: ignore the problem's known places.
+        beam: keep this many merged plan states per plan-graph node (tasks too large
+            for the exact plan posterior; the end is then the offline beam pass).
 
     Raises:
         GlideError: a bad row, a model online grounding cannot run, or a stream that
@@ -74,6 +77,8 @@ def run_live(
     task.require_steps()
     model_params = params if params is not None else task.params_for("exact")
     options = exact_options_for(task, places, use_places)
+    if beam is not None:
+        options = replace(options, beam=beam)
     grounder = OnlineGrounder(task.plan_set, table, model_params, options, lag_s, source)
     if Path(out).resolve() == Path(source).resolve():
         raise OptionError(f"--out is the stream being read ({source})")
@@ -86,7 +91,7 @@ def run_live(
                 times.append(update.compute_ms)
     grounding = grounder.finish()
     used = params is None and model_params is task.shipped_params
-    record: dict[str, object] = {"estimate": "map", "beam": None}
+    record: dict[str, object] = {"estimate": "map", "beam": beam}
     model = document(task, grounding, grounder.as_read(), used, record)
     result = GroundResult(grounding, model, task)
     return LiveRun(result, len(times), np.array(times), grounder.recomputed)

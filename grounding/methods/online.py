@@ -52,6 +52,7 @@ from grounding.model.online_preparation import OnlinePreparation
 from grounding.model.params import ROBUST, ModelParams
 from grounding.model.plan_protocol import PlanSet, Step
 from grounding.posterior.grounding_result import Grounding
+from grounding.posterior.online_beam import OnlineBeamPlanFilter
 from grounding.posterior.online_plans import OnlinePlanFilter
 from grounding.posterior.plan_posterior import (
     DEFAULT_MAX_STATES,
@@ -188,7 +189,6 @@ def check_online(params: ModelParams, options: ExactOptions) -> None:
             "places",
             "known places",
         ),
-        (options.beam is not None, "beam", "a beam"),
     ]
     for bad, name, what in problems:
         if not bad:
@@ -248,7 +248,10 @@ class OnlineGrounder:
         table: the table outline (samples off it are dropped, as offline).
         params: the model (default: GLIDE's robust model).
         options: the exact method's options (``top_k`` and ``symmetry`` are used at the
-            end; see :func:`check_online` for what is refused).
+            end; with ``beam`` the plan filter keeps that many merged states per
+            plan-graph node, :class:`~grounding.posterior.online_beam.OnlineBeamPlanFilter`,
+            and the end is the offline beam pass; see :func:`check_online` for what is
+            refused).
         lag_s: the smoother's lag: the step under way is read this long before the
             newest prepared sample (s, at least 0).
         source: a name for messages (the file or stream).
@@ -279,7 +282,11 @@ class OnlineGrounder:
         self.lengths = list(plan_set.plan_lengths())
         self.length = self.lengths[0]  # the length the estimates are for
         try:
-            self.plans = OnlinePlanFilter(plan_set, self.length, DEFAULT_MAX_STATES)
+            self.plans: OnlinePlanFilter = (
+                OnlinePlanFilter(plan_set, self.length, DEFAULT_MAX_STATES)
+                if self.options.beam is None
+                else OnlineBeamPlanFilter(plan_set, self.length, self.options.beam)
+            )
         except PosteriorTooLarge as err:
             raise GroundingError(err.template, source, parameter=err.parameter) from err
         self._prep = OnlinePreparation(params.resample_hz, params.despike)

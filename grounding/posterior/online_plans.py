@@ -92,48 +92,40 @@ class OnlinePlanFilter:
         assert found is not None  # a complete count keeps them
         self.transitions: list[Transition] = found[0]
         self.lattice = lattice
-        # log of the number of plans completing each plan-graph node (by dense id)
-        n_nodes = 1 + max(
-            [0]
-            + [int(layer.child.max()) for layer in lattice.layers if len(layer.child)]
-            + [int(layer.nodes.max()) for layer in lattice.layers if len(layer.nodes)]
-        )
-        log_completions = np.full(n_nodes, _NEG)
-        if lattice.layers:
-            last = lattice.layers[-1]
-            log_completions[last.child] = 0.0
-        for layer in reversed(lattice.layers):
-            src = np.repeat(layer.nodes, layer.count)
-            np.logaddexp.at(log_completions, src, log_completions[layer.child])
-        self.log_completions = log_completions
+        self.log_completions = log_completions_of(lattice)
         # the plan-graph node of each state, per layer
         self.state_node: list[np.ndarray] = [np.zeros(1, dtype=np.int64)]
         for j, tr in enumerate(self.transitions):
-            node = np.zeros(tr.num_children, dtype=np.int64)
-            node[tr.child] = lattice.layers[j].child[tr.edge]
-            self.state_node.append(node)
+            self.state_node.append(_child_nodes(lattice, j, tr))
         # per layer: each pair's step text (an id into the layer's texts), and the texts
         self.texts: list[list[str]] = []
         self.text_steps: list[list[Step]] = []
-        self.pair_text: list[np.ndarray] = []
-        for j, tr in enumerate(self.transitions):
-            ids: dict[str, int] = {}
-            steps: list[Step] = []
-            edge_text = []
-            for step in lattice.layers[j].steps:
-                text = str(step)
-                if text not in ids:
-                    ids[text] = len(ids)
-                    steps.append(step)
-                edge_text.append(ids[text])
-            self.texts.append(list(ids))
-            self.text_steps.append(steps)
-            self.pair_text.append(np.array(edge_text, dtype=np.int64)[tr.edge])
+        self.edge_text: list[np.ndarray] = []
+        for j in range(length):
+            self._add_texts(j)
+        self.pair_text: list[np.ndarray] = [
+            self.edge_text[j][tr.edge] for j, tr in enumerate(self.transitions)
+        ]
         # per layer done: log-sum and best score per state, the best pair into each
         self.log_sum: list[np.ndarray] = [np.zeros(1)]
         self.best: list[np.ndarray] = [np.zeros(1)]
         self.back: list[np.ndarray] = []
         self.pair_mass: list[np.ndarray] = []  # per layer: log mass of each pair
+
+    def _add_texts(self, j: int) -> None:
+        """The distinct step texts of layer ``j``'s edges, and each edge's."""
+        ids: dict[str, int] = {}
+        steps: list[Step] = []
+        edge_text = []
+        for step in self.lattice.layers[j].steps:
+            text = str(step)
+            if text not in ids:
+                ids[text] = len(ids)
+                steps.append(step)
+            edge_text.append(ids[text])
+        self.texts.append(list(ids))
+        self.text_steps.append(steps)
+        self.edge_text.append(np.array(edge_text, dtype=np.int64))
 
     @property
     def done(self) -> int:
@@ -149,28 +141,27 @@ class OnlinePlanFilter:
         """Take the next step's look: ``evidence`` scores the looks of steps up to it."""
         j = self.done
         tr = self.transitions[j]
-        deltas = np.array(
-            [evidence(s, after) - evidence(s, before) for s, before, after in tr.looks]
-        )
-        delta = deltas[tr.look] if len(deltas) else np.zeros(0)
+        self._take(j, tr, _look_deltas(tr, evidence))
+
+    def _take(
+        self, j: int, tr: Transition, delta: np.ndarray, log_sum: np.ndarray | None = None
+    ) -> None:
+        """Move layer ``j``'s states along ``tr``, each pair's evidence ``delta`` (P,).
+
+        ``log_sum``: the next layer's log-sums if the caller has them already.
+        """
         n = tr.num_children
         v = self.log_sum[j][tr.src] + delta
-        top = np.full(n, _NEG)
-        np.maximum.at(top, tr.child, v)
-        shift = np.where(top > _NEG, top, 0.0)
-        total = np.bincount(tr.child, weights=np.exp(v - shift[tr.child]), minlength=n)
-        with np.errstate(divide="ignore"):
-            log_sum = np.where(top > _NEG, shift + np.log(total), _NEG)
+        if log_sum is None:
+            log_sum = _log_sum_into(tr.child, v, n)
         b = self.best[j][tr.src] + delta
         # the best pair into each state (the first listed among equals)
-        order = np.lexsort((np.arange(len(b)), -b, tr.child))
-        first = np.ones(len(order), dtype=bool)
-        first[1:] = tr.child[order][1:] != tr.child[order][:-1]
-        back = np.zeros(n, dtype=np.int64)
         best = np.full(n, _NEG)
-        chosen = order[first]
-        back[tr.child[chosen]] = chosen
-        best[tr.child[chosen]] = b[chosen]
+        np.maximum.at(best, tr.child, b)
+        back = np.full(n, len(b), dtype=np.int64)
+        tops = np.flatnonzero(b == best[tr.child])
+        np.minimum.at(back, tr.child[tops], tops)
+        back[back == len(b)] = 0  # a state no pair reaches with a finite score
         self.log_sum.append(log_sum)
         self.best.append(best)
         self.back.append(back)
@@ -231,3 +222,43 @@ class OnlinePlanFilter:
             [float(probs[i]) for i in ranked],
             [steps[i] for i in ranked],
         )
+
+
+def log_completions_of(lattice: StateLattice) -> np.ndarray:
+    """Log of the number of plans completing each plan-graph node (by dense id), (N,)."""
+    n_nodes = 1 + max(
+        [0]
+        + [int(layer.child.max()) for layer in lattice.layers if len(layer.child)]
+        + [int(layer.nodes.max()) for layer in lattice.layers if len(layer.nodes)]
+    )
+    log_completions = np.full(n_nodes, _NEG)
+    if lattice.layers:
+        last = lattice.layers[-1]
+        log_completions[last.child] = 0.0
+    for layer in reversed(lattice.layers):
+        src = np.repeat(layer.nodes, layer.count)
+        np.logaddexp.at(log_completions, src, log_completions[layer.child])
+    return log_completions
+
+
+def _child_nodes(lattice: StateLattice, j: int, tr: Transition) -> np.ndarray:
+    """The plan-graph node of each state ``tr`` leads to, (num_children,)."""
+    node = np.zeros(tr.num_children, dtype=np.int64)
+    node[tr.child] = lattice.layers[j].child[tr.edge]
+    return node
+
+
+def _look_deltas(tr: Transition, evidence: InstanceEvidence) -> np.ndarray:
+    """Each pair's change of log evidence by the look it adds, (P,)."""
+    deltas = np.array([evidence(s, after) - evidence(s, before) for s, before, after in tr.looks])
+    return deltas[tr.look] if len(deltas) else np.zeros(0)
+
+
+def _log_sum_into(child: np.ndarray, v: np.ndarray, n: int) -> np.ndarray:
+    """Log-sum-exp of ``v`` (P,) into ``n`` states by ``child`` (P,); -inf where none."""
+    top = np.full(n, _NEG)
+    np.maximum.at(top, child, v)
+    shift = np.where(top > _NEG, top, 0.0)
+    total = np.bincount(child, weights=np.exp(v - shift[child]), minlength=n)
+    with np.errstate(divide="ignore"):
+        return np.where(top > _NEG, shift + np.log(total), _NEG)

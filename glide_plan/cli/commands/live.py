@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Annotated
 import typer
 
 from glide_plan.cli.support import (
+    BeamOpt,
     DomainOpt,
     ParamsOpt,
     ProblemOpt,
@@ -87,6 +88,7 @@ def live(
     params: ParamsOpt = None,
     roles: RolesOpt = None,
     slack: SlackOpt = 0,
+    beam: BeamOpt = None,
 ) -> None:
     """Ground while the person works: the step under way, the plan so far, the next target."""
     import sys
@@ -113,7 +115,7 @@ def live(
         rows, source = stream.follow_rows(follow, idle_timeout), str(follow)
     else:
         rows, source = stream.line_rows(sys.stdin), "<stdin>"
-    run = run_live(task, rows, table, out, model_params, lag, source)
+    run = run_live(task, rows, table, out, model_params, lag, source, beam=beam)
     if grounded is not None:
         write_grounded(grounded, run.result)
     median = float(sorted(run.compute_ms)[len(run.compute_ms) // 2]) if run.updates else 0.0

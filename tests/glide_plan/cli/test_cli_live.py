@@ -186,3 +186,26 @@ def _headerless(tmp_path: Path) -> Path:
     path = tmp_path / "headerless.csv"
     path.write_text("0,0.1,0.2\n")
     return path
+
+
+def test_a_beam_follows_a_task_and_ends_as_ground_with_the_beam(tmp_path: Path) -> None:
+    sort5 = DOMAINS / "sort" / "problems" / "sort-5.pddl"
+    demo = tmp_path / "demo"
+    done = run_glide("simulate", "-p", sort5, "--out", demo, "--seed", "3", "--glances", "2")
+    assert done.returncode == 0, done.stderr
+    live_json, ground_json = tmp_path / "live.json", tmp_path / "ground.json"
+    done = run_glide(
+        "live", "-p", sort5, "--replay", demo, "--out", tmp_path / "u.jsonl", "--beam", "1",
+        "--grounded", live_json,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    done = run_glide(
+        "ground", demo / "fixations.csv", "-p", sort5, "--table-radius", "0.6", "--beam", "1",
+        "--out", ground_json,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    live, ground = json.loads(live_json.read_text()), json.loads(ground_json.read_text())
+    assert live["method"] == ground["method"]  # both record the beam
+    for part in ("plan", "instances", "posterior"):
+        assert live[part] == ground[part], part
+    assert live["posterior"]["approximate"]
