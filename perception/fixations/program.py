@@ -139,6 +139,8 @@ def read_labelled_fixations(
             path,
         )
     cols = [header.index(c) for c in REQUIRED_COLUMNS]
+    if DURATION_COLUMN in header:  # one row per fixation, or per sample with 0
+        cols.append(header.index(DURATION_COLUMN))
     label_col = header.index(label_column) if label_column in header else None
     bulk = _parse_bulk(body, len(header), cols, label_col) if bulk_ok else None
     if bulk is None and bulk_ok:  # the rows one by one after all
@@ -154,7 +156,8 @@ def read_labelled_fixations(
     n_rows = data.shape[0]
     if n_rows == 0:
         raise InputFileError("fixation file has a header but no samples", path)
-    program, on = _program(data[:, 0], data[:, 1:3], table, str(path), first_row=2)
+    durations = data[:, 3] if data.shape[1] > 3 else None
+    program, on = _program(data[:, 0], data[:, 1:3], table, str(path), 2, durations)
     labels = labels_all[on] if labels_all is not None else None
     return program, labels
 
@@ -187,10 +190,16 @@ def fixations_from_arrays(
 
 
 def _program(
-    t_s: np.ndarray, xy: np.ndarray, table: TableOutline, source: str, first_row: int
+    t_s: np.ndarray,
+    xy: np.ndarray,
+    table: TableOutline,
+    source: str,
+    first_row: int,
+    durations: np.ndarray | None = None,
 ) -> tuple[FixationProgram, np.ndarray]:
     """Check samples and keep those on the table; ``first_row``: the number of sample 0.
 
+    ``durations``: the file's ``duration`` column, shape ``(T,)``, if it has one.
     Returns the program and the mask of kept samples, shape ``(T,)``.
     """
     path = source
@@ -218,7 +227,18 @@ def _program(
             path,
         )
     median_step = float(np.median(steps)) if steps.size else 0.0
-    unit = _time_unit(median_step, float(np.max(np.abs(t_valid))))
+    fixation_s = _median_fixation(durations, valid)
+    if fixation_s is not None:  # one row per fixation
+        if fixation_s > MAX_MEDIAN_FIXATION:
+            raise InputFileError(
+                f"fixation durations look like milliseconds (median {fixation_s:g}); "
+                "duration and t must be in seconds",
+                path,
+            )
+        # rows a fixation apart (0.1-10 s): a hundred samples' steps and more
+        unit = _time_unit(median_step / 100.0, float(np.max(np.abs(t_valid))))
+    else:
+        unit = _time_unit(median_step, float(np.max(np.abs(t_valid))))
     if unit is not None:
         raise InputFileError(
             f"timestamps look like {unit} (median step {median_step:g}); t must be in seconds",
@@ -255,6 +275,21 @@ def _program(
     return program, on
 
 
+def _median_fixation(durations: np.ndarray | None, valid: np.ndarray) -> float | None:
+    """The median ``duration`` of rows that are fixations (> 0), if most rows are.
+
+    ``durations``: shape ``(T,)``; ``valid``: the rows with a time and a position.
+    ``None``: no duration column, or rows of samples (duration 0 or empty).
+    """
+    if durations is None:
+        return None
+    d = durations[valid]
+    positive = d[np.isfinite(d) & (d > 0)]
+    if positive.size < 0.5 * d.size or positive.size == 0:
+        return None
+    return float(np.median(positive))
+
+
 def _time_unit(median_step: float, largest: float) -> str | None:
     """The unit timestamps seem to be in, if not seconds (``None``: seconds).
 
@@ -270,6 +305,12 @@ def _time_unit(median_step: float, largest: float) -> str | None:
         return "milliseconds"
     return None
 
+
+#: The column of a fixation's duration (s) in files of one row per fixation.
+DURATION_COLUMN = "duration"
+
+#: The longest plausible median fixation (s): a median of 20 is milliseconds.
+MAX_MEDIAN_FIXATION = 20.0
 
 #: The characters the bulk parser reads (digits, signs, exponents, nan); a file with
 #: any other goes row by row.

@@ -7,6 +7,8 @@ import pytest
 from typer.testing import CliRunner
 
 from glide_plan.cli.app import app
+from perception.fixations.program import read_fixations
+from perception.geometry.table import parse_table
 
 REC = Path(__file__).resolve().parents[2] / "data" / "recordings"
 
@@ -67,6 +69,10 @@ def test_import_command_writes_the_demo_folder(
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in out.iterdir()) == files
     assert f"-> {out}" in result.output
+    if "fixations.csv" in files:  # what a table import writes, glide ground reads
+        width, height = options[options.index("--surface-size") + 1].split(",")
+        program = read_fixations(out / "fixations.csv", parse_table(None, f"0,0,{width},{height}"))
+        assert len(program) >= 10
 
 
 #: command, fixture, a file of the export, extra options

@@ -73,6 +73,14 @@ def test_rect_table(tmp_path: Path) -> None:
             "t,x,y\n0,0.7,0.0\n0.1,0.0,0.9\n",
             r"fix\.csv: none of the 2 samples lies on the table \(table_radius_m= 0\.6\)",
         ),
+        (
+            "t,x,y,duration\n0,0.1,0.1,0\n16,0.1,0.1,0\n33,0.1,0.1,0\n",
+            r"fix\.csv: timestamps look like milliseconds \(median step 16\.5\)",
+        ),
+        (
+            "t,x,y,duration\n0,0.1,0.1,700\n1100,0.1,0.1,900\n2300,0.1,0.1,1500\n",
+            r"fix\.csv: fixation durations look like milliseconds \(median 900\); duration and t must be in seconds",
+        ),
     ],
     ids=[
         "empty",
@@ -87,11 +95,21 @@ def test_rect_table(tmp_path: Path) -> None:
         "pixels",
         "milliseconds",
         "off-table",
+        "milliseconds-samples-with-durations",
+        "milliseconds-fixations",
     ],
 )
 def test_bad_files_name_the_file_and_problem(tmp_path: Path, text: str, message: str) -> None:
     with pytest.raises(InputFileError, match=message):
         read_fixations(write(tmp_path, text), TABLE)
+
+
+def test_one_row_per_fixation_reads_with_long_fixations(tmp_path: Path) -> None:
+    # a vendor's fixations, a second and more apart: seconds, not milliseconds
+    rows = "".join(f"{1.3 * i:.3f},0.1,0.0{i % 9 + 1},1.100\n" for i in range(12))
+    program = read_fixations(write(tmp_path, "t,x,y,duration\n" + rows), TABLE)
+    assert len(program) == 12
+    assert program.t_s[-1] == pytest.approx(14.3)
 
 
 def test_missing_file(tmp_path: Path) -> None:
