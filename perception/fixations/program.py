@@ -99,7 +99,8 @@ def read_labelled_fixations(
     recording fault.
 
     Args:
-        path: the CSV file.
+        path: the CSV file, or a demo folder (its ``fixations.csv``, as the importers
+            and ``glide simulate`` write it).
         table: the table outline; samples outside it are removed.
         label_column: an optional integer column returned alongside (``label``);
             None: labels are not read.
@@ -117,6 +118,14 @@ def read_labelled_fixations(
 
     path = Path(path)
     _refuse_camera_import(path)
+    if path.is_dir():  # a demo folder
+        if not (path / DEMO_FIXATIONS).is_file():
+            raise InputFileError(
+                f"a folder without {DEMO_FIXATIONS}: give the fixation file (t,x,y) or a "
+                "demo folder holding one",
+                path,
+            )
+        path = path / DEMO_FIXATIONS
     text = read_input_text(path, "fixation file", MAX_CSV_BYTES)
     first, _, body = text.partition("\n")
     body = body.rstrip("\n")
@@ -305,6 +314,9 @@ def _time_unit(median_step: float, largest: float) -> str | None:
         return "milliseconds"
     return None
 
+
+#: A demo folder's fixation file.
+DEMO_FIXATIONS = "fixations.csv"
 
 #: The column of a fixation's duration (s) in files of one row per fixation.
 DURATION_COLUMN = "duration"

@@ -40,7 +40,8 @@ def ground(
     fixations: Annotated[
         list[Path],
         typer.Argument(
-            help="Fixation program CSV (t,x,y; s, m); several: demonstrations of one scene, "
+            help="Fixation program CSV (t,x,y; s, m) or a demo folder (its fixations.csv); "
+            "several: demonstrations of one scene, "
             "grounded jointly (--out is then a folder)."
         ),
     ],

@@ -112,6 +112,16 @@ def test_one_row_per_fixation_reads_with_long_fixations(tmp_path: Path) -> None:
     assert program.t_s[-1] == pytest.approx(14.3)
 
 
+def test_a_demo_folder_is_read_from_its_fixation_file(tmp_path: Path) -> None:
+    demo = tmp_path / "demo"
+    demo.mkdir()
+    write(demo, "t,x,y\n0,0.1,0.1\n0.1,0.1,0.2\n", name="fixations.csv")
+    assert len(read_fixations(demo, TABLE)) == 2
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputFileError, match=r"empty: a folder without fixations\.csv: give"):
+        read_fixations(tmp_path / "empty", TABLE)
+
+
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(InputFileError, match=r"nope\.csv: fixation file not found"):
         read_fixations(tmp_path / "nope.csv", TABLE)
