@@ -16,6 +16,9 @@ Scene video and frame times per format:
   Pupil time, s) in the export folder.
 - Tobii Glasses 3: ``scenevideo.mp4`` beside ``recording.g3``; frame times are the
   video's own presentation times (the gaze clock starts with the video).
+- Tobii Pro Lab export of a Glasses recording: the scene video ``src`` names (the
+  recording's, or the one given); frame times are the video's own presentation times
+  (Pro Lab's recording clock starts with the video's first frame).
 """
 
 from __future__ import annotations
@@ -91,6 +94,15 @@ def locate_scene_video(recording: Recording, src: str | Path) -> SceneVideoSourc
     """
     root = Path(src)
     fmt = recording.source_format
+    if fmt == "tobii-pro-lab-glasses":
+        if root.suffix.lower() != ".mp4" or not root.is_file():
+            raise InputFileError(
+                "no scene video for the Pro Lab export: give it with {param} (or the Glasses "
+                "recording with --recording)",
+                root,
+                parameter="video",
+            )
+        return SceneVideoSource(root, video_frame_times_s(root), root)
     if root.is_file() and not fmt.startswith("tobii"):
         root = root.parent  # a file of the export stands for its folder
     if fmt == "neon":

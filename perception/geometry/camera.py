@@ -430,3 +430,48 @@ def read_tobii_g3_calibration(path: str | Path) -> CameraModel:
     k = np.array([[f[0], skew, c[0]], [0.0, f[1], c[1]], [0.0, 0.0, 1.0]])
     dist = np.array([radial[0], radial[1], tangential[0], tangential[1], radial[2]])
     return _camera_from(path, (int(res[0]), int(res[1])), k, dist, "radial")
+
+
+def read_camera_file(path: str | Path, size_px: tuple[int, int] | None = None) -> CameraModel:
+    """Read a scene camera model from any of the vendor files GLIDE knows, by content.
+
+    Accepted: a Tobii Glasses 3 ``recording.g3`` (or its recording folder), a Neon /
+    Invisible ``scene_camera.json`` (``camera_matrix`` and distortion; it states no
+    image size, so ``size_px`` gives it) and a Pupil ``.intrinsics`` file (msgpack).
+
+    Args:
+        path: the file (or a Glasses 3 recording folder).
+        size_px: ``(width, height)`` of the scene video, for a file without a size.
+
+    Returns:
+        The camera model.
+
+    Raises:
+        InputFileError: missing, or none of these formats (naming what was expected).
+    """
+    p = Path(path)
+    if p.is_dir():
+        if not (p / "recording.g3").is_file():
+            raise InputFileError(
+                "is a folder without recording.g3; expected a camera file (recording.g3, "
+                "scene_camera.json or world.intrinsics)",
+                p,
+            )
+        p = p / "recording.g3"
+    raw = check_input_file(p, "camera file").read_bytes()
+    if p.suffix == ".intrinsics" or raw.lstrip()[:1] != b"{":
+        return read_pupil_intrinsics(p)
+    data = read_json_object(p)
+    if "scenecamera" in data:
+        return read_tobii_g3_calibration(p)
+    if "camera_matrix" in data:
+        if size_px is None:
+            raise InputFileError(
+                "states no image size; the scene video's size is needed with it", p
+            )
+        return read_neon_scene_camera(p, size_px)
+    raise InputFileError(
+        "is neither a Glasses 3 recording.g3 ('scenecamera') nor a scene_camera.json "
+        "('camera_matrix')",
+        p,
+    )

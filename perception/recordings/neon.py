@@ -40,6 +40,7 @@ from perception.fixations.imu import INVISIBLE_CAMERA_FROM_IMU, NEON_CAMERA_FROM
 from perception.geometry.camera import CameraModel, read_neon_scene_camera
 from perception.io.input_files import check_input_file
 from perception.io.json_toml import read_json_object
+from perception.recordings.camera_fit import Serials, check_camera_fits, video_size
 from perception.recordings.recording import (
     Recording,
     SurfacePlacement,
@@ -290,12 +291,32 @@ def _mapper_fixations(path: Path, start_ns: int, section: str | None) -> VendorF
     return VendorFixations((a[on] - start_ns) / 1e9, (b[on] - start_ns) / 1e9, "Pupil Cloud")
 
 
-def read_cloud_timeseries(folder: str | Path) -> Recording:
+def _cloud_serials(root: Path, info: dict[str, Any]) -> Serials | None:
+    """The scene camera's serial in ``scene_camera.json`` and in ``info.json``, if both."""
+    camera = read_json_object(root / "scene_camera.json").get("serial_number")
+    for key in ("module_serial_number", "scene_camera_serial_number"):
+        if key in info:
+            if camera is None or info[key] is None:
+                return None
+            return Serials(str(camera), "serial_number", str(info[key]), f"info.json {key}")
+    return None
+
+
+def _one_scene_video(root: Path, pattern: str) -> Path | None:
+    """The folder's one scene video matching ``pattern`` (None if none or several)."""
+    videos = sorted(p for p in root.glob(pattern) if not p.name.startswith("."))
+    return videos[0] if len(videos) == 1 else None
+
+
+def read_cloud_timeseries(folder: str | Path, any_intrinsics: bool = False) -> Recording:
     """Read a Neon / Invisible Cloud timeseries export (gaze in scene-camera pixels).
 
     Args:
         folder: the export folder (``gaze.csv``, ``scene_camera.json``, ``info.json``,
-            optionally ``fixations.csv``, ``blinks.csv``).
+            optionally ``fixations.csv``, ``blinks.csv``), or any file in it.
+        any_intrinsics: use a ``scene_camera.json`` that cannot be this recording's
+            (another serial number than ``info.json``'s, or a model of another image
+            shape than the scene video's) with a warning instead of refusing it.
 
     Returns:
         A scene-camera recording: samples not worn, in a blink, or outside the image
@@ -303,7 +324,8 @@ def read_cloud_timeseries(folder: str | Path) -> Recording:
 
     Raises:
         InputFileError: wrong kind of folder, a missing file, a header of another
-            version, timestamps not increasing, or gaze outside the image.
+            version, timestamps not increasing, gaze outside the image, or a camera
+            model that cannot be the recording's.
     """
     expected = "a Cloud timeseries export (gaze.csv in pixels, scene_camera.json, info.json)"
     root = export_folder(folder, expected)
@@ -316,6 +338,15 @@ def read_cloud_timeseries(folder: str | Path) -> Recording:
     device = _device(info)
     size = NEON_SCENE_SIZE_PX if device == "Neon" else INVISIBLE_SCENE_SIZE_PX
     camera = read_neon_scene_camera(root / "scene_camera.json", size)
+    video = _one_scene_video(root, "*.mp4")
+    check_camera_fits(
+        camera,
+        root / "scene_camera.json",
+        "scene_camera.json",
+        [None if video is None else video_size(video)],
+        _cloud_serials(root, info),
+        any_intrinsics,
+    )
     gaze_path = root / "gaze.csv"
     cols = read_csv_table(gaze_path, CLOUD_GAZE_COLUMNS, CLOUD)
     t_ns = int_column(cols["timestamp [ns]"], "timestamp [ns]", gaze_path)
@@ -488,6 +519,23 @@ def read_neon_calibration(path: str | Path) -> CameraModel:
     )
 
 
+def read_neon_calibration_serial(path: str | Path) -> str:
+    """The module serial number a Neon ``calibration.bin`` names ("" if none).
+
+    Raises:
+        InputFileError: missing, or of another size than version 1's.
+    """
+    p = Path(path)
+    raw = check_input_file(p, "file").read_bytes()
+    if len(raw) != CALIBRATION_DTYPE.itemsize:
+        raise InputFileError(
+            f"{len(raw)} bytes, expected {CALIBRATION_DTYPE.itemsize} (calibration version 1)",
+            p,
+        )
+    serial = bytes(np.frombuffer(raw, dtype=CALIBRATION_DTYPE)[0]["serial"])
+    return serial.rstrip(b"\0").decode("ascii", errors="replace").strip()
+
+
 def _parts(root: Path, stem: str, suffix: str) -> list[Path]:
     """The parts ``<stem> ps1<suffix>``, ``<stem> ps2<suffix>``, ... in part order."""
     found = []
@@ -498,7 +546,7 @@ def _parts(root: Path, stem: str, suffix: str) -> list[Path]:
     return [p for _, p in sorted(found)]
 
 
-def read_neon_native(folder: str | Path) -> Recording:
+def read_neon_native(folder: str | Path, any_intrinsics: bool = False) -> Recording:
     """Read a Neon native recording folder (as the Companion app writes it).
 
     Uses the 200 Hz gaze (``gaze_200hz.raw``) when present, else the real-time parts
@@ -506,14 +554,19 @@ def read_neon_native(folder: str | Path) -> Recording:
     samples not worn, inside blinks or outside the image.
 
     Args:
-        folder: the recording folder.
+        folder: the recording folder, or any file in it.
+        any_intrinsics: use a ``calibration.bin`` that cannot be this recording's
+            (another serial number than ``info.json``'s ``module_serial_number``, or a
+            model of another image shape than the scene video's) with a warning
+            instead of refusing it.
 
     Returns:
         A scene-camera recording with the Companion's fixations as vendor fixations.
 
     Raises:
         InputFileError: wrong kind of folder, a missing or truncated file, timestamps
-            not increasing, or gaze outside the image.
+            not increasing, gaze outside the image, or a camera model that cannot be
+            the recording's.
     """
     expected = "a Neon native recording (info.json, gaze ps1.raw/.time, calibration.bin)"
     root = export_folder(folder, expected)
@@ -534,6 +587,19 @@ def read_neon_native(folder: str | Path) -> Recording:
         require_file(path, expected)
     require_file(root / "calibration.bin", expected)
     camera = read_neon_calibration(root / "calibration.bin")
+    video = _one_scene_video(root, "Neon Scene Camera*ps1.mp4")
+    serial = read_neon_calibration_serial(root / "calibration.bin")
+    module = info.get("module_serial_number")
+    check_camera_fits(
+        camera,
+        root / "calibration.bin",
+        "calibration.bin",
+        [None if video is None else video_size(video)],
+        None
+        if module is None or not serial
+        else Serials(serial, "its serial", str(module), "info.json module_serial_number"),
+        any_intrinsics,
+    )
     times = [_time_file(p) for p in time_files]
     t_ns = np.concatenate(times)
     check_timestamps(t_ns, time_files[0], first_row=1)

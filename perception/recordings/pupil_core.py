@@ -30,6 +30,7 @@ import numpy as np
 from perception.errors import InputFileError
 from perception.geometry.camera import CameraModel, read_pupil_intrinsics
 from perception.io.json_toml import read_json_object
+from perception.recordings.camera_fit import SceneSize, check_camera_fits, video_size
 from perception.recordings.recording import (
     Recording,
     SurfacePlacement,
@@ -211,56 +212,33 @@ def _find_intrinsics(export: Path, intrinsics: Path | None) -> tuple[CameraModel
     )
 
 
-def scene_video_size(export: Path) -> tuple[Path, int, int] | None:
-    """The ``world.mp4`` beside a Player export or in its recording folder, and its size.
-
-    Returns:
-        ``(video, width_px, height_px)``, or None when there is no readable video.
-    """
-    import cv2
-
-    for video in (export / "world.mp4", export.parent.parent / "world.mp4"):
-        if video.is_file():
-            cap = cv2.VideoCapture(str(video))
-            try:
-                w = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
-                h = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
-            finally:
-                cap.release()
-            if w > 0 and h > 0:
-                return video, w, h
-    return None
-
-
-def _check_camera_fits_video(
+def _fit_intrinsics(
     camera: CameraModel, camera_path: Path, export: Path, any_intrinsics: bool
 ) -> None:
-    """Refuse a camera model whose image shape cannot be the scene video's.
+    """Refuse a camera model that cannot be the recording's scene camera.
 
-    The same aspect at another size is a scaled model (accepted); another aspect is
-    another camera.
+    Checked against the scene video (``world.mp4`` beside the export or in its
+    recording folder) and, when ``--intrinsics`` names another file, against the
+    recording's own ``world.intrinsics``. ``world.intrinsics`` names no camera (Pupil
+    names the file after it), so there is no serial number to compare.
 
     Raises:
         InputFileError: the shapes disagree and ``any_intrinsics`` is False.
     """
-    found = scene_video_size(export)
-    if found is None:
-        return
-    video, w, h = found
-    if abs(w * camera.height_px - h * camera.width_px) <= 0.01 * w * camera.height_px:
-        return
-    text = (
-        f"the camera model is for {camera.width_px}x{camera.height_px} images but the scene "
-        f"video {video.name} is {w}x{h}, so it is not this recording's camera"
-    )
-    if any_intrinsics:
-        logger.warning("%s: %s; used anyway (the gaze rays will be wrong)", camera_path, text)
-        return
-    raise InputFileError(
-        f"{text}; give the recording's own world.intrinsics, or {{param}} to use it anyway",
-        camera_path,
-        parameter="any_intrinsics",
-    )
+    sizes = [video_size(v) for v in (export / "world.mp4", export.parent.parent / "world.mp4")]
+    for own in (export / "world.intrinsics", export.parent.parent / "world.intrinsics"):
+        if own.is_file():
+            if own.resolve() != camera_path.resolve():
+                theirs = read_pupil_intrinsics(own)
+                sizes.append(
+                    SceneSize(
+                        theirs.width_px,
+                        theirs.height_px,
+                        f"the recording's own {own}",
+                    )
+                )
+            break
+    check_camera_fits(camera, camera_path, "world.intrinsics", sizes, None, any_intrinsics)
 
 
 def read_player_export(
@@ -277,8 +255,9 @@ def read_player_export(
             export or in its recording folder).
         min_confidence: samples below it are dropped (``"low confidence"``).
         any_intrinsics: use a camera model whose image shape cannot be the scene
-            video's (``world.mp4`` beside the export or in its recording folder), with a
-            warning, instead of refusing it.
+            video's (``world.mp4`` beside the export or in its recording folder) or
+            that of the recording's own ``world.intrinsics``, with a warning, instead
+            of refusing it.
 
     Returns:
         A scene-camera recording (pixels from ``norm_pos``; Pupil's own 3D gaze rays
@@ -287,14 +266,15 @@ def read_player_export(
     Raises:
         InputFileError: wrong kind of folder, a missing file, a header of another
             version, timestamps not increasing, all samples below the confidence
-            threshold, or gaze outside the image.
+            threshold, gaze outside the image, or a camera model that cannot be the
+            recording's.
     """
     expected = "a Pupil Player raw data export (gaze_positions.csv)"
     root = export_folder(folder, expected)
     gaze_path = root / "gaze_positions.csv"
     require_file(gaze_path, expected)
     camera, camera_path = _find_intrinsics(root, None if intrinsics is None else Path(intrinsics))
-    _check_camera_fits_video(camera, camera_path, root, any_intrinsics)
+    _fit_intrinsics(camera, camera_path, root, any_intrinsics)
     cols = read_csv_table(gaze_path, RAW_GAZE_COLUMNS, PLAYER)
     t = float_column(cols["gaze_timestamp"], "gaze_timestamp", gaze_path)
     check_timestamps(t, gaze_path)

@@ -34,6 +34,7 @@ import numpy as np
 from perception.errors import InputFileError
 from perception.geometry.camera import CameraModel, read_tobii_g3_calibration
 from perception.io.input_files import check_input_file
+from perception.recordings.camera_fit import check_camera_fits, video_size
 from perception.recordings.recording import Recording, check_timestamps, keep_samples
 from perception.recordings.vendor_files import describe_folder, require_folder
 
@@ -164,18 +165,21 @@ def read_glasses2(path: str | Path) -> Recording:
     )
 
 
-def read_glasses3(path: str | Path) -> Recording:
+def read_glasses3(path: str | Path, any_intrinsics: bool = False) -> Recording:
     """Read a Tobii Pro Glasses 3 recording (``gazedata.gz``).
 
     Args:
         path: the recording folder (``gazedata.gz``, ``recording.g3``) or the file.
+        any_intrinsics: use a ``recording.g3`` camera model of another image shape
+            than ``scenevideo.mp4`` with a warning instead of refusing it.
 
     Returns:
         A scene-camera recording; samples without gaze dropped as ``"missing"``.
 
     Raises:
         InputFileError: wrong kind of folder, a missing or malformed file, timestamps
-            not increasing, gaze outside the image, or no sample with gaze.
+            not increasing, gaze outside the image, no sample with gaze, or a camera
+            model of another shape than the scene video.
     """
     p = Path(path)
     if p.is_dir():
@@ -189,6 +193,9 @@ def read_glasses3(path: str | Path) -> Recording:
         file = p
     g3 = file.parent / "recording.g3"
     camera: CameraModel | None = read_tobii_g3_calibration(g3) if g3.is_file() else None
+    if camera is not None:
+        video = video_size(file.parent / "scenevideo.mp4")
+        check_camera_fits(camera, g3, "recording.g3", [video], None, any_intrinsics)
     entries = [e for e in _json_lines(file) if e.get("type") == "gaze"]
     if not entries:
         raise InputFileError("no lines of type 'gaze': not a Glasses 3 gazedata file?", file)
@@ -236,15 +243,17 @@ def read_glasses3(path: str | Path) -> Recording:
     )
 
 
-def read_tobii(path: str | Path) -> Recording:
+def read_tobii(path: str | Path, any_intrinsics: bool = False) -> Recording:
     """Read a Tobii Pro Glasses 3 (``gazedata.gz``) or 2 (``livedata.json.gz``) recording.
+
+    ``any_intrinsics``: see :func:`read_glasses3` (Glasses 2 stores no camera model).
 
     Raises:
         InputFileError: neither kind (naming what was found), or any error of the reader.
     """
     p = Path(path)
     if p.name == "gazedata.gz" or (p.is_dir() and (p / "gazedata.gz").is_file()):
-        return read_glasses3(p)
+        return read_glasses3(p, any_intrinsics)
     if p.name == "livedata.json.gz" or p.is_dir():
         if p.is_dir() and not ((p / "livedata.json.gz").is_file() or (p / "segments").is_dir()):
             raise InputFileError(

@@ -20,28 +20,43 @@ angle between samples. Eyes are combined as the filter's default eye selection
 ("Average"): the mean of both eyes where both are valid, else the valid one. Samples
 with neither eye valid are dropped as ``"invalid"``.
 
-This is a screen-based recording: its gaze is on a display, not in a scene camera or on
-a table, so it is read for the fixation detectors and their agreement with Tobii's own
+A screen-based recording's gaze is on a display, not in a scene camera or on a table,
+so it is read for the fixation detectors and their agreement with Tobii's own
 classification (``benchmarks/bench_fixation_detection.py``), not imported into a demo
 folder.
+
+**Glasses projects** (Tobii Pro Glasses 2 and 3 recordings opened in Pro Lab) export
+the gaze in the scene video: ``Gaze point X/Y [MCS px]`` (the media coordinate system:
+pixels of the recording's scene video, origin top-left, y down; empty where there is
+no gaze), the 3D gaze point ``Gaze point 3D X/Y/Z [HUCS mm]`` (the head unit
+coordinate system, read in the Glasses 2 convention: x to the wearer's left, y up, z
+forward), ``Validity left/right``, the scene video's size in ``Recording media
+width/height [px]`` and ``Sensor`` rows of ``Eye Tracker``, ``Gyroscope``,
+``Accelerometer`` (and ``Magnetometer``). ``Recording timestamp`` (``[ms]`` or
+``[μs]``, as chosen at export) counts from the recording's start, which is the scene
+video's first frame. :func:`read_pro_lab_glasses_tsv` reads them as a scene-camera
+recording.
 """
 
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from perception.errors import InputFileError
+from perception.geometry.camera import read_camera_file
 from perception.io.input_files import check_input_file
+from perception.recordings.camera_fit import SceneSize, check_camera_fits, video_size
 from perception.recordings.recording import (
     Recording,
     VendorFixations,
     check_timestamps,
     keep_samples,
 )
-from perception.recordings.vendor_files import read_csv_table
+from perception.recordings.vendor_files import describe_folder, read_csv_table, tsv_header
 
 logger = logging.getLogger(__name__)
 
@@ -161,6 +176,20 @@ def _filter_name(columns: dict[str, list[str]]) -> str:
     return "Tobii Pro Lab: " + (", ".join(sorted(names)) if names else "filter not exported")
 
 
+def _one_tsv(p: Path) -> Path:
+    """The export a path names: the file, or the one ``.tsv`` of a folder.
+
+    Raises:
+        InputFileError: a folder without exactly one ``.tsv``.
+    """
+    if not p.is_dir():
+        return p
+    found = sorted(p.glob("*.tsv"))
+    if len(found) != 1:
+        raise InputFileError(f"expected one Tobii Pro Lab data export (.tsv), found {len(found)}", p)
+    return found[0]
+
+
 def read_pro_lab_tsv(path: str | Path) -> Recording:
     """Read the eye-tracker samples and Tobii's classification of a Pro Lab data export.
 
@@ -181,15 +210,7 @@ def read_pro_lab_tsv(path: str | Path) -> Recording:
             found), a cell that is not a number, eye-tracker timestamps not increasing,
             or no valid sample.
     """
-    p = Path(path)
-    if p.is_dir():
-        found = sorted(p.glob("*.tsv"))
-        if len(found) != 1:
-            raise InputFileError(
-                f"expected one Tobii Pro Lab data export (.tsv), found {len(found)}", p
-            )
-        p = found[0]
-    file = check_input_file(p, "Tobii Pro Lab data export")
+    file = check_input_file(_one_tsv(Path(path)), "Tobii Pro Lab data export")
     all_columns = read_csv_table(file, REQUIRED, SOFTWARE, delimiter="\t")
     stamps = all_columns[T_US]
     is_sample = np.array([s != "" for s in stamps])
@@ -246,4 +267,268 @@ def read_pro_lab_tsv(path: str | Path) -> Recording:
         rays=rays,
         vendor_fixations=vendor,
         clock=f"Pro Lab '{T_US}' from the first sample's '{T_MS}'",
+    )
+
+
+# --- Glasses projects ---------------------------------------------------------------
+
+GLASSES_SOFTWARE = "Tobii Pro Lab (Data export of a Glasses recording, .tsv)"
+MCS_PX = ["Gaze point X [MCS px]", "Gaze point Y [MCS px]"]
+HUCS_MM = [f"Gaze point 3D {c} [HUCS mm]" for c in "XYZ"]
+#: The recording timestamp's column names and their unit in seconds.
+RECORDING_T = {"Recording timestamp [μs]": 1e-6, "Recording timestamp [ms]": 1e-3}
+MEDIA_SIZE = (
+    ("Recording media width [px]", "Recording media width"),
+    ("Recording media height [px]", "Recording media height"),
+)
+
+
+def is_glasses_export(header: list[str]) -> bool:
+    """Whether a Pro Lab export's header is a Glasses project's (gaze in scene pixels)."""
+    return all(c in header for c in MCS_PX) and "Eye position left X [DACS mm]" not in header
+
+
+@dataclass(frozen=True)
+class GlassesSources:
+    """Where a Pro Lab Glasses export's scene camera model and scene video are.
+
+    Attributes:
+        export: the ``.tsv`` file.
+        camera_path: the camera model's file (None: no model).
+        video: the scene video (None: none found).
+        device: the glasses, as far as the sources tell.
+    """
+
+    export: Path
+    camera_path: Path | None
+    video: Path | None
+    device: str
+
+
+def _glasses_recording(recording: Path) -> tuple[Path | None, Path | None, str]:
+    """Camera file, scene video and device of a Glasses 3 or 2 recording folder.
+
+    Raises:
+        InputFileError: not a Glasses recording folder (naming what was found).
+    """
+    if not recording.is_dir():
+        raise InputFileError(
+            "expected a Tobii Pro Glasses 3 or 2 recording folder" + ("" if recording.exists()
+            else " (not found)"),
+            recording,
+            parameter="recording",
+        )  # fmt: skip
+    if (recording / "recording.g3").is_file() or (recording / "gazedata.gz").is_file():
+        g3 = recording / "recording.g3"
+        video = recording / "scenevideo.mp4"
+        return (g3 if g3.is_file() else None), (video if video.is_file() else None), "3"
+    segments = sorted((recording / "segments").glob("*/fullstream.mp4"))
+    if (recording / "fullstream.mp4").is_file():
+        segments = [recording / "fullstream.mp4"]
+    if segments or (recording / "segments").is_dir() or (recording / "livedata.json.gz").is_file():
+        return None, (segments[0] if len(segments) == 1 else None), "2"
+    raise InputFileError(
+        f"expected a Tobii Pro Glasses 3 or 2 recording folder, found {describe_folder(recording)}",
+        recording,
+        parameter="recording",
+    )
+
+
+def glasses_sources(
+    export: str | Path,
+    recording: str | Path | None = None,
+    camera: str | Path | None = None,
+    video: str | Path | None = None,
+) -> GlassesSources:
+    """Find the camera model and scene video of a Pro Lab Glasses export.
+
+    Args:
+        export: the ``.tsv`` file, or a folder holding exactly one.
+        recording: the Glasses recording it was made from: a Glasses 3 folder
+            (``recording.g3``, ``scenevideo.mp4``) or a Glasses 2 recording or segment
+            folder (``fullstream.mp4``; Glasses 2 stores no camera model).
+        camera: a camera file (``recording.g3``, ``scene_camera.json``,
+            ``world.intrinsics``) instead of the recording's.
+        video: the scene video instead of the recording's.
+
+    Returns:
+        The sources: given ones first, then the recording's, then a ``recording.g3`` and
+        the one ``.mp4`` beside the export.
+
+    Raises:
+        InputFileError: ``recording`` is not a Glasses recording, or a given file is
+            missing.
+    """
+    file = _one_tsv(Path(export))
+    camera_path = None if camera is None else Path(camera)
+    video_path = None if video is None else Path(video)
+    for given, name in ((camera_path, "camera"), (video_path, "video")):
+        if given is not None and not given.exists():
+            raise InputFileError("not found", given, parameter=name)
+    device = "Tobii Pro Glasses (Pro Lab export)"
+    if recording is not None:
+        rec_camera, rec_video, generation = _glasses_recording(Path(recording))
+        camera_path = camera_path or rec_camera
+        video_path = video_path or rec_video
+        device = f"Tobii Pro Glasses {generation} (Pro Lab export)"
+    beside = file.parent
+    if camera_path is None and (beside / "recording.g3").is_file():
+        camera_path = beside / "recording.g3"
+    if video_path is None:
+        videos = sorted(p for p in beside.glob("*.mp4") if not p.name.startswith("."))
+        video_path = videos[0] if len(videos) == 1 else None
+    return GlassesSources(file, camera_path, video_path, device)
+
+
+def _media_size(columns: dict[str, list[str]], path: Path) -> SceneSize | None:
+    """The scene video size the export states (``Recording media width/height``)."""
+    values = []
+    for names in MEDIA_SIZE:
+        name = next((n for n in names if n in columns), None)
+        cells = sorted({c for c in columns[name] if c}) if name is not None else []
+        if not cells:
+            return None
+        if len(cells) > 1:
+            raise InputFileError(
+                f"column '{name}' holds several sizes ({', '.join(cells[:3])}): export one "
+                "recording per file",
+                path,
+            )
+        try:
+            values.append(int(float(cells[0].replace(",", "."))))
+        except ValueError:
+            raise InputFileError(f"column '{name}': '{cells[0]}' is not a size", path) from None
+    if min(values) <= 0:
+        return None
+    return SceneSize(values[0], values[1], f"the export's '{MEDIA_SIZE[0][0]}'/height")
+
+
+def read_pro_lab_glasses_tsv(
+    sources: GlassesSources, any_intrinsics: bool = False
+) -> Recording:
+    """Read the gaze of a Pro Lab data export of a Glasses 2 or 3 recording.
+
+    Args:
+        sources: the export and its camera model and scene video
+            (:func:`glasses_sources`).
+        any_intrinsics: use a camera model that cannot be the recording's (its image
+            shape not the scene video's or the export's media size) with a warning
+            instead of refusing it.
+
+    Returns:
+        A scene-camera recording: ``gaze_px`` from ``Gaze point X/Y [MCS px]`` (scaled
+        to the camera model's image if it is the same shape at another size), the
+        camera model if one was found, else ``rays`` from ``Gaze point 3D [HUCS mm]``;
+        times in seconds from the recording's start; Tobii's fixations from ``Eye
+        movement type`` if exported. Eye-tracker rows without gaze are dropped as
+        ``"missing"``, with neither eye valid as ``"invalid"``, outside the scene image
+        as ``"outside image"``; rows of the other sensors and events are skipped.
+
+    Raises:
+        InputFileError: not a Glasses export (a screen-based one is named as such),
+            missing columns, a cell that is not a number, timestamps not increasing,
+            gaze mostly outside the scene image, no camera model and no 3D gaze, a
+            camera model that cannot be the recording's, or no usable sample.
+    """
+    file = check_input_file(sources.export, "Tobii Pro Lab data export")
+    t_name = next((n for n in RECORDING_T if n in tsv_header(file)), "Recording timestamp [ms]")
+    all_columns = read_csv_table(file, [t_name, *MCS_PX], GLASSES_SOFTWARE, delimiter="\t")
+    if "Eye position left X [DACS mm]" in all_columns:
+        raise InputFileError(
+            "a screen-based recording's export (gaze on a display, 'DACS' columns), not a "
+            "Glasses recording's; it has no scene video to import",
+            file,
+        )
+    is_sample = np.array([t != "" for t in all_columns[t_name]])
+    if "Sensor" in all_columns:
+        is_sample &= np.array([s == "Eye Tracker" for s in all_columns["Sensor"]])
+    if not is_sample.any():
+        raise InputFileError("no 'Eye Tracker' rows with a recording timestamp", file)
+    rows = np.flatnonzero(is_sample) + 2
+    columns = {
+        k: [c for c, s in zip(v, is_sample, strict=True) if s] for k, v in all_columns.items()
+    }
+    t_s = _numbers(columns[t_name], t_name, file, rows) * RECORDING_T[t_name]
+    check_timestamps(t_s, file, row_numbers=rows)
+    media = _media_size(all_columns, file)
+    camera = None
+    if sources.camera_path is not None:
+        video = None if sources.video is None else video_size(sources.video)
+        size = video or media
+        camera = read_camera_file(
+            sources.camera_path, None if size is None else (size.width_px, size.height_px)
+        )
+        check_camera_fits(
+            camera,
+            sources.camera_path,
+            "recording.g3 (or the Glasses recording with --recording)",
+            [video, media],
+            None,
+            any_intrinsics,
+        )
+    px = np.column_stack([_numbers(columns[k], k, file, rows) for k in MCS_PX])
+    n = len(t_s)
+    reasons: dict[str, np.ndarray] = {"missing": np.isfinite(px).all(axis=1)}
+    left, right = columns.get("Validity left"), columns.get("Validity right")
+    if left is not None and right is not None:
+        reasons["invalid"] = np.array(
+            [a != "Invalid" or b != "Invalid" for a, b in zip(left, right, strict=True)]
+        )
+    has_3d = all(k in columns for k in HUCS_MM)
+    g3d = (
+        np.column_stack([_numbers(columns[k], k, file, rows) for k in HUCS_MM])
+        if has_3d
+        else np.full((n, 3), np.nan)
+    )
+    if camera is None:
+        if not has_3d:
+            raise InputFileError(
+                "no scene camera model and no 'Gaze point 3D X/Y/Z [HUCS mm]' columns: give "
+                "{param} (a recording.g3, scene_camera.json or world.intrinsics) or the "
+                "Glasses 3 recording with --recording, or export the 3D gaze point",
+                file,
+                parameter="camera",
+            )
+        with np.errstate(invalid="ignore"):
+            reasons["missing"] &= np.isfinite(g3d).all(axis=1) & (g3d[:, 2] > 0)
+    frame = media or (
+        None if camera is None else SceneSize(camera.width_px, camera.height_px, "camera")
+    )
+    if frame is not None:
+        finite = reasons["missing"]
+        with np.errstate(invalid="ignore"):
+            inside = (px >= 0).all(axis=1) & (px < [frame.width_px, frame.height_px]).all(axis=1)
+        n_out = int((finite & ~inside).sum())
+        if finite.any() and n_out > 0.5 * int(finite.sum()):
+            raise InputFileError(
+                f"{n_out} of {int(finite.sum())} gaze samples lie outside the "
+                f"{frame.width_px}x{frame.height_px} scene image: not scene pixels",
+                file,
+            )
+        reasons["outside image"] = inside
+    keep, dropped = keep_samples(reasons, n, file)
+    gaze_px = px[keep]
+    if camera is not None and frame is not None and frame.width_px != camera.width_px:
+        gaze_px = (gaze_px + 0.5) * (camera.width_px / frame.width_px) - 0.5
+    rays = None
+    if camera is None:
+        rays = g3d[keep] * np.array([-1.0, -1.0, 1.0])  # x left, y up -> x right, y down
+        rays /= np.linalg.norm(rays, axis=1, keepdims=True)
+    vendor = _vendor_fixations(columns, t_s, file, rows)
+    steps = np.diff(t_s)
+    logger.info("%s: %d eye-tracker samples, %d kept", file, n, int(keep.sum()))
+    return Recording(
+        t_s=t_s[keep],
+        confidence=np.ones(int(keep.sum())),
+        source=str(file),
+        source_format="tobii-pro-lab-glasses",
+        device=sources.device,
+        nominal_rate_hz=float(round(1.0 / np.median(steps))) if steps.size else None,
+        n_read=n,
+        dropped=dropped,
+        gaze_px=gaze_px,
+        camera=camera,
+        rays=rays,
+        vendor_fixations=vendor,
+        clock=f"Pro Lab '{t_name}' (from the recording's start)",
     )

@@ -50,8 +50,11 @@ def describe_folder(path: Path) -> str:
         return "a Tobii Pro Glasses 3 recording (gazedata.gz)"
     if "livedata.json.gz" in names or (path / "segments").is_dir():
         return "a Tobii Pro Glasses 2 recording (livedata.json.gz)"
-    if any(n.endswith(".tsv") and "Eyetracker timestamp [μs]" in _tsv_header(path / n)
-           for n in names):  # fmt: skip
+    headers = [tsv_header(path / n) for n in sorted(names) if n.endswith(".tsv")]
+    if any(all(c in h for c in ("Gaze point X [MCS px]", "Gaze point Y [MCS px]"))
+           and "Eye position left X [DACS mm]" not in h for h in headers):  # fmt: skip
+        return "a Tobii Pro Lab data export of a Glasses recording (.tsv)"
+    if any("Eyetracker timestamp [μs]" in h for h in headers):
         return "a Tobii Pro Lab data export (.tsv, screen-based: not importable)"
     if "info.player.json" in names:
         return "a Pupil Capture recording folder (not exported; export it in Pupil Player)"
@@ -100,7 +103,7 @@ def require_file(path: Path, folder_expected: str) -> None:
         raise InputFileError(f"missing: expected {folder_expected}, found {found}", path)
 
 
-def _tsv_header(path: Path) -> list[str]:
+def tsv_header(path: Path) -> list[str]:
     """The header cells of a tab-separated file ([] if unreadable or not a file)."""
     if not path.is_file():
         return []

@@ -14,6 +14,11 @@ Commands:
 - ``neon-native``: Neon native recording folder from the Companion app (scene camera).
 - ``pupil-player``: Pupil Player raw data export (scene camera).
 - ``tobii``: Tobii Pro Glasses 3 or 2 recording (scene camera).
+- ``tobii-pro-lab``: Tobii Pro Lab data export of a Glasses 3 or 2 recording (scene camera).
+
+Every command that reads a camera model refuses one that cannot be the recording's (its
+image shape against the scene video's, its serial number against the recording's);
+``--any-intrinsics`` uses it with a warning.
 """
 
 from __future__ import annotations
@@ -81,6 +86,15 @@ ViewingOpt = Annotated[
 ]
 ConfidenceOpt = Annotated[
     float, typer.Option("--min-confidence", help="Drop samples below this confidence (0..1).")
+]
+AnyIntrinsicsOpt = Annotated[
+    bool,
+    typer.Option(
+        "--any-intrinsics",
+        help="Use a camera model that cannot be this recording's (another image shape "
+        "than the scene video's, another serial number than the recording's) with a "
+        "warning instead of refusing it.",
+    ),
 ]
 # --markers and its companions: scene-camera gaze mapped onto the table
 MarkersOpt = Annotated[
@@ -262,11 +276,12 @@ def register(import_app: typer.Typer) -> None:
         poses: PosesOpt = None,
         figure: FigureOpt = True,
         tracking: TrackingOpt = True,
+        any_intrinsics: AnyIntrinsicsOpt = False,
     ) -> None:
         """Neon / Invisible Pupil Cloud timeseries export (gaze in scene pixels)."""
         from perception.recordings.neon import read_cloud_timeseries
 
-        rec = read_cloud_timeseries(src)
+        rec = read_cloud_timeseries(src, any_intrinsics)
         _scene_import(
             rec,
             src,
@@ -283,12 +298,17 @@ def register(import_app: typer.Typer) -> None:
 
     @import_app.command("neon-native")
     @reports_errors
-    def neon_native(src: SrcArg, out: OutOpt, fixations: FixationsOpt = "idt") -> None:
+    def neon_native(
+        src: SrcArg,
+        out: OutOpt,
+        fixations: FixationsOpt = "idt",
+        any_intrinsics: AnyIntrinsicsOpt = False,
+    ) -> None:
         """Neon native recording folder, as the Companion app writes it."""
         from perception.recordings.import_demo import import_recording
         from perception.recordings.neon import read_neon_native
 
-        _report(import_recording(read_neon_native(src), out, fixations))
+        _report(import_recording(read_neon_native(src, any_intrinsics), out, fixations))
 
     @import_app.command("pupil-player")
     @reports_errors
@@ -299,14 +319,7 @@ def register(import_app: typer.Typer) -> None:
             Path | None,
             typer.Option("--intrinsics", help="world.intrinsics (default: found beside SRC)."),
         ] = None,
-        any_intrinsics: Annotated[
-            bool,
-            typer.Option(
-                "--any-intrinsics",
-                help="Use a camera model whose image shape is not world.mp4's (with a "
-                "warning) instead of refusing it.",
-            ),
-        ] = False,
+        any_intrinsics: AnyIntrinsicsOpt = False,
         min_confidence: ConfidenceOpt = 0.6,
         fixations: SceneFixationsOpt = None,
         markers: MarkersOpt = None,
@@ -346,14 +359,76 @@ def register(import_app: typer.Typer) -> None:
         poses: PosesOpt = None,
         figure: FigureOpt = True,
         tracking: TrackingOpt = True,
+        any_intrinsics: AnyIntrinsicsOpt = False,
     ) -> None:
         """Tobii Pro Glasses 3 (gazedata.gz) or Glasses 2 (livedata.json.gz) recording."""
         from perception.recordings.tobii import read_tobii
 
-        rec = read_tobii(src)
+        rec = read_tobii(src, any_intrinsics)
         _scene_import(
             rec,
             src,
+            out,
+            fixations,
+            "ivt",
+            markers,
+            max_gap_frames,
+            max_reproj_px,
+            poses,
+            figure,
+            tracking,
+        )
+
+    @import_app.command("tobii-pro-lab")
+    @reports_errors
+    def tobii_pro_lab(
+        src: Annotated[
+            Path,
+            typer.Argument(
+                help="The Pro Lab data export (.tsv) of a Glasses recording, or its folder "
+                "(or file) holding only that .tsv."
+            ),
+        ],
+        out: OutOpt,
+        recording: Annotated[
+            Path | None,
+            typer.Option(
+                "--recording",
+                help="The Glasses recording the export was made from (Glasses 3: "
+                "recording.g3 and scenevideo.mp4; Glasses 2: fullstream.mp4).",
+            ),
+        ] = None,
+        camera: Annotated[
+            Path | None,
+            typer.Option(
+                "--camera",
+                help="The scene camera model (recording.g3, scene_camera.json or "
+                "world.intrinsics) instead of the recording's.",
+            ),
+        ] = None,
+        video: Annotated[
+            Path | None,
+            typer.Option(
+                "--video", help="The scene video (.mp4) instead of the recording's."
+            ),
+        ] = None,
+        fixations: SceneFixationsOpt = None,
+        markers: MarkersOpt = None,
+        max_gap_frames: MaxGapOpt = 3,
+        max_reproj_px: MaxReprojOpt = 2.0,
+        poses: PosesOpt = None,
+        figure: FigureOpt = True,
+        tracking: TrackingOpt = True,
+        any_intrinsics: AnyIntrinsicsOpt = False,
+    ) -> None:
+        """Tobii Pro Lab data export of a Glasses 3 or 2 recording (gaze in scene pixels)."""
+        from perception.recordings.tobii_pro_lab import glasses_sources, read_pro_lab_glasses_tsv
+
+        sources = glasses_sources(src, recording, camera, video)
+        rec = read_pro_lab_glasses_tsv(sources, any_intrinsics)
+        _scene_import(
+            rec,
+            sources.video or sources.export,
             out,
             fixations,
             "ivt",
