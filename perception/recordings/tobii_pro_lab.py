@@ -186,7 +186,9 @@ def _one_tsv(p: Path) -> Path:
         return p
     found = sorted(p.glob("*.tsv"))
     if len(found) != 1:
-        raise InputFileError(f"expected one Tobii Pro Lab data export (.tsv), found {len(found)}", p)
+        raise InputFileError(
+            f"expected one Tobii Pro Lab data export (.tsv), found {len(found)}", p
+        )
     return found[0]
 
 
@@ -403,9 +405,7 @@ def _media_size(columns: dict[str, list[str]], path: Path) -> SceneSize | None:
     return SceneSize(values[0], values[1], f"the export's '{MEDIA_SIZE[0][0]}'/height")
 
 
-def read_pro_lab_glasses_tsv(
-    sources: GlassesSources, any_intrinsics: bool = False
-) -> Recording:
+def read_pro_lab_glasses_tsv(sources: GlassesSources, any_intrinsics: bool = False) -> Recording:
     """Read the gaze of a Pro Lab data export of a Glasses 2 or 3 recording.
 
     Args:
@@ -468,7 +468,7 @@ def read_pro_lab_glasses_tsv(
         )
     px = np.column_stack([_numbers(columns[k], k, file, rows) for k in MCS_PX])
     n = len(t_s)
-    reasons: dict[str, np.ndarray] = {"missing": np.isfinite(px).all(axis=1)}
+    reasons: dict[str, np.ndarray] = {"missing": np.asarray(np.isfinite(px).all(axis=1))}
     left, right = columns.get("Validity left"), columns.get("Validity right")
     if left is not None and right is not None:
         reasons["invalid"] = np.array(
@@ -497,7 +497,8 @@ def read_pro_lab_glasses_tsv(
     if frame is not None:
         finite = reasons["missing"]
         with np.errstate(invalid="ignore"):
-            inside = (px >= 0).all(axis=1) & (px < [frame.width_px, frame.height_px]).all(axis=1)
+            frame_px = np.array([frame.width_px, frame.height_px], dtype=float)
+            inside = np.asarray((px >= 0).all(axis=1) & (px < frame_px).all(axis=1))
         n_out = int((finite & ~inside).sum())
         if finite.any() and n_out > 0.5 * int(finite.sum()):
             raise InputFileError(

@@ -408,9 +408,7 @@ def register(import_app: typer.Typer) -> None:
         ] = None,
         video: Annotated[
             Path | None,
-            typer.Option(
-                "--video", help="The scene video (.mp4) instead of the recording's."
-            ),
+            typer.Option("--video", help="The scene video (.mp4) instead of the recording's."),
         ] = None,
         fixations: SceneFixationsOpt = None,
         markers: MarkersOpt = None,
