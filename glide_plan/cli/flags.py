@@ -27,6 +27,10 @@ _PERCEPTION: dict[str, str] = {
     "section": "--section",
     "intrinsics": "--intrinsics",
     "any_intrinsics": "--any-intrinsics",
+    # tobii-pro-lab: where the Glasses export's camera model and scene video are
+    "camera": "--camera",
+    "recording": "--recording",
+    "video": "--video",
     "markers": "--markers",
     "max_gap_frames": "--max-gap-frames",
     "max_reproj_px": "--max-reproj-px",

@@ -97,8 +97,8 @@ def locate_scene_video(recording: Recording, src: str | Path) -> SceneVideoSourc
     if fmt == "tobii-pro-lab-glasses":
         if root.suffix.lower() != ".mp4" or not root.is_file():
             raise InputFileError(
-                "no scene video for the Pro Lab export: give it with {param} (or the Glasses "
-                "recording with --recording)",
+                "no scene video for the Pro Lab export: give it with {param}, or the Glasses "
+                "recording it was exported from",
                 root,
                 parameter="video",
             )

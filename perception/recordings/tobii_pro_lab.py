@@ -461,7 +461,7 @@ def read_pro_lab_glasses_tsv(sources: GlassesSources, any_intrinsics: bool = Fal
         check_camera_fits(
             camera,
             sources.camera_path,
-            "recording.g3 (or the Glasses recording with --recording)",
+            "recording.g3 (or its Glasses 3 recording)",
             [video, media],
             None,
             any_intrinsics,
@@ -484,8 +484,8 @@ def read_pro_lab_glasses_tsv(sources: GlassesSources, any_intrinsics: bool = Fal
         if not has_3d:
             raise InputFileError(
                 "no scene camera model and no 'Gaze point 3D X/Y/Z [HUCS mm]' columns: give "
-                "{param} (a recording.g3, scene_camera.json or world.intrinsics) or the "
-                "Glasses 3 recording with --recording, or export the 3D gaze point",
+                "{param} (a recording.g3, scene_camera.json or world.intrinsics), or the "
+                "Glasses 3 recording it was exported from, or export the 3D gaze point",
                 file,
                 parameter="camera",
             )
