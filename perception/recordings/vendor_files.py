@@ -171,10 +171,12 @@ def read_csv_table(
     body = rows[1:]
     if not body:
         raise InputFileError("has a header but no rows", path)
+    width = len(header)
+    # one transposition of the padded rows (short rows end in empty cells), not a pass per cell
+    padded = [row[:width] + [""] * (width - len(row)) for row in body]
     columns: dict[str, list[str]] = {h: [] for h in header}
-    for row in body:
-        for i, h in enumerate(header):
-            columns[h].append(row[i].strip() if i < len(row) else "")
+    for h, cells in zip(header, zip(*padded, strict=True), strict=True):
+        columns[h].extend(c.strip() for c in cells)
     return columns
 
 
