@@ -49,6 +49,12 @@ GOOD = [
         ["fixations_camera.csv", "gaze_camera.csv", "recording.json"],
     ),
     ("tobii", "tobii-glasses2", ["--fixations", "none"], ["gaze_camera.csv", "recording.json"]),
+    (
+        "tobii-pro-lab",
+        "tobii-pro-lab-glasses",
+        [],
+        ["fixations_camera.csv", "gaze_camera.csv", "recording.json"],
+    ),
 ]
 
 
@@ -77,11 +83,13 @@ BY_FILE = [
     ("pupil-player", "pupil-player", "gaze_positions.csv", []),
     ("pupil-surface", "pupil-surface", None, ["--surface-size", "0.5,0.5"]),
     ("tobii", "tobii-glasses2", "segments/1/livedata.json.gz", ["--fixations", "none"]),
+    ("tobii", "tobii-glasses3", "gazedata.gz", ["--fixations", "none"]),
+    ("tobii-pro-lab", "tobii-pro-lab-glasses", "Data Export.tsv", ["--fixations", "none"]),
 ]
 
 
 @pytest.mark.parametrize(
-    ("command", "fixture", "name", "options"), BY_FILE, ids=[b[0] for b in BY_FILE]
+    ("command", "fixture", "name", "options"), BY_FILE, ids=[b[1] for b in BY_FILE]
 )
 def test_every_importer_takes_a_file_of_its_export_as_the_folder(
     tmp_path: Path, command: str, fixture: str, name: str | None, options: list[str]
@@ -98,6 +106,19 @@ def test_every_importer_takes_a_file_of_its_export_as_the_folder(
         assert result.exit_code == 0, (how, result.output)
         demos[how] = {p.name: p.read_bytes() for p in out.iterdir() if p.suffix == ".csv"}
     assert demos["file"] == demos["folder"] and demos["file"]
+
+
+def test_every_vendor_importer_is_taken_by_folder_and_by_file_and_says_so() -> None:
+    import typer.main
+
+    from glide_plan.cli.commands.import_formats import import_app
+
+    group = typer.main.get_group(import_app)
+    commands = set(group.commands)
+    assert commands == {b[0] for b in BY_FILE}  # a new importer joins BY_FILE
+    for name, command in group.commands.items():
+        (src,) = [p for p in command.params if p.name == "src"]
+        assert "folder (or file)" in str(getattr(src, "help", "")), name
 
 
 #: command, fixture, extra options, the error line's text
@@ -129,6 +150,12 @@ BAD = [
         "gaze_positions.csv: missing: expected a Pupil Player raw data export",
     ),
     ("tobii", "pupil-player", [], "found a Pupil Player raw export"),
+    (
+        "tobii-pro-lab",
+        "pupil-player",
+        [],
+        "expected one Tobii Pro Lab data export (.tsv), found 0",
+    ),
     (
         "tobii",
         "tobii-glasses2",
