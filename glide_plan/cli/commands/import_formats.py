@@ -58,9 +58,9 @@ SceneFixationsOpt = Annotated[
         help="Fixation detector: idt (Pupil Player's I-DT), ivt (Tobii's I-VT), vendor "
         "(the export's own fixations), vendor-like (the device software's algorithm: for "
         "Neon / Invisible Pupil Labs' velocity threshold, head motion compensated from "
-        "the IMU) or none (every sample). Default: idt (ivt for "
-        "tobii); with --markers none, so fixations.csv holds every sample on the table "
-        "(grounding models the sample stream, as for surface imports).",
+        "the IMU) or none (every sample). Default: idt (ivt for tobii and "
+        "tobii-pro-lab); with --markers none, so fixations.csv holds every sample on the "
+        "table (grounding models the sample stream, as for surface imports).",
     ),
 ]
 SizeOpt = Annotated[
@@ -385,8 +385,8 @@ def register(import_app: typer.Typer) -> None:
         src: Annotated[
             Path,
             typer.Argument(
-                help="The Pro Lab data export (.tsv) of a Glasses recording, or its folder "
-                "(or file) holding only that .tsv."
+                help="The export folder (or file): a Pro Lab data export (.tsv) of a "
+                "Glasses recording, or a folder holding only it."
             ),
         ],
         out: OutOpt,

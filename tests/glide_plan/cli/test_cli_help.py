@@ -53,7 +53,7 @@ def test_a_flag_is_listed_alone() -> None:
     assert re.search(r"^  --figure / --no-figure {2,}With --markers", shown, re.M), shown
 
 
-@pytest.mark.parametrize("importer", ["neon", "pupil-player", "tobii"])
+@pytest.mark.parametrize("importer", ["neon", "pupil-player", "tobii", "tobii-pro-lab"])
 def test_markers_help_shows_its_toml_table(importer: str) -> None:
     shown = _flat(_help("import", importer))
     assert "(TOML: family, size_m, [tags] id = [x_m, y_m, yaw_deg]): map gaze onto" in shown
