@@ -70,6 +70,11 @@ IMPORTS: dict[str, tuple[str, tuple[str, ...], dict[str, tuple[str, ...]]]] = {
         {"gz": ("segments/1/livedata.json.gz",)},  # recording.json is not read
     ),
     "tobii-g3": ("tobii-glasses3", ("--fixations", "none"), {"gz": ("gazedata.gz",)}),
+    "tobii-pro-lab": (
+        "tobii-pro-lab-glasses",
+        ("--fixations", "ivt"),
+        {"csv": ("Data Export.tsv",)},
+    ),
 }
 
 MARKERS = 'family = "tag36h11"\nsize_m = 0.06\n[tags]\n0 = [0.0, 0.0, 0.0]\n1 = [0.4, 0.0, 90.0]\n'

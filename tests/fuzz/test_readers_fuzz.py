@@ -549,3 +549,41 @@ def test_tobii_pro_lab_tsv(work: Path, cells: list[tuple[int, int, str]], keep: 
         np.testing.assert_allclose(np.linalg.norm(rec.rays, axis=1), 1.0)
         if rec.vendor_fixations is not None:
             assert (rec.vendor_fixations.end_t_s >= rec.vendor_fixations.start_t_s).all()
+
+
+PRO_LAB_GLASSES_LINES = (
+    (REC / "tobii-pro-lab-glasses" / "Data Export.tsv")
+    .read_text(encoding="utf-8")
+    .splitlines()[:80]
+)
+GLASSES_CELL_TEXT = st.one_of(
+    NUMBER_TEXT, st.sampled_from(["Valid", "Invalid", "Eye Tracker", "Gyroscope", "", "1920"])
+)
+
+
+@SETTINGS
+@given(
+    cells=st.lists(
+        st.tuples(st.integers(0, 79), st.integers(0, 33), GLASSES_CELL_TEXT),
+        min_size=1,
+        max_size=6,
+    ),
+    keep=st.integers(1, 80),
+)
+def test_tobii_pro_lab_glasses_tsv(
+    work: Path, cells: list[tuple[int, int, str]], keep: int
+) -> None:
+    from perception.recordings.tobii_pro_lab import glasses_sources, read_pro_lab_glasses_tsv
+
+    lines = [ln.split("\t") for ln in PRO_LAB_GLASSES_LINES[:keep]]
+    for row, col, text in cells:
+        if row < len(lines) and col < len(lines[row]):
+            lines[row][col] = text
+    path = work / "export.tsv"
+    path.write_text("\n".join("\t".join(c) for c in lines) + "\n", encoding="utf-8")
+    rec = _expect_valid_or_error(lambda: read_pro_lab_glasses_tsv(glasses_sources(path)), path)
+    if rec is not None:
+        assert len(rec) > 0 and _all_finite(rec.t_s) and (np.diff(rec.t_s) > 0).all()
+        assert rec.rays is not None and _all_finite(rec.rays) and rec.gaze_px is not None
+        np.testing.assert_allclose(np.linalg.norm(rec.rays, axis=1), 1.0)
+        assert _all_finite(rec.gaze_px)
