@@ -123,6 +123,11 @@ BLINK_EVENT_DTYPE = np.dtype(
 )
 
 
+#: ``info.json`` keys that name a Neon module, resp. a Pupil Invisible's glasses or camera.
+NEON_SERIAL_KEYS = ("module_serial_number",)
+INVISIBLE_SERIAL_KEYS = ("scene_camera_serial_number", "glasses_serial_number")
+
+
 def _device(info: dict[str, Any]) -> str:
     """Neon or Pupil Invisible, from ``info.json`` (Neon writes a module serial number)."""
     return "Neon" if "module_serial_number" in info or "frame_name" in info else "Pupil Invisible"
@@ -338,7 +343,10 @@ def read_cloud_timeseries(folder: str | Path, any_intrinsics: bool = False) -> R
     device = _device(info)
     size = NEON_SCENE_SIZE_PX if device == "Neon" else INVISIBLE_SCENE_SIZE_PX
     camera = read_neon_scene_camera(root / "scene_camera.json", size)
-    video = _one_scene_video(root, "*.mp4")
+    # scene_camera.json states no image size: its shape is the device's, when info.json
+    # names the device by a serial number (an export without one is not compared)
+    named = any(k in info for k in (*NEON_SERIAL_KEYS, *INVISIBLE_SERIAL_KEYS))
+    video = _one_scene_video(root, "*.mp4") if named else None
     check_camera_fits(
         camera,
         root / "scene_camera.json",

@@ -285,11 +285,6 @@ MEDIA_SIZE = (
 )
 
 
-def is_glasses_export(header: list[str]) -> bool:
-    """Whether a Pro Lab export's header is a Glasses project's (gaze in scene pixels)."""
-    return all(c in header for c in MCS_PX) and "Eye position left X [DACS mm]" not in header
-
-
 @dataclass(frozen=True)
 class GlassesSources:
     """Where a Pro Lab Glasses export's scene camera model and scene video are.
@@ -314,12 +309,12 @@ def _glasses_recording(recording: Path) -> tuple[Path | None, Path | None, str]:
         InputFileError: not a Glasses recording folder (naming what was found).
     """
     if not recording.is_dir():
+        found = "a file" if recording.exists() else "nothing"
         raise InputFileError(
-            "expected a Tobii Pro Glasses 3 or 2 recording folder" + ("" if recording.exists()
-            else " (not found)"),
+            f"{{param}} expects a Tobii Pro Glasses 3 or 2 recording folder, found {found}",
             recording,
             parameter="recording",
-        )  # fmt: skip
+        )
     if (recording / "recording.g3").is_file() or (recording / "gazedata.gz").is_file():
         g3 = recording / "recording.g3"
         video = recording / "scenevideo.mp4"
@@ -330,7 +325,8 @@ def _glasses_recording(recording: Path) -> tuple[Path | None, Path | None, str]:
     if segments or (recording / "segments").is_dir() or (recording / "livedata.json.gz").is_file():
         return None, (segments[0] if len(segments) == 1 else None), "2"
     raise InputFileError(
-        f"expected a Tobii Pro Glasses 3 or 2 recording folder, found {describe_folder(recording)}",
+        f"{{param}} expects a Tobii Pro Glasses 3 or 2 recording folder, found "
+        f"{describe_folder(recording)}",
         recording,
         parameter="recording",
     )
@@ -366,7 +362,7 @@ def glasses_sources(
     video_path = None if video is None else Path(video)
     for given, name in ((camera_path, "camera"), (video_path, "video")):
         if given is not None and not given.exists():
-            raise InputFileError("not found", given, parameter=name)
+            raise InputFileError("not found (given with {param})", given, parameter=name)
     device = "Tobii Pro Glasses (Pro Lab export)"
     if recording is not None:
         rec_camera, rec_video, generation = _glasses_recording(Path(recording))

@@ -78,6 +78,18 @@ def test_microsecond_timestamps_and_decimal_commas(tmp_path: Path) -> None:
     np.testing.assert_array_equal(ours.rays, theirs.rays)
 
 
+def test_a_glasses2_recording_gives_no_camera_model() -> None:
+    sources = glasses_sources(EXPORT, recording=REC / "tobii-glasses2")
+    assert sources.camera_path is None and sources.video is None
+    rec = read_pro_lab_glasses_tsv(sources)
+    assert rec.device == "Tobii Pro Glasses 2 (Pro Lab export)" and rec.rays is not None
+    with pytest.raises(
+        InputFileError,
+        match=r"pupil-player: recording= expects a Tobii Pro Glasses 3 or 2 .* found a Pupil Player raw export",
+    ):
+        glasses_sources(EXPORT, recording=REC / "pupil-player")
+
+
 def test_a_glasses3_recording_gives_the_camera_model(tmp_path: Path) -> None:
     recording = _glasses3(tmp_path / "g3")
     rec = read_pro_lab_glasses_tsv(glasses_sources(TSV, recording=recording))
@@ -157,9 +169,12 @@ def test_gaze_mostly_outside_the_media_is_refused(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("given", "message"),
     [
-        ("recording", "expected a Tobii Pro Glasses 3 or 2 recording folder (not found)"),
-        ("camera", "not found"),
-        ("video", "not found"),
+        (
+            "recording",
+            "--recording expects a Tobii Pro Glasses 3 or 2 recording folder, found nothing",
+        ),
+        ("camera", "not found (given with --camera)"),
+        ("video", "not found (given with --video)"),
     ],
 )
 def test_a_missing_source_names_its_option(tmp_path: Path, given: str, message: str) -> None:
