@@ -246,12 +246,17 @@ def read_glasses3(path: str | Path, any_intrinsics: bool = False) -> Recording:
 def read_tobii(path: str | Path, any_intrinsics: bool = False) -> Recording:
     """Read a Tobii Pro Glasses 3 (``gazedata.gz``) or 2 (``livedata.json.gz``) recording.
 
-    ``any_intrinsics``: see :func:`read_glasses3` (Glasses 2 stores no camera model).
+    ``path`` is the recording (or segment) folder or any file in it (``recording.g3``,
+    ``recording.json``, ``segment.json``, ...): a file other than the gaze file stands
+    for its folder. ``any_intrinsics``: see :func:`read_glasses3` (Glasses 2 stores no
+    camera model).
 
     Raises:
         InputFileError: neither kind (naming what was found), or any error of the reader.
     """
     p = Path(path)
+    if p.is_file() and p.name not in ("gazedata.gz", "livedata.json.gz"):
+        p = p.parent  # a file of the recording stands for its folder
     if p.name == "gazedata.gz" or (p.is_dir() and (p / "gazedata.gz").is_file()):
         return read_glasses3(p, any_intrinsics)
     if p.name == "livedata.json.gz" or p.is_dir():

@@ -84,12 +84,13 @@ BY_FILE = [
     ("pupil-surface", "pupil-surface", None, ["--surface-size", "0.5,0.5"]),
     ("tobii", "tobii-glasses2", "segments/1/livedata.json.gz", ["--fixations", "none"]),
     ("tobii", "tobii-glasses3", "gazedata.gz", ["--fixations", "none"]),
+    ("tobii", "tobii-glasses2", "recording.json", ["--fixations", "none"]),
     ("tobii-pro-lab", "tobii-pro-lab-glasses", "Data Export.tsv", ["--fixations", "none"]),
 ]
 
 
 @pytest.mark.parametrize(
-    ("command", "fixture", "name", "options"), BY_FILE, ids=[b[1] for b in BY_FILE]
+    ("command", "fixture", "name", "options"), BY_FILE, ids=[f"{b[1]}-{b[2]}" for b in BY_FILE]
 )
 def test_every_importer_takes_a_file_of_its_export_as_the_folder(
     tmp_path: Path, command: str, fixture: str, name: str | None, options: list[str]
