@@ -49,7 +49,8 @@ import numpy as np
 from perception.errors import InputFileError
 from perception.geometry.camera import read_camera_file
 from perception.io.input_files import check_input_file
-from perception.recordings.camera_fit import SceneSize, check_camera_fits, video_size
+from perception.io.json_toml import read_json_object
+from perception.recordings.camera_fit import SceneSize, Serials, check_camera_fits, video_size
 from perception.recordings.recording import (
     Recording,
     VendorFixations,
@@ -294,12 +295,34 @@ class GlassesSources:
         camera_path: the camera model's file (None: no model).
         video: the scene video (None: none found).
         device: the glasses, as far as the sources tell.
+        serials: the glasses' serial number (Glasses 3 ``meta/HuSerial``) of the
+            camera file's recording and of the export's, when both are known.
     """
 
     export: Path
     camera_path: Path | None
     video: Path | None
     device: str
+    serials: Serials | None = None
+
+
+def glasses3_serial(folder: Path) -> tuple[str, Path] | None:
+    """A Glasses 3 recording's glasses serial number and its file (``<meta>/HuSerial``).
+
+    Returns:
+        ``(serial, file)``, or None when the recording has none.
+    """
+    g3 = folder / "recording.g3"
+    if not g3.is_file():
+        return None
+    path = folder / str(read_json_object(g3).get("meta-folder", "meta")) / "HuSerial"
+    if not path.is_file():
+        return None
+    try:
+        serial = path.read_text(encoding="utf-8").strip()
+    except (OSError, UnicodeDecodeError):
+        return None
+    return (serial, path) if serial else None
 
 
 def _glasses_recording(recording: Path) -> tuple[Path | None, Path | None, str]:
@@ -372,10 +395,16 @@ def glasses_sources(
     beside = file.parent
     if camera_path is None and (beside / "recording.g3").is_file():
         camera_path = beside / "recording.g3"
+    serials = None
+    if recording is not None and camera_path is not None:
+        folder = camera_path if camera_path.is_dir() else camera_path.parent
+        theirs, ours = glasses3_serial(folder), glasses3_serial(Path(recording))
+        if theirs is not None and ours is not None:
+            serials = Serials(theirs[0], str(theirs[1]), ours[0], str(ours[1]))
     if video_path is None:
         videos = sorted(p for p in beside.glob("*.mp4") if not p.name.startswith("."))
         video_path = videos[0] if len(videos) == 1 else None
-    return GlassesSources(file, camera_path, video_path, device)
+    return GlassesSources(file, camera_path, video_path, device, serials)
 
 
 def _media_size(columns: dict[str, list[str]], path: Path) -> SceneSize | None:
@@ -459,7 +488,7 @@ def read_pro_lab_glasses_tsv(sources: GlassesSources, any_intrinsics: bool = Fal
             sources.camera_path,
             "recording.g3 (or its Glasses 3 recording)",
             [video, media],
-            None,
+            sources.serials,
             any_intrinsics,
         )
     px = np.column_stack([_numbers(columns[k], k, file, rows) for k in MCS_PX])

@@ -187,3 +187,34 @@ def test_camera_files_are_told_apart_by_content(tmp_path: Path) -> None:
         read_camera_file(tmp_path / "other.json")
     with pytest.raises(InputFileError, match=r"is a folder without recording.g3"):
         read_camera_file(tmp_path)
+
+
+def test_pro_lab_camera_of_other_glasses_than_the_recording(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    calib = {
+        "focal-length": [912.3, 911.8],
+        "principal-point": [959.1, 540.6],
+        "radial-distortion": [0.08, -0.15, 0.09],
+        "tangential-distortion": [0.0003, -0.0002],
+        "resolution": [1920, 1080],
+    }
+    folders = {}
+    for name, serial in (("ours", "TG03B-080200004381"), ("theirs", "TG03B-080200001234")):
+        folder = tmp_path / name
+        (folder / "meta").mkdir(parents=True)
+        g3 = {"meta-folder": "meta", "scenecamera": {"camera-calibration": calib}}
+        (folder / "recording.g3").write_text(json.dumps(g3))
+        (folder / "gazedata.gz").write_bytes(b"")
+        (folder / "meta" / "HuSerial").write_text(serial)
+        folders[name] = folder
+    camera = folders["theirs"] / "recording.g3"
+    expected = (
+        f"{camera}: the camera model is of scene camera 'TG03B-080200001234' "
+        f"({folders['theirs'] / 'meta' / 'HuSerial'}) but the recording's is "
+        f"'TG03B-080200004381' ({folders['ours'] / 'meta' / 'HuSerial'})"
+        + SUFFIX.format(own="recording.g3 (or its Glasses 3 recording)")
+    )
+    src = REC / "tobii-pro-lab-glasses"
+    extra = ("--recording", str(folders["ours"]), "--camera", str(camera))
+    _refused_then_insisted("tobii-pro-lab", src, tmp_path, caplog, expected, *extra)
