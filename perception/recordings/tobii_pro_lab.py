@@ -427,7 +427,9 @@ def _media_size(columns: dict[str, list[str]], path: Path) -> SceneSize | None:
             raise InputFileError(f"column '{name}': '{cells[0]}' is not a size", path) from None
     if min(values) <= 0:
         return None
-    return SceneSize(values[0], values[1], f"the export's '{MEDIA_SIZE[0][0]}'/height")
+    return SceneSize(
+        values[0], values[1], "the export's scene video size ('Recording media width/height')"
+    )
 
 
 def read_pro_lab_glasses_tsv(sources: GlassesSources, any_intrinsics: bool = False) -> Recording:

@@ -157,8 +157,8 @@ def test_pro_lab_camera_file_of_another_shape_than_the_media(
     other = tmp_path / "world.intrinsics"
     _intrinsics(other, (1088, 1080))
     expected = (
-        f"{other}: the camera model is for 1088x1080 images but the export's 'Recording "
-        "media width [px]'/height is 1920x1080"
+        f"{other}: the camera model is for 1088x1080 images but the export's scene video "
+        "size ('Recording media width/height') is 1920x1080"
         + SUFFIX.format(own="recording.g3 (or its Glasses 3 recording)")
     )
     src = REC / "tobii-pro-lab-glasses"

@@ -113,9 +113,9 @@ def test_a_camera_model_of_another_shape_than_the_media_is_refused(
     assert code == 1 and not out.exists()
     assert output.strip() == (
         f"glide: {recording / 'recording.g3'}: the camera model is for 1600x1200 images but "
-        "the export's 'Recording media width [px]'/height is 1920x1080, so it is not this "
-        "recording's camera; give the recording's own recording.g3 (or its Glasses 3 "
-        "recording), or --any-intrinsics to use it anyway"
+        "the export's scene video size ('Recording media width/height') is 1920x1080, so it "
+        "is not this recording's camera; give the recording's own recording.g3 (or its "
+        "Glasses 3 recording), or --any-intrinsics to use it anyway"
     )
     code, output = _invoke(*args, "--any-intrinsics")
     assert code == 0, output
