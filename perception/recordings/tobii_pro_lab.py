@@ -478,9 +478,9 @@ def read_pro_lab_glasses_tsv(sources: GlassesSources, any_intrinsics: bool = Fal
     t_s = _numbers(columns[t_name], t_name, file, rows) * RECORDING_T[t_name]
     check_timestamps(t_s, file, row_numbers=rows)
     media = _media_size(all_columns, file)
+    video = None if sources.video is None else video_size(sources.video)
     camera = None
     if sources.camera_path is not None:
-        video = None if sources.video is None else video_size(sources.video)
         size = video or media
         camera = read_camera_file(
             sources.camera_path, None if size is None else (size.width_px, size.height_px)
@@ -518,9 +518,10 @@ def read_pro_lab_glasses_tsv(sources: GlassesSources, any_intrinsics: bool = Fal
             )
         with np.errstate(invalid="ignore"):
             reasons["missing"] &= np.isfinite(g3d).all(axis=1) & (g3d[:, 2] > 0)
-    frame = media or (
-        None if camera is None else SceneSize(camera.width_px, camera.height_px, "camera")
-    )
+    # the pixels' frame: the media size the export states, else the video's, else the model's
+    frame = media or video
+    if frame is None and camera is not None:
+        frame = SceneSize(camera.width_px, camera.height_px, "the camera model")
     if frame is not None:
         finite = reasons["missing"]
         with np.errstate(invalid="ignore"):

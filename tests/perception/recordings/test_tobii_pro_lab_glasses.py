@@ -195,3 +195,12 @@ def test_markers_without_a_video_say_how_to_give_one(tmp_path: Path) -> None:
         f"glide: {export / 'Data Export.tsv'}: no scene video for the Pro Lab export: give it "
         "with --video, or the Glasses recording it was exported from"
     )
+
+
+def test_pixels_follow_a_camera_model_of_the_same_shape_at_another_size(tmp_path: Path) -> None:
+    full = read_pro_lab_glasses_tsv(glasses_sources(TSV))
+    half = read_pro_lab_glasses_tsv(
+        glasses_sources(TSV, recording=_glasses3(tmp_path / "g3", (960, 540)))
+    )
+    assert half.camera is not None and half.gaze_px is not None and full.gaze_px is not None
+    np.testing.assert_allclose(half.gaze_px, (full.gaze_px + 0.5) * 0.5 - 0.5)
