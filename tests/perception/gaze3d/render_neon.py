@@ -14,7 +14,8 @@ The export is written in the Pupil Cloud "Timeseries Data + Scene Video" layout:
 ``events.csv`` and the ``.mp4``. The truth is returned (and can be saved beside it).
 
 Used by ``tests/perception/test_gaze3d.py`` (a small export) and
-``benchmarks/bench_gaze3d.py``.
+``benchmarks/bench_gaze3d.py``; :func:`write_pro_lab_export` rewrites an export as a
+Tobii Pro Lab data export of a Glasses recording (``benchmarks/bench_pro_lab_glasses.py``).
 """
 
 from __future__ import annotations
@@ -725,3 +726,31 @@ def _write_files(
         f"{recording},{end_ns},recording.end,recording",
     ]
     (folder / "events.csv").write_text("\n".join(events) + "\n")
+
+
+def write_pro_lab_export(export: RenderedExport, folder: Path) -> tuple[Path, Path, Path]:
+    """The rendered recording as a Pro Lab data export of a Glasses recording.
+
+    Its gaze rows in Pro Lab's Glasses columns (whole pixels in the scene video, the
+    recording clock in ms), a gyroscope row between samples, the scene video, and the
+    camera model as a ``scene_camera.json`` (a file without an image size).
+    """
+    folder.mkdir()
+    (video,) = sorted(export.folder.glob("*.mp4"))
+    shutil.copyfile(video, folder / "scene.mp4")
+    shutil.copyfile(export.folder / "scene_camera.json", folder / "scene_camera.json")
+    w, h = export.camera.width_px, export.camera.height_px
+    head = (
+        "Recording timestamp [ms]\tSensor\tRecording media width [px]\tRecording media height [px]"
+    )
+    lines = [f"{head}\tGaze point X [MCS px]\tGaze point Y [MCS px]\tValidity left\tValidity right"]
+    for t, (x, y) in zip(export.gaze_t_s, export.gaze_px, strict=True):
+        ms = f"{t * 1000:.3f}"
+        lines.append(f"{ms}\tGyroscope\t{w}\t{h}\t\t\t\t")
+        if np.isfinite(x):
+            lines.append(f"{ms}\tEye Tracker\t{w}\t{h}\t{x:.0f}\t{y:.0f}\tValid\tValid")
+        else:
+            lines.append(f"{ms}\tEye Tracker\t{w}\t{h}\t\t\tInvalid\tInvalid")
+    tsv = folder / "Data Export.tsv"
+    tsv.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return tsv, folder / "scene.mp4", folder / "scene_camera.json"

@@ -362,39 +362,11 @@ def test_covered_tags_are_bridged_by_tracking_and_the_diagnostics_say_so(
     assert placed["--no-tracking"][on].mean() < 0.5
 
 
-def _pro_lab_export(export: render_neon.RenderedExport, folder: Path) -> tuple[Path, Path, Path]:
-    """The rendered recording as a Pro Lab data export of a Glasses recording.
-
-    Its gaze rows in Pro Lab's Glasses columns (whole pixels in the scene video, the
-    recording clock in ms), a gyroscope row between samples, the scene video, and the
-    camera model as a ``scene_camera.json`` (a file without an image size).
-    """
-    folder.mkdir()
-    (video,) = sorted(export.folder.glob("*.mp4"))
-    shutil.copyfile(video, folder / "scene.mp4")
-    shutil.copyfile(export.folder / "scene_camera.json", folder / "scene_camera.json")
-    w, h = export.camera.width_px, export.camera.height_px
-    head = (
-        "Recording timestamp [ms]\tSensor\tRecording media width [px]\tRecording media height [px]"
-    )
-    lines = [f"{head}\tGaze point X [MCS px]\tGaze point Y [MCS px]\tValidity left\tValidity right"]
-    for t, (x, y) in zip(export.gaze_t_s, export.gaze_px, strict=True):
-        ms = f"{t * 1000:.3f}"
-        lines.append(f"{ms}\tGyroscope\t{w}\t{h}\t\t\t\t")
-        if np.isfinite(x):
-            lines.append(f"{ms}\tEye Tracker\t{w}\t{h}\t{x:.0f}\t{y:.0f}\tValid\tValid")
-        else:
-            lines.append(f"{ms}\tEye Tracker\t{w}\t{h}\t\t\tInvalid\tInvalid")
-    tsv = folder / "Data Export.tsv"
-    tsv.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    return tsv, folder / "scene.mp4", folder / "scene_camera.json"
-
-
 @pytest.mark.slow  # decodes and tracks the rendered video: seconds
 def test_a_pro_lab_glasses_export_lands_on_the_table(
     export: render_neon.RenderedExport, markers: Path, tmp_path: Path
 ) -> None:
-    tsv, video, camera = _pro_lab_export(export, tmp_path / "pro-lab")
+    tsv, video, camera = render_neon.write_pro_lab_export(export, tmp_path / "pro-lab")
     out = tmp_path / "demo"
     args = ["import", "tobii-pro-lab", str(tsv), "--camera", str(camera), "--video", str(video)]
     result = CliRunner().invoke(
