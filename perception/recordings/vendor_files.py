@@ -50,8 +50,11 @@ def describe_folder(path: Path) -> str:
         return "a Tobii Pro Glasses 3 recording (gazedata.gz)"
     if "livedata.json.gz" in names or (path / "segments").is_dir():
         return "a Tobii Pro Glasses 2 recording (livedata.json.gz)"
-    if any(n.endswith(".tsv") and "Eyetracker timestamp [μs]" in _tsv_header(path / n)
-           for n in names):  # fmt: skip
+    headers = [tsv_header(path / n) for n in sorted(names) if n.endswith(".tsv")]
+    if any(all(c in h for c in ("Gaze point X [MCS px]", "Gaze point Y [MCS px]"))
+           and "Eye position left X [DACS mm]" not in h for h in headers):  # fmt: skip
+        return "a Tobii Pro Lab data export of a Glasses recording (.tsv)"
+    if any("Eyetracker timestamp [μs]" in h for h in headers):
         return "a Tobii Pro Lab data export (.tsv, screen-based: not importable)"
     if "info.player.json" in names:
         return "a Pupil Capture recording folder (not exported; export it in Pupil Player)"
@@ -100,7 +103,7 @@ def require_file(path: Path, folder_expected: str) -> None:
         raise InputFileError(f"missing: expected {folder_expected}, found {found}", path)
 
 
-def _tsv_header(path: Path) -> list[str]:
+def tsv_header(path: Path) -> list[str]:
     """The header cells of a tab-separated file ([] if unreadable or not a file)."""
     if not path.is_file():
         return []
@@ -168,10 +171,12 @@ def read_csv_table(
     body = rows[1:]
     if not body:
         raise InputFileError("has a header but no rows", path)
+    width = len(header)
+    # one transposition of the padded rows (short rows end in empty cells), not a pass per cell
+    padded = [row[:width] + [""] * (width - len(row)) for row in body]
     columns: dict[str, list[str]] = {h: [] for h in header}
-    for row in body:
-        for i, h in enumerate(header):
-            columns[h].append(row[i].strip() if i < len(row) else "")
+    for h, cells in zip(header, zip(*padded, strict=True), strict=True):
+        columns[h].extend(c.strip() for c in cells)
     return columns
 
 
