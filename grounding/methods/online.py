@@ -7,21 +7,27 @@ the person works, and keeps:
    (:mod:`grounding.model.online_preparation`: the same samples as offline); each
    binned sample goes into the filters at once, and when the despike rounds drop it
    (0.3 s later) the filters go back to a snapshot taken before it;
-2. per plan length, a forward filter over the segment graph with glances
-   (:mod:`grounding.segmentation.online_glances`): each prepared sample costs
-   ``O(nodes)``, whatever the recording's length;
+2. per plan length, a forward filter over the segment graph with glances (and lagged
+   pairs, if the model has them) (:mod:`grounding.segmentation.online_glances`):
+   each prepared sample costs ``O(nodes)``, whatever the recording's length;
 3. a forward filter over the merged plan states (:mod:`grounding.posterior.online_plans`),
    advanced by one layer when a step's look is known, and redone from the first look
    whose bounds changed.
 
 What it reports (an :class:`Update` per prepared sample): the step under way is the
-most probable one under the forward sums, each node's weighed by the number of
-segmentations that can still complete it (the rest of the demonstration taken to go
-on at its pace so far: an approximation, as the end is not known yet); the looks of
-the steps so far come from the MAP path through every sample so far that is inside
-that step, traced back in one step per segment (a smoother: the looks are revised as
-samples come); with ``lag_s`` the step is read on that path ``lag_s`` before the newest
-sample (a fixed-lag estimate). :meth:`OnlineGrounder.finish` ends the
+most probable one under a filter of its own over the same segment graph (one more
+``O(nodes)`` filter), built for it: the model's chain with lagged pairs (each
+fixation of a look or a glance is compared with the one :data:`STEP_LAG_S` later: a
+look's fixations stay at one place, so two looks at two places do not pass for one)
+and a Markov prior in place of the uniform prior over segmentations (looks and
+transitions last exponentially long, means :data:`STEP_LOOK_S` and
+:data:`STEP_TRANSITION_S`: how many steps are done is weighed by the pace, not by
+how many ways the rest of an unknown recording could be split). The model's own
+filters, with the uniform prior, keep the offline answer for the end. The looks of
+the steps so far come from the MAP path of the step filter through every sample so
+far that is inside that step, traced back in one step per segment (a smoother: the
+looks are revised as samples come); with ``lag_s`` the step is read on that path
+``lag_s`` before the newest sample (a fixed-lag estimate). :meth:`OnlineGrounder.finish` ends the
 stream and returns the :class:`~grounding.posterior.grounding_result.Grounding` of the
 offline exact pass (:func:`~grounding.methods.exact.ground_exact`): the filters' own
 MAP segmentations and evidence go through the same plan posterior, so the plan and
@@ -29,7 +35,7 @@ the instances are the offline ones.
 
 Online grounding runs the model with glance segments (GLIDE's robust model) and
 refuses what needs the whole recording first: the step-duration prior (the tempo is
-the demonstration's median step), rising stages and lagged pairs, known places with
+the demonstration's median step), rising stages, known places with
 their gaze offset removed, self-refinement, a look prior, posterior memberships.
 """
 
@@ -58,11 +64,29 @@ from grounding.posterior.plan_posterior import (
     GroupEvidence,
     PosteriorTooLarge,
 )
+from grounding.segmentation.glances import LagTerms
 from grounding.segmentation.online_glances import OnlineGlanceGraph
 from grounding.segmentation.segment_chain import Segmentation, dominant_dwells
 from perception.errors import InputFileError, OptionError
 from perception.fixations.program import FixationProgram
 from perception.geometry.table import TableOutline
+
+#: The key of the filter the step under way is read from (the model's own filters are
+#: keyed by plan length).
+ESTIMATOR = -1
+
+#: The lag of the lagged pairs the step under way is read with (s; the model's own
+#: ``segmentation.glances.lag_s`` when it has one): each fixation of a look is compared
+#: with the one this much later, so a look's fixations stay at one place.
+STEP_LAG_S = 0.1
+
+#: The mean duration of a step's look and of a transition between two looks (s) in the
+#: Markov prior the step under way is read with
+#: (:meth:`~grounding.segmentation.online_glances.OnlineGlanceGraph.set_durations`).
+#: The share of right steps moved by at most 0.02 for means from 0.7 to 1.5 s and
+#: from 0.04 to 0.2 s on the simulated demos of ``benchmarks/bench_live.py``.
+STEP_LOOK_S = 1.0
+STEP_TRANSITION_S = 0.08
 
 #: Prepared samples whose median interval fixes the per-second pair weight
 #: (``pair_weight_hz``); the filters start once they are in.
@@ -175,11 +199,6 @@ def check_online(params: ModelParams, options: ExactOptions) -> None:
         (seg.glances is None, "segmentation.glances", "online grounding needs glance segments"),
         (seg.durations is not None, "segmentation.durations", "the step-duration prior"),
         (seg.item_rise is not None, "segmentation.item_rise", "rising stages"),
-        (
-            seg.glances is not None and seg.glances.lag_s is not None,
-            "segmentation.glances.lag_s",
-            "lagged pairs",
-        ),
         (params.instances.self_refine is not None, "instances.self_refine", "self-refinement"),
         (options.estimate != "map", "estimate", "posterior memberships"),
         (options.look_prior is not None, "look_prior", "a look prior"),
@@ -292,7 +311,9 @@ class OnlineGrounder:
         self._confirmed = 0
         self._snapshots: dict[int, dict[int, tuple[object, ...]]] = {}
         self._weight: float | None = None
-        self._filters: dict[int, OnlineGlanceGraph] = {}
+        self._filters: dict[int, OnlineGlanceGraph] = {}  # by length, and ESTIMATOR
+        self._steps: OnlineGlanceGraph | None = None  # the filter of the step under way
+        self.step_lag_s = STEP_LAG_S
         self._fed = 0  # prepared samples in the filters
         self._looks: list[_Look] = []
         self._bonus_roles: dict[int, list[str] | None] = {}
@@ -384,8 +405,16 @@ class OnlineGrounder:
             rate = self.params.pair_weight_hz
             self._weight = 1.0 if rate is None else per_second_weight(np.array(self._t), rate)
             assert self._stream.start_s is not None
-            self._filters = {n: self._filter(n, self._stream.start_s) for n in self.lengths}
-            nodes = self._filters[self.length].nodes
+            start_s = self._stream.start_s
+            own = self.params.segmentation.glances
+            own_lag = own.lag_s if own is not None else None
+            self._filters = {n: self._filter(n, start_s, own_lag) for n in self.lengths}
+            # the step under way: the same chain with lagged pairs and a Markov prior
+            steps = self._filter(self.length, start_s, own_lag or self.step_lag_s)
+            steps.set_durations(STEP_LOOK_S, STEP_TRANSITION_S)
+            self._filters[ESTIMATOR] = steps
+            self._steps = steps
+            nodes = self._steps.nodes
             self._node_step = np.array([_step_of(v.segment, self.length) for v in nodes])
         while self._fed < len(self._t):
             if self._fed >= self._confirmed:  # provisional: it may be undone
@@ -397,10 +426,16 @@ class OnlineGrounder:
             moved = True
         return moved
 
-    def _filter(self, length: int, t0_s: float) -> OnlineGlanceGraph:
+    def _filter(self, length: int, t0_s: float, lag_s: float | None) -> OnlineGlanceGraph:
+        """The segment-graph filter of ``length`` steps (lagged pairs ``lag_s`` apart, if set)."""
         seg = self.params.segmentation
         glances = seg.glances
         assert glances is not None
+        lag = None
+        if lag_s is not None:
+            outliers = self.params.likelihood.outlier_weight
+            d_max = self.table.d_max_m
+            lag = LagTerms(lag_s, glances.same_m, glances.apart_m, outliers, d_max)
         roles = roles_by_step(self.plan_set, length)
         before = None
         if glances.prob_before_place is not None and roles is not None:
@@ -419,6 +454,7 @@ class OnlineGrounder:
             glances.mean_s,
             glances.min_s,
             before,
+            lag,
         )
 
     def _push(self, a: int) -> None:
@@ -438,10 +474,11 @@ class OnlineGrounder:
             )
         prior = self.params.role_prior
         point = np.array([self._xy[a]])
-        for length, f in self._filters.items():
-            roles = self._bonus_roles.get(length)
+        xy_m = self._xy[a]
+        for key, f in self._filters.items():
+            roles = self._bonus_roles.get(self.length if key == ESTIMATOR else key)
             if prior is None or roles is None:
-                f.push(self._t[a], pair)
+                f.push(self._t[a], pair, xy_m=xy_m)
                 continue
             w = self._weight if self.params.pair_weight_hz is not None else 1.0
             assert w is not None
@@ -450,7 +487,7 @@ class OnlineGrounder:
             trans = float(prior.log_density("transition", point)[0])
             if w != 1.0:
                 bonus, trans = bonus * w, trans * w
-            f.push(self._t[a], pair, bonus, trans)
+            f.push(self._t[a], pair, bonus, trans, xy_m)
 
     # -- estimates ---------------------------------------------------------------------
 
@@ -493,7 +530,8 @@ class OnlineGrounder:
         return np.array([x, y]), np.array([[1.0 / total, 0.0], [0.0, 1.0 / total]])
 
     def _estimate(self, now_s: float, began: float) -> Update:
-        f = self._filters[self.length]
+        f = self._steps
+        assert f is not None
         # the step under way: the most probable one, and the best path inside it
         post = f.node_posterior()
         per_step = np.bincount(self._node_step + 1, weights=post, minlength=self.length + 1)
@@ -619,7 +657,7 @@ class OnlineGrounder:
             if rate is not None:
                 pairs = per_second(pairs, program.t_s, rate)
 
-        def segment_of(length: int) -> Segmentation:
+        def segment_of(length: int) -> Segmentation:  # the model's own filters
             if self.recomputed:
                 return segment_length(program, self.plan_set, length, params, pairs)
             f = self._filters[length]

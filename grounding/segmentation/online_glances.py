@@ -26,7 +26,7 @@ import numpy as np
 from scipy.special import gammaln
 
 from grounding.errors import InfeasibleSegmentation
-from grounding.segmentation.glances import _graph, _Node
+from grounding.segmentation.glances import LagTerms, _graph, _Node
 
 _NEG = -np.inf
 
@@ -92,6 +92,15 @@ class OnlineGlanceGraph:
         glance_mean_s: mean glance duration (s).
         glance_min_s: shortest glance (s).
         glance_prob_before: prior factor of a glance by the step it precedes (L values).
+        lag: optional lagged-pair terms of dwells
+            (:class:`~grounding.segmentation.glances.LagTerms`): each fixation of an item or a glance is compared with the first one
+            ``lag.lag_s`` later, as offline; dwells then last at least ``lag.lag_s``.
+            Feed each fixation's position (``xy_m`` of :meth:`push`).
+
+    A lagged pair is scored when its later fixation comes, so a dwell's start is
+    weighed into the running maxima and sums once the pairs before it are known (a
+    few fixations later, at most ``lag_s``); the dwells begun since are scored without
+    lagged pairs, which they do not have yet.
     """
 
     def __init__(
@@ -106,6 +115,7 @@ class OnlineGlanceGraph:
         glance_mean_s: float,
         glance_min_s: float = 0.0,
         glance_prob_before: Sequence[float] | None = None,
+        lag: LagTerms | None = None,
     ) -> None:
         if min_head_s > 0 and not free_ends:
             raise ValueError("min_head_s needs free_ends")
@@ -159,8 +169,13 @@ class OnlineGlanceGraph:
             [v.kind == "item" and v.segment == 0 and min_head_s > 0 for v in nodes]
         )
         # shortest durations: 0 (none) or one of a few values, each with its latest start
+        lag_s = lag.lag_s if lag is not None else 0.0
         shortest = [
-            min_item_s if v.kind == "item" else glance_min_s if v.kind == "glance" else 0.0
+            max(min_item_s, lag_s)
+            if v.kind == "item"
+            else max(glance_min_s, lag_s)
+            if v.kind == "glance"
+            else 0.0
             for v in nodes
         ]
         self.durations = sorted(set(shortest) - {0.0})
@@ -191,6 +206,23 @@ class OnlineGlanceGraph:
         self._base = np.zeros(3)
         self._enter_base = np.zeros(3)
         self._bonus = np.zeros(num_steps + 1)
+        # lagged pairs: the dwells' running maxima and sums of ``start - R[start]``, R
+        # the cumulative lagged-pair scores of the fixations whose partner came
+        self.lag = lag
+        self.per_s: np.ndarray | None = None  # 1 / mean duration (1/s), with durations
+        self.hazard_enters = np.zeros(n, dtype=bool)
+        self.dwell = self.kind != _TRANS
+        self.xy_m: list[tuple[float, float]] = []
+        self.cum_r: list[float] = [0.0]
+        self.folded = 0  # starts weighed into the lagged accumulators
+        self.lacc_max = np.full(n, _NEG)
+        self.lacc_sum = np.full(n, _NEG)
+        self.lacc_arg = np.zeros(n, dtype=np.int64)
+        self.kept_start_max = _Rows(n, np.float64)
+        self.kept_start_sum = _Rows(n, np.float64)
+        self.kept_lacc_max = _Rows(n, np.float64)
+        self.kept_lacc_sum = _Rows(n, np.float64)
+        self.kept_lacc_arg = _Rows(n, np.int64)
 
     def __len__(self) -> int:
         return len(self.t_s)
@@ -209,6 +241,7 @@ class OnlineGlanceGraph:
         pair: tuple[float, float, float, float] | None,
         item_bonus: np.ndarray | None = None,
         trans_bonus: float = 0.0,
+        xy_m: tuple[float, float] | None = None,
     ) -> None:
         """Add one fixation.
 
@@ -219,6 +252,7 @@ class OnlineGlanceGraph:
                 fields; ``None`` for the first fixation).
             item_bonus: shape ``(L,)``: each step's item bonus at this fixation.
             trans_bonus: the transition bonus at this fixation.
+            xy_m: its position (table frame, m): needed with lagged pairs.
         """
         a = len(self.t_s)
         n = self.width
@@ -253,6 +287,11 @@ class OnlineGlanceGraph:
             node_bonus = bonus[self.bonus_col]
             within = base[self.kind] + node_bonus
             enters = enter_base[self.kind] + node_bonus + self.prior_enters
+            if self.per_s is not None:  # exponential durations of items and transitions
+                within = within - dt * self.per_s
+                hazard = np.zeros(n)
+                np.log(np.minimum(dt * self.per_s, 1.0), out=hazard, where=self.hazard_enters)
+                enters = enters + hazard
             self.c = self.c + within
             # the best pred: the maxima (exact in any order), then its entering score
             start = self.end_max[self.preds].max(axis=1) + enters - self.c
@@ -272,6 +311,9 @@ class OnlineGlanceGraph:
         self.kept_acc_cnt.append(self.acc_cnt)
         self.kept_arg.append(self.arg)
         self.kept_enters.append(enters)
+        lag = self.lag
+        if lag is not None:
+            self._push_lagged(a, t_s, xy_m, start, start_sum)
         end_max = self.acc_max.copy()
         end_sum = self.acc_sum.copy()
         end_cnt = self.acc_cnt.copy()
@@ -281,6 +323,10 @@ class OnlineGlanceGraph:
                 end_max[idx] = _NEG
                 end_sum[idx] = _NEG
                 end_cnt[idx] = _NEG
+            elif lag is not None:  # a dwell: its lagged pairs up to the newest known
+                end_max[idx] = self.kept_lacc_max[p][idx] + self.cum_r[-1]
+                end_sum[idx] = self.kept_lacc_sum[p][idx] + self.cum_r[-1]
+                end_cnt[idx] = self.kept_acc_cnt[p][idx]
             else:
                 end_max[idx] = self.kept_acc_max[p][idx]
                 end_sum[idx] = self.kept_acc_sum[p][idx]
@@ -292,19 +338,70 @@ class OnlineGlanceGraph:
         self.end_cnt[:n] = end_cnt
         self.kept_end_max.append(end_max)
 
+    def _push_lagged(
+        self,
+        a: int,
+        t_s: float,
+        xy_m: tuple[float, float] | None,
+        start: np.ndarray,
+        start_sum: np.ndarray,
+    ) -> None:
+        """The lagged pairs fixation ``a`` closes, and the dwell starts they let be weighed."""
+        lag = self.lag
+        assert lag is not None
+        if xy_m is None:
+            raise ValueError("lagged pairs need each fixation's xy_m")
+        self.xy_m.append(xy_m)
+        # the fixations whose first partner at least lag_s later is this one
+        i = len(self.cum_r) - 1
+        x, y = xy_m
+        while i < a and self.t_s[i] + lag.lag_s <= t_s:
+            px, py = self.xy_m[i]
+            r = float(lag.log_ratio(np.array(math.hypot(x - px, y - py))))
+            self.cum_r.append(self.cum_r[-1] + r)
+            i += 1
+        self.kept_start_max.append(start)
+        self.kept_start_sum.append(start_sum)
+        known = len(self.cum_r) - 1  # R[k] is known for k <= known
+        while self.folded <= min(known, a):
+            f = self.folded
+            shift = self.cum_r[f]
+            s_max = self.kept_start_max[f] - shift
+            self.lacc_arg = np.where(s_max >= self.lacc_max, f, self.lacc_arg)
+            self.lacc_max = np.fmax(self.lacc_max, s_max)
+            self.lacc_sum = np.logaddexp(self.lacc_sum, self.kept_start_sum[f] - shift)
+            self.kept_lacc_max.append(self.lacc_max)
+            self.kept_lacc_sum.append(self.lacc_sum)
+            self.kept_lacc_arg.append(self.lacc_arg)
+            self.folded += 1
+
+    def _pending(self) -> range:
+        """The dwell starts not yet weighed into the lagged accumulators (fixations)."""
+        return range(self.folded, len(self.t_s))
+
     def snapshot(self) -> tuple[object, ...]:
         """The filter's state now, to :meth:`restore` (a sample pushed after it is undone)."""
         return (
             len(self.t_s), self.c, self.acc_max, self.acc_sum, self.acc_cnt,
             self.end_max.copy(), self.end_sum.copy(), self.end_cnt.copy(), self.arg,
-            list(self._latest_ptr),
+            list(self._latest_ptr), len(self.cum_r), self.folded, self.lacc_max, self.lacc_sum,
+            self.lacc_arg,
         )  # fmt: skip
 
     def restore(self, state: tuple[object, ...]) -> None:
         """Go back to a :meth:`snapshot`: the samples pushed since are forgotten."""
-        n, c, acc_max, acc_sum, acc_cnt, end_max, end_sum, end_cnt, arg, ptr = state
+        n, c, acc_max, acc_sum, acc_cnt, end_max, end_sum, end_cnt, arg, ptr = state[:10]
+        n_r, folded, lacc_max, lacc_sum, lacc_arg = state[10:]
         assert isinstance(n, int) and isinstance(ptr, list)
+        assert isinstance(n_r, int) and isinstance(folded, int)
         del self.t_s[n:]
+        del self.xy_m[n:]
+        del self.cum_r[n_r:]
+        self.folded = folded
+        self.kept_start_max.n = self.kept_start_sum.n = len(self.xy_m)
+        for rows in (self.kept_lacc_max, self.kept_lacc_sum, self.kept_lacc_arg):
+            rows.n = folded
+        self.lacc_max, self.lacc_sum, self.lacc_arg = lacc_max, lacc_sum, lacc_arg  # type: ignore[assignment]
         for rows in (
             self.kept_acc_max, self.kept_acc_sum, self.kept_acc_cnt, self.kept_end_max,
             self.kept_arg, self.kept_enters,
@@ -325,7 +422,19 @@ class OnlineGlanceGraph:
         A path inside a node started it at some fixation up to now and may go on
         (its shortest duration is not yet asked for). Shapes ``(nodes,)``.
         """
-        return self.acc_max + self.c, self.acc_sum + self.c
+        if self.lag is None:
+            return self.acc_max + self.c, self.acc_sum + self.c
+        best = self.lacc_max + self.cum_r[-1]
+        total = self.lacc_sum + self.cum_r[-1]
+        pending = self._pending()
+        if len(pending):
+            rows_max = np.array([self.kept_start_max[a] for a in pending])
+            rows_sum = np.array([self.kept_start_sum[a] for a in pending])
+            best = np.fmax(best, rows_max.max(axis=0))
+            total = np.logaddexp(total, self._log_sum(rows_sum.T))
+        best = np.where(self.dwell, best, self.acc_max)
+        total = np.where(self.dwell, total, self.acc_sum)
+        return best + self.c, total + self.c
 
     def log_completions(self, reached: float) -> np.ndarray:
         """Per node, the log number of ways the rest of the chain fits the rest of the stream.
@@ -341,14 +450,41 @@ class OnlineGlanceGraph:
         free = np.maximum((self.places - 1 - reached) * n / (reached + 1.0), r)
         return np.asarray(gammaln(free + 1.0) - gammaln(r + 1.0) - gammaln(free - r + 1.0))
 
+    def set_durations(self, look_s: float, transition_s: float) -> None:
+        """Give items and transitions exponential durations of these means (s).
+
+        A Markov prior on the chain in place of the uniform prior over segmentations:
+        each fixation inside an item or a transition costs ``dt / mean`` and entering
+        one ``log(dt / mean)``; glances keep their own prior, and the look-arounds
+        before the first and after the last step, and entering the first step's look,
+        cost nothing (how long the person looks around first says nothing of the
+        pace). The forward sums then weigh the number of segments begun so far by the
+        pace, and :meth:`node_posterior` needs no count of the completions. Call it
+        before the first :meth:`push`.
+        """
+        if not (look_s > 0 and transition_s > 0):
+            raise ValueError("look_s and transition_s must be > 0")
+        ends = np.array([v.segment < 0 for v in self.nodes])
+        first = np.array([v.segment == 0 for v in self.nodes])
+        per_s = np.where(self.kind == _ITEM, 1.0 / look_s, 1.0 / transition_s)
+        self.per_s = np.where((self.kind == _GLANCE) | ends, 0.0, per_s)
+        self.hazard_enters = (self.per_s > 0) & ~first
+
     def node_posterior(self, rounds: int = 2) -> np.ndarray:
         """``P(the current fixation is in node i | the fixations so far)``, shape ``(nodes,)``.
 
-        The forward sums of the paths inside each node, times their completions
+        With durations (:meth:`set_durations`), the normalised forward sums. Else the
+        forward sums of the paths inside each node, times their completions
         (:meth:`log_completions`) at the pace of the chain place the posterior expects:
         from the best path's place, ``rounds`` times.
         """
         best, total = self.open_scores()
+        if self.per_s is not None:  # a Markov prior: the forward sums are the posterior
+            top = float(total.max())
+            if top == _NEG:
+                return np.zeros(self.width)
+            w = np.exp(total - top)
+            return np.asarray(w / w.sum())
         reached = float(self.position[int(np.argmax(best))])
         post = np.zeros(self.width)
         for _ in range(rounds):
@@ -365,7 +501,7 @@ class OnlineGlanceGraph:
         """The best path ending in ``node_i`` at ``end`` (its start at most ``limit``)."""
         path: list[tuple[int, int, int]] = []
         while True:
-            start = int(self.kept_arg[limit][node_i])
+            start = self._start_of(node_i, limit)
             path.append((node_i, start, end))
             if start == 0:
                 break
@@ -378,6 +514,21 @@ class OnlineGlanceGraph:
             limit = self.latest[d][end] if d >= 0 else end
         path.reverse()
         return path
+
+    def _start_of(self, node_i: int, limit: int) -> int:
+        """The start of the best path in ``node_i`` begun at most at ``limit`` (the latest tie)."""
+        if self.lag is None or not self.dwell[node_i]:
+            return int(self.kept_arg[limit][node_i])
+        if limit < self.folded:
+            return int(self.kept_lacc_arg[limit][node_i])
+        # the path now going on: the weighed starts or one begun since
+        start = int(self.lacc_arg[node_i])
+        best = float(self.lacc_max[node_i]) + self.cum_r[-1]
+        for a in range(self.folded, limit + 1):
+            v = float(self.kept_start_max[a][node_i])
+            if v >= best:
+                start, best = a, v
+        return start
 
     def open_path(self, among: np.ndarray | None = None) -> list[tuple[int, int, int]]:
         """The MAP path of the fixations so far, as ``(node, start, end)`` triples.
