@@ -5,10 +5,12 @@ person works (one update per line; it stops at a line ``end`` or after an idle
 timeout, as ``glide live --follow`` does). A step ``i`` is committed once a later step
 is under way with probability ``step_p`` at least the threshold and the update's plan
 so far (``prefix``) agrees on the steps committed before: steps are committed in order,
-each once. At a line ``end`` (the person is done) the rest of the last update's plan is
-committed, with the steps only one plan of the task goes on with (a last look not yet
-reported). A committed step's pick/place targets come from that update's instance
-means, with the world state of the steps committed before it
+each once. At ``glide live``'s end record (``"end": true``, the stream has ended) the
+rest of its final plan is committed, with its final instances; at a bare line ``end``
+(the person is done) the rest of the last update's plan, with the steps only one plan
+of the task goes on with (a last look not yet reported). Following stops there. A
+committed step's pick/place targets come from that update's instance means, with the
+world state of the steps committed before it
 (:func:`~glide_plan.execution.targets.targets_of_steps`). A later prefix that revises
 a committed step is reported, not undone.
 """
@@ -55,6 +57,25 @@ class Update:
     step: int
     step_p: float
     prefix: tuple[str, ...]
+    instances: dict[str, Instance]
+
+
+@dataclass(frozen=True)
+class EndRecord:
+    """The last line ``glide live`` writes: the stream has ended, the final plan.
+
+    Attributes:
+        line: the line's number in the file (1-based).
+        t_s: the last sample's time (s).
+        plan: the final plan, step texts ``(action object location)``.
+        plan_p: its posterior probability (``None``: not scored).
+        instances: the final instance beliefs by name (table frame; mean m, covariance m²).
+    """
+
+    line: int
+    t_s: float
+    plan: tuple[str, ...]
+    plan_p: float | None
     instances: dict[str, Instance]
 
 
@@ -144,9 +165,32 @@ class Follower:
             if c.step < len(update.prefix) and update.prefix[c.step] != c.text
         ]
 
-    def finish(self) -> list[Commit]:
-        """The person is done (a line ``end``): commit the rest of the last update's plan."""
+    def finish(self, end: EndRecord | None = None, source: str = "<updates>") -> list[Commit]:
+        """The person is done: commit the rest of the plan.
+
+        With ``glide live``'s end record, the rest of its final plan, with its final
+        instances; with a bare line ``end``, the rest of the last update's plan (with
+        the steps only one plan of the task goes on with).
+
+        Raises:
+            InputFileError: an end record with a step text the task has no step for.
+        """
         last = self._last
+        if end is not None:
+            for text in end.plan:
+                if text not in self.steps:
+                    raise InputFileError(
+                        f"line {end.line}: step '{text}' is no step of the task", source
+                    )
+            final = Update(end.line, end.t_s, len(end.plan) - 1, 1.0, end.plan, end.instances)
+            if self._disagreeing(final):
+                self.warnings.append(
+                    f"warning: steps {len(self.commits)} and after not acted on: the final "
+                    f"plan (line {end.line}) revises steps already acted on"
+                )
+                return []
+            self._last = final
+            return self._commit_until(len(end.plan), final, at_end=True)
         if last is None:
             return []
         if self._disagreeing(last):
@@ -231,6 +275,18 @@ def parse_update(text: str, line: int, source: str) -> Update:
     Raises:
         InputFileError: not a JSON object with the fields, or a non-finite number.
     """
+    parsed = parse_line(text, line, source)
+    if isinstance(parsed, EndRecord):
+        raise InputFileError(f"line {line}: the end record, not an update", source)
+    return parsed
+
+
+def parse_line(text: str, line: int, source: str) -> Update | EndRecord:
+    """One line of ``glide live --out``: an update, or the end record (``"end": true``).
+
+    Raises:
+        InputFileError: not a JSON object with the fields, or a non-finite number.
+    """
 
     def bad(problem: str) -> InputFileError:
         return InputFileError(f"line {line}: {problem}", source)
@@ -241,6 +297,8 @@ def parse_update(text: str, line: int, source: str) -> Update:
         raise bad(f"not a JSON update ({err.msg})") from None
     if not isinstance(raw, dict):
         raise bad("not a JSON object")
+    if raw.get("end") is True:
+        return _end_record(raw, line, bad)
     for key in ("t_s", "step", "step_p", "prefix", "instances"):
         if key not in raw:
             raise bad(f"no field '{key}'")
@@ -253,25 +311,53 @@ def parse_update(text: str, line: int, source: str) -> Update:
         prefix = raw["prefix"]
         if not isinstance(prefix, list) or not all(isinstance(p, str) for p in prefix):
             raise bad("prefix must be a list of step texts")
-        instances: dict[str, Instance] = {}
-        for item in raw["instances"]:
-            name = str(item["name"])
-            symbol, _, version = name.partition("@")
-            instances[name] = Instance(
-                symbol=symbol,
-                version=int(version or 0),
-                mean=tuple(float(v) for v in item["mean_m"]),
-                cov=tuple(tuple(float(v) for v in row) for row in item["cov_m2"]),
-                n_fixations=0.0,
-                steps=[int(s) for s in item["steps"]],
-                segments_s=[],
-            )
+        instances = _instances(raw["instances"])
     except InputFileError:
         raise
     except (TypeError, ValueError, KeyError) as err:
         problem = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise bad(f"bad instances ({problem})") from None
     return Update(line, t_s, step, step_p, tuple(prefix), instances)
+
+
+def _instances(items: Any) -> dict[str, Instance]:
+    """The ``instances`` of a line, by name (raises TypeError, ValueError, KeyError)."""
+    instances: dict[str, Instance] = {}
+    for item in items:
+        name = str(item["name"])
+        symbol, _, version = name.partition("@")
+        instances[name] = Instance(
+            symbol=symbol,
+            version=int(version or 0),
+            mean=tuple(float(v) for v in item["mean_m"]),
+            cov=tuple(tuple(float(v) for v in row) for row in item["cov_m2"]),
+            n_fixations=0.0,
+            steps=[int(s) for s in item["steps"]],
+            segments_s=[],
+        )
+    return instances
+
+
+def _end_record(
+    raw: dict[str, Any], line: int, bad: Callable[[str], InputFileError]
+) -> EndRecord:
+    """The end record's fields (``bad`` makes the one-line error)."""
+    for key in ("t_s", "plan", "instances"):
+        if key not in raw:
+            raise bad(f"end record without '{key}'")
+    plan = raw["plan"]
+    if not isinstance(plan, list) or not all(isinstance(p, str) for p in plan):
+        raise bad("the end record's plan must be a list of step texts")
+    try:
+        t_s = float(raw["t_s"])
+        plan_p = None if raw.get("plan_p") is None else float(raw["plan_p"])
+        instances = _instances(raw["instances"])
+    except (TypeError, ValueError, KeyError) as err:
+        problem = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise bad(f"bad end record ({problem})") from None
+    if not math.isfinite(t_s) or (plan_p is not None and not 0.0 <= plan_p <= 1.0):
+        raise bad("the end record's t_s must be finite and plan_p a probability (0 to 1)")
+    return EndRecord(line, t_s, tuple(plan), plan_p, instances)
 
 
 def follow_lines(
@@ -385,16 +471,19 @@ def follow_updates(
     follower = Follower(steps, threshold, make_plan, plan_set=plan_set)
     for number, line in follow_lines(path, idle_timeout_s, poll_s):
         warned = len(follower.warnings)
-        done = line == END_MARKER
-        made = (
-            follower.finish() if done else follower.feed(parse_update(line, number, source), source)
-        )
+        parsed = None if line == END_MARKER else parse_line(line, number, source)
+        if isinstance(parsed, Update):
+            made = follower.feed(parsed, source)
+        else:  # the end record, or a bare line ``end``
+            made = follower.finish(parsed, source)
         for commit in made:
             if on_commit is not None:
                 on_commit(commit)
         if on_warning is not None:
             for text in follower.warnings[warned:]:
                 on_warning(text)
+        if not isinstance(parsed, Update):
+            break
     return follower
 
 

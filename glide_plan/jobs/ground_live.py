@@ -4,7 +4,9 @@
 :class:`~grounding.methods.online.OnlineGrounder`, writes each update as one JSON line
 as it comes (:class:`~perception.io.line_log.LineLog`: a consumer can follow the file),
 and at the end of the stream returns the grounding, the same document ``glide ground``
-writes (:func:`~glide_plan.jobs.ground_demo.document`).
+writes (:func:`~glide_plan.jobs.ground_demo.document`); the last line is the end
+record (:func:`~grounding.methods.online.end_record`: the final plan, its probability
+and instances), written once the stream has been grounded.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import numpy as np
 
 from glide_plan.jobs.ground_demo import GroundResult, document, exact_options_for
 from glide_plan.task.loading import Task
-from grounding.methods.online import OnlineGrounder
+from grounding.methods.online import OnlineGrounder, end_record
 from grounding.model.params import ModelParams
 from perception.errors import OptionError
 from perception.fixations.stream import Row
@@ -84,7 +86,9 @@ def run_live(
             if update is not None:
                 log.write(json.dumps(update.to_json(), separators=(",", ":")))
                 times.append(update.compute_ms)
-    grounding = grounder.finish()
+        grounding = grounder.finish()
+        end = end_record(grounding, float(grounder.as_read().t_s[-1]), len(times))
+        log.write(json.dumps(end, separators=(",", ":")))
     used = params is None and model_params is task.shipped_params
     record: dict[str, object] = {"estimate": "map", "beam": None}
     model = document(task, grounding, grounder.as_read(), used, record)

@@ -188,6 +188,41 @@ class Update:
         }
 
 
+def end_record(grounding: Grounding, t_s: float, updates: int) -> dict[str, Any]:
+    """The last line of an updates file: the stream has ended, and its final plan.
+
+    Args:
+        grounding: what :meth:`OnlineGrounder.finish` returned (the offline grounding).
+        t_s: the last usable sample fed (s).
+        updates: how many update lines came before it.
+
+    Returns:
+        ``{"end": true, "t_s", "updates", "plan", "plan_p", "instances"}``: the final
+        plan's step texts, its posterior probability among the plans of its length
+        (``null`` when the posterior kept no score for it), and its instances as the
+        update lines give them (table frame; mean m, covariance m²).
+    """
+    plan_p = next(
+        (math.exp(s.log_prob) for s in grounding.top if s.steps == grounding.plan), None
+    )
+    return {
+        "end": True,
+        "t_s": round(t_s, 6),
+        "updates": updates,
+        "plan": [str(s) for s in grounding.plan],
+        "plan_p": None if plan_p is None else round(plan_p, 6),
+        "instances": [
+            {
+                "name": key_name(key),
+                "steps": [int(j) for j in b.steps],
+                "mean_m": [round(float(v), 6) for v in b.mean_m],
+                "cov_m2": [[float(f"{v:.6g}") for v in row] for row in b.cov_m2.tolist()],
+            }
+            for key, b in grounding.instances.items()
+        ],
+    }
+
+
 def check_online(params: ModelParams, options: ExactOptions) -> None:
     """Refuse what online grounding cannot do (it needs the whole recording first).
 

@@ -93,8 +93,9 @@ class OnlineGlanceGraph:
         glance_min_s: shortest glance (s).
         glance_prob_before: prior factor of a glance by the step it precedes (L values).
         lag: optional lagged-pair terms of dwells
-            (:class:`~grounding.segmentation.glances.LagTerms`): each fixation of an item or a glance is compared with the first one
-            ``lag.lag_s`` later, as offline; dwells then last at least ``lag.lag_s``.
+            (:class:`~grounding.segmentation.glances.LagTerms`): each fixation of an
+            item or a glance is compared with the first one ``lag.lag_s`` later, as
+            offline; dwells then last at least ``lag.lag_s``.
             Feed each fixation's position (``xy_m`` of :meth:`push`).
 
     A lagged pair is scored when its later fixation comes, so a dwell's start is
