@@ -3,11 +3,11 @@
 Run: ``python benchmarks/bench_follow.py`` (``--demos N`` seeded tower-3 demos, default 8).
 
 Each demo is simulated (``glide simulate --seed k --table-radius 0.6``), replayed by
-``glide live`` at full speed, a line ``end`` appended, and followed by
+``glide live`` at full speed (its updates end in its end record), and followed by
 :func:`~glide_plan.execution.follow.follow_updates` at each threshold. Printed per
-threshold: the steps committed while the person works (before ``end``) out of all
-steps, the median delay from a step's first report to its commitment (s, demo clock;
-steps committed at ``end`` count from their report to the last update), and the demos
+threshold: the steps committed while the person works (before the end record) out of
+all steps, the median delay from a step's first report to its commitment (s, demo
+clock; steps committed at the end record count to its time, the last sample), and the demos
 whose committed steps are the final grounded plan's. The baseline is the same run
 committing everything at ``end`` (threshold above 1): delay ratio to it printed.
 """
@@ -54,12 +54,11 @@ def main() -> None:
                  "--grounded", str(grounded)],
                 check=True, capture_output=True,
             )  # fmt: skip
-            raw = [json.loads(line) for line in updates.read_text().splitlines()]
+            lines = [json.loads(line) for line in updates.read_text().splitlines()]
+            raw = [u for u in lines if "end" not in u]  # the updates, without the end record
             first_s: dict[int, float] = {}
             for u in raw:
                 first_s.setdefault(u["step"], u["t_s"])
-            with updates.open("a") as f:
-                f.write("end\n")
             plan = json.loads(grounded.read_text())["plan"]["steps"]
             final = [f"({s['action']} {s['object']} {s['location']})" for s in plan]
             results = {}
@@ -68,7 +67,7 @@ def main() -> None:
                     updates, steps, threshold=threshold, sizes={"*": 0.065}, plan_set=plan_set
                 )
                 results[threshold] = follower.commits
-            runs.append((final, first_s, raw[-1]["t_s"], results))
+            runs.append((final, first_s, lines[-1]["t_s"], results))
     baseline = None
     for threshold in (1.01, *THRESHOLDS):
         early = total = same = 0
@@ -84,7 +83,7 @@ def main() -> None:
             baseline = median
         name = "at end only" if threshold > 1 else f"threshold {threshold}"
         print(
-            f"{name:14s}: {early}/{total} steps committed before 'end'; median delay "
+            f"{name:14s}: {early}/{total} steps committed before the end; median delay "
             f"{median:.2f} s (x{median / baseline:.2f} of at-end); commits == final plan "
             f"in {same}/{len(runs)} demos"
         )

@@ -338,9 +338,7 @@ def _instances(items: Any) -> dict[str, Instance]:
     return instances
 
 
-def _end_record(
-    raw: dict[str, Any], line: int, bad: Callable[[str], InputFileError]
-) -> EndRecord:
+def _end_record(raw: dict[str, Any], line: int, bad: Callable[[str], InputFileError]) -> EndRecord:
     """The end record's fields (``bad`` makes the one-line error)."""
     for key in ("t_s", "plan", "instances"):
         if key not in raw:

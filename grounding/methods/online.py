@@ -202,9 +202,7 @@ def end_record(grounding: Grounding, t_s: float, updates: int) -> dict[str, Any]
         (``null`` when the posterior kept no score for it), and its instances as the
         update lines give them (table frame; mean m, covariance m²).
     """
-    plan_p = next(
-        (math.exp(s.log_prob) for s in grounding.top if s.steps == grounding.plan), None
-    )
+    plan_p = next((math.exp(s.log_prob) for s in grounding.top if s.steps == grounding.plan), None)
     return {
         "end": True,
         "t_s": round(t_s, 6),

@@ -1,7 +1,8 @@
 """``glide live``: a replayed, followed or piped stream, its update lines, its final plan.
 
 A simulated tower-3 demo replayed at full speed writes one JSON line per update and,
-at the end, the grounded plan ``glide ground`` writes for the same file; the same
+at the end its end record (the final plan) and the grounded plan ``glide ground``
+writes for the same file; the same
 rows piped on stdin or followed in a file give the same updates. Bad sources, rows
 and options end in one line and exit 1.
 """
@@ -45,7 +46,10 @@ def replayed(demo: Path) -> tuple[Path, Path, str]:
 
 
 def _lines(path: Path) -> list[dict[str, Any]]:
-    return [json.loads(line) for line in path.read_text().splitlines()]
+    """The update lines (the last line, the end record, checked and left out)."""
+    lines = [json.loads(line) for line in path.read_text().splitlines()]
+    assert lines[-1]["end"] is True and all("end" not in u for u in lines[:-1])
+    return lines[:-1]
 
 
 def test_replay_writes_updates_and_the_grounded_plan(
@@ -73,6 +77,15 @@ def test_replay_writes_updates_and_the_grounded_plan(
     )
     assert done.returncode == 0, done.stderr
     assert json.loads(grounded.read_text()) == json.loads(offline.read_text())
+    # the last line: the stream has ended, with the final plan and its instances
+    end = json.loads(out.read_text().splitlines()[-1])
+    assert set(end) == {"end", "t_s", "updates", "plan", "plan_p", "instances"}
+    assert end["plan"] == final_steps and end["updates"] == len(updates)
+    assert end["t_s"] >= last["t_s"] and 0.0 < end["plan_p"] <= 1.0
+    by_name = {i["name"]: i for i in end["instances"]}
+    assert by_name.keys() == final["instances"].keys()
+    for name, inst in final["instances"].items():
+        assert by_name[name]["mean_m"] == pytest.approx(inst["mean"], abs=1e-6)
 
 
 @pytest.mark.slow  # two more live runs of the demo (about 2.5 s)

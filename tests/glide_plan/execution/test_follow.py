@@ -1,7 +1,7 @@
 """``glide execute --follow``: acting on ``glide live`` updates, from a file complete or growing.
 
-A simulated tower-3 demo is replayed by ``glide live``; its updates (with a line ``end``
-appended, as a program that is done writes) are followed by ``glide execute --follow``
+A simulated tower-3 demo is replayed by ``glide live``; its updates (ending in the end
+record ``glide live`` writes, or cut short and ended by a bare line ``end``) are followed by ``glide execute --follow``
 on the dry-run backend: steps are committed in order, once each, and by the end they
 are the final plan's steps. The same updates appended by a thread while following give
 the same commitments. A malformed line, a step the task lacks, a missing file and a
@@ -29,7 +29,7 @@ TOWER3 = DOMAINS / "tower" / "problems" / "tower-3.pddl"
 
 @pytest.fixture(scope="module")
 def live_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[str]]:
-    """The updates of a replayed live run (ending in ``end``) and the final plan's steps."""
+    """The updates of a replayed live run (ending in its end record), the final plan's steps."""
     folder = tmp_path_factory.mktemp("follow")
     demo, out, grounded = folder / "demo", folder / "updates.jsonl", folder / "live.json"
     runner = CliRunner()
@@ -45,8 +45,6 @@ def live_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[str]]
          "--grounded", str(grounded)],
     )  # fmt: skip
     assert done.exit_code == 0, done.output
-    with out.open("a") as f:
-        f.write("end\n")
     final = json.loads(grounded.read_text())["plan"]["steps"]
     return out, [f"({s['action']} {s['object']} {s['location']})" for s in final]
 
@@ -185,6 +183,15 @@ def test_a_revised_step_is_reported_once_and_not_undone(live_run: tuple[Path, li
             "updates.jsonl: line 2: no plan of the task starts with the plan so far "
             "((pick blue-1 table) (pick red-1 table))",
         ),
+        ('{"end": true, "t_s": 1.0}', "updates.jsonl: line 2: end record without 'plan'"),
+        (
+            '{"end": true, "t_s": 1.0, "plan": ["(pick purple-9 table)"], "instances": []}',
+            "updates.jsonl: line 2: step '(pick purple-9 table)' is no step of the task",
+        ),
+        (
+            '{"end": true, "t_s": 1.0, "plan": [], "plan_p": 2, "instances": []}',
+            "updates.jsonl: line 2: the end record's t_s must be finite and plan_p a",
+        ),
     ],
 )
 def test_bad_lines_end_in_one_line(
@@ -251,3 +258,34 @@ def test_without_end_the_steps_not_yet_done_stay_undone(
     assert 0 < len(done) < len(final_steps)  # the last step has no later one under way
     assert done == final_steps[: len(done)]
     assert not any(c.at_end for c in follower.commits)
+
+
+def test_the_end_record_commits_the_rest_of_the_final_plan(
+    live_run: tuple[Path, list[str]], tmp_path: Path
+) -> None:
+    updates, final_steps = live_run
+    lines = updates.read_text().splitlines()
+    end = json.loads(lines[-1])
+    assert end["end"] is True and end["plan"] == final_steps
+    # the stream cut where the plan so far had two steps, then the end record
+    short = [line for line in lines[:-1] if len(json.loads(line)["prefix"]) <= 2]
+    # the final instances, moved 1 cm, so that the targets show which ones were used
+    moved = {**end, "instances": [
+        {**i, "mean_m": [i["mean_m"][0] + 0.01, i["mean_m"][1]]} for i in end["instances"]
+    ]}  # fmt: skip
+    cut = tmp_path / "cut.jsonl"
+    cut.write_text("\n".join([*short, json.dumps(moved), "not read: following stops"]) + "\n")
+    task = load_task(None, TOWER3)
+    follower = follow_updates(
+        cut, task_steps(task), threshold=0.8, sizes={"*": 0.065}, plan_set=task.plan_set
+    )
+    assert [c.text for c in follower.commits] == final_steps
+    at_end = [c for c in follower.commits if c.at_end]
+    assert at_end and all(c.line == len(short) + 1 for c in at_end)
+    assert at_end[-1].t_s == end["t_s"]
+    # a pick at the end record is at its instance's (moved) mean, in the table frame
+    means = {i["name"]: i["mean_m"] for i in moved["instances"]}
+    pick = next(c for c in at_end if c.text.startswith("(pick"))
+    target = pick.targets[0]
+    name = target.object
+    assert target.pose.pose.position.x == pytest.approx(means[name][0], abs=1e-9)

@@ -173,3 +173,37 @@ def test_models_it_cannot_run_are_refused(
 ) -> None:
     with pytest.raises(OptionError, match=message):
         OnlineGrounder(tower3, TABLE, with_values(ROBUST, values))
+
+
+def test_a_lagged_pair_model_ends_as_offline(tower3: PlanSet) -> None:
+    lagged = with_values(ROBUST, {"segmentation.glances.lag_s": 0.1})
+    _, rows, program = _demo(tower3, 12, 200.0)
+    offline = ground_exact(program, tower3, lagged)
+    online = OnlineGrounder(tower3, TABLE, lagged)
+    for t, x, y in rows.tolist():
+        online.feed(t, x, y)
+    final = online.finish()
+    assert not online.recomputed
+    assert final.plan == offline.plan
+    assert np.array_equal(final.step_bounds, offline.step_bounds)
+    assert final.log_evidence == pytest.approx(offline.log_evidence, abs=1e-6)
+
+
+def _right(demo: SimulatedDemo, updates: list) -> float:
+    """The share of updates whose step is the true one, or the one before in its first 0.5 s."""
+    right = []
+    for u in updates:
+        begun = [(start, j) for j, start, _ in demo.segments if start <= u.t_s]
+        start, j = max(begun) if begun else (-np.inf, -1)
+        right.append(u.step == j or (u.step == j - 1 and u.t_s - start < 0.5))
+    return float(np.mean(right))
+
+
+def test_the_step_under_way_on_hard_demos(tower3: PlanSet, sort3: PlanSet) -> None:
+    # searching glances before half of the picks, three distractors, outlier bursts
+    # (measured: 0.97 and 0.69; the whole-set figures are benchmarks/bench_live.py's)
+    shares = []
+    for graph, seed, rate in ((tower3, 31, 60.0), (sort3, 32, 200.0)):
+        demo, rows, _ = _demo(graph, seed, rate)
+        shares.append(_right(demo, _fed(graph, rows)[1]))
+    assert float(np.mean(shares)) >= 0.75, shares
