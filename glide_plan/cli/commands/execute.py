@@ -73,8 +73,9 @@ def execute(
         typer.Option(
             "--follow",
             help="Act on the updates glide live writes (JSONL) as they come: commit to a step "
-            "once a later one is under way with --threshold; stops at a line 'end' or after "
-            "--idle-timeout seconds without a new line. Needs --problem; dry-run only.",
+            "once a later one is under way with --threshold; stops at glide live's end record "
+            "(the rest of the final plan), a line 'end' or after --idle-timeout seconds "
+            "without a new line. Needs --problem; dry-run only.",
         ),
     ] = None,
     problem: Annotated[

@@ -199,6 +199,7 @@ def _right(demo: SimulatedDemo, updates: list) -> float:
     return float(np.mean(right))
 
 
+@pytest.mark.slow  # two hard demos replayed (about 3 s)
 def test_the_step_under_way_on_hard_demos(tower3: PlanSet, sort3: PlanSet) -> None:
     # searching glances before half of the picks, three distractors, outlier bursts
     # (measured: 0.97 and 0.69; the whole-set figures are benchmarks/bench_live.py's)
