@@ -12,7 +12,7 @@ model), each replayed as fast as possible through
 offline by :func:`~grounding.methods.exact.ground_exact` on the same program:
 
 1. Cost: each update's ``compute_ms`` (wall clock, what ``glide live`` reports: the
-   sample's preparation, both filters and the estimates), its median and 99th
+   sample's preparation, the filters and the estimates), its median and 99th
    percentile, the same as CPU time of the thread (the machine is shared: wall spikes
    are often other processes), and per fed sample (at 200 Hz most samples only enter
    the 60 Hz binning and cost no update). The baseline: the offline pass on the whole
