@@ -26,7 +26,13 @@ from grounding.methods.registry import METHODS, MethodName, options_taking
 from grounding.model.params import ModelParams
 from grounding.posterior.grounding_result import Grounding
 from grounding.priors.known_places import KnownPlaces, places_for
-from grounding.report.grounded_plan import GeometryRecord, GroundedPlan, TaskRecord, to_model
+from grounding.report.grounded_plan import (
+    Fit,
+    GeometryRecord,
+    GroundedPlan,
+    TaskRecord,
+    to_model,
+)
 from perception.errors import OptionError
 from perception.fixations.program import FixationProgram, fixations_from_arrays, read_fixations
 from perception.geometry.table import TableOutline
@@ -86,6 +92,14 @@ class GroundResult:
     grounding: Grounding
     model: GroundedPlan
     task: Task
+
+    @property
+    def fit(self) -> Fit | None:
+        """Whether the recording fits the task (:mod:`grounding.report.recording_fit`).
+
+        Its figures and ``warning`` (``""``: it fits); ``None`` never for a new grounding.
+        """
+        return self.model.fit
 
 
 def task_record(task: Task, used_params: bool) -> TaskRecord:

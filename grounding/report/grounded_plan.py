@@ -17,6 +17,7 @@ from pydantic import BaseModel, Field, model_validator
 from grounding.demos.demo_folder import resolve
 from grounding.model.instances import key_name
 from grounding.posterior.grounding_result import Grounding
+from grounding.report.recording_fit import DWELL_MIN_S, NEAR_RADIUS_M, recording_fit
 from perception.geometry.shapes import ObjectShape
 from perception.geometry.table import CircleTable
 from perception.io.files import read_json_model
@@ -30,7 +31,8 @@ from perception.io.validation import (
     TimeS,
 )
 
-SCHEMA_VERSION = "2"
+#: The file format's version: 3 adds the optional ``fit`` (files of version 2 still read).
+SCHEMA_VERSION = "3"
 
 
 class GroundedStep(BaseModel):
@@ -155,6 +157,30 @@ class Posterior(BaseModel):
     )
 
 
+class Fit(BaseModel):
+    """Whether the recording fits the task (:mod:`grounding.report.recording_fit`)."""
+
+    model_config = FILE_MODEL
+
+    dwells: int = Field(
+        ge=0, description=f"looks in the recording (dwells of at least {DWELL_MIN_S:g} s)"
+    )
+    steps: int = Field(ge=0, description="steps of the MAP plan")
+    near_share: Probability = Field(
+        description=f"share of the fixations within {NEAR_RADIUS_M * 100:g} cm of an "
+        "instance's mean"
+    )
+    off_line_m: float | None = Field(
+        None,
+        ge=0.0,
+        le=MAX_COORD_M,
+        description="largest distance of a look at an instance of three or more place "
+        "steps from the line its looks drift along (m; null: no such instance)",
+    )
+    off_line_instance: str = Field("", description="that instance's key in `instances` ('': none)")
+    warning: str = Field("", description="why the recording may not show this task ('': it fits)")
+
+
 class FixationsInfo(BaseModel):
     """Which fixations were used."""
 
@@ -215,6 +241,12 @@ class GroundedPlan(BaseModel):
     plan: Plan
     instances: dict[str, Instance]
     posterior: Posterior
+    fit: Fit | None = Field(
+        None,
+        description="dwells against steps, gaze near the instances and looks off a "
+        "tower's line, with a warning when the recording may not show this task (null: "
+        "files of schema version 2)",
+    )
 
     @model_validator(mode="after")
     def _steps_name_instances(self) -> GroundedPlan:
@@ -283,6 +315,7 @@ def to_model(
         table_info["radius_m"] = table.radius_m
     else:
         table_info["rect_m"] = list(table.bounds_m)
+    fit = recording_fit(grounding)
     top = [
         RankedPlan(probability=float(math.exp(p.log_prob)), steps=[str(s) for s in p.steps])
         for p in grounding.top
@@ -321,6 +354,14 @@ def to_model(
             interchangeable=grounding.details.get("interchangeable"),
             beam=grounding.details.get("beam"),
             approximate=bool(grounding.details.get("pruned", False)),
+        ),
+        fit=Fit(
+            dwells=fit.dwells,
+            steps=fit.steps,
+            near_share=fit.near_share,
+            off_line_m=fit.off_line_m,
+            off_line_instance=fit.off_line_instance,
+            warning=fit.warning,
         ),
     )
 

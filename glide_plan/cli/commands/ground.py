@@ -109,7 +109,7 @@ def ground(
             raise OptionError("--appearance grounds one demonstration at a time")
         if method is not Method.exact or figure is not None or is_stdout(out):
             raise OptionError("several demonstrations: --method exact, no --figure, --out a folder")
-        fused, _ = ground_several(
+        fused, results = ground_several(
             task, fixations, table, out, model_params, places, not no_places, beam
         )
         typer.echo(
@@ -117,6 +117,9 @@ def ground(
             f"fused instances -> {out}/",
             err=True,
         )
+        for i, (path, one) in enumerate(zip(fixations, results, strict=True)):
+            if one.fit is not None and one.fit.warning:
+                typer.echo(f"warning: demo-{i} ({path}): {one.fit.warning}", err=True)
         return
     program: FixationProgram | None = None
     if method is Method.exact and beam is None:  # too large a posterior: say so in < 1 s
@@ -165,6 +168,8 @@ def ground(
     )
     if post.map_ties is not None and post.map_ties > 1:
         typer.echo(ties_sentence(post, appearance is not None), err=True)
+    if result.fit is not None and result.fit.warning:
+        typer.echo(f"warning: {result.fit.warning}", err=True)
 
 
 def ties_sentence(post: Any, with_appearance: bool) -> str:
