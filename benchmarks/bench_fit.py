@@ -179,7 +179,7 @@ def real_pairs(gaipat: Path, out: Path) -> list[Pair]:
     for folder, why in skipped:
         print(f"skipped {folder}: {why}")
     trials = sorted(t.folder for t in done)
-    by_figure = {}
+    by_figure: dict[str, Path] = {}
     for t in trials:
         by_figure.setdefault(t.name, t)
     figures = sorted(by_figure)

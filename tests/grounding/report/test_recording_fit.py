@@ -96,7 +96,9 @@ def test_a_demo_of_another_task_warns_with_its_numbers(tower5_demo: Path) -> Non
     assert largest_off_line(g) == ("building-area", fit.off_line_m)
 
 
-def test_a_shorter_demo_against_a_longer_task_warns(tmp_path_factory: pytest.TempPathFactory):
+def test_a_shorter_demo_against_a_longer_task_warns(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> None:
     """A tower-3 demonstration has too few looks at the building area for tower-5."""
     demo = _simulate(tmp_path_factory, TOWER3, 2)
     fit = ground(load_task(None, TOWER5), demo, TABLE).fit
