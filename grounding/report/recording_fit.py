@@ -147,10 +147,10 @@ def near_share(
     """
     if table_xy_m.shape[0] == 0 or instances_xy_m.shape[0] == 0:
         return 0.0
-    nearest_m2 = np.full(table_xy_m.shape[0], np.inf)
-    for mean in instances_xy_m:  # one pass per instance: no (T, K) array
-        np.minimum(nearest_m2, ((table_xy_m - mean) ** 2).sum(axis=1), out=nearest_m2)
-    return float(np.mean(nearest_m2 <= radius_m**2))
+    from scipy.spatial import cKDTree
+
+    nearest_m, _ = cKDTree(instances_xy_m).query(table_xy_m, k=1, distance_upper_bound=radius_m)
+    return float(np.mean(nearest_m <= radius_m))
 
 
 def largest_off_line(grounding: Grounding) -> tuple[str, float | None]:
