@@ -22,7 +22,10 @@ shipped ``params.json``, the problem's known places) and its fit
 * the Marker Mapper test recording (``tests/data/recordings/neon-surface``, another
   scene) against tower-3.
 
-Printed: per group, how many warn and why, and the range of each figure; the margin
+Printed: per group, how many warn and why, and the range of each figure; GAIPAT has
+no instance that three steps look at, so for the tower check the real trials' own
+place looks (each minus its slot's known place) are taken three at a time as looks at
+one place; the margin
 of each threshold over the most extreme positive; and, leave-one-participant-out, the
 real positives that would warn if each threshold were set as the shipped ones are (a
 quarter beyond the most extreme positive) from the other participants and the
@@ -50,8 +53,10 @@ sys.path.insert(0, str(ROOT))
 from glide_plan.jobs.gaipat_trials import import_many  # noqa: E402
 from glide_plan.jobs.ground_demo import ground  # noqa: E402
 from glide_plan.task.loading import Task, load_task  # noqa: E402
+from grounding.posterior.grounding_result import Grounding  # noqa: E402
 from grounding.report import recording_fit as rf  # noqa: E402
 from perception.geometry.table import CircleTable, RectTable, TableOutline  # noqa: E402
+from perception.recordings.gaipat import participant_quality  # noqa: E402
 
 DUPLO = ROOT / "domains" / "duplo" / "domain.pddl"
 SIM_TASKS = {
@@ -92,6 +97,10 @@ class Figures:
     off_line_m: float  # 0: no instance of three place steps
     reasons: tuple[str, ...]
     right: bool | None
+    #: real trials against their own figure: the off-line distance of the trial's own
+    #: looks, three consecutive place looks at a time, moved onto one place (each look
+    #: minus its slot's known place and the removed gaze offset), m
+    look_triples_m: tuple[float, ...] = ()
 
 
 _TASKS: dict[tuple[str, str], Task] = {}
@@ -139,7 +148,31 @@ def run_pair(pair: Pair) -> Figures:
         right = len(ends) == len(got) and all(
             abs(a - b) < RIGHT_S for a, b in zip(ends, got, strict=True)
         )
-    return Figures(pair, fit.dwells_per_step, fit.near_share, off, why, right)
+    triples: tuple[float, ...] = ()
+    if pair.group == "real, own figure":
+        triples = look_triples_m(result.grounding)
+    return Figures(pair, fit.dwells_per_step, fit.near_share, off, why, right, triples)
+
+
+def look_triples_m(g: Grounding) -> tuple[float, ...]:
+    """Real looks at one place: each place look's error against its known slot (the
+    removed gaze offset taken out), three consecutive ones at a time, as the looks of
+    a tower of three levels without drift; the off-line distance of each triple (m)."""
+    known = g.details.get("known_places") or {}
+    offset = np.asarray(g.details.get("gaze_offset_m") or (0.0, 0.0), dtype=float)
+    errors = [
+        g.summary.mean_m[j] - offset - np.asarray(known[step.location]["xy_m"], dtype=float)
+        for j, step in enumerate(g.plan)
+        if step.looks_at == "location" and step.location in known
+    ]
+    out = []
+    level = np.arange(3.0)
+    design = np.stack([np.ones(3), level], axis=1)
+    for i in range(len(errors) - 2):
+        e = np.asarray(errors[i : i + 3])
+        residual = e - design @ np.linalg.lstsq(design, e, rcond=None)[0]
+        out.append(float(np.max(np.hypot(*residual.T))))
+    return tuple(out)
 
 
 def simulated_pairs(out: Path, seeds: int) -> list[Pair]:
@@ -323,6 +356,36 @@ def main() -> None:
     for r in mm:
         print(f"   {r.pair.name}: {', '.join(r.reasons) or 'no warning'}")
     real_pos = [r for r in results if r.pair.group == "real, own figure"]
+    if real_pos:
+        quality = participant_quality(args.gaipat / "setup")
+        print(
+            "\nreal looks at one place (each trial's place looks minus their slots and the "
+            "gaze offset, three consecutive at a time): off line, cm"
+        )
+        rows = []
+        for q in sorted({quality.get(r.pair.who, "?") for r in real_pos}):
+            v = np.asarray(
+                [x for r in real_pos if quality.get(r.pair.who, "?") == q for x in r.look_triples_m]
+            )
+            rows.append(
+                [
+                    q,
+                    str(v.size),
+                    " / ".join(f"{100 * x:.1f}" for x in np.quantile(v, [0.5, 0.95, 0.99, 1.0])),
+                    f"{int(np.sum(v > rf.MAX_OFF_LINE_M))} ({np.mean(v > rf.MAX_OFF_LINE_M):.1%})",
+                ]
+            )
+        print(
+            table(
+                rows,
+                [
+                    "calibration",
+                    "triples",
+                    "median / p95 / p99 / max",
+                    f"over {rf.MAX_OFF_LINE_M * 100:g} cm",
+                ],
+            )
+        )
     sim_right = [r for r in results if r.right]
     shipped = thresholds(real_pos + sim_right)
     print("\nthresholds set from these positives (real + simulated grounded right) x 1.25:")
