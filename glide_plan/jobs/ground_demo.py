@@ -97,7 +97,7 @@ class GroundResult:
     def fit(self) -> Fit | None:
         """Whether the recording fits the task (:mod:`grounding.report.recording_fit`).
 
-        Its figures and ``warning`` (``""``: it fits); ``None`` never for a new grounding.
+        Its figures and ``warning`` (``""``: it fits); always set by :func:`ground`.
         """
         return self.model.fit
 
