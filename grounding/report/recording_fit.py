@@ -57,7 +57,8 @@ NEAR_RADIUS_M = 0.05
 MIN_NEAR_SHARE = 0.43
 #: Warn when a look at an instance of three or more place steps lies farther than
 #: this from the line its looks drift along (m; simulated towers and bins grounded
-#: right: at most 4.4 cm, the fifth level of a tower seen at an angle; 4.4 x 1.25).
+#: right, seeds 0-14 of ``bench_fit.py``'s demos: at most 4.4 cm, the fifth level of a
+#: tower seen at an angle; 4.4 x 1.25).
 MAX_OFF_LINE_M = 0.055
 
 
