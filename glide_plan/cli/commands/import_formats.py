@@ -2,9 +2,9 @@
 
 Each command parses its options, reads the recording with its vendor's reader and
 calls :func:`perception.recordings.import_demo.import_recording`, which detects fixations
-(``--fixations idt|ivt|vendor|vendor-like|none``) and writes the demo folder ``--out DEMO_DIR``
-(``fixations.csv`` on the table for surface exports, ``gaze_camera.csv`` in the scene
-camera otherwise, and ``recording.json``).
+(``--fixations idt|ivt|vendor|vendor-like|vendor-like-flow|none``) and writes the demo
+folder ``--out DEMO_DIR`` (``fixations.csv`` on the table for surface exports,
+``gaze_camera.csv`` in the scene camera otherwise, and ``recording.json``).
 
 Commands:
 
@@ -14,16 +14,24 @@ Commands:
 - ``neon-native``: Neon native recording folder from the Companion app (scene camera).
 - ``pupil-player``: Pupil Player raw data export (scene camera).
 - ``tobii``: Tobii Pro Glasses 3 or 2 recording (scene camera).
+- ``tobii-pro-lab``: Tobii Pro Lab data export of a Glasses 3 or 2 recording (scene camera).
+
+Every command that reads a camera model refuses one that cannot be the recording's (its
+image shape against the scene video's, its serial number against the recording's);
+``--any-intrinsics`` uses it with a warning.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from glide_plan.cli.support import command_app, progress_bar, reports_errors
+
+if TYPE_CHECKING:
+    from perception.recordings.recording import Recording
 
 SrcArg = Annotated[Path, typer.Argument(help="The export or recording folder (or file).")]
 OutOpt = Annotated[Path, typer.Option("--out", help="Demo folder to write (replaced as a unit).")]
@@ -34,7 +42,8 @@ FixationsOpt = Annotated[
         help="Fixation detector: idt (Pupil Player's I-DT), ivt (Tobii's I-VT), vendor "
         "(the export's own fixations), vendor-like (the device software's algorithm: for "
         "Neon / Invisible Pupil Labs' velocity threshold, head motion compensated from "
-        "the IMU) or none (every sample).",
+        "the IMU), vendor-like-flow (the same, head motion from the scene video's optic "
+        "flow: Pupil Cloud exports) or none (every sample).",
     ),
 ]
 SurfaceFixationsOpt = Annotated[
@@ -53,9 +62,10 @@ SceneFixationsOpt = Annotated[
         help="Fixation detector: idt (Pupil Player's I-DT), ivt (Tobii's I-VT), vendor "
         "(the export's own fixations), vendor-like (the device software's algorithm: for "
         "Neon / Invisible Pupil Labs' velocity threshold, head motion compensated from "
-        "the IMU) or none (every sample). Default: idt (ivt for "
-        "tobii); with --markers none, so fixations.csv holds every sample on the table "
-        "(grounding models the sample stream, as for surface imports).",
+        "the IMU), vendor-like-flow (the same, head motion from the scene video's optic "
+        "flow: Pupil Cloud exports) or none (every sample). Default: idt (ivt for tobii "
+        "and tobii-pro-lab); with --markers none, so fixations.csv holds every sample on "
+        "the table (grounding models the sample stream, as for surface imports).",
     ),
 ]
 SizeOpt = Annotated[
@@ -81,6 +91,15 @@ ViewingOpt = Annotated[
 ]
 ConfidenceOpt = Annotated[
     float, typer.Option("--min-confidence", help="Drop samples below this confidence (0..1).")
+]
+AnyIntrinsicsOpt = Annotated[
+    bool,
+    typer.Option(
+        "--any-intrinsics",
+        help="Use a camera model that cannot be this recording's (another image shape "
+        "than the scene video's, another serial number than the recording's) with a "
+        "warning instead of refusing it.",
+    ),
 ]
 # --markers and its companions: scene-camera gaze mapped onto the table
 MarkersOpt = Annotated[
@@ -133,6 +152,16 @@ def _report(result: object) -> None:
     )
 
 
+def _with_flow(rec: Recording, src: Path, fixations: str | None) -> Recording:
+    """``--fixations vendor-like-flow``: the recording with its scene video's head rotation."""
+    if fixations != "vendor-like-flow":
+        return rec
+    from perception.gaze3d.video_head_motion import with_video_head_rotation
+
+    with progress_bar("optic flow of the scene video") as progress:
+        return with_video_head_rotation(rec, src, progress=progress)
+
+
 def _scene_import(
     rec: object,
     src: Path,
@@ -151,14 +180,16 @@ def _scene_import(
     ``detector``: the fixation detector without ``--markers`` when none is asked for
     (with markers, ``fixations.csv`` holds every placed sample unless one is).
     """
+    from perception.recordings.recording import Recording
+
+    assert isinstance(rec, Recording)
+    rec = _with_flow(rec, src, fixations)
     if markers is not None:
         args = (max_gap_frames, max_reproj_px, poses, figure, tracking)
         _on_table(rec, src, out, markers, fixations or "none", *args)
         return
     from perception.recordings.import_demo import import_recording
-    from perception.recordings.recording import Recording
 
-    assert isinstance(rec, Recording)
     _report(import_recording(rec, out, fixations or detector))
 
 
@@ -262,11 +293,12 @@ def register(import_app: typer.Typer) -> None:
         poses: PosesOpt = None,
         figure: FigureOpt = True,
         tracking: TrackingOpt = True,
+        any_intrinsics: AnyIntrinsicsOpt = False,
     ) -> None:
         """Neon / Invisible Pupil Cloud timeseries export (gaze in scene pixels)."""
         from perception.recordings.neon import read_cloud_timeseries
 
-        rec = read_cloud_timeseries(src)
+        rec = read_cloud_timeseries(src, any_intrinsics)
         _scene_import(
             rec,
             src,
@@ -283,12 +315,18 @@ def register(import_app: typer.Typer) -> None:
 
     @import_app.command("neon-native")
     @reports_errors
-    def neon_native(src: SrcArg, out: OutOpt, fixations: FixationsOpt = "idt") -> None:
+    def neon_native(
+        src: SrcArg,
+        out: OutOpt,
+        fixations: FixationsOpt = "idt",
+        any_intrinsics: AnyIntrinsicsOpt = False,
+    ) -> None:
         """Neon native recording folder, as the Companion app writes it."""
         from perception.recordings.import_demo import import_recording
         from perception.recordings.neon import read_neon_native
 
-        _report(import_recording(read_neon_native(src), out, fixations))
+        rec = _with_flow(read_neon_native(src, any_intrinsics), src, fixations)
+        _report(import_recording(rec, out, fixations))
 
     @import_app.command("pupil-player")
     @reports_errors
@@ -299,14 +337,7 @@ def register(import_app: typer.Typer) -> None:
             Path | None,
             typer.Option("--intrinsics", help="world.intrinsics (default: found beside SRC)."),
         ] = None,
-        any_intrinsics: Annotated[
-            bool,
-            typer.Option(
-                "--any-intrinsics",
-                help="Use a camera model whose image shape is not world.mp4's (with a "
-                "warning) instead of refusing it.",
-            ),
-        ] = False,
+        any_intrinsics: AnyIntrinsicsOpt = False,
         min_confidence: ConfidenceOpt = 0.6,
         fixations: SceneFixationsOpt = None,
         markers: MarkersOpt = None,
@@ -346,14 +377,74 @@ def register(import_app: typer.Typer) -> None:
         poses: PosesOpt = None,
         figure: FigureOpt = True,
         tracking: TrackingOpt = True,
+        any_intrinsics: AnyIntrinsicsOpt = False,
     ) -> None:
         """Tobii Pro Glasses 3 (gazedata.gz) or Glasses 2 (livedata.json.gz) recording."""
         from perception.recordings.tobii import read_tobii
 
-        rec = read_tobii(src)
+        rec = read_tobii(src, any_intrinsics)
         _scene_import(
             rec,
             src,
+            out,
+            fixations,
+            "ivt",
+            markers,
+            max_gap_frames,
+            max_reproj_px,
+            poses,
+            figure,
+            tracking,
+        )
+
+    @import_app.command("tobii-pro-lab")
+    @reports_errors
+    def tobii_pro_lab(
+        src: Annotated[
+            Path,
+            typer.Argument(
+                help="The export folder (or file): a Pro Lab data export (.tsv) of a "
+                "Glasses recording, or a folder holding only it."
+            ),
+        ],
+        out: OutOpt,
+        recording: Annotated[
+            Path | None,
+            typer.Option(
+                "--recording",
+                help="The Glasses recording the export was made from (Glasses 3: "
+                "recording.g3 and scenevideo.mp4; Glasses 2: fullstream.mp4).",
+            ),
+        ] = None,
+        camera: Annotated[
+            Path | None,
+            typer.Option(
+                "--camera",
+                help="The scene camera model (recording.g3, scene_camera.json or "
+                "world.intrinsics) instead of the recording's.",
+            ),
+        ] = None,
+        video: Annotated[
+            Path | None,
+            typer.Option("--video", help="The scene video (.mp4) instead of the recording's."),
+        ] = None,
+        fixations: SceneFixationsOpt = None,
+        markers: MarkersOpt = None,
+        max_gap_frames: MaxGapOpt = 3,
+        max_reproj_px: MaxReprojOpt = 2.0,
+        poses: PosesOpt = None,
+        figure: FigureOpt = True,
+        tracking: TrackingOpt = True,
+        any_intrinsics: AnyIntrinsicsOpt = False,
+    ) -> None:
+        """Tobii Pro Lab data export of a Glasses 3 or 2 recording (gaze in scene pixels)."""
+        from perception.recordings.tobii_pro_lab import glasses_sources, read_pro_lab_glasses_tsv
+
+        sources = glasses_sources(src, recording, camera, video)
+        rec = read_pro_lab_glasses_tsv(sources, any_intrinsics)
+        _scene_import(
+            rec,
+            sources.video or sources.export,
             out,
             fixations,
             "ivt",

@@ -7,6 +7,8 @@ import pytest
 from typer.testing import CliRunner
 
 from glide_plan.cli.app import app
+from perception.fixations.program import read_fixations
+from perception.geometry.table import parse_table
 
 REC = Path(__file__).resolve().parents[2] / "data" / "recordings"
 
@@ -49,6 +51,12 @@ GOOD = [
         ["fixations_camera.csv", "gaze_camera.csv", "recording.json"],
     ),
     ("tobii", "tobii-glasses2", ["--fixations", "none"], ["gaze_camera.csv", "recording.json"]),
+    (
+        "tobii-pro-lab",
+        "tobii-pro-lab-glasses",
+        [],
+        ["fixations_camera.csv", "gaze_camera.csv", "recording.json"],
+    ),
 ]
 
 
@@ -67,6 +75,10 @@ def test_import_command_writes_the_demo_folder(
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in out.iterdir()) == files
     assert f"-> {out}" in result.output
+    if "fixations.csv" in files:  # what a table import writes, glide ground reads
+        width, height = options[options.index("--surface-size") + 1].split(",")
+        program = read_fixations(out / "fixations.csv", parse_table(None, f"0,0,{width},{height}"))
+        assert len(program) >= 10
 
 
 #: command, fixture, a file of the export, extra options
@@ -77,11 +89,14 @@ BY_FILE = [
     ("pupil-player", "pupil-player", "gaze_positions.csv", []),
     ("pupil-surface", "pupil-surface", None, ["--surface-size", "0.5,0.5"]),
     ("tobii", "tobii-glasses2", "segments/1/livedata.json.gz", ["--fixations", "none"]),
+    ("tobii", "tobii-glasses3", "gazedata.gz", ["--fixations", "none"]),
+    ("tobii", "tobii-glasses2", "recording.json", ["--fixations", "none"]),
+    ("tobii-pro-lab", "tobii-pro-lab-glasses", "Data Export.tsv", ["--fixations", "none"]),
 ]
 
 
 @pytest.mark.parametrize(
-    ("command", "fixture", "name", "options"), BY_FILE, ids=[b[0] for b in BY_FILE]
+    ("command", "fixture", "name", "options"), BY_FILE, ids=[f"{b[1]}-{b[2]}" for b in BY_FILE]
 )
 def test_every_importer_takes_a_file_of_its_export_as_the_folder(
     tmp_path: Path, command: str, fixture: str, name: str | None, options: list[str]
@@ -98,6 +113,19 @@ def test_every_importer_takes_a_file_of_its_export_as_the_folder(
         assert result.exit_code == 0, (how, result.output)
         demos[how] = {p.name: p.read_bytes() for p in out.iterdir() if p.suffix == ".csv"}
     assert demos["file"] == demos["folder"] and demos["file"]
+
+
+def test_every_vendor_importer_is_taken_by_folder_and_by_file_and_says_so() -> None:
+    import typer.main
+
+    from glide_plan.cli.commands.import_formats import import_app
+
+    group = typer.main.get_group(import_app)
+    commands = set(group.commands)
+    assert commands == {b[0] for b in BY_FILE}  # a new importer joins BY_FILE
+    for name, command in group.commands.items():
+        (src,) = [p for p in command.params if p.name == "src"]
+        assert "folder (or file)" in str(getattr(src, "help", "")), name
 
 
 #: command, fixture, extra options, the error line's text
@@ -130,6 +158,12 @@ BAD = [
     ),
     ("tobii", "pupil-player", [], "found a Pupil Player raw export"),
     (
+        "tobii-pro-lab",
+        "pupil-player",
+        [],
+        "expected one Tobii Pro Lab data export (.tsv), found 0",
+    ),
+    (
         "tobii",
         "tobii-glasses2",
         ["--fixations", "vendor"],
@@ -139,7 +173,7 @@ BAD = [
         "neon",
         "invisible-cloud",
         ["--fixations", "best"],
-        "--fixations must be one of idt, ivt, vendor, vendor-like, none",
+        "--fixations must be one of idt, ivt, vendor, vendor-like, vendor-like-flow, none",
     ),
     (
         "neon-surface",
