@@ -111,7 +111,9 @@ def run_exact(
     def resegment(prior: LookPrior) -> Grounding:
         # the same path as the first pass (the gaze offset measured again on the
         # refined looks at known places), for the MAP plan alone
-        again_options = ExactOptions("map", 1, options.beam, options.evidence_with, given, prior)
+        again_options = ExactOptions(
+            "map", 1, options.beam, options.evidence_with, given, prior, log_evidence=False
+        )
         return run_exact(program, plan, params, again_options)
 
     return self_refined(result, again, places, resegment)

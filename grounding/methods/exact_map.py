@@ -33,6 +33,7 @@ from grounding.posterior.symmetry import DEFAULT_TIE_CAP as TIE_CAP
 from grounding.posterior.symmetry import map_ties
 from grounding.segmentation.segment_bounds import labels_from_bounds
 from grounding.segmentation.segment_chain import Segmentation
+from perception.errors import OptionError
 from perception.fixations.program import FixationProgram
 
 if TYPE_CHECKING:
@@ -101,13 +102,20 @@ def map_plan(
     total_plans = plan_set.count()
     log_prior = -math.log(total_plans)
     totals = [seg.log_evidence + post.log_z for seg, _, post in per_length]
-    log_evidence = float(np.logaddexp.reduce(totals)) + log_prior
+    skipped = any(math.isnan(t) for t in totals)  # ExactOptions.log_evidence is False
+    if skipped and len(per_length) > 1:
+        raise OptionError(
+            "{param}=False ranks the plans of one length only, got several",
+            parameter="log_evidence",
+        )
+    log_evidence = math.nan if skipped else float(np.logaddexp.reduce(totals)) + log_prior
     scored = []
     for seg, summary, post in per_length:
         for p in post.top:
             log_prob = seg.log_evidence + p.score + log_prior - log_evidence
             scored.append((log_prob, seg, summary, p))
-    scored.sort(key=lambda x: -x[0])
+    # within one length the plans rank by their score as by their probability
+    scored.sort(key=lambda x: -x[3].score if skipped else -x[0])
     _, seg, summary, _ = scored[0]
     top = [PlanScore(p.steps, p.score, lp) for lp, _, _, p in scored[: options.top_k]]
     plan = top[0].steps

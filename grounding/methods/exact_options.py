@@ -54,6 +54,10 @@ class ExactOptions:
             (:mod:`grounding.posterior.symmetry`): the plans tied with the MAP plan are
             listed and counted up to renaming them (``details["map_ties"]``,
             ``["map_orbits"]``).
+        log_evidence: ``False``: the segmentations under the step-duration prior skip
+            their evidence (most of their cost), and the grounding's ``log_evidence``
+            and its plans' probabilities are NaN; for a pass whose evidence is not
+            used (the self-refinement's, which keeps the first pass's).
     """
 
     estimate: Estimate = "map"
@@ -63,6 +67,7 @@ class ExactOptions:
     places: KnownPlaces | None = None
     look_prior: LookPrior | None = None
     symmetry: ObjectSymmetry | None = None
+    log_evidence: bool = True
 
     def __post_init__(self) -> None:
         if self.estimate not in ("map", "posterior"):

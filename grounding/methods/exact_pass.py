@@ -76,7 +76,9 @@ def ground_once(
         pairs = per_second(pairs, program.t_s, params.pair_weight_hz)
 
     def segment_of(length: int) -> Segmentation:
-        return segment_length(program, plan_set, length, params, pairs, options.look_prior)
+        return segment_length(
+            program, plan_set, length, params, pairs, options.look_prior, options.log_evidence
+        )
 
     return ground_segmented(program, plan_set, params, options, segment_of, progress)
 

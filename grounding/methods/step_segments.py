@@ -110,6 +110,7 @@ def segment_length(
     params: ModelParams,
     pairs: PairLogLik,
     look_prior: LookPrior | None = None,
+    log_evidence: bool = True,
 ) -> Segmentation:
     """The segment posterior of ``program`` for plans of ``length`` steps.
 
@@ -121,6 +122,7 @@ def segment_length(
         pairs: the program's per-pair log-likelihoods (per second, with
             ``params.pair_weight_hz``).
         look_prior: as :func:`segmentation_options`.
+        log_evidence: as :func:`segment_for`.
 
     Raises:
         InfeasibleSegmentation: no split into ``2L - 1`` segments meets the constraints.
@@ -135,6 +137,7 @@ def segment_length(
         program.table_xy_m,
         program.table.d_max_m,
         roles_by_step(plan_set, length),
+        log_evidence,
     )
 
 
@@ -147,6 +150,7 @@ def segment_for(
     table_xy_m: np.ndarray,
     d_max_m: float,
     roles: list[str] | None = None,
+    log_evidence: bool = True,
 ) -> Segmentation:
     """The segment posterior: the plain chain, or with glances inside transitions.
 
@@ -166,6 +170,8 @@ def segment_for(
         roles: what each step looks at (``"object"``, ``"location"``), if every plan
             of this length agrees; glances before a place then have their own prior
             factor.
+        log_evidence: ``False``: with the step-duration prior, the MAP segmentation
+            alone (its ``log_evidence`` is NaN; the costly summing passes are skipped).
     """
     glances = params.segmentation.glances
     rise = params.segmentation.item_rise
@@ -175,7 +181,14 @@ def segment_for(
             from grounding.priors.durations import with_durations
 
             seg = with_durations(
-                seg, params.segmentation.durations, pairs, length, t_s, roles, options
+                seg,
+                params.segmentation.durations,
+                pairs,
+                length,
+                t_s,
+                roles,
+                options,
+                log_evidence,
             )
         return seg
     # with no hard minimum and no stage duration of its own, the soft minimum is off

@@ -29,7 +29,9 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import OrderedDict
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
@@ -45,6 +47,10 @@ logger = logging.getLogger(__name__)
 _NEG = -np.inf
 #: Shortest interval the outlier component of the prior spans (s).
 MIN_INTERVAL_S = 0.05
+#: Log-sums leave out terms this far below their largest (nats).
+NEGLIGIBLE = 50.0
+#: The likelihood-free pass runs in linear space while its values span less (nats).
+LINEAR_SPAN = 600.0
 
 
 #: The duration prior's default constraints: free ends, nothing else.
@@ -85,16 +91,117 @@ def interval_log_prior(
     return np.where((interval_s > 0) & (interval_s <= top), out, _NEG)
 
 
-def _windows(values: np.ndarray, width: int) -> np.ndarray:
-    """``out[b, o] = values[b - o]`` for ``o < width`` (-inf before index 0).
+def _windows(values: np.ndarray, width: int, before: float = _NEG) -> np.ndarray:
+    """``out[o, b] = values[b - o]`` for ``o < width`` (``before`` before index 0).
 
-    Shape ``(T, width)``: a read-only view (callers that mask copy it).
+    Shape ``(width, T)``, each row contiguous: a read-only view (callers that mask copy it).
     """
     t_len = values.shape[0]
-    padded = np.concatenate([np.full(width, _NEG), values])
-    view = sliding_window_view(padded, width)  # view[i] = padded[i : i + width]
-    # values[b - o] = padded[b + width - o]: view[b + 1] reversed
-    return view[1 : t_len + 1, ::-1]
+    padded = np.concatenate([np.full(width, before), values])
+    view = sliding_window_view(padded, t_len)  # view[i] = padded[i : i + T]
+    # values[b - o] = padded[width + b - o]: row o is view[width - o]
+    return view[width:0:-1]
+
+
+def _logsumexp0(x: np.ndarray) -> np.ndarray:
+    """``log(sum(exp(x), axis=0))``, shape ``(T,)`` of ``(n, T)``; overwrites ``x``.
+
+    Terms more than :data:`NEGLIGIBLE` below their column's largest are left out: each
+    weighs less than ``exp(-50)`` of it, far below the rounding of a float.
+    """
+    top = np.max(x, axis=0)
+    shift = np.where(np.isfinite(top), top, 0.0)
+    np.subtract(x, shift, out=x)
+    kept = np.flatnonzero(x > -NEGLIGIBLE)
+    sums = np.bincount(kept % x.shape[1], np.exp(x.ravel()[kept]), minlength=x.shape[1])
+    with np.errstate(divide="ignore"):
+        return np.log(sums) + shift
+
+
+@dataclass
+class _Geometry:
+    """What every pass over one program shares: it depends on the sample times alone.
+
+    Attributes:
+        width: W, the most samples an interval between item ends spans, plus one.
+        latest: shape ``(T,)``: the latest start of an item that ends at each sample.
+        too_late: shape ``(R, T)``: ``too_late[o, b]``: an item ending at ``b`` cannot
+            start at ``b - o`` (the rows past ``R`` mask nothing).
+        prior: role -> shape ``(W - 2, T)``: the prior of the interval ending at ``b``
+            that began ``D = 2 + row`` samples before (an interval holds an item
+            and a transition, so ``D >= 2``).
+        count: role -> the same plus the log number of item starts inside each
+            interval (the likelihood-free pass that normalises the prior), made on
+            first use.
+        log_count: the normaliser of each set of constraints and roles, made on first use.
+    """
+
+    width: int
+    latest: np.ndarray
+    too_late: np.ndarray
+    prior: dict[str, np.ndarray]
+    count: dict[str, np.ndarray] = field(default_factory=dict)
+    log_count: dict[tuple[object, ...], float] = field(default_factory=dict)
+
+
+#: The geometries of the programs grounded last (a program is segmented several times:
+#: the gaze offset removed, the self-refinement), newest last.
+_GEOMETRIES: OrderedDict[tuple[object, ...], _Geometry] = OrderedDict()
+_GEOMETRIES_KEPT = 4
+
+
+def _geometry(t_s: np.ndarray, tempo: float, params: Durations, min_item_s: float) -> _Geometry:
+    """The shared tables of :func:`segment_with_durations` (cached on their inputs)."""
+    key = (t_s.tobytes(), tempo, params.model_dump_json(), min_item_s)
+    cached = _GEOMETRIES.get(key)
+    if cached is not None:
+        _GEOMETRIES.move_to_end(key)
+        return cached
+    t_len = t_s.shape[0]
+    if min_item_s > 0:
+        latest = np.searchsorted(t_s, t_s - min_item_s, side="right") - 1
+    else:
+        latest = np.arange(t_len)
+    top_s = params.max_ratio * tempo
+    earliest_prev = np.searchsorted(t_s, t_s - top_s, side="left")
+    width = max(int(np.max(np.arange(t_len) - earliest_prev)), 2) + 1  # D = 0 .. width - 1
+    width = min(width, t_len)
+    # dt[D, b] = t_b - t_{b-D}; the prior per role
+    with np.errstate(invalid="ignore"):
+        dt = t_s[None, :] - _windows(t_s, width)[2:]
+    dt = np.where(np.isfinite(dt), dt, np.inf)
+    prior = {
+        role: interval_log_prior(dt, tempo, mean, sd, params)
+        for role, mean, sd in (
+            ("object", params.object_log_mean, params.object_log_sd),
+            ("location", params.location_log_mean, params.location_log_sd),
+        )
+    }
+    # an item starting at a = b - o needs o >= b - latest(b)
+    late = np.arange(t_len) - latest
+    rows = int(min(max(int(np.max(late)), 0), width))
+    too_late = np.arange(rows)[:, None] < late[None, :]
+    geometry = _Geometry(width, latest, too_late, prior)
+    _GEOMETRIES[key] = geometry
+    while len(_GEOMETRIES) > _GEOMETRIES_KEPT:
+        _GEOMETRIES.popitem(last=False)
+    return geometry
+
+
+def _count_table(geo: _Geometry, role: str) -> np.ndarray:
+    """``prior[role]`` plus the log number of item starts inside each interval."""
+    table = geo.count.get(role)
+    if table is None:
+        t_len = geo.latest.shape[0]
+        # starts a of an item ending at b inside an interval of D samples:
+        # max(1, b - D + 2) <= a <= latest(b)
+        b = np.arange(t_len)[None, :]
+        first = np.maximum(b - np.arange(2, geo.width)[:, None] + 2, 1)
+        n = geo.latest[None, :] - first + 1
+        with np.errstate(divide="ignore"):
+            table = geo.prior[role] + np.where(n > 0, np.log(np.maximum(n, 1)), _NEG)
+        geo.count[role] = table
+    return table
 
 
 def segment_with_durations(
@@ -105,6 +212,7 @@ def segment_with_durations(
     roles: Sequence[str] | None,
     params: Durations,
     options: SegmentationOptions = FREE_ENDS,
+    evidence: bool = True,
 ) -> Segmentation:
     """The MAP segmentation and evidence of the segment chain with a step-duration prior.
 
@@ -119,6 +227,8 @@ def segment_with_durations(
         options: free ends, minimum durations, per-fixation bonuses
             (:class:`~grounding.segmentation.segment_options.SegmentationOptions`;
             default: free ends, nothing else).
+        evidence: ``False``: the MAP segmentation alone (its ``log_evidence`` is NaN;
+            the two summing passes, most of the cost, are skipped).
 
     Raises:
         InfeasibleSegmentation: no segmentation meets the constraints (too few
@@ -133,22 +243,27 @@ def segment_with_durations(
     k_len = 2 * num_steps - 1
     if t_len < k_len:
         raise InfeasibleSegmentation(f"{t_len} fixations cannot fill {k_len} segments")
+    geo = _geometry(np.ascontiguousarray(t_s, dtype=np.float64), tempo, params, min_item_s)
+    latest = geo.latest
     zero = np.zeros(t_len)
     trans_b = zero if trans_bonus is None else trans_bonus
     c_t = np.concatenate([[0.0], np.cumsum(pairs.trans + trans_b[1:])])
     n_t = pairs.enters_trans + trans_b[1:]
-    items = []
+    # steps whose item bonus is the same share their item terms (a role prior gives
+    # one bonus per role)
+    variant_of: list[int] = []
+    items: list[tuple[np.ndarray, np.ndarray]] = []
+    seen: dict[bytes, int] = {}
     for k in range(num_steps):
         bonus = zero if item_bonus is None else item_bonus[k]
-        c_i = np.concatenate([[0.0], np.cumsum(pairs.item + bonus[1:])])
-        items.append((c_i, pairs.enters_item + bonus[1:]))
-    # latest start of an item that ends at b
-    if min_item_s > 0:
-        latest = np.searchsorted(t_s, t_s - min_item_s, side="right") - 1
-    else:
-        latest = np.arange(t_len)
+        key = np.asarray(bonus, dtype=np.float64).tobytes()
+        if key not in seen:
+            seen[key] = len(items)
+            c_i = np.concatenate([[0.0], np.cumsum(pairs.item + bonus[1:])])
+            items.append((c_i, pairs.enters_item + bonus[1:]))
+        variant_of.append(seen[key])
     # head[a]: everything before item 0 when it starts at a, minus C_0[a]
-    c0, n0 = items[0]
+    c0, n0 = items[variant_of[0]]
     head = np.full(t_len, _NEG)
     head[0] = 0.0
     tail = np.full(t_len, _NEG)
@@ -159,89 +274,36 @@ def segment_with_durations(
         if min_head_s > 0:
             start_s = float(t_s[0]) if t0_s is None else t0_s
             head[t_s - start_s < min_head_s] = _NEG
-    top_s = params.max_ratio * tempo
-    earliest_prev = np.searchsorted(t_s, t_s - top_s, side="left")
-    width = max(int(np.max(np.arange(t_len) - earliest_prev)), 2) + 1  # D = 0 .. width - 1
-    width = min(width, t_len)
-    # dt[b, D] = t_b - t_{b-D}; the prior per role
-    t_win = _windows(t_s, width)
-    with np.errstate(invalid="ignore"):
-        dt = t_s[:, None] - t_win
-    dt = np.where(np.isfinite(dt), dt, np.inf)
-    prior = {
-        role: interval_log_prior(dt, tempo, mean, sd, params)
-        for role, mean, sd in (
-            ("object", params.object_log_mean, params.object_log_sd),
-            ("location", params.location_log_mean, params.location_log_sd),
-        )
-    }
     role_of = list(roles) if roles is not None else ["object"] * num_steps
-    offsets = np.arange(width)
-    # an item starting at a = b - o needs o >= b - latest(b); a transition needs D >= 2
-    too_late = offsets[None, :] < (np.arange(t_len) - latest)[:, None]
-
-    def run(
-        c_tr: np.ndarray,
-        n_tr: np.ndarray,
-        per_item: list[tuple[np.ndarray, np.ndarray]],
-        h: np.ndarray,
-        tl: np.ndarray,
-        viterbi: bool,
-    ) -> tuple[float, list[np.ndarray], list[np.ndarray]]:
-        acc = np.maximum.accumulate if viterbi else np.logaddexp.accumulate
-        c_first = per_item[0][0]
-        ends = acc(h)[np.maximum(latest, 0)] + c_first
-        ends[latest < 0] = _NEG
-        rows, picks = [ends], []
-        for k in range(1, num_steps):
-            c_i, n_i = per_item[k]
-            g = np.full(t_len, _NEG)
-            g[1:] = c_tr[:-1] + n_i - c_i[1:]  # an item starting at a >= 1
-            g_win = np.array(_windows(g, width))
-            g_win[too_late] = _NEG
-            inner = acc(g_win, axis=1)  # inner[b, o]: starts b - o' for o' <= o
-            f = np.full(t_len, _NEG)
-            f[:-1] = rows[-1][:-1] + n_tr - c_tr[1:]
-            f_win = _windows(f, width)  # f_win[b, D] = f[b - D]
-            total = np.full((t_len, width), _NEG)
-            total[:, 2:] = f_win[:, 2:] + prior[role_of[k]][:, 2:] + inner[:, :-2]
-            if viterbi:
-                best = np.argmax(total, axis=1)
-                picks.append(best)
-                ends = total[np.arange(t_len), best] + c_i
-            else:
-                with np.errstate(invalid="ignore"):
-                    ends = np.logaddexp.reduce(total, axis=1) + c_i
-            rows.append(ends)
-        final = rows[-1] + tl
-        if viterbi:
-            return float(np.max(final)), rows, picks
-        return float(np.logaddexp.reduce(final)), rows, picks
-
-    best, rows, picks = run(c_t, n_t, items, head, tail, viterbi=True)
+    rows, sums = _forward(geo, c_t, n_t, items, variant_of, role_of, head, evidence)
+    best = float(np.max(rows[-1] + tail))
     if not np.isfinite(best):
         raise InfeasibleSegmentation(
             f"no split of {t_len} fixations into {k_len} segments has every interval "
             f"between item ends within {params.max_ratio:g} x the tempo {tempo:.2f} s"
         )
-    log_z, _, _ = run(c_t, n_t, items, head, tail, viterbi=False)
-    zeros = np.zeros(t_len - 1)
-    c_zero = np.zeros(t_len)
-    z_items = [(c_zero, zeros)] * num_steps
-    h0 = np.where(np.isfinite(head), 0.0, _NEG)
-    t0 = np.where(np.isfinite(tail), 0.0, _NEG)
-    log_count, _, _ = run(c_zero, zeros, z_items, h0, t0, viterbi=False)
+    log_evidence = math.nan
+    if sums is not None:
+        log_z = float(np.logaddexp.reduce(sums[-1] + tail))
+        head_ok, tail_ok = np.isfinite(head), np.isfinite(tail)
+        count_key = (tuple(role_of), head_ok.tobytes(), tail_ok.tobytes())
+        log_count = geo.log_count.get(count_key)
+        if log_count is None:
+            log_count = _log_count(geo, role_of, head_ok, tail_ok)
+            geo.log_count[count_key] = log_count
+        log_evidence = log_z - log_count
     bounds = np.zeros((k_len, 2), dtype=np.int64)
     end = int(np.argmax(rows[-1] + tail))
     for k in range(num_steps - 1, -1, -1):
-        c_i, n_i = items[k]
+        c_i, n_i = items[variant_of[k]]
         if k == 0:
             lim = int(latest[end])
             window = head[: lim + 1][::-1]
             start = lim - int(np.argmax(window))
             bounds[0] = (start, end)
             break
-        d = int(picks[k - 1][end])
+        role_prior = geo.prior[role_of[k]]
+        d = _best_interval(geo, rows[k - 1], c_t, n_t, items[variant_of[k]], role_prior, end)
         prev = end - d
         lim = int(latest[end])
         cand = np.arange(prev + 2, lim + 1)
@@ -257,7 +319,152 @@ def segment_with_durations(
             "(use the MAP estimate)"
         )
 
-    return Segmentation(k_len, log_z - log_count, bounds, no_backward)
+    return Segmentation(k_len, log_evidence, bounds, no_backward)
+
+
+def _item_starts(c_t: np.ndarray, item: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """``g[a]``: an item starting at ``a >= 1`` after the transition, shape ``(T,)``."""
+    c_i, n_i = item
+    g = np.full(c_i.shape[0], _NEG)
+    g[1:] = c_t[:-1] + n_i - c_i[1:]
+    return g
+
+
+def _start_windows(geo: _Geometry, g: np.ndarray) -> np.ndarray:
+    """``out[o, b] = g[b - o]`` where an item ending at ``b`` can start there, else -inf.
+
+    Shape ``(W - 2, T)``: the starts inside an interval of ``D = o + 2`` samples.
+    """
+    width = geo.width
+    out = np.array(_windows(g, width)[: width - 2])
+    rows = min(geo.too_late.shape[0], width - 2)
+    out[:rows][geo.too_late[:rows]] = _NEG
+    return out
+
+
+def _forward(
+    geo: _Geometry,
+    c_t: np.ndarray,
+    n_t: np.ndarray,
+    items: list[tuple[np.ndarray, np.ndarray]],
+    variant_of: list[int],
+    role_of: list[str],
+    head: np.ndarray,
+    evidence: bool,
+) -> tuple[list[np.ndarray], list[np.ndarray] | None]:
+    """The forward passes over the item ends: best scores and, with ``evidence``, sums.
+
+    Returns:
+        Per step, shape ``(T,)``: the best score of the steps so far with the item
+        ending at each sample; with ``evidence``, the log sums over every
+        segmentation instead of the best (else ``None``).
+    """
+    latest, width = geo.latest, geo.width
+    t_len = latest.shape[0]
+    c_first = items[variant_of[0]][0]
+    ends = np.maximum.accumulate(head)[np.maximum(latest, 0)] + c_first
+    ends[latest < 0] = _NEG
+    rows = [ends]
+    sums: list[np.ndarray] | None = None
+    if evidence:
+        ends_sum = np.logaddexp.accumulate(head)[np.maximum(latest, 0)] + c_first
+        ends_sum[latest < 0] = _NEG
+        sums = [ends_sum]
+    last_use = {v: k for k, v in enumerate(variant_of)}
+    inner_max: dict[int, np.ndarray] = {}
+    inner_sum: dict[int, np.ndarray] = {}
+    for k in range(1, len(variant_of)):
+        v = variant_of[k]
+        c_i = items[v][0]
+        if v not in inner_max:
+            # inner[o, b]: the item ending at b starts somewhere in b - o .. latest(b)
+            starts = _start_windows(geo, _item_starts(c_t, items[v]))
+            if evidence:
+                inner_sum[v] = np.logaddexp.accumulate(starts, axis=0)
+            inner_max[v] = np.maximum.accumulate(starts, axis=0, out=starts)
+        prior = geo.prior[role_of[k]]
+        f = np.full(t_len, _NEG)
+        f[:-1] = rows[-1][:-1] + n_t - c_t[1:]
+        total = _windows(f, width)[2:] + prior
+        total += inner_max[v]
+        rows.append(np.max(total, axis=0) + c_i)
+        if sums is not None:
+            f_sum = np.full(t_len, _NEG)
+            f_sum[:-1] = sums[-1][:-1] + n_t - c_t[1:]
+            total = _windows(f_sum, width)[2:] + prior
+            total += inner_sum[v]
+            sums.append(_logsumexp0(total) + c_i)
+        if last_use[v] == k:
+            inner_max.pop(v)
+            inner_sum.pop(v, None)
+    return rows, sums
+
+
+def _best_interval(
+    geo: _Geometry,
+    row: np.ndarray,
+    c_t: np.ndarray,
+    n_t: np.ndarray,
+    item: tuple[np.ndarray, np.ndarray],
+    prior: np.ndarray,
+    end: int,
+) -> int:
+    """The interval (in samples) the best score of an item ending at ``end`` takes.
+
+    The column ``end`` of :func:`_forward`'s best pass, computed again the same way.
+    """
+    width = geo.width
+    d = np.arange(2, width)
+    prev = end - d
+    inside = prev >= 0
+    f = np.full(d.shape[0], _NEG)
+    e = prev[inside]  # at most T - 3: a transition and an item follow
+    f[inside] = row[e] + n_t[e] - c_t[e + 1]
+    g = _item_starts(c_t, item)
+    a = end - np.arange(width - 2)
+    starts = np.where(a >= 0, g[np.maximum(a, 0)], _NEG)
+    starts[a > geo.latest[end]] = _NEG
+    inner = np.maximum.accumulate(starts)
+    total = f + prior[:, end]
+    total += inner
+    return int(np.argmax(total)) + 2
+
+
+def _count_weights(geo: _Geometry, role: str) -> np.ndarray:
+    """``exp`` of :func:`_count_table`, shape ``(W - 2, T)`` (made on first use)."""
+    key = f"exp {role}"
+    table = geo.count.get(key)
+    if table is None:
+        table = np.exp(_count_table(geo, role))
+        geo.count[key] = table
+    return table
+
+
+def _log_count(
+    geo: _Geometry, role_of: list[str], head_ok: np.ndarray, tail_ok: np.ndarray
+) -> float:
+    """The log total prior weight of every segmentation (every likelihood zero).
+
+    Each step sums in linear space, scaled by the largest value so far, while the
+    values span less than :data:`LINEAR_SPAN` (no weight underflows), else in log space.
+    """
+    latest, width = geo.latest, geo.width
+    t_len = latest.shape[0]
+    h0 = np.where(head_ok, 0.0, _NEG)
+    ends = np.logaddexp.accumulate(h0)[np.maximum(latest, 0)]
+    ends[latest < 0] = _NEG
+    for role in role_of[1:]:
+        f = np.full(t_len, _NEG)
+        f[:-1] = ends[:-1]
+        finite = f[np.isfinite(f)]
+        if finite.size and float(np.max(finite) - np.min(finite)) < LINEAR_SPAN:
+            top = float(np.max(finite))
+            weights = _windows(np.exp(f - top), width, 0.0)[2:] * _count_weights(geo, role)
+            with np.errstate(divide="ignore"):
+                ends = np.log(np.sum(weights, axis=0)) + top
+        else:
+            ends = _logsumexp0(_windows(f, width)[2:] + _count_table(geo, role))
+    return float(np.logaddexp.reduce(ends + np.where(tail_ok, 0.0, _NEG)))
 
 
 def interval_samples(
@@ -323,10 +530,12 @@ def with_durations(
     t_s: np.ndarray,
     roles: Sequence[str] | None,
     options: SegmentationOptions,
+    evidence: bool = True,
 ) -> Segmentation:
     """Segment again with the duration prior, the tempo taken from ``first``'s MAP.
 
-    ``options``: those ``first`` was segmented with.
+    ``options``: those ``first`` was segmented with; ``evidence``: as
+    :func:`segment_with_durations`.
 
     ``params.iterations`` rounds, each re-estimating the tempo from the last MAP
     segmentation (unsupervised, from the gaze). Falls back to ``first`` when the
@@ -346,6 +555,7 @@ def with_durations(
                 roles,
                 params,
                 options,
+                evidence,
             )
         except InfeasibleSegmentation as err:
             logger.warning("step durations: %s; the segmentation without them is kept", err)
