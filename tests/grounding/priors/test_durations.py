@@ -219,3 +219,80 @@ def test_posterior_estimate_grounds_without_the_prior(tmp_path: Path) -> None:
     assert a.params.segmentation.durations is None
     mapped = ground_exact(program, task.plan_set, timed)
     assert mapped.params.segmentation.durations is not None
+
+
+def _options(t_s: np.ndarray, item_bonus: list[np.ndarray] | None) -> SegmentationOptions:
+    return SegmentationOptions(
+        free_ends=True, min_item_s=0.3, min_head_s=0.5, t0_s=float(t_s[0]), item_bonus=item_bonus
+    )
+
+
+def test_shared_bonuses_and_cached_tables_against_brute_force() -> None:
+    """Steps with one bonus share their start windows; a second program with the same
+    sample times and tempo reuses the first's tables and still gets its own answer."""
+    t_s, xy = _program(7, 13)
+    params = Durations(object_log_mean=0.1, location_log_mean=-0.2, weight=1.5, max_ratio=4.0)
+    roles = ["object", "location", "object"]
+    rng = np.random.default_rng(3)
+    pick, place = rng.normal(0, 0.5, len(t_s)), rng.normal(0, 0.5, len(t_s))
+    bonus = [pick, place, pick.copy()]  # equal values, distinct arrays
+    for seed in (7, 8):  # the same times, other gaze: the cached tables are reused
+        xy = _program(seed, 13)[1]
+        pairs = pair_loglik(xy, 0.8, STEP)
+        seg = segment_with_durations(pairs, 3, t_s, 1.2, roles, params, _options(t_s, bonus))
+        evidence, bounds = _brute(pairs, t_s, 3, 1.2, roles, params, 0.3, 0.5, bonus, None)
+        assert seg.log_evidence == pytest.approx(evidence, abs=1e-9)
+        np.testing.assert_array_equal(seg.map_bounds, bounds)
+
+
+def test_without_evidence_the_same_map_segmentation() -> None:
+    t_s, xy = _program(9, 60)
+    pairs = pair_loglik(xy, 0.8, STEP)
+    roles = ["object", "location"] * 3
+    options = _options(t_s, None)
+    full = segment_with_durations(pairs, 6, t_s, 2.5, roles, Durations(), options)
+    bare = segment_with_durations(pairs, 6, t_s, 2.5, roles, Durations(), options, evidence=False)
+    np.testing.assert_array_equal(bare.map_bounds, full.map_bounds)
+    assert math.isfinite(full.log_evidence)
+    assert math.isnan(bare.log_evidence)
+
+
+def test_normaliser_in_log_space_when_values_spread(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The likelihood-free pass gives the same evidence in linear and in log space."""
+    from grounding.priors import durations
+
+    t_s, xy = _program(10, 80)
+    pairs = pair_loglik(xy, 0.8, STEP)
+    options = _options(t_s, None)
+    linear = segment_with_durations(pairs, 8, t_s, 2.0, None, Durations(), options)
+    monkeypatch.setattr(durations, "LINEAR_SPAN", 0.0)
+    durations._GEOMETRIES.clear()
+    in_logs = segment_with_durations(pairs, 8, t_s, 2.0, None, Durations(), options)
+    assert in_logs.log_evidence == pytest.approx(linear.log_evidence, abs=1e-9)
+    np.testing.assert_array_equal(in_logs.map_bounds, linear.map_bounds)
+
+
+def test_grounding_without_evidence_keeps_plan_and_instances(tmp_path: Path) -> None:
+    """ExactOptions.log_evidence=False (the self-refinement's pass): the same grounding,
+    its evidence NaN."""
+    from grounding.methods.exact import run_exact
+    from grounding.methods.exact_options import ExactOptions
+    from grounding.model.plan_protocol import LinearPlan
+
+    task = load_task(
+        DOMAINS / "tower" / "domain.pddl", DOMAINS / "tower" / "problems" / "tower-3.pddl"
+    )
+    simulate_demo(task, tmp_path, SimConfig(), seed=4)
+    program = read_fixations(
+        tmp_path / "fixations.csv", read_truth(tmp_path / "truth.json").table.outline()
+    )
+    plain = ModelParams(segmentation=SegmentationParams(min_item_s=0.3, free_ends=FreeEnds()))
+    timed = with_values(plain, {"segmentation.durations": Durations()})
+    full = run_exact(program, task.plan_set, timed, ExactOptions())
+    plan = LinearPlan(full.plan)
+    bare = run_exact(program, plan, timed, ExactOptions(log_evidence=False))
+    assert bare.plan == full.plan
+    np.testing.assert_array_equal(bare.step_bounds, full.step_bounds)
+    for key, belief in full.instances.items():
+        np.testing.assert_allclose(bare.instances[key].mean_m, belief.mean_m, atol=1e-12)
+    assert math.isnan(bare.log_evidence)
