@@ -92,8 +92,14 @@ def run_exact(
     given = options.places
     places = None if given is None else as_seen(given, params.instances.level_drift_m)
 
-    def run(prog: FixationProgram, known: KnownPlaces | None) -> Grounding:
-        return ground_once(prog, plan_set, params, replace(options, places=known), progress)
+    # a pass that only measures the gaze offset may skip its evidence, if no plan
+    # length has to be weighed against another
+    one_length = len(list(plan_set.plan_lengths())) == 1
+
+    def run(prog: FixationProgram, known: KnownPlaces | None, kept: bool = True) -> Grounding:
+        evidence = options.log_evidence and (kept or not one_length)
+        pass_options = replace(options, places=known, log_evidence=evidence)
+        return ground_once(prog, plan_set, params, pass_options, progress)
 
     if places is not None and params.instances.place_offset:
         from grounding.priors.calibration import calibrated

@@ -11,6 +11,7 @@ picks) by the same amount.
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -73,7 +74,7 @@ def shifted(program: FixationProgram, offset_m: np.ndarray) -> FixationProgram:
 def calibrated(
     program: FixationProgram,
     places: KnownPlaces,
-    run: Callable[[FixationProgram, KnownPlaces], Grounding],
+    run: Callable[[FixationProgram, KnownPlaces, bool], Grounding],
     min_looks: int = MIN_LOOKS,
 ) -> Grounding:
     """Ground, measure the gaze offset on the known places, ground the shifted program.
@@ -81,25 +82,26 @@ def calibrated(
     Args:
         program: the fixation program.
         places: the known places (where gaze sees them).
-        run: grounds a program given known places.
+        run: grounds a program given known places; its flag is ``False`` for the
+            pass that measures the offset (it may leave its evidence NaN).
         min_looks: fewest looks at known places to measure from (fewer: the first
-            grounding is returned).
+            grounding is returned, grounded again if it has no evidence).
 
     Returns:
         The grounding of the program with the offset removed (its program and
         instances are in the corrected frame; ``details["gaze_offset_m"]`` holds the
         offset), or the first grounding when it cannot be measured.
     """
-    first = run(program, places)
+    first = run(program, places, False)
     offset = place_offset(first, places, min_looks)
     if offset is None:
         logger.info("gaze offset: fewer than %d looks at known places; not removed", min_looks)
-        return first
+        return first if not math.isnan(first.log_evidence) else run(program, places, True)
     logger.info(
         "gaze offset %.1f, %.1f cm from %d looks at known places",
         100 * offset.offset_m[0],
         100 * offset.offset_m[1],
         offset.n_looks,
     )
-    second = run(shifted(program, offset.offset_m), places)
+    second = run(shifted(program, offset.offset_m), places, True)
     return replace(second, details={**second.details, "gaze_offset_m": offset.offset_m.tolist()})

@@ -23,6 +23,15 @@ the item starts (a windowed log-sum-exp), ``O(T D L)`` for ``D`` samples in the
 longest interval. The prior is normalised by the same recursion with every
 likelihood zero, so evidences stay comparable across plan lengths. Only the MAP
 segmentation is provided (posterior memberships raise).
+
+The passes work on ``(D, T)`` tables, one row per interval length. The best pass keeps
+maxima only (the chosen interval is found again along the MAP path); steps with the
+same item bonus share their windows of item starts; what depends on the sample times,
+the tempo and the prior alone (the interval priors, the normaliser) is kept for the
+next segmentation of the same program (the gaze offset removed, the self-refinement).
+Log-sums leave out terms more than 50 nats below their largest (each weighs less than
+``exp(-50)`` of it). A pass that does not need the evidence (``evidence=False``) runs
+the best pass alone.
 """
 
 from __future__ import annotations

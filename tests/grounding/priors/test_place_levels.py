@@ -86,7 +86,7 @@ def test_place_offset_removes_a_shifted_calibration(tmp_path: Path) -> None:
     plain = ground_exact(moved, task.plan_set, ROBUST, places=places)
     assert "gaze_offset_m" not in plain.details
     by_hand = calibrated(
-        moved, places, lambda p, k: ground_exact(p, task.plan_set, ROBUST, places=k)
+        moved, places, lambda p, k, _kept: ground_exact(p, task.plan_set, ROBUST, places=k)
     )
     original = ground_exact(program, task.plan_set, ROBUST, places=places)
     for key, belief in g.instances.items():
@@ -95,3 +95,30 @@ def test_place_offset_removes_a_shifted_calibration(tmp_path: Path) -> None:
         # measured shift (1 cm per axis, above); uncorrected: 5 cm off
         assert np.linalg.norm(belief.mean_m - original.instances[key].mean_m) < 0.015
         assert np.linalg.norm(plain.instances[key].mean_m - original.instances[key].mean_m) > 0.04
+
+
+def test_too_few_looks_for_an_offset_keep_the_evidence(tmp_path: Path) -> None:
+    """The offset-measuring pass may skip the step-duration prior's evidence; when too
+    few looks measure an offset its grounding is returned, grounded with its evidence."""
+    from grounding.model.params import Durations, FreeEnds, ModelParams, SegmentationParams
+
+    task = load_task(SORT, SORT3)
+    truth = simulate_demo(task, tmp_path, SimConfig(), seed=1)
+    program = read_fixations(
+        tmp_path / "fixations.csv", read_truth(tmp_path / "truth.json").table.outline()
+    )
+    one_bin = sorted(s for s in truth.positions_m if s.endswith("-bin"))[0]
+    places = KnownPlaces(
+        places={one_bin: KnownPlace(xy_m=truth.positions_m[one_bin], sigma_m=0.02)}
+    )
+    timed = ModelParams(
+        segmentation=SegmentationParams(
+            min_item_s=0.3, free_ends=FreeEnds(), durations=Durations(weight=2.0)
+        )
+    )
+    offset = with_values(timed, {"instances.place_offset": True})
+    g = ground_exact(program, task.plan_set, offset, places=places)
+    assert "gaze_offset_m" not in g.details
+    plain = ground_exact(program, task.plan_set, timed, places=places)
+    assert g.log_evidence == pytest.approx(plain.log_evidence, abs=1e-9)
+    assert g.plan == plain.plan
