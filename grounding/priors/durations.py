@@ -339,15 +339,38 @@ def _item_starts(c_t: np.ndarray, item: tuple[np.ndarray, np.ndarray]) -> np.nda
     return g
 
 
-def _start_windows(geo: _Geometry, g: np.ndarray) -> np.ndarray:
+def _start_windows(
+    geo: _Geometry, g: np.ndarray, out: np.ndarray, num_rows: int | None = None
+) -> np.ndarray:
     """``out[o, b] = g[b - o]`` where an item ending at ``b`` can start there, else -inf.
 
-    Shape ``(W - 2, T)``: the starts inside an interval of ``D = o + 2`` samples.
+    Shape ``(W - 2, T)`` (written into ``out``; its first ``num_rows`` rows only, if
+    given): the starts inside an interval of ``D = o + 2`` samples.
     """
     width = geo.width
-    out = np.array(_windows(g, width)[: width - 2])
-    rows = min(geo.too_late.shape[0], width - 2)
+    n = width - 2 if num_rows is None else num_rows
+    np.copyto(out[:n], _windows(g, width)[:n])
+    rows = min(geo.too_late.shape[0], n)
     out[:rows][geo.too_late[:rows]] = _NEG
+    return out
+
+
+def _running_max(geo: _Geometry, g: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """The running maximum over ``o`` of :func:`_start_windows` (written into ``out``).
+
+    Row by row (a loop of ``W`` vector maxima is faster than ``maximum.accumulate``
+    along the first axis), the windows read as it goes.
+    """
+    width = geo.width
+    windows = _windows(g, width)[: width - 2]
+    rows = min(max(geo.too_late.shape[0], 1), width - 2)
+    _start_windows(geo, g, out[:rows], rows)
+    np.maximum.accumulate(out[:rows], axis=0, out=out[:rows])
+    maximum, prev = np.maximum, out[rows - 1]
+    for o in range(rows, width - 2):
+        row = out[o]
+        maximum(prev, windows[o], out=row)
+        prev = row
     return out
 
 
@@ -379,28 +402,38 @@ def _forward(
         ends_sum = np.logaddexp.accumulate(head)[np.maximum(latest, 0)] + c_first
         ends_sum[latest < 0] = _NEG
         sums = [ends_sum]
+    first_use = {v: variant_of.index(v) for v in set(variant_of)}
     last_use = {v: k for k, v in enumerate(variant_of)}
     inner_max: dict[int, np.ndarray] = {}
     inner_sum: dict[int, np.ndarray] = {}
+    # the tables of a step, and the windows of a variant used by one step only, are
+    # written into the same arrays from step to step
+    shape = (width - 2, t_len)
+    total = np.empty(shape)
+    once_max = np.empty(shape)
+    once_sum = np.empty(shape) if evidence else None
     for k in range(1, len(variant_of)):
         v = variant_of[k]
         c_i = items[v][0]
         if v not in inner_max:
             # inner[o, b]: the item ending at b starts somewhere in b - o .. latest(b)
-            starts = _start_windows(geo, _item_starts(c_t, items[v]))
+            once = first_use[v] == last_use[v]
+            g = _item_starts(c_t, items[v])
             if evidence:
-                inner_sum[v] = np.logaddexp.accumulate(starts, axis=0)
-            inner_max[v] = np.maximum.accumulate(starts, axis=0, out=starts)
+                out = once_sum if once else np.empty(shape)
+                starts = _start_windows(geo, g, out)
+                inner_sum[v] = np.logaddexp.accumulate(starts, axis=0, out=starts)
+            inner_max[v] = _running_max(geo, g, once_max if once else np.empty(shape))
         prior = geo.prior[role_of[k]]
         f = np.full(t_len, _NEG)
         f[:-1] = rows[-1][:-1] + n_t - c_t[1:]
-        total = _windows(f, width)[2:] + prior
+        np.add(_windows(f, width)[2:], prior, out=total)
         total += inner_max[v]
         rows.append(np.max(total, axis=0) + c_i)
         if sums is not None:
             f_sum = np.full(t_len, _NEG)
             f_sum[:-1] = sums[-1][:-1] + n_t - c_t[1:]
-            total = _windows(f_sum, width)[2:] + prior
+            np.add(_windows(f_sum, width)[2:], prior, out=total)
             total += inner_sum[v]
             sums.append(_logsumexp0(total) + c_i)
         if last_use[v] == k:
