@@ -420,7 +420,7 @@ def _forward(
             once = first_use[v] == last_use[v]
             g = _item_starts(c_t, items[v])
             if evidence:
-                out = once_sum if once else np.empty(shape)
+                out = once_sum if once and once_sum is not None else np.empty(shape)
                 starts = _start_windows(geo, g, out)
                 inner_sum[v] = np.logaddexp.accumulate(starts, axis=0, out=starts)
             inner_max[v] = _running_max(geo, g, once_max if once else np.empty(shape))
