@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -157,15 +158,17 @@ class _Geometry:
 #: the gaze offset removed, the self-refinement), newest last.
 _GEOMETRIES: OrderedDict[tuple[object, ...], _Geometry] = OrderedDict()
 _GEOMETRIES_KEPT = 4
+_GEOMETRIES_LOCK = threading.Lock()
 
 
 def _geometry(t_s: np.ndarray, tempo: float, params: Durations, min_item_s: float) -> _Geometry:
     """The shared tables of :func:`segment_with_durations` (cached on their inputs)."""
     key = (t_s.tobytes(), tempo, params.model_dump_json(), min_item_s)
-    cached = _GEOMETRIES.get(key)
-    if cached is not None:
-        _GEOMETRIES.move_to_end(key)
-        return cached
+    with _GEOMETRIES_LOCK:
+        cached = _GEOMETRIES.get(key)
+        if cached is not None:
+            _GEOMETRIES.move_to_end(key)
+            return cached
     t_len = t_s.shape[0]
     if min_item_s > 0:
         latest = np.searchsorted(t_s, t_s - min_item_s, side="right") - 1
@@ -191,9 +194,10 @@ def _geometry(t_s: np.ndarray, tempo: float, params: Durations, min_item_s: floa
     rows = int(min(max(int(np.max(late)), 0), width))
     too_late = np.arange(rows)[:, None] < late[None, :]
     geometry = _Geometry(width, latest, too_late, prior)
-    _GEOMETRIES[key] = geometry
-    while len(_GEOMETRIES) > _GEOMETRIES_KEPT:
-        _GEOMETRIES.popitem(last=False)
+    with _GEOMETRIES_LOCK:
+        _GEOMETRIES[key] = geometry
+        while len(_GEOMETRIES) > _GEOMETRIES_KEPT:
+            _GEOMETRIES.popitem(last=False)
     return geometry
 
 
