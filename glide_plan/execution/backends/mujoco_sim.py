@@ -46,7 +46,8 @@ def execute(
         scene: the objects on the table (true positions, sizes, colours).
         refine: find each object in a camera image near its target before a pick
             (rendered offscreen: ``MUJOCO_GL``, EGL by default).
-        search_radius_m: how far from the target the camera may find it.
+        search_radius_m: how far from the target the camera may find it (m), widened by
+            three standard deviations of the instance's grounded position.
 
     Raises:
         ExecutorError: no scene, a scene without the plan's objects or with a colour

@@ -57,7 +57,8 @@ def execute(
         plan: the targets.
         scene: the objects on the table (true positions, sizes, colours).
         refine: find each object in a camera image near its target before a pick.
-        search_radius_m: how far from the target the camera may find it.
+        search_radius_m: how far from the target the camera may find it (m), widened by
+            three standard deviations of the instance's grounded position.
         gui: open the pybullet window instead of running headless.
 
     Raises:

@@ -47,6 +47,10 @@ from perception.geometry.shapes import ObjectShape
 
 logger = logging.getLogger(__name__)
 
+#: The camera looks for an instance within the search radius plus this many standard
+#: deviations of its grounded position.
+UNCERTAINTY_GATE = 3.0
+
 
 @dataclass(frozen=True)
 class Skills:
@@ -172,7 +176,8 @@ def run(
         sim: the backend's world (see the module for what it offers).
         plan: the targets.
         refine: find each object in a camera image near its target before a pick.
-        search_radius_m: how far from the target the camera may find it (m).
+        search_radius_m: how far from the target the camera may find it (m), widened by
+            :data:`UNCERTAINTY_GATE` standard deviations of the instance's grounded position.
         start_wall: ``time.perf_counter()`` when the run began (s).
         skills: the backend's pick and place, camera height and settle times.
 
@@ -201,8 +206,14 @@ def run(
             )
             for t in picks
         ]
-        max_px = search_radius_m * cam.fx_px / skills.camera_height_m
-        for t, k in zip(picks, associate(guesses, blobs, max_px), strict=True):
+        # each instance is looked for within the search radius widened by its grounded
+        # uncertainty (three standard deviations of its position)
+        px_per_m = cam.fx_px / skills.camera_height_m
+        radii_px = [(search_radius_m + UNCERTAINTY_GATE * t.sigma_m) * px_per_m for t in picks]
+        matched = associate(guesses, blobs, max(radii_px, default=0.0))
+        for t, k, guess, radius_px in zip(picks, matched, guesses, radii_px, strict=True):
+            if k is not None and np.hypot(*np.subtract(blobs[k].centroid_uv, guess)) > radius_px:
+                k = None
             if k is None:
                 logger.info("no object seen near the grounded %s", t.object)
                 continue
