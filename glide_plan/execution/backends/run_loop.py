@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable, Collection
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,7 +42,14 @@ from glide_plan.execution.backends.verify import (
 from glide_plan.execution.reach import check_targets
 from glide_plan.execution.targets import TargetPlan
 from grounding.demos.demo_folder import Scene
-from perception.appearance.crops import Appearance, appearance_of, associate, detect, object_blobs
+from perception.appearance.crops import (
+    Appearance,
+    Blob,
+    appearance_of,
+    associate,
+    detect,
+    object_blobs,
+)
 from perception.geometry.shapes import ObjectShape
 
 logger = logging.getLogger(__name__)
@@ -103,6 +110,29 @@ def check_scene(
         )
     check_targets(plan, scene)
     return scene
+
+
+def associate_within(
+    guesses_uv: Sequence[tuple[float, float]], blobs: Sequence[Blob], radii_px: Sequence[float]
+) -> list[int | None]:
+    """One distinct blob per guess, each within its own radius (pixels).
+
+    The blobs are assigned as :func:`~perception.appearance.crops.associate` does
+    (least total distance); a guess whose blob lies beyond its own radius gets none.
+
+    Args:
+        guesses_uv: where each instance is thought to be, ``(u, v)`` pixels.
+        blobs: the candidates.
+        radii_px: how far from its guess each instance may be found, pixels.
+
+    Returns:
+        The blob index of each guess, or ``None``.
+    """
+    matched = associate(guesses_uv, blobs, max(radii_px, default=0.0))
+    return [
+        None if k is None or np.hypot(*np.subtract(blobs[k].centroid_uv, guess)) > radius else k
+        for k, guess, radius in zip(matched, guesses_uv, radii_px, strict=True)
+    ]
 
 
 def _body_near(sim: Any, xyz: np.ndarray, exclude: set[str]) -> str | None:
@@ -210,10 +240,7 @@ def run(
         # uncertainty (three standard deviations of its position)
         px_per_m = cam.fx_px / skills.camera_height_m
         radii_px = [(search_radius_m + UNCERTAINTY_GATE * t.sigma_m) * px_per_m for t in picks]
-        matched = associate(guesses, blobs, max(radii_px, default=0.0))
-        for t, k, guess, radius_px in zip(picks, matched, guesses, radii_px, strict=True):
-            if k is not None and np.hypot(*np.subtract(blobs[k].centroid_uv, guess)) > radius_px:
-                k = None
+        for t, k in zip(picks, associate_within(guesses, blobs, radii_px), strict=True):
             if k is None:
                 logger.info("no object seen near the grounded %s", t.object)
                 continue
