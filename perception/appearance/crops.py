@@ -202,7 +202,7 @@ class Blob:
     Attributes:
         centroid_uv: pixel centroid ``(u, v)``.
         area_px: its area.
-        mean_bgr: shape ``(3,)``: its mean colour.
+        mean_bgr: shape ``(3,)``: its colour, the per-channel median of its pixels.
     """
 
     centroid_uv: tuple[float, float]
@@ -238,7 +238,9 @@ def object_blobs(
     for i in range(1, n):
         area = float(stats[i, cv2.CC_STAT_AREA])
         if 0.4 * expected_area_px <= area <= 2.5 * expected_area_px:
-            colour = image_bgr[labels == i].reshape(-1, 3).astype(float).mean(axis=0)
+            # the colour most of it shows: the per-channel median, which the shaded
+            # sides of a tall object seen off-centre do not pull towards dark
+            colour = np.median(image_bgr[labels == i].reshape(-1, 3).astype(float), axis=0)
             out.append(Blob((float(centroids[i][0]), float(centroids[i][1])), area, colour))
     return out
 

@@ -47,6 +47,10 @@ PADS = ("left_pad", "right_pad")
 GRIPPER = 7
 #: Height of the overhead camera above the world origin (m), as in the pybullet world.
 CAMERA_HEIGHT_M = 3.0
+#: Its image's width and height (pixels): 2.2 mm of the table a pixel (at 320 pixels, a
+#: pixel's 4.3 mm left a 7 cm plate's position 3-5 mm off, most of the 5 mm its sides
+#: leave between the Panda's fingers).
+CAMERA_PX = 640
 #: Sliding, torsional and rolling friction of the objects (plastic on wood or rubber).
 OBJECT_FRICTION = (0.8, 0.005, 0.0001)
 REST = [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785]
@@ -567,7 +571,7 @@ class World:
         """The overhead camera that sees the table (the model's ``overhead`` camera)."""
         centre = self.world_from_table[:2, 3]
         return PinholeCamera.looking_down(
-            (float(centre[0]), float(centre[1])), CAMERA_HEIGHT_M, 26.0, 320
+            (float(centre[0]), float(centre[1])), CAMERA_HEIGHT_M, 26.0, CAMERA_PX
         )
 
     def image_bgr(self, cam: PinholeCamera) -> tuple[np.ndarray, np.ndarray]:

@@ -32,8 +32,35 @@ FINGERS = (9, 10)
 EE_LINK = 11
 #: Height of the overhead camera above the table (m).
 CAMERA_HEIGHT_M = 3.0
+#: Its image's width and height (pixels): 2.2 mm of the table a pixel (at 320 pixels, a
+#: pixel's 4.3 mm left a 7 cm plate's position 3-5 mm off, most of the 5 mm its sides
+#: leave between the Panda's fingers).
+CAMERA_PX = 640
 #: The fingers close this far above the object's centre (m): pads on its upper half.
 GRASP_ABOVE_CENTRE_M = 0.01
+#: The Panda's finger pads reach this far below the tool point (m).
+PAD_BELOW_TOOL_M = 0.008
+#: A round object's grip: the pads reach this far below its centre of mass (m) ...
+PAD_BELOW_CENTRE_M = 0.005
+#: ... and the fingertips stay this far above what it stands on (m).
+TIP_CLEARANCE_M = 0.003
+
+
+def grasp_above_centre_m(shape: ObjectShape) -> float:
+    """How far above an object's centre the tool point is when the fingers hold it (m).
+
+    A box is held :data:`GRASP_ABOVE_CENTRE_M` above its centre: its flat faces hold
+    it square between the pads. A round object (cylinder, plate, sphere) touches each
+    pad along a line or at a point, about which it can turn in the grip: the pads
+    reach :data:`PAD_BELOW_CENTRE_M` below its centre of mass, the fingertips no
+    closer than :data:`TIP_CLEARANCE_M` to its bottom.
+    """
+    if not shape.is_round:
+        return GRASP_ABOVE_CENTRE_M
+    lowest = PAD_BELOW_TOOL_M + TIP_CLEARANCE_M - shape.height_m / 2
+    return max(lowest, min(GRASP_ABOVE_CENTRE_M, PAD_BELOW_TOOL_M - PAD_BELOW_CENTRE_M))
+
+
 #: Mass of a simulated cube (a light plastic 6.5 cm cube).
 CUBE_MASS_KG = 0.08
 #: Density of the simulated objects: the light plastic cube's (kg/m^3).
@@ -573,7 +600,7 @@ class World:
         """The overhead camera that sees the table."""
         centre = self.world_from_table[:2, 3]
         return PinholeCamera.looking_down(
-            (float(centre[0]), float(centre[1])), CAMERA_HEIGHT_M, 26.0, 320
+            (float(centre[0]), float(centre[1])), CAMERA_HEIGHT_M, 26.0, CAMERA_PX
         )
 
     def image_bgr(self, cam: PinholeCamera) -> tuple[np.ndarray, np.ndarray]:

@@ -26,7 +26,7 @@ import numpy as np
 from glide_plan.errors import ExecutorError
 from glide_plan.execution.backends import ExecutionReport, StepOutcome
 from glide_plan.execution.backends.pybullet_world import (
-    GRASP_ABOVE_CENTRE_M,
+    grasp_above_centre_m,
     target_quat,
     target_xyz,
 )
@@ -39,7 +39,7 @@ from glide_plan.execution.backends.verify import (
     verify_pick,
     verify_place,
 )
-from glide_plan.execution.reach import check_targets
+from glide_plan.execution.reach import check_targets, shape_of
 from glide_plan.execution.targets import TargetPlan
 from grounding.demos.demo_folder import Scene
 from perception.appearance.crops import (
@@ -228,14 +228,7 @@ def run(
         side = min((min(sh.footprint_m) for sh in sim.shapes.values()), default=0.065)
         side_px = side * cam.fx_px / skills.camera_height_m
         blobs = object_blobs(first, side_px**2, ignore=robot_px)
-        guesses = [
-            tuple(
-                cam.project(
-                    target_xyz(t)[None, :] + np.array([[0, 0, _height(sim, t.object) / 2]])
-                )[0]
-            )
-            for t in picks
-        ]
+        guesses = [tuple(cam.project(target_xyz(t)[None, :])[0]) for t in picks]
         # each instance is looked for within the search radius widened by its grounded
         # uncertainty (three standard deviations of its position)
         px_per_m = cam.fx_px / skills.camera_height_m
@@ -258,7 +251,6 @@ def run(
         goal = target_xyz(t)
         note = ""
         if t.kind == "pick" and t.object in appearances:
-            top = goal + np.array([0, 0, _height(sim, t.object) / 2])
             sim.upright()
             image, robot_px = sim.image_bgr(cam)
             # look again where the object was seen: it may have been bumped since
@@ -271,7 +263,9 @@ def run(
                 ignore=robot_px,
             )
             if found is not None:
-                hit = cam.ray_to_plane(np.array([found]), float(top[2]))[0]
+                # the blob is the object's top and the sides the camera sees: its
+                # centroid is the projection of the object's centre, not of its top
+                hit = cam.ray_to_plane(np.array([found]), float(goal[2]))[0]
                 moved_cm = np.linalg.norm(hit[:2] - goal[:2]) * 100
                 note = f" (camera moved the target by {moved_cm:.1f} cm)"
                 goal = np.array([hit[0], hit[1], goal[2]])
@@ -289,7 +283,8 @@ def run(
         if t.kind == "pick":
             # the instance: the body at the grounded place, whatever its name
             expected = bound.get(t.object) or _body_near(sim, goal, exclude=set(bound.values()))
-            grasp = goal + np.array([0, 0, GRASP_ABOVE_CENTRE_M])
+            # the fingers close at the height the plan's shape of the object needs
+            grasp = goal + np.array([0, 0, grasp_above_centre_m(shape_of(plan, t.object))])
             before = sim.states()
             record = skills.pick(sim, grasp, quat, above)
             held = record.held
@@ -318,9 +313,8 @@ def run(
         else:
             body = bound[t.object]
             support = None if t.support is None else bound.get(t.support, t.support)
-            # the tool point when the object rests as planned (the fingers grip 1 cm
-            # above its centre)
-            release = goal + np.array([0, 0, GRASP_ABOVE_CENTRE_M])
+            # the tool point when the object rests as planned (held as it was picked)
+            release = goal + np.array([0, 0, grasp_above_centre_m(shape_of(plan, t.object))])
             centre = sim.position(support)[:2] if support in sim.objects else goal[:2]
             record_place = skills.place(sim, body, release, quat, above, centre)
             released_at[t.object] = sim.position(body)

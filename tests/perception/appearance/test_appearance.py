@@ -58,3 +58,16 @@ def test_errors_and_camera_round_trip() -> None:
     uv = cam.project(pts)
     assert uv[0] == pytest.approx((128.0, 128.0))
     np.testing.assert_allclose(cam.ray_to_plane(uv, 0.05)[1], pts[1], atol=1e-9)
+
+
+def test_a_blob_with_a_shaded_side_is_found_again_by_its_lit_colour() -> None:
+    """A cup seen off-centre: its lit top (70%) and a dark side band; found again by colour."""
+    from perception.appearance.crops import appearance_of
+
+    img = scene()
+    img[30:44, 100:120] = (30, 220, 240)  # the lit top (yellow, BGR)
+    img[44:50, 100:120] = (10, 80, 90)  # the shaded side the camera sees
+    (cup,) = [b for b in object_blobs(img, expected_area_px=280) if 90 < b.centroid_uv[0] < 130]
+    assert np.allclose(cup.mean_bgr, (30, 220, 240), atol=1)
+    found = detect(img, appearance_of(cup, img), (110.0, 40.0), radius_px=20)
+    assert found == pytest.approx((109.5, 36.5))
