@@ -31,11 +31,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from grounding.methods.exact import ground_exact
-from grounding.model.instances import InstanceKey, instance_keys
+from grounding.methods.exact_options import EvidenceHook
+from grounding.model.instances import InstanceKey, SegmentSummary, instance_keys
 from grounding.model.params import ROBUST, ModelParams
-from grounding.model.plan_protocol import LinearPlan, PlanSet
+from grounding.model.plan_protocol import LinearPlan, PlanSet, start_looked_symbols
 from grounding.posterior.grounding_result import Grounding
-from grounding.posterior.plan_posterior import GroupEvidence, PlanScore
+from grounding.posterior.plan_posterior import GroupEvidence, InstanceEvidence, PlanScore
 from grounding.priors.calibration import place_offset, shifted
 from grounding.priors.known_places import (
     KnownPlace,
@@ -44,7 +45,13 @@ from grounding.priors.known_places import (
     look_log_ratio,
     plan_set_symbols,
 )
-from grounding.priors.shared_map import LookError, SharedPlace, bind_to_map, on_table
+from grounding.priors.shared_map import (
+    LookError,
+    MapPlaceEvidence,
+    SharedPlace,
+    bind_to_map,
+    on_table,
+)
 from perception.fixations.program import FixationProgram
 
 logger = logging.getLogger(__name__)
@@ -72,6 +79,8 @@ def refine(
     look_weight: float = LOOK_WEIGHT,
     beam: int | None = None,
     calibrate: bool = False,
+    evidence_with: EvidenceHook | None = None,
+    evidence_symbols: frozenset[str] = frozenset(),
 ) -> Grounding:
     """Ground, then re-segment given the MAP plan and where its instances are believed to be.
 
@@ -96,20 +105,33 @@ def refine(
         calibrate: measure the gaze offset on the looks at known places
             (:func:`~grounding.priors.calibration.place_offset`) and ground the program
             shifted by it (the offset is in ``details["gaze_offset_m"]``).
+        evidence_with: evidence of its own added in the first pass's plan posterior
+            (as :class:`~grounding.methods.exact_options.ExactOptions`); the start
+            priors of the symbols it names in ``evidence_symbols`` are not used again
+            to re-rank.
+        evidence_symbols: the symbols whose start ``evidence_with`` weighs.
     """
     top_k = RERANK_TOP_K if instance_priors else 5
-    first = ground_exact(program, plan_set, params, places=places, beam=beam, top_k=top_k)
+
+    def first_pass(prog: FixationProgram) -> Grounding:
+        return ground_exact(
+            prog, plan_set, params, places=places, beam=beam, top_k=top_k,
+            evidence_with=evidence_with,
+        )  # fmt: skip
+
+    first = first_pass(program)
     offset = None
     if calibrate and places is not None:
         offset = place_offset(first, places)
         if offset is not None:
             program = shifted(program, offset.offset_m)
-            first = ground_exact(program, plan_set, params, places=places, beam=beam, top_k=top_k)
+            first = first_pass(program)
     priors: dict[InstanceKey, KnownPlace] = dict(instance_priors or {})
     for symbol, place in (places.places if places is not None else {}).items():
         priors[(symbol, 0)] = place  # the task's own places win
     if instance_priors:
         own = set(places.places) if places is not None else set()
+        own |= evidence_symbols  # weighed in the plan posterior already
         starts = {k: p for k, p in instance_priors.items() if k[1] == 0 and k[0] not in own}
         first = rerank(first, starts, program.table.area_m2)
     keys = instance_keys(first.plan)
@@ -345,13 +367,38 @@ def ground_with_others(
     }
     own = places.places if places is not None else {}
     demo_places = KnownPlaces(places={**shared, **own})
-    grounding = refine(
-        program, plan_set, params, demo_places, fused, look_sigma_m, look_weight, beam, calibrate
-    )
     scene_error = error if error is not None else look_error(others)
-    return bind_to_map(
-        grounding, shared_places(others, scene_error), scene_error, keep=frozenset(own)
+    support = shared_places(others, scene_error)
+    starts = start_looked_symbols(plan_set)
+    # where the others saw each moved object start: weighed against this demo's pick
+    # looks in the plan posterior (which object each pick took)
+    map_starts = {
+        symbol: place
+        for (symbol, version), place in support.items()
+        if version == 0 and symbol in moved and symbol in starts and symbol not in own
+    }
+    revisit_sigma_m = params.instances.revisit_sigma_m
+    area_m2 = program.table.area_m2
+
+    def with_map(evidence: InstanceEvidence, summary: SegmentSummary) -> InstanceEvidence:
+        return MapPlaceEvidence(
+            evidence, summary, map_starts, scene_error, revisit_sigma_m, area_m2
+        )
+
+    grounding = refine(
+        program,
+        plan_set,
+        params,
+        demo_places,
+        fused,
+        look_sigma_m,
+        look_weight,
+        beam,
+        calibrate,
+        evidence_with=with_map if map_starts else None,
+        evidence_symbols=frozenset(map_starts),
     )
+    return bind_to_map(grounding, support, scene_error, keep=frozenset(own))
 
 
 @dataclass(frozen=True)

@@ -105,6 +105,39 @@ def edge_steps(plan_set: PlanSet) -> Iterator[Step]:
         frontier = nxt
 
 
+def start_looked_symbols(plan_set: PlanSet) -> set[str]:
+    """The symbols that no plan looks at after moving them.
+
+    Every step that looks at such a symbol looks at its start-of-task instance
+    ``(symbol, 0)``, in every plan: a prior on where the symbol starts applies to any
+    group of steps looking at it. One walk over the graph, layer by layer (a node's
+    depth is the same on every path), carrying per node the symbols some path to it
+    has moved.
+    """
+    bit: dict[str, int] = {}
+    moved_by = {plan_set.root: 0}  # per node: bits of the symbols some path to it moved
+    looked_after = 0  # bits of the symbols some plan looks at after moving them
+    frontier = [plan_set.root]
+    while frontier:
+        nxt: list[int] = []
+        for node in frontier:
+            before = moved_by[node]
+            for step, child in plan_set.successors(node):
+                b = bit.setdefault(step.item, 1 << len(bit))
+                if before & b:
+                    looked_after |= b
+                after = before
+                if step.moves:
+                    after |= bit.setdefault(step.object, 1 << len(bit))
+                if child not in moved_by:
+                    moved_by[child] = after
+                    nxt.append(child)
+                else:
+                    moved_by[child] |= after
+        frontier = nxt
+    return {s for s, b in bit.items() if not looked_after & b}
+
+
 @dataclass(frozen=True)
 class EdgeTable:
     """A plan set's edges all at once, as arrays (an optional fast path).

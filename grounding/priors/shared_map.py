@@ -35,8 +35,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from grounding.model.instances import InstanceBelief, InstanceKey, key_name
+from grounding.model.instances import InstanceBelief, InstanceKey, SegmentSummary, key_name
 from grounding.posterior.grounding_result import Grounding
+from grounding.posterior.plan_posterior import InstanceEvidence
 from perception.geometry.table import TableOutline
 
 #: Variance of a look with no supporting fixation (a step the segmentation left empty).
@@ -74,6 +75,83 @@ class LookError:
 SCENE_SAME_PRIOR = 0.95
 #: A look this far from a place or farther disagrees with it (m).
 AGREE_RADIUS_M = 0.05
+
+
+#: Share of a demonstration's looks at an object that fall anywhere on the table rather
+#: than about the map's place, in the plan posterior (a slipped look, a block that stood
+#: elsewhere in this demonstration).
+MAP_LOOK_SLIP = 0.1
+
+
+class MapPlaceEvidence:
+    """Instance evidence that weighs each look against the map's place of its object.
+
+    Which block a demonstration picked at a step is what the plan posterior decides;
+    without the map every block's start is uniform over the table, so the pick looks
+    cannot tell the blocks apart. With the other demonstrations' places, the steps
+    ``group`` looking at the start-of-task instance of ``symbol`` have their evidence
+    under *same* (the object at the map's place: the looks' weighted mean ``c`` falls
+    about it at ``sigma_map^2 + sigma_look^2 + 1 / W`` per axis, ``W`` the looks'
+    summed precision) with probability ``1 - slip``, and under the uniform prior
+    otherwise: the base evidence gains
+    ``log((1 - slip) * area * N(c; place, var I) + slip)``. The order of the picks then
+    comes from this demonstration's own looks, the places from the map.
+
+    Only symbols that no plan looks at after moving them may be given
+    (:func:`~grounding.model.plan_protocol.start_looked_symbols`): every group of their
+    steps looks at their start.
+
+    Args:
+        base: the segmentation's instance evidence (uniform or known places).
+        summary: the segmentation's item segments.
+        places: per symbol, the other demonstrations' place of its start.
+        error: the scene's look error.
+        revisit_sigma_m: ``instances.revisit_sigma_m`` of the model (m).
+        area_m2: the table's area (m²).
+        slip: share of looks that fall anywhere (0..1).
+    """
+
+    def __init__(
+        self,
+        base: InstanceEvidence,
+        summary: SegmentSummary,
+        places: Mapping[str, SharedPlace],
+        error: LookError,
+        revisit_sigma_m: float,
+        area_m2: float,
+        slip: float = MAP_LOOK_SLIP,
+    ) -> None:
+        self._base = base
+        self._places = dict(places)
+        self._look_var = error.sigma_m**2
+        v = revisit_sigma_m**2 + summary.var_m2 / np.maximum(summary.n_eff, 1.0)
+        self._w = (1.0 / v).tolist()
+        self._mean = summary.mean_m.tolist()
+        self._area = area_m2
+        self._slip = slip
+        self._gain: dict[tuple[str, tuple[int, ...]], float] = {}
+
+    def __call__(self, symbol: str, group: tuple[int, ...]) -> float:
+        """Log marginal of the steps in ``group`` looking at one instance of ``symbol``."""
+        value = self._base(symbol, group)
+        place = self._places.get(symbol)
+        if place is None or not group:
+            return value
+        key = (symbol, group)
+        gain = self._gain.get(key)
+        if gain is None:
+            gain = self._group_gain(place, group)
+            self._gain[key] = gain
+        return value + gain
+
+    def _group_gain(self, place: SharedPlace, group: tuple[int, ...]) -> float:
+        total = sum(self._w[j] for j in group)
+        cx = sum(self._w[j] * self._mean[j][0] for j in group) / total
+        cy = sum(self._w[j] * self._mean[j][1] for j in group) / total
+        var = place.sigma_m**2 + self._look_var + 1.0 / total
+        d2 = (cx - place.xy_m[0]) ** 2 + (cy - place.xy_m[1]) ** 2
+        near = math.exp(-d2 / (2 * var)) / (2 * math.pi * var)
+        return math.log((1.0 - self._slip) * self._area * near + self._slip)
 
 
 def p_same_look(
