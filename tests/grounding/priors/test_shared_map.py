@@ -9,20 +9,24 @@ import pytest
 from support.paths import DOMAINS
 
 from glide_plan.task.loading import load_task
-from grounding.demos.simulator import SimConfig, random_layout, simulate
+from grounding.demos.simulator import SimConfig, SimulatedDemo, random_layout, simulate
 from grounding.demos.simulator import symbols_needing_places as symbols
 from grounding.methods.exact import ground_exact
 from grounding.methods.fusion import fuse_instances, look_error, shared_places
-from grounding.model.instances import InstanceKey
+from grounding.model.instances import InstanceKey, SegmentSummary
+from grounding.model.plan_protocol import LinearPlan, start_looked_symbols
 from grounding.posterior.grounding_result import Grounding
+from grounding.posterior.plan_posterior import InstanceEvidence
 from grounding.priors.shared_map import (
+    MAP_LOOK_SLIP,
     LookError,
+    MapPlaceEvidence,
     SharedPlace,
     bind_to_map,
     on_table,
     p_same_look,
 )
-from perception.fixations.program import fixations_from_arrays
+from perception.fixations.program import FixationProgram, fixations_from_arrays
 from perception.geometry.table import CircleTable, RectTable
 
 SORT = DOMAINS / "sort" / "domain.pddl"
@@ -165,3 +169,69 @@ def test_one_other_demo_never_outvotes_a_far_look(grounding: Grounding) -> None:
         if np.linalg.norm(grounding.instances[k].mean_m - shared[k].xy_m) >= 0.05:
             assert bound.details["map_bound"][k[0]]["bound"] is False
             np.testing.assert_allclose(bound.instances[k].mean_m, grounding.instances[k].mean_m)
+
+
+def test_every_symbol_of_sort_is_looked_at_where_it_starts_but_a_repicked_cube_is_not() -> None:
+    task = load_task(SORT, SORT3)
+    assert start_looked_symbols(task.plan_set) == {
+        "blue-1", "red-1", "green-1", "blue-bin", "red-bin", "green-bin",
+    }  # fmt: skip
+    pick, drop = task.graph.plan_at(0)[:2]
+    # the cube picked again from the bin it was dropped in: its second pick is not its start
+    again = LinearPlan([pick, drop, pick])
+    assert start_looked_symbols(again) == {drop.item}
+
+
+@pytest.fixture(scope="module")
+def sort3_demo() -> tuple[FixationProgram, SimulatedDemo, dict[str, np.ndarray]]:
+    task = load_task(SORT, SORT3)
+    plan = task.graph.plan_at(4)
+    layout = random_layout(symbols(task.graph.plan_at(0)), CLEAN, np.random.default_rng(8))
+    demo = simulate(plan, CLEAN, np.random.default_rng(21), layout)
+    program = fixations_from_arrays(demo.t_s, demo.table_xy_m, CircleTable(0.6))
+    return program, demo, layout
+
+
+def test_the_maps_places_of_the_cubes_tell_the_order_the_demo_picked_them(
+    sort3_demo: tuple[FixationProgram, SimulatedDemo, dict[str, np.ndarray]],
+) -> None:
+    program, demo, layout = sort3_demo
+    plan_set = load_task(SORT, SORT3).plan_set
+    executed = [s.pddl for s in demo.plan]
+    alone = ground_exact(program, plan_set, top_k=6)
+    # gaze alone: every order of the three cubes explains the looks equally well
+    assert alone.top[0].log_prob == pytest.approx(alone.top[-1].log_prob)
+    cubes = {"blue-1", "red-1", "green-1"}
+    places = {
+        c: SharedPlace(xy_m=(float(layout[c][0]), float(layout[c][1])), sigma_m=0.015, n_demos=4)
+        for c in cubes
+    }
+
+    def with_map(evidence: InstanceEvidence, summary: SegmentSummary) -> InstanceEvidence:
+        return MapPlaceEvidence(evidence, summary, places, ERROR, 0.02, program.table.area_m2)
+
+    fused = ground_exact(program, plan_set, top_k=6, evidence_with=with_map)
+    assert [s.pddl for s in fused.plan] == executed
+    assert fused.top[0].log_prob > np.log(0.99)
+
+
+def test_a_look_far_from_the_maps_place_costs_at_most_the_slip(
+    sort3_demo: tuple[FixationProgram, SimulatedDemo, dict[str, np.ndarray]],
+) -> None:
+    program = sort3_demo[0]
+    g = ground_exact(program, load_task(SORT, SORT3).plan_set)
+    j = next(i for i, s in enumerate(g.plan) if s.looks_at == "object")
+    cube = g.plan[j].object
+    look = g.instances[g.step_keys[j]].mean_m
+
+    def gain(offset_m: float) -> float:
+        place = SharedPlace(
+            xy_m=(float(look[0] + offset_m), float(look[1])), sigma_m=0.015, n_demos=3
+        )
+        zero = lambda symbol, group: 0.0  # noqa: E731
+        return MapPlaceEvidence(zero, g.summary, {cube: place}, ERROR, 0.02, 1.13)(cube, (j,))
+
+    # at the place: about log(0.9 area / (2 pi var)), var = 1.5² + 2² (look) + 2² (revisit) cm²
+    assert gain(0.0) == pytest.approx(np.log(0.9 * 1.13 / (2 * np.pi * 0.001025)), abs=0.1)
+    assert gain(0.5) == pytest.approx(np.log(MAP_LOOK_SLIP), abs=1e-6)
+    assert gain(0.0) > gain(0.05) > gain(0.5)
