@@ -13,9 +13,13 @@ each. The joint grounding:
    agreement among the demonstrations' estimates;
 3. each demonstration is grounded again (:func:`ground_with_others`) with the
    *other* demonstrations' fused instances as known places (symbols no plan moves,
-   in the plan posterior), as a re-ranking of its listed plans (where moved objects
-   start) and as look priors (in the refined segmentation). A demonstration never
-   receives its own estimate back as a prior.
+   in the plan posterior), as the places each pick look is weighed against in the
+   plan posterior (where moved objects start:
+   :class:`~grounding.priors.shared_map.MapPlaceEvidence`, so the order of the picks
+   comes from this demonstration's looks and the places from the map), as a
+   re-ranking of its listed plans (moved objects the plan posterior cannot weigh) and
+   as look priors (in the refined segmentation). A demonstration never receives its
+   own estimate back as a prior.
 
 The output is one grounding per demonstration (step 3) and the instances fused over
 the separate groundings (step 2 over all of them: each demonstration's own evidence
@@ -340,8 +344,10 @@ def ground_with_others(
 
     The others' start-of-task instances, fused (:func:`fuse_instances`), become known
     places of the symbols no plan moves (in the plan posterior; the task's own known
-    places win) and look priors of every start-of-task instance (in the refined
-    segmentation, :func:`refine`). Each start-of-task instance of the plan is then
+    places win), the places each look at a moved object's start is weighed against in
+    the plan posterior (:class:`~grounding.priors.shared_map.MapPlaceEvidence`, for the
+    objects no plan looks at after moving them) and look priors of every start-of-task
+    instance (in the refined segmentation, :func:`refine`). Each start-of-task instance of the plan is then
     bound to the others' place unless this demonstration's own look contradicts it
     (:func:`~grounding.priors.shared_map.bind_to_map`, at the scene's look error).
 

@@ -25,6 +25,11 @@ slipped, the map's place itself. Otherwise the look contradicts
 the map (a demonstration whose looks agree with the map, looking far from it) and the
 instance stays where this demonstration's own gaze put it. Every instance is then
 moved onto the table if it lies off it (the table supports every object).
+
+Which object a pick took is decided before that, in the plan posterior
+(:class:`MapPlaceEvidence`): each look at a moved object's start is weighed against
+the map's place of the object the plan names, so the order of the picks comes from
+this demonstration's looks and the places from the map.
 """
 
 from __future__ import annotations
