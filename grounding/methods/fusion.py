@@ -347,9 +347,10 @@ def ground_with_others(
     places win), the places each look at a moved object's start is weighed against in
     the plan posterior (:class:`~grounding.priors.shared_map.MapPlaceEvidence`, for the
     objects no plan looks at after moving them) and look priors of every start-of-task
-    instance (in the refined segmentation, :func:`refine`). Each start-of-task instance of the plan is then
-    bound to the others' place unless this demonstration's own look contradicts it
-    (:func:`~grounding.priors.shared_map.bind_to_map`, at the scene's look error).
+    instance (in the refined segmentation, :func:`refine`). Each start-of-task instance
+    of the plan is then bound to the others' place unless this demonstration's own look
+    contradicts it (:func:`~grounding.priors.shared_map.bind_to_map`, at the scene's
+    look error).
 
     Args:
         program: this demonstration's fixations.
