@@ -94,7 +94,8 @@ class MapPlaceEvidence:
     Which block a demonstration picked at a step is what the plan posterior decides;
     without the map every block's start is uniform over the table, so the pick looks
     cannot tell the blocks apart. With the other demonstrations' places, the steps
-    ``group`` looking at the start-of-task instance of ``symbol`` have their evidence
+    ``group`` looking at the start-of-task instance of ``symbol`` (those with fixations)
+    have their evidence
     under *same* (the object at the map's place: the looks' weighted mean ``c`` falls
     about it at ``sigma_map^2 + sigma_look^2 + 1 / W`` per axis, ``W`` the looks'
     summed precision) with probability ``1 - slip``, and under the uniform prior
@@ -130,7 +131,8 @@ class MapPlaceEvidence:
         self._places = dict(places)
         self._look_var = error.sigma_m**2
         v = revisit_sigma_m**2 + summary.var_m2 / np.maximum(summary.n_eff, 1.0)
-        self._w = (1.0 / v).tolist()
+        # an empty segment (no fixation) says nothing of where its object is
+        self._w = np.where(summary.n_eff > 0, 1.0 / v, 0.0).tolist()
         self._mean = summary.mean_m.tolist()
         self._area = area_m2
         self._slip = slip
@@ -151,6 +153,8 @@ class MapPlaceEvidence:
 
     def _group_gain(self, place: SharedPlace, group: tuple[int, ...]) -> float:
         total = sum(self._w[j] for j in group)
+        if total <= 0:
+            return 0.0
         cx = sum(self._w[j] * self._mean[j][0] for j in group) / total
         cy = sum(self._w[j] * self._mean[j][1] for j in group) / total
         var = place.sigma_m**2 + self._look_var + 1.0 / total

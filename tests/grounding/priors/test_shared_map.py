@@ -235,3 +235,16 @@ def test_a_look_far_from_the_maps_place_costs_at_most_the_slip(
     assert gain(0.0) == pytest.approx(np.log(0.9 * 1.13 / (2 * np.pi * 0.001025)), abs=0.1)
     assert gain(0.5) == pytest.approx(np.log(MAP_LOOK_SLIP), abs=1e-6)
     assert gain(0.0) > gain(0.05) > gain(0.5)
+
+
+def test_an_empty_segment_tells_nothing_of_where_its_object_is(
+    sort3_demo: tuple[FixationProgram, SimulatedDemo, dict[str, np.ndarray]],
+) -> None:
+    g = ground_exact(sort3_demo[0], load_task(SORT, SORT3).plan_set)
+    j = next(i for i, s in enumerate(g.plan) if s.looks_at == "object")
+    empty = replace(g.summary, n_eff=np.where(np.arange(len(g.plan)) == j, 0.0, g.summary.n_eff))
+    place = SharedPlace(xy_m=(0.3, 0.3), sigma_m=0.015, n_demos=3)
+    evidence = MapPlaceEvidence(
+        lambda s, grp: -1.0, empty, {g.plan[j].object: place}, ERROR, 0.02, 1.13
+    )
+    assert evidence(g.plan[j].object, (j,)) == -1.0
