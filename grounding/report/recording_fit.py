@@ -56,10 +56,11 @@ NEAR_RADIUS_M = 0.05
 #: GAIPAT, 0.54 simulated with searching glances; 0.54 / 1.25).
 MIN_NEAR_SHARE = 0.43
 #: Warn when a look at an instance of three or more place steps lies farther than
-#: this from the line its looks drift along (m; simulated towers and bins grounded
-#: right, seeds 0-14 of ``bench_fit.py``'s demos: at most 4.4 cm, the fifth level of a
-#: tower seen at an angle; 4.4 x 1.25).
-MAX_OFF_LINE_M = 0.055
+#: this from the line its looks drift along (m). Simulated towers and bins grounded
+#: right reach 4.4 cm (seeds 0-14 of ``bench_fit.py``'s demos), the bundled tower-5
+#: example 6.2 cm: 6.2 x 1.25, rounded up. (The Marker Mapper test recording against
+#: tower-3 also reaches 6.2 cm, so it does not warn: these checks cannot tell it.)
+MAX_OFF_LINE_M = 0.08
 
 
 @dataclass(frozen=True)

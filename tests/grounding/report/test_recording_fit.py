@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from support.cli import run_glide
-from support.paths import DATA, DOMAINS
+from support.paths import DATA, DOMAINS, ROOT
 
 from glide_plan.jobs.gaipat_trials import import_trial
 from glide_plan.jobs.ground_demo import ground
@@ -72,18 +72,31 @@ def test_a_fitting_demo_does_not_warn(tower5_demo: Path) -> None:
     assert fit.near_share >= 0.43
     # the tower's five looks lie on one drifting line, within a few centimetres
     assert fit.off_line_instance == "building-area"
-    assert fit.off_line_m is not None and 0.0 < fit.off_line_m < 0.055
+    assert fit.off_line_m is not None and 0.0 < fit.off_line_m < 0.08
+
+
+def test_the_bundled_tower_example_does_not_warn(tmp_path: Path) -> None:
+    """The README's first job: its looks at the tower lie 6.2 cm off their line."""
+    out = tmp_path / "g.json"
+    run = run_glide(
+        "ground", ROOT / "examples" / "tower-5" / "fixations.csv", "-p", TOWER5,
+        "--table-radius", "0.6",
+        "--out", out,
+    )  # fmt: skip
+    assert run.returncode == 0 and "warning" not in run.stderr, run.stderr
+    fit = json.loads(out.read_text())["fit"]
+    assert fit["warning"] == "" and 0.055 < fit["off_line_m"] < 0.08
 
 
 def test_a_demo_of_another_task_warns_with_its_numbers(tower5_demo: Path) -> None:
     result = ground(load_task(None, TOWER3), tower5_demo, TABLE)
     fit = result.fit
     assert fit is not None and fit.steps == 6
-    assert fit.near_share < 0.43 and fit.off_line_m is not None and fit.off_line_m > 0.055
+    assert fit.near_share < 0.43 and fit.off_line_m is not None and fit.off_line_m > 0.08
     assert fit.warning == (
         f"{fit.near_share:.0%} of the fixations lie within 5 cm of an instance (under 43%); "
         f"a look at building-area lies {fit.off_line_m * 100:.1f} cm off the line its looks "
-        "drift along (over 5.5 cm): the recording may not show this task"
+        "drift along (over 8 cm): the recording may not show this task"
     )
     # the distance, fitted independently: the building area's three looks on a line in
     # the level, weighted by their fixations
@@ -102,7 +115,7 @@ def test_a_shorter_demo_against_a_longer_task_warns(
     """A tower-3 demonstration has too few looks at the building area for tower-5."""
     demo = _simulate(tmp_path_factory, TOWER3, 2)
     fit = ground(load_task(None, TOWER5), demo, TABLE).fit
-    assert fit is not None and fit.off_line_m is not None and fit.off_line_m > 0.055
+    assert fit is not None and fit.off_line_m is not None and fit.off_line_m > 0.08
     assert fit.warning.startswith(f"a look at building-area lies {fit.off_line_m * 100:.1f} cm")
     assert ground(load_task(None, TOWER3), demo, TABLE).fit.warning == ""  # type: ignore[union-attr]
 
@@ -170,9 +183,11 @@ def test_a_grounded_file_of_schema_2_still_reads(tower5_demo: Path, tmp_path: Pa
 
 
 @pytest.mark.slow  # the import takes about 2 s
-def test_the_marker_mapper_recording_does_not_fit_tower_3(tmp_path: Path) -> None:
-    """The Marker Mapper test recording (another scene) grounded against tower-3: the
-    plan binds three looks at different places to the building area."""
+def test_the_marker_mapper_recording_looks_like_a_tower_demo(tmp_path: Path) -> None:
+    """The Marker Mapper test recording (another scene) grounded against tower-3: its
+    figures are those of the bundled tower-5 demonstration (about one dwell a step, 65%
+    of the fixations near an instance, looks 6.2 cm off the tower's line), so the
+    checks do not warn: a documented limit, not a fit."""
     source = DATA / "recordings" / "neon-surface"
     imported = run_glide(
         "import", "neon-surface", source, "--out", tmp_path / "d", "--surface-size", "0.6,0.4"
@@ -185,6 +200,5 @@ def test_the_marker_mapper_recording_does_not_fit_tower_3(tmp_path: Path) -> Non
     )  # fmt: skip
     assert run.returncode == 0, run.stderr
     fit = json.loads(out.read_text())["fit"]
-    assert fit["off_line_instance"] == "building-area" and fit["off_line_m"] > 0.055
-    line = f"a look at building-area lies {fit['off_line_m'] * 100:.1f} cm off the line"
-    assert f"warning: {line} its looks drift along (over 5.5 cm)" in run.stderr
+    assert fit["off_line_instance"] == "building-area" and 0.055 < fit["off_line_m"] < 0.08
+    assert fit["warning"] == "" and "warning" not in run.stderr
