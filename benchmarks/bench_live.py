@@ -51,6 +51,7 @@ sys.path.insert(0, str(ROOT))
 from glide_plan.task.loading import load_task  # noqa: E402
 from grounding.demos.simulator import SimConfig, SimulatedDemo, simulate  # noqa: E402
 from grounding.methods.exact import ground_exact  # noqa: E402
+from grounding.methods.exact_options import ExactOptions  # noqa: E402
 from grounding.methods.online import OnlineGrounder, Update  # noqa: E402
 from grounding.model.params import ROBUST  # noqa: E402
 from grounding.model.plan_protocol import PlanSet  # noqa: E402
@@ -78,11 +79,20 @@ def truth_step(demo: SimulatedDemo, t_s: float) -> tuple[int, float]:
     return j, start
 
 
+def program_of(demo: SimulatedDemo) -> FixationProgram:
+    """The demo's samples as ``glide ground`` reads them (finite, on the table)."""
+    ok = np.isfinite(demo.table_xy_m).all(axis=1) & TABLE.contains(demo.table_xy_m)
+    return FixationProgram(
+        demo.t_s[ok], demo.table_xy_m[ok], TABLE, "sim", len(ok), 0, 0,
+        start_s=float(demo.t_s[0]),
+    )  # fmt: skip
+
+
 def replay(
-    graph: PlanSet, demo: SimulatedDemo, lag_s: float
+    graph: PlanSet, demo: SimulatedDemo, lag_s: float, options: ExactOptions | None = None
 ) -> tuple[OnlineGrounder, list[Update], list[float], list[float]]:
     """Feed every row; the updates, each update's thread CPU ms, every feed's wall ms."""
-    online = OnlineGrounder(graph, TABLE, ROBUST, lag_s=lag_s)
+    online = OnlineGrounder(graph, TABLE, ROBUST, options, lag_s=lag_s)
     updates: list[Update] = []
     cpu_ms: list[float] = []
     feed_ms: list[float] = []
@@ -162,11 +172,7 @@ def main() -> None:
             for seed in range(1000 + args.seed_offset, 1000 + args.seed_offset + args.demos):
                 rng = np.random.default_rng(seed)
                 demo = simulate(graph.sample(rng), config, rng)
-                ok = np.isfinite(demo.table_xy_m).all(axis=1) & TABLE.contains(demo.table_xy_m)
-                program = FixationProgram(
-                    demo.t_s[ok], demo.table_xy_m[ok], TABLE, "sim", len(ok), 0, 0,
-                    start_s=float(demo.t_s[0]),
-                )  # fmt: skip
+                program = program_of(demo)
                 c0 = time.process_time()
                 offline = ground_exact(program, graph, ROBUST)
                 offline_cpu.append((time.process_time() - c0) * 1e3)

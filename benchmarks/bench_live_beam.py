@@ -30,46 +30,19 @@ sys.path.insert(0, str(ROOT))
 
 from bench_live import (  # noqa: E402
     HARD,
-    TABLE,
     _same_up_to_renaming,
     graph_of,
+    program_of,
+    replay,
     step_scores,
 )
 
-from grounding.demos.simulator import SimulatedDemo, simulate  # noqa: E402
+from grounding.demos.simulator import simulate  # noqa: E402
 from grounding.methods.exact import ground_exact  # noqa: E402
 from grounding.methods.exact_options import ExactOptions  # noqa: E402
-from grounding.methods.online import OnlineGrounder, Update  # noqa: E402
 from grounding.model.params import ROBUST  # noqa: E402
-from grounding.model.plan_protocol import PlanSet  # noqa: E402
-from perception.fixations.program import FixationProgram  # noqa: E402
 
 TASKS = ("sort-12", "tower-free-10")
-
-
-def program_of(demo: SimulatedDemo) -> FixationProgram:
-    """The demo's samples as ``glide ground`` reads them (finite, on the table)."""
-    ok = np.isfinite(demo.table_xy_m).all(axis=1) & TABLE.contains(demo.table_xy_m)
-    return FixationProgram(
-        demo.t_s[ok], demo.table_xy_m[ok], TABLE, "sim", len(ok), 0, 0,
-        start_s=float(demo.t_s[0]),
-    )  # fmt: skip
-
-
-def feed(
-    graph: PlanSet, demo: SimulatedDemo, beam: int
-) -> tuple[OnlineGrounder, list[Update], list[float]]:
-    """Every row through a beam grounder: it, its updates and each update's CPU ms."""
-    online = OnlineGrounder(graph, TABLE, ROBUST, ExactOptions(beam=beam))
-    updates: list[Update] = []
-    cpu_ms: list[float] = []
-    for t, (x, y) in zip(demo.t_s.tolist(), demo.table_xy_m.tolist(), strict=True):
-        c0 = time.thread_time()
-        u = online.feed(t, x, y)
-        if u is not None:
-            cpu_ms.append((time.thread_time() - c0) * 1e3)
-            updates.append(u)
-    return online, updates, cpu_ms
 
 
 def main() -> None:
@@ -93,7 +66,7 @@ def main() -> None:
             c0 = time.process_time()
             offline = ground_exact(program_of(demo), graph, ROBUST, beam=args.beam)
             offline_cpu.append((time.process_time() - c0) * 1e3)
-            online, updates, cpu_ms = feed(graph, demo, args.beam)
+            online, updates, cpu_ms, _ = replay(graph, demo, 0.0, ExactOptions(beam=args.beam))
             final = online.finish()
             same_offline += [str(s) for s in final.plan] == [str(s) for s in offline.plan]
             online_truth += _same_up_to_renaming(tuple(final.plan), tuple(demo.plan))
@@ -104,7 +77,7 @@ def main() -> None:
         rng = np.random.default_rng(args.seed)
         demo = simulate(graph.sample(rng), config, rng)
         tracemalloc.start()
-        feed(graph, demo, args.beam)[0].finish()
+        replay(graph, demo, 0.0, ExactOptions(beam=args.beam))[0].finish()
         peak_mb = tracemalloc.get_traced_memory()[1] / 1e6
         tracemalloc.stop()
         n = args.demos

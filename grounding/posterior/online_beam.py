@@ -31,7 +31,7 @@ from grounding.posterior.online_plans import (
     _look_deltas,
     log_completions_of,
 )
-from grounding.posterior.plan_posterior import InstanceEvidence
+from grounding.posterior.plan_posterior import InstanceEvidence, _places
 from grounding.posterior.state_lattice import States, Transition, lattice_of
 
 #: The expansions kept per layer (from different kept states: the look going on may
@@ -158,11 +158,5 @@ def _beam_keep(node: np.ndarray, log_sum: np.ndarray, beam: int) -> np.ndarray |
     if np.diff(starts, append=len(node)).max() <= beam:
         return None
     order = np.lexsort((np.arange(len(node)), -log_sum, node))
-    grouped = node[order]
-    first = np.ones(len(order), dtype=bool)
-    first[1:] = grouped[1:] != grouped[:-1]
-    index = np.arange(len(order))
-    place = index - np.maximum.accumulate(np.where(first, index, 0))
-    if place.max() < beam:
-        return None
+    place = _places(node[order])
     return np.sort(order[place < beam])
